@@ -1,0 +1,138 @@
+"""The interface every floating-base representation implements, and shared Lie helpers.
+
+Conventions (all representations):
+
+* A base pose is a ``pin.SE3`` ``M = (R, p)``: world_R_base, base position in world.
+* Pinocchio's local base tangent is ``delta = (delta_lin, delta_ang)`` (6,), linear
+  first, with ``pose(x + dx) ~ pose(x) * exp6(tangent_map(x) @ dx)``.
+* A body twist ``V`` (6,) is Pinocchio's free-flyer velocity ``v[:6]``.
+* Quaternions are stored x, y, z, w (Pinocchio's order).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+import pinocchio as pin
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """[w]x such that skew(w) @ u = w x u."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def quat_left(q: np.ndarray) -> np.ndarray:
+    """4x4 matrix with quat_left(q) @ p = q (x) p, quaternions x, y, z, w."""
+    v, s = q[:3], q[3]
+    out = np.empty((4, 4))
+    out[:3, :3] = s * np.eye(3) + skew(v)
+    out[:3, 3] = v
+    out[3, :3] = -v
+    out[3, 3] = s
+    return out
+
+
+def quat_right(p: np.ndarray) -> np.ndarray:
+    """4x4 matrix with quat_right(p) @ q = q (x) p, quaternions x, y, z, w."""
+    v, s = p[:3], p[3]
+    out = np.empty((4, 4))
+    out[:3, :3] = s * np.eye(3) - skew(v)
+    out[:3, 3] = v
+    out[3, :3] = -v
+    out[3, 3] = s
+    return out
+
+
+def normalize_quat(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rho / |rho|, d(rho / |rho|)/d rho) with the (4, 4) Jacobian (I - u u^T) / |rho|."""
+    norm = np.linalg.norm(rho)
+    if not np.isfinite(norm) or norm < 1e-12:
+        raise ValueError(f"quaternion {rho} cannot be normalised")
+    unit = rho / norm
+    return unit, (np.eye(4) - np.outer(unit, unit)) / norm
+
+
+def quat_tangent(unit: np.ndarray) -> np.ndarray:
+    """(4, 3) G with d rho = 1/2 G delta_ang for rho -> rho (x) exp(delta_ang); G^T G = I."""
+    return quat_left(unit)[:, :3]
+
+
+def inverse_adjoint(twist_times_h: np.ndarray) -> np.ndarray:
+    """Ad(exp6(V h)^-1), the (6, 6) map taking a perturbation of M to one of M exp6(V h)."""
+    return pin.exp6(twist_times_h).inverse().action
+
+
+class Representation(ABC):
+    """A floating-base space: coordinates x (``nx``,), its difference (``ndiff`` rows) and integration.
+
+    Subclasses implement ``pose``, ``tangent_map``, ``from_pose``, ``integrate``
+    and ``difference``; every Jacobian they return is analytic.
+    """
+
+    name: str
+    nx: int
+    ndiff: int
+
+    @abstractmethod
+    def pose(self, x: np.ndarray) -> pin.SE3:
+        """world_M_base for coordinates x (quaternions normalised)."""
+
+    @abstractmethod
+    def tangent_map(self, x: np.ndarray) -> np.ndarray:
+        """(6, nx) T with pose(x + dx) ~ pose(x) exp6(T dx)."""
+
+    @abstractmethod
+    def from_pose(self, pose: pin.SE3, previous: np.ndarray | None = None) -> np.ndarray:
+        """Coordinates of ``pose``; where several exist, the one nearest ``previous``."""
+
+    @abstractmethod
+    def integrate(self, x: np.ndarray, twist: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x', dx'/dx (nx, nx), dx'/dtwist (nx, 6)): x moved by body twist ``twist`` for time h."""
+
+    @abstractmethod
+    def difference(self, x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x2 - x1 in this space (ndiff,), its Jacobians w.r.t. x1 and x2, each (ndiff, nx))."""
+
+    def config(self, x: np.ndarray) -> np.ndarray:
+        """Pinocchio's free-flyer configuration (7,): position, quaternion x, y, z, w."""
+        return pin.SE3ToXYZQUAT(self.pose(x))
+
+    def integration_residual(
+        self, x: np.ndarray, twist: np.ndarray, x_next: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """difference(integrate(x, twist h), x_next) and its Jacobians w.r.t. x, twist, x_next."""
+        moved, d_moved_dx, d_moved_dtwist = self.integrate(x, twist, h)
+        residual, d_dmoved, d_dnext = self.difference(moved, x_next)
+        return residual, d_dmoved @ d_moved_dx, d_dmoved @ d_moved_dtwist, d_dnext
+
+    def __repr__(self) -> str:
+        return f"<representation {self.name}: {self.nx} coordinates, {self.ndiff} difference rows>"
+
+
+class GroupIntegration:
+    """Mixin: integrate on SE(3), x' = chart(pose(x) exp6(V h)), for se3, quat2, quat3.
+
+    The class provides ``chart_jacobian(x)``: (nx, 6) d x / d delta, the
+    derivative of the coordinates under a local perturbation of the pose.
+    """
+
+    def integrate(self, x, twist, h):
+        step = np.asarray(twist) * h
+        moved_pose = self.pose(x) * pin.exp6(step)
+        moved = self.from_pose(moved_pose, previous=x)
+        chart = self.chart_jacobian(moved)
+        return moved, chart @ inverse_adjoint(step) @ self.tangent_map(x), chart @ pin.Jexp6(step) * h
+
+
+class GroupDifference:
+    """Mixin: difference on SE(3), log6(pose(x1)^-1 pose(x2)), 6 rows, for se3 and quat3."""
+
+    ndiff = 6
+
+    def difference(self, x1, x2):
+        relative = self.pose(x1).actInv(self.pose(x2))
+        jlog = pin.Jlog6(relative)
+        d_dx2 = jlog @ self.tangent_map(x2)
+        d_dx1 = -jlog @ relative.inverse().action @ self.tangent_map(x1)
+        return pin.log6(relative).vector, d_dx1, d_dx2

@@ -1,0 +1,31 @@
+"""The SE(3) tangent representation: x = xi (6,), linear then angular, pose = exp6(xi)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .base import GroupDifference, GroupIntegration, Representation
+
+
+class SE3Tangent(GroupIntegration, GroupDifference, Representation):
+    """xi in R^6 with pose = Exp(xi); difference Log(Exp(xi1)^-1 Exp(xi2)); integration Log(Exp(xi) Exp(V h)).
+
+    ``tangent_map`` is the right Jacobian Jexp6(xi); the chart is singular at
+    rotation angle 2 pi. ``from_pose`` returns the canonical log (angle <= pi).
+    """
+
+    name = "se3"
+    nx = 6
+
+    def pose(self, x):
+        return pin.exp6(np.asarray(x, dtype=float))
+
+    def tangent_map(self, x):
+        return pin.Jexp6(np.asarray(x, dtype=float))
+
+    def chart_jacobian(self, x):
+        return pin.Jlog6(self.pose(x))
+
+    def from_pose(self, pose, previous=None):
+        return pin.log6(pose).vector.copy()

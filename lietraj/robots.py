@@ -1,0 +1,200 @@
+"""Robot models from example-robot-data, with contact points and stance poses.
+
+A :class:`Robot` bundles a Pinocchio model (free-flyer root), its stance
+configuration (Pinocchio format, quaternion x, y, z, w) and named contact
+groups. Each contact point is an extra operational frame added at load time,
+so its world position is ``data.oMf[frame_id].translation``.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class ContactPoint:
+    """A point rigidly attached to a body: ``name`` is the frame added to the model."""
+
+    name: str
+    parent_frame: str
+    offset: tuple[float, float, float]
+
+
+@dataclass
+class Robot:
+    """A floating-base robot ready for transcription.
+
+    ``model`` has a free-flyer root (nq = 7 + nj, nv = 6 + nj);
+    ``stance_q`` is (nq,) in Pinocchio format; ``contact_groups`` maps a group
+    name ("left_foot", ...) to the names of its contact-point frames.
+    """
+
+    name: str
+    model: pin.Model
+    stance_q: np.ndarray
+    contact_groups: dict[str, tuple[str, ...]]
+    urdf_path: Path | None = None
+    package_dir: Path | None = None
+    locked_joints: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def mass(self) -> float:
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @property
+    def contact_points(self) -> tuple[str, ...]:
+        """All contact-point frame names, in group order, each once."""
+        seen: dict[str, None] = {}
+        for names in self.contact_groups.values():
+            seen.update(dict.fromkeys(names))
+        return tuple(seen)
+
+    def frame_id(self, name: str) -> int:
+        if not self.model.existFrame(name):
+            raise ValueError(f"robot {self.name!r} has no frame {name!r}")
+        return self.model.getFrameId(name)
+
+
+def robots_directory() -> Path:
+    """example-robot-data's ``robots/`` folder, found from the installed distribution."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as error:
+        raise RuntimeError("example-robot-data is not installed: pip install example-robot-data") from error
+    for file in dist.files or ():
+        parts = Path(str(file)).parts
+        if "example-robot-data" in parts and "robots" in parts:
+            i = parts.index("robots")
+            return Path(dist.locate_file(Path(*parts[: i + 1])))
+    raise RuntimeError("example-robot-data is installed but ships no robots/ folder")
+
+
+def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
+    """Add each point as an OP_FRAME on its parent frame's joint, offset in the parent frame."""
+    for point in points:
+        if not model.existFrame(point.parent_frame):
+            raise ValueError(f"contact point {point.name!r}: the model has no frame {point.parent_frame!r}")
+        parent_id = model.getFrameId(point.parent_frame)
+        parent = model.frames[parent_id]
+        placement = parent.placement * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))
+        model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
+
+
+def custom_robot(
+    name: str,
+    urdf_path: str | Path,
+    stance_q: np.ndarray,
+    contact_groups: dict[str, list[ContactPoint]],
+    package_dir: str | Path | None = None,
+    locked_joints: tuple[str, ...] = (),
+) -> Robot:
+    """Bring your own robot: a URDF with a free-flyer root, a stance pose and contact points.
+
+    ``stance_q`` is in Pinocchio format for the reduced model (after locking
+    ``locked_joints`` at neutral). ``contact_groups`` maps a group name to the
+    points it holds.
+    """
+    urdf_path = Path(urdf_path)
+    if not urdf_path.is_file():
+        raise FileNotFoundError(f"no URDF at {urdf_path}")
+    model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+    if locked_joints:
+        unknown = [j for j in locked_joints if not model.existJointName(j)]
+        if unknown:
+            raise ValueError(f"robot {name!r}: no joints named {unknown}")
+        ids = [model.getJointId(j) for j in locked_joints]
+        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    all_points = [p for points in contact_groups.values() for p in points]
+    unique = {p.name: p for p in all_points}
+    add_contact_points(model, list(unique.values()))
+    stance_q = np.asarray(stance_q, dtype=float)
+    if stance_q.shape != (model.nq,):
+        raise ValueError(f"robot {name!r}: stance_q has shape {stance_q.shape}, the model needs ({model.nq},)")
+    groups = {group: tuple(p.name for p in points) for group, points in contact_groups.items()}
+    return Robot(name, model, stance_q, groups, urdf_path, Path(package_dir) if package_dir else None, tuple(locked_joints))
+
+
+def _foot(prefix: str, link: str, offsets: list[tuple[float, float, float]]) -> list[ContactPoint]:
+    return [ContactPoint(f"{prefix}_contact_{i}", link, offset) for i, offset in enumerate(offsets)]
+
+
+def _stance(model: pin.Model, base_z: float, joints: dict[str, float]) -> np.ndarray:
+    q = pin.neutral(model)
+    q[2] = base_z
+    for joint, value in joints.items():
+        q[model.joints[model.getJointId(joint)].idx_q] = value
+    return q
+
+
+def talos() -> Robot:
+    """Talos full v2, gripper finger joints locked (nq 39, nv 38), stance = SRDF half_sitting."""
+    robots = robots_directory()
+    urdf = robots / "talos_data/robots/talos_full_v2.urdf"
+    full = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    keep = {"universe", "root_joint", "gripper_left_joint", "gripper_right_joint"}
+    locked = tuple(n for n in full.names if "gripper" in n and n not in keep)
+    x, y, z = 0.1105, 0.067, -0.107
+    corners = [(x, y, z), (x, -y, z), (-x, y, z), (-x, -y, z)]
+    groups = {
+        "left_foot": _foot("left_foot", "leg_left_6_link", corners),
+        "right_foot": _foot("right_foot", "leg_right_6_link", corners),
+        "left_hand": [ContactPoint("left_hand_contact", "gripper_left_inner_single_link", (0.0, 0.0, 0.0))],
+        "right_hand": [ContactPoint("right_hand_contact", "gripper_right_inner_single_link", (0.0, 0.0, 0.0))],
+    }
+    model = pin.buildReducedModel(full, [full.getJointId(n) for n in locked], pin.neutral(full))
+    pin.loadReferenceConfigurations(model, str(robots / "talos_data/srdf/talos.srdf"), False)
+    stance = np.array(model.referenceConfigurations["half_sitting"])
+    return custom_robot("talos", urdf, stance, groups, robots.parent.parent, locked)
+
+
+def g1() -> Robot:
+    """Unitree G1 29-dof rev 1.0 (nq 36, nv 35), knees bent as in SPEC.md."""
+    robots = robots_directory()
+    urdf = robots / "g1_description/urdf/g1_29dof_rev_1_0.urdf"
+    groups = {
+        f"{side}_foot": _foot(
+            f"{side}_foot",
+            f"{side}_ankle_roll_link",
+            [(0.12, 0.03, -0.03), (0.12, -0.03, -0.03), (-0.05, 0.025, -0.03), (-0.05, -0.025, -0.03)],
+        )
+        for side in ("left", "right")
+    } | {
+        f"{side}_hand": [ContactPoint(f"{side}_hand_contact", f"{side}_rubber_hand", (0.05, 0.0, 0.0))]
+        for side in ("left", "right")
+    }
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    bent = {
+        f"{side}_{joint}_joint": value
+        for side in ("left", "right")
+        for joint, value in (("hip_pitch", -0.6), ("knee", 1.2), ("ankle_pitch", -0.6))
+    }
+    return custom_robot("g1", urdf, _stance(model, 0.6756, bent), groups, robots.parent.parent)
+
+
+def go2() -> Robot:
+    """Unitree Go2 (nq 19, nv 18); contacts are the existing foot frames."""
+    robots = robots_directory()
+    urdf = robots / "go2_description/urdf/go2.urdf"
+    feet = ("FL", "FR", "RL", "RR")
+    groups = {f"{leg}_foot": [ContactPoint(f"{leg}_contact", f"{leg}_foot", (0.0, 0.0, 0.0))] for leg in feet}
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    legs = {f"{leg}_{part}_joint": value for leg in feet for part, value in (("thigh", 0.7), ("calf", -1.5))}
+    return custom_robot("go2", urdf, _stance(model, 0.31131, legs), groups, robots.parent.parent)
+
+
+ROBOTS = {"talos": talos, "g1": g1, "go2": go2}
+
+
+def load_robot(name: str) -> Robot:
+    """One of the study's robots by name: "talos", "g1" or "go2"."""
+    try:
+        return ROBOTS[name]()
+    except KeyError:
+        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}") from None
