@@ -2,7 +2,7 @@
 
 They share coordinates and differ (SPEC.md, Table I) in their difference and integration:
 
-* ``quat1``: plain difference (p2 - p1, rho2^ - rho1^); integration
+* ``quat1``: plain difference (p2 - p1, rho2 - rho1); integration
   (p + R v_lin h, rho^ + 1/2 L(rho^) H omega h).
 * ``quat2``: plain difference; integration Log_q(Exp_q(p, rho) exp6(V h)).
 * ``quat3``: difference log6(Exp_q(x1)^-1 Exp_q(x2)) (6 rows); integration as quat2.
@@ -51,20 +51,19 @@ class QuaternionCoordinates(Representation):
 
 
 class PlainQuaternionDifference:
-    """Mixin: difference (p2 - p1, rho2^ - rho1^), 7 rows."""
+    """Mixin: plain difference x2 - x1 = (p2 - p1, rho2 - rho1), 7 rows, on the raw coordinates.
+
+    The arguments are not normalised here: normalising both makes the 4
+    quaternion rows rank-deficient by one at every feasible point (n(a) - n(b)
+    has left null vector n(a) when n(a) = n(b)), which stalls Ipopt. Raw
+    coordinates keep the rows full rank; integrate's output and the boundary
+    poses are unit quaternions, so the difference still compares rotations.
+    """
 
     ndiff = 7
 
     def difference(self, x1, x2):
-        unit1, d_unit1 = normalize_quat(x1[3:])
-        unit2, d_unit2 = normalize_quat(x2[3:])
-        d_dx2 = np.zeros((7, 7))
-        d_dx2[:3, :3] = np.eye(3)
-        d_dx2[3:, 3:] = d_unit2
-        d_dx1 = np.zeros((7, 7))
-        d_dx1[:3, :3] = -np.eye(3)
-        d_dx1[3:, 3:] = -d_unit1
-        return np.concatenate([x2[:3] - x1[:3], unit2 - unit1]), d_dx1, d_dx2
+        return np.asarray(x2 - x1, dtype=float), -np.eye(7), np.eye(7)
 
 
 class Quat1(PlainQuaternionDifference, QuaternionCoordinates):

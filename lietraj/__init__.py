@@ -1,0 +1,27 @@
+"""lietraj: agile whole-body trajectory optimisation with a choice of floating-base representation.
+
+    >>> import lietraj
+    >>> problem = lietraj.load_problem("big-jump", representation="se3")
+    >>> result = lietraj.solve(problem)
+"""
+
+from .nlp import STUDY_OPTIONS, solve
+from .problem import Phase, Problem, build_problem
+from .representations import REPRESENTATIONS, get_representation
+from .result import Result
+from .robots import ContactPoint, Robot, custom_robot, load_robot
+
+__all__ = [
+    "REPRESENTATIONS",
+    "STUDY_OPTIONS",
+    "ContactPoint",
+    "Phase",
+    "Problem",
+    "Result",
+    "Robot",
+    "build_problem",
+    "custom_robot",
+    "get_representation",
+    "load_robot",
+    "solve",
+]

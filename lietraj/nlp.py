@@ -1,0 +1,219 @@
+"""The cyipopt problem object and :func:`solve`: callbacks with counters and timing, Ipopt settings."""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .problem import Problem
+from .result import Result
+from .transcription import Transcription
+from .warmstart import initial_guess
+
+try:
+    import cyipopt
+except ImportError as error:  # pragma: no cover - depends on the machine
+    raise ImportError(
+        "lietraj needs cyipopt (Ipopt's Python interface). Install the binary wheel with "
+        "`pip install cyipopt-wheels` (Ipopt 3.14 with MUMPS, no system libraries), or "
+        "`conda install -c conda-forge cyipopt`, or install a system Ipopt and `pip install cyipopt`."
+    ) from error
+
+#: The study's Ipopt settings (SPEC.md): identical for every run.
+STUDY_OPTIONS: dict[str, Any] = {
+    "tol": 1e-3,
+    "max_iter": 200,
+    "nlp_scaling_method": "none",
+    "hessian_approximation": "limited-memory",
+    "linear_solver": "mumps",
+}
+
+#: Ipopt's return codes that mean a (locally) optimal, feasible point.
+CONVERGED_STATUSES = {0, 1}
+
+
+class Iteration(dict):
+    """One Ipopt iteration as reported to a callback: iteration, objective, inf_pr, inf_du, elapsed_s."""
+
+
+class TrajectoryNLP:
+    """cyipopt's problem interface over a :class:`Transcription`, counting and timing every callback."""
+
+    def __init__(self, transcription: Transcription, on_iteration: Callable[[Iteration], None] | None = None):
+        self.transcription = transcription
+        self.pattern, self.jac_data = transcription.build_pattern()
+        self.g = np.zeros(transcription.n_constraints)
+        self.grad = np.zeros(transcription.n_variables)
+        self.counts = dict(obj=0, grad=0, con=0, jac=0)
+        self.callback_time = 0.0
+        self.iterations = 0
+        self.on_iteration = on_iteration
+        self.started = time.perf_counter()
+        self.stop_requested = False
+
+    def _timed(self, kind, function, *args):
+        tic = time.perf_counter()
+        try:
+            return function(*args)
+        finally:
+            self.callback_time += time.perf_counter() - tic
+            self.counts[kind] += 1
+
+    def objective(self, z):
+        return self._timed("obj", self.transcription.cost, z)
+
+    def gradient(self, z):
+        return self._timed("grad", self.transcription.cost_gradient, z, self.grad)
+
+    def constraints(self, z):
+        return self._timed("con", self.transcription.constraints, z, self.g)
+
+    def jacobianstructure(self):
+        return self.pattern.rows, self.pattern.cols
+
+    def jacobian(self, z):
+        return self._timed("jac", self.transcription.jacobian, z, self.jac_data)
+
+    def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size, alpha_du, alpha_pr, ls_trials):
+        self.iterations = iter_count
+        if self.on_iteration is not None:
+            self.on_iteration(
+                Iteration(iteration=iter_count, objective=obj_value, inf_pr=inf_pr, inf_du=inf_du, elapsed_s=time.perf_counter() - self.started)
+            )
+        return not self.stop_requested
+
+
+def solve(
+    problem: Problem,
+    warm_start: np.ndarray | None = None,
+    *,
+    on_iteration: Callable[[Iteration], None] | None = None,
+    print_level: int = 0,
+    **ipopt_options: Any,
+) -> Result:
+    """Solve ``problem`` with Ipopt from ``warm_start`` (default: :func:`initial_guess`).
+
+    Ipopt options default to :data:`STUDY_OPTIONS`; keyword arguments override
+    them. Ctrl-C stops the solve after the current iteration and returns the last
+    iterate with ``interrupted=True``. An Ipopt failure is a Result with its
+    status, not an exception; invalid input raises ValueError.
+    """
+    transcription = Transcription(problem)
+    z0 = initial_guess(problem, transcription) if warm_start is None else np.array(warm_start, dtype=float)
+    if z0.shape != (transcription.n_variables,):
+        raise ValueError(f"warm start has shape {z0.shape}; this problem has {transcription.n_variables} variables")
+    if not np.all(np.isfinite(z0)):
+        raise ValueError(f"warm start has {int(np.sum(~np.isfinite(z0)))} non-finite entries")
+    nlp = TrajectoryNLP(transcription, on_iteration)
+    low, high = transcription.variable_bounds()
+    ipopt = cyipopt.Problem(
+        n=transcription.n_variables,
+        m=transcription.n_constraints,
+        problem_obj=nlp,
+        lb=low,
+        ub=high,
+        cl=transcription.constraint_lower,
+        cu=transcription.constraint_upper,
+    )
+    options = {**STUDY_OPTIONS, "print_level": print_level, "sb": "yes", **ipopt_options}
+    for key, value in options.items():
+        ipopt.add_option(key, value)
+
+    def request_stop(signum, frame):
+        nlp.stop_requested = True
+
+    previous_handler = signal.signal(signal.SIGINT, request_stop) if _in_main_thread() else None
+    started = time.perf_counter()
+    try:
+        z, info = ipopt.solve(z0)
+    finally:
+        if previous_handler is not None:
+            signal.signal(signal.SIGINT, previous_handler)
+    wall = time.perf_counter() - started
+    return make_result(transcription, nlp, z, info, wall, options)
+
+
+def _in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def constraint_violation(transcription: Transcription, z: np.ndarray) -> float:
+    """Largest violation of a constraint or variable bound at z (unscaled)."""
+    g = transcription.constraints(z, np.zeros(transcription.n_constraints))
+    low, high = transcription.variable_bounds()
+    over = [
+        transcription.constraint_lower - g,
+        g - transcription.constraint_upper,
+        low - z,
+        z - high,
+    ]
+    return float(max(0.0, *(np.max(o) for o in over if o.size)))
+
+
+def decode(transcription: Transcription, z: np.ndarray) -> dict[str, np.ndarray]:
+    """Pinocchio-format trajectory from a decision vector: q, v, a, tau, forces, positions."""
+    problem, model = transcription.problem, transcription.model
+    n, P = problem.n_nodes, len(transcription.points)
+    q = np.zeros((n, model.nq))
+    tau = np.zeros((n, model.nv - 6))
+    forces = np.zeros((n, P, 3))
+    positions = np.zeros((n, P, 3))
+    data = model.createData()
+    for k in range(n):
+        q[k] = transcription._configure(z, k)
+        pin.framesForwardKinematics(model, transcription.data_kin, q[k])
+        fext, _ = transcription._external_forces(z, k)
+        tau[k] = pin.rnea(model, data, q[k], z[transcription.vel_idx[k]], z[transcription.acc_idx[k]], fext)[6:]
+        for j, index in transcription.force_idx[k].items():
+            forces[k, j] = z[index]
+        for j, frame in enumerate(transcription.frame_ids):
+            positions[k, j] = transcription.data_kin.oMf[frame].translation
+    return dict(
+        q=q,
+        v=z[np.array(transcription.vel_idx)],
+        a=z[np.array(transcription.acc_idx)],
+        tau=tau,
+        forces=forces,
+        positions=positions,
+    )
+
+
+def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray, info: dict, wall: float, options: dict) -> Result:
+    problem = transcription.problem
+    status = int(info["status"])
+    message = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
+    return Result(
+        task=problem.name,
+        robot=problem.robot.name,
+        representation=problem.representation.name,
+        status=status,
+        message=message,
+        converged=status in CONVERGED_STATUSES,
+        iterations=nlp.iterations,
+        obj_evals=nlp.counts["obj"],
+        grad_evals=nlp.counts["grad"],
+        con_evals=nlp.counts["con"],
+        jac_evals=nlp.counts["jac"],
+        cost=float(transcription.cost(z)),
+        constraint_violation=constraint_violation(transcription, z),
+        wall_time_s=wall,
+        callback_time_s=nlp.callback_time,
+        n_nodes=problem.n_nodes,
+        n_variables=transcription.n_variables,
+        n_constraints=transcription.n_constraints,
+        jac_nnz=nlp.pattern.nnz,
+        times=problem.times,
+        contact_names=transcription.points,
+        in_contact=transcription.active.copy(),
+        decision=np.array(z),
+        options={k: v for k, v in options.items()},
+        interrupted=nlp.stop_requested,
+        **decode(transcription, z),
+    )

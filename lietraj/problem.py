@@ -1,0 +1,145 @@
+"""What a trajectory-optimisation problem is: robot, representation, schedule, boundaries, weights.
+
+A :class:`Problem` is constant; everything an evaluation needs to write into
+lives in the NLP's workspace. Node k = 0..N has time k h; ``schedule[k]`` is
+the tuple of contact-point frames in contact at node k.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .representations import Representation, get_representation
+from .robots import Robot
+
+FRICTION_COEFFICIENT = 0.9
+FORCE_LIMIT_IN_WEIGHTS = 1.5
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of the motion with a fixed set of contact groups; ``duration`` in seconds."""
+
+    contacts: tuple[str, ...]
+    duration: float
+
+
+@dataclass
+class Problem:
+    """One transcription: robot, representation, step h (s), contact schedule per node, boundaries.
+
+    ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; ``stance_q``
+    is the joint posture of the cost; ``force_rate`` (N per node) bounds each
+    force component's change between nodes (None: unbounded).
+    """
+
+    name: str
+    robot: Robot
+    representation: Representation
+    h: float
+    schedule: list[tuple[str, ...]]
+    start_q: np.ndarray
+    target_q: np.ndarray
+    w_q: float = 0.0
+    w_a: float = 0.0
+    force_rate: float | None = None
+    phases: list[Phase] = field(default_factory=list)
+    orientation_hint: tuple[int, int, np.ndarray, float] | None = None
+    mu: float = FRICTION_COEFFICIENT
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.schedule)
+
+    @property
+    def weight(self) -> float:
+        """m g in newtons."""
+        return self.robot.mass * float(np.linalg.norm(self.robot.model.gravity.linear))
+
+    @property
+    def force_limit(self) -> float:
+        """Bound on each contact force's norm: 1.5 m g."""
+        return FORCE_LIMIT_IN_WEIGHTS * self.weight
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.h * np.arange(self.n_nodes)
+
+    def in_contact(self) -> np.ndarray:
+        """(N+1, P) bool: point j (robot.contact_points order) in contact at node k."""
+        points = self.robot.contact_points
+        return np.array([[p in active for p in points] for active in self.schedule], dtype=bool)
+
+
+def phase_nodes(phases: list[Phase], h: float) -> list[int]:
+    """Intervals per phase: round(duration / h), at least one each."""
+    return [max(1, int(round(phase.duration / h))) for phase in phases]
+
+
+def build_problem(
+    robot: Robot,
+    representation: str | Representation,
+    h: float,
+    phases: list[Phase],
+    displacement: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0),
+    *,
+    name: str = "custom",
+    w_q: float = 0.0,
+    w_a: float = 0.0,
+    force_rate: float | None = None,
+    start_q: np.ndarray | None = None,
+) -> Problem:
+    """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
+
+    Each phase of duration d gets round(d / h) intervals; node k < N takes the
+    contacts of the phase holding interval k, the last node those of the last phase.
+    """
+    rep = get_representation(representation) if isinstance(representation, str) else representation
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"time step h must be positive, got {h}")
+    if not phases:
+        raise ValueError("a problem needs at least one phase")
+    for i, phase in enumerate(phases):
+        if not (np.isfinite(phase.duration) and phase.duration > 0):
+            raise ValueError(f"phase {i} has non-positive duration {phase.duration}")
+        unknown = [g for g in phase.contacts if g not in robot.contact_groups]
+        if unknown:
+            raise ValueError(
+                f"phase {i}: unknown contact group(s) {unknown} for robot {robot.name!r}; "
+                f"known: {', '.join(robot.contact_groups)}"
+            )
+    schedule: list[tuple[str, ...]] = []
+    for phase, count in zip(phases, phase_nodes(phases, h)):
+        points = tuple(p for g in phase.contacts for p in robot.contact_groups[g])
+        schedule += [points] * count
+    schedule.append(schedule[-1])
+    start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
+    target = start.copy()
+    target[:3] += np.asarray(displacement, dtype=float)
+    check_configuration(robot, start, "start")
+    check_configuration(robot, target, "target")
+    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases))
+
+
+def check_configuration(robot: Robot, q: np.ndarray, what: str) -> None:
+    """Raise ValueError if q has the wrong size, is not finite, or leaves the joint limits."""
+    model = robot.model
+    if q.shape != (model.nq,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"{what} configuration must be {model.nq} finite numbers, got shape {q.shape}")
+    joints = q[7:]
+    low, high = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    outside = np.flatnonzero((joints < low - 1e-9) | (joints > high + 1e-9))
+    if outside.size:
+        names = [joint_name_of_q(model, 7 + i) for i in outside]
+        raise ValueError(f"{what} configuration leaves the joint limits at {names}")
+
+
+def joint_name_of_q(model: pin.Model, index_q: int) -> str:
+    for joint_id in range(1, model.njoints):
+        joint = model.joints[joint_id]
+        if joint.idx_q <= index_q < joint.idx_q + joint.nq:
+            return model.names[joint_id]
+    return f"q[{index_q}]"

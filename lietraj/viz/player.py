@@ -1,0 +1,214 @@
+"""A 3D player for results: meshcat scenes with the robot's meshes, the ground and contact forces.
+
+:func:`write_html` writes one self-contained HTML file (meshcat's static export,
+with meshcat's own play/pause/reset buttons and time slider under
+"Animations"); :func:`show_live` plays the motion in the live meshcat viewer.
+Open the HTML file with ``#t=0.5`` appended to its URL to show it paused at
+0.5 s.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+from pathlib import Path
+
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from lietraj.result import Result
+from lietraj.robots import GRAVITY, Robot, load_robot
+
+FPS = 30
+FORCE_COLOR = 0xE8590C
+GROUND_COLOR = 0xB0B8C0
+
+# Pause and seek when the URL ends with #t=SECONDS (also used by the browser test).
+_SEEK_SCRIPT = """
+<script>
+(function () {
+  var m = /[#?&]t=([-+0-9.eE]+)/.exec(window.location.hash + window.location.search);
+  if (!m) { return; }
+  var t = parseFloat(m[1]);
+  viewer.animator.pause();
+  viewer.animator.seek(t);
+  viewer.animator.display_progress(t);
+})();
+</script>
+"""
+
+
+def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
+    """The robot's model and visual geometry, reduced like ``robot.model`` when joints are locked."""
+    if robot.urdf_path is None:
+        raise ValueError(f"robot {robot.name!r} has no URDF, so no meshes to show")
+    model, visual = pin.buildModelsFromUrdf(
+        str(robot.urdf_path),
+        package_dirs=[str(robot.package_dir)] if robot.package_dir else [],
+        root_joint=pin.JointModelFreeFlyer(),
+        geometry_types=pin.GeometryType.VISUAL,
+    )
+    if robot.locked_joints:
+        ids = [model.getJointId(name) for name in robot.locked_joints]
+        model, (visual,) = pin.buildReducedModel(model, [visual], ids, pin.neutral(model))
+    return model, visual
+
+
+def _resample(result: Result, model: pin.Model, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Times at about ``fps`` and q (on the manifold), forces and contact positions there."""
+    t = result.times
+    n = max(int(np.ceil((t[-1] - t[0]) * fps)) + 1, 2)
+    times = np.linspace(t[0], t[-1], n)
+    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+    alpha = np.clip((times - t[k]) / np.maximum(t[k + 1] - t[k], 1e-12), 0.0, 1.0)
+    q = np.array([pin.interpolate(model, result.q[i], result.q[i + 1], a) for i, a in zip(k, alpha)])
+
+    def lerp(x: np.ndarray) -> np.ndarray:
+        w = alpha.reshape((-1,) + (1,) * (x.ndim - 1))
+        return (1 - w) * x[k] + w * x[k + 1]
+
+    return times, q, lerp(result.forces), lerp(result.positions)
+
+
+def _arrow_poses(start: np.ndarray, force: np.ndarray, metres_per_newton: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Shaft pose (rotating +y onto the force), tip position and length of one force arrow."""
+    length = float(np.linalg.norm(force)) * metres_per_newton
+    pose = np.eye(4)
+    pose[:3, 3] = start
+    if length > 1e-6:
+        pose[:3, :3] = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), force / np.linalg.norm(force)).matrix()
+    return pose, start + pose[:3, 1] * length, length
+
+
+def _scaled(frame, pose: np.ndarray, scale) -> None:
+    frame.set_transform(pose)
+    frame.set_property("scale", "vector3", [float(s) for s in scale])
+
+
+def build_scene(
+    viz: MeshcatVisualizer,
+    result: Result,
+    robot: Robot,
+    fps: float = FPS,
+    force_scale: float = 0.5,
+) -> Animation:
+    """Load robot, ground and force arrows into ``viz`` and return the animation over ``result``.
+
+    ``force_scale`` is the arrow length, in metres, of a force equal to the robot's weight.
+    """
+    viewer = viz.viewer
+    viz.loadViewerModel(rootNodeName="robot")
+    times, q, forces, positions = _resample(result, viz.model, fps)
+
+    base = result.q[:, :3]
+    centre = 0.5 * (base.min(axis=0) + base.max(axis=0))
+    extent = float(np.ptp(base[:, :2], axis=0).max())
+    height = float(max(robot.stance_q[2], 0.2))
+    size = 2 * extent + 8 * height
+    viewer["ground"].set_object(mg.Box([size, size, 0.01]), mg.MeshLambertMaterial(color=GROUND_COLOR))
+    viewer["ground"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], -0.006])).homogeneous)
+    # Camera: orbit target over the motion's centre, looking from the front-left, robot filling the view.
+    viewer["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], 0.6 * height])).homogeneous)
+    distance = 2.2 * height + 0.8 * extent
+    viewer["/Cameras/default/rotated/<object>"].set_property("position", [1.6 * distance, 0.8 * distance, 1.4 * distance])
+
+    radius = 0.012 * height / 0.3
+    head = 5 * radius
+    for name in result.contact_names:
+        for part, geometry in (
+            ("shaft", mg.Cylinder(1.0, radius)),
+            ("head", mg.Cylinder(head, radiusTop=0.0, radiusBottom=2.5 * radius)),
+        ):
+            node = viewer[f"forces/{name}/{part}/body"]
+            node.set_object(geometry, mg.MeshLambertMaterial(color=FORCE_COLOR))
+            node.set_transform(pin.SE3(np.eye(3), np.array([0.0, 0.5 * (1.0 if part == "shaft" else head), 0.0])).homogeneous)
+
+    metres_per_newton = force_scale / (robot.mass * GRAVITY)
+    animation = Animation(default_framerate=fps)
+    data, geom_data = viz.model.createData(), viz.visual_model.createData()
+    for i, (ti, qi) in enumerate(zip(times, q)):
+        with animation.at_frame(viewer, (ti - times[0]) * fps) as frame:
+            pin.forwardKinematics(viz.model, data, qi)
+            pin.updateGeometryPlacements(viz.model, data, viz.visual_model, geom_data)
+            for g, placement in zip(viz.visual_model.geometryObjects, geom_data.oMg):
+                _scaled(frame[viz.getViewerNodeName(g, pin.GeometryType.VISUAL)], placement.homogeneous, g.meshScale)
+            for j, name in enumerate(result.contact_names):
+                pose, tip, length = _arrow_poses(positions[i, j], forces[i, j], metres_per_newton)
+                shown = 1.0 if length > 1e-3 else 1e-6
+                _scaled(frame[f"forces/{name}/shaft"], pose, (shown, max(length, 1e-6), shown))
+                pose[:3, 3] = tip
+                _scaled(frame[f"forces/{name}/head"], pose, (shown,) * 3)
+    return animation
+
+
+def _start(result: Result, open_browser: bool = False) -> tuple[MeshcatVisualizer, Robot]:
+    """A visualizer for ``result``'s robot, with its own meshcat server."""
+    robot = load_robot(result.robot)
+    model, visual = visual_models(robot)
+    if result.q.shape[1] != model.nq:
+        raise ValueError(f"result has nq={result.q.shape[1]} but robot {result.robot!r} has nq={model.nq}")
+    viz = MeshcatVisualizer(model, None, visual)
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+        viz.initViewer(open=open_browser)
+    return viz, robot
+
+
+def _close(viz: MeshcatVisualizer) -> None:
+    """Stop the viewer's server process."""
+    window = viz.viewer.window
+    window.zmq_socket.close(linger=0)
+    if window.server_proc is not None:
+        window.server_proc.kill()
+        window.server_proc.wait()
+
+
+def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_scale: float = 0.5) -> Path:
+    """Write one self-contained, offline HTML file playing ``result`` in real time.
+
+    The file holds the robot's meshes, the ground, contact forces as arrows
+    (``force_scale`` metres per body weight) and meshcat's play/pause and time
+    slider. It loops; append ``#t=SECONDS`` to its URL to open it paused there.
+    """
+    viz, robot = _start(result)
+    try:
+        animation = build_scene(viz, result, robot, fps, force_scale)
+        viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)
+        html = viz.viewer.static_html()
+    finally:
+        _close(viz)
+    title = f"{result.task} · {result.robot} · {result.representation} · lietraj"
+    html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
+    html = html.replace("</body>", _SEEK_SCRIPT + "</body>", 1)
+    path = Path(path)
+    path.write_text(html, encoding="utf-8")
+    return path
+
+
+def show_live(result: Result, open_browser: bool = True, block: bool = True, fps: float = FPS) -> str:
+    """Play ``result`` in the live meshcat viewer (looping, with meshcat's time slider).
+
+    With ``block`` (the default) this waits for Enter or Ctrl-C, then stops the
+    viewer's server. Without it, the server lives until this Python process
+    exits. Returns the viewer's URL.
+    """
+    viz, robot = _start(result, open_browser)
+    try:
+        animation = build_scene(viz, result, robot, fps)
+        viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)
+        url = viz.viewer.url()
+        print(f"meshcat viewer at {url}")
+        if block:
+            try:
+                input("Press Enter to close the viewer... ")
+            except (KeyboardInterrupt, EOFError):
+                pass
+    except BaseException:
+        _close(viz)
+        raise
+    if block:
+        _close(viz)
+    return url

@@ -1,0 +1,54 @@
+"""Warm starts (SPEC.md): every node at the start pose, v = a = 0, weight shared by the contacts.
+
+An optional orientation hint turns the base over one phase, and Gaussian noise
+can be added reproducibly.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from .problem import Problem
+    from .transcription import Transcription
+
+
+def initial_guess(problem: Problem, transcription: Transcription, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
+    """The decision vector (n,) of the warm start, plus N(0, sigma^2) noise drawn from ``seed``.
+
+    Base: the start pose in the representation's coordinates; over the hint
+    nodes k1..k2 the base is turned about the hint's world axis by
+    angle (k - k1) / (k2 - k1) (coordinates chosen continuous along the hint).
+    Contact forces: m g / (points in contact at the node) along z; contact
+    positions: the start pose's contact points on the ground.
+    """
+    t = transcription
+    model, rep = t.model, t.rep
+    z = np.zeros(t.n_variables)
+    start = pin.XYZQUATToSE3(problem.start_q[:7])
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, problem.start_q)
+    previous = None
+    for k in range(problem.n_nodes):
+        pose = start
+        hinted = problem.orientation_hint is not None and problem.orientation_hint[0] <= k <= problem.orientation_hint[1]
+        if hinted:
+            k1, k2, axis, angle = problem.orientation_hint
+            turn = pin.exp3(np.asarray(axis, dtype=float) * angle * (k - k1) / (k2 - k1))
+            pose = pin.SE3(turn @ start.rotation, start.translation)
+        x = rep.from_pose(pose, previous=previous if hinted else None)
+        previous = x
+        z[t.base_idx[k]] = x
+        z[t.joint_idx[k]] = problem.start_q[7:]
+        n_contacts = len(t.force_idx[k])
+        for j, index in t.force_idx[k].items():
+            z[index] = (0.0, 0.0, problem.weight / n_contacts)
+            position = data.oMf[t.frame_ids[j]].translation.copy()
+            position[2] = 0.0
+            z[t.pos_idx[k][j]] = position
+    if sigma:
+        z += np.random.default_rng(seed).normal(0.0, sigma, size=z.shape)
+    return z
