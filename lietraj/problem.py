@@ -27,6 +27,26 @@ class Phase:
     duration: float
 
 
+@dataclass(frozen=True)
+class OrientationHint:
+    """Warm-start hint: over nodes first..last turn the base about the world ``axis`` (unit) by ``angle`` (rad).
+
+    With ``ramp`` the angle grows linearly from 0 at ``first`` to ``angle`` at
+    ``last``; without, every hinted node has the full angle.
+    """
+
+    first: int
+    last: int
+    axis: tuple[float, float, float]
+    angle: float
+    ramp: bool = True
+
+    def angle_at(self, node: int) -> float | None:
+        if not self.first <= node <= self.last:
+            return None
+        return self.angle * (node - self.first) / max(1, self.last - self.first) if self.ramp else self.angle
+
+
 @dataclass
 class Problem:
     """One transcription: robot, representation, step h (s), contact schedule per node, boundaries.
@@ -47,7 +67,8 @@ class Problem:
     w_a: float = 0.0
     force_rate: float | None = None
     phases: list[Phase] = field(default_factory=list)
-    orientation_hint: tuple[int, int, np.ndarray, float] | None = None
+    orientation_hint: OrientationHint | None = None
+    flip_axis: np.ndarray | None = None
     mu: float = FRICTION_COEFFICIENT
 
     @property
@@ -91,11 +112,18 @@ def build_problem(
     w_a: float = 0.0,
     force_rate: float | None = None,
     start_q: np.ndarray | None = None,
+    hint_phase: int | None = None,
+    hint_axis: tuple[float, float, float] = (0.0, 1.0, 0.0),
+    hint_angle: float = 0.0,
+    hint_ramp: bool = True,
+    flip_axis: tuple[float, float, float] | None = None,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
 
     Each phase of duration d gets round(d / h) intervals; node k < N takes the
     contacts of the phase holding interval k, the last node those of the last phase.
+    ``hint_phase`` turns the warm start's base over that phase's nodes (first to
+    the next phase's first); ``flip_axis`` makes a full turn part of task success.
     """
     rep = get_representation(representation) if isinstance(representation, str) else representation
     if not (np.isfinite(h) and h > 0):
@@ -111,8 +139,9 @@ def build_problem(
                 f"phase {i}: unknown contact group(s) {unknown} for robot {robot.name!r}; "
                 f"known: {', '.join(robot.contact_groups)}"
             )
+    counts = phase_nodes(phases, h)
     schedule: list[tuple[str, ...]] = []
-    for phase, count in zip(phases, phase_nodes(phases, h)):
+    for phase, count in zip(phases, counts):
         points = tuple(p for g in phase.contacts for p in robot.contact_groups[g])
         schedule += [points] * count
     schedule.append(schedule[-1])
@@ -121,7 +150,15 @@ def build_problem(
     target[:3] += np.asarray(displacement, dtype=float)
     check_configuration(robot, start, "start")
     check_configuration(robot, target, "target")
-    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases))
+    hint = None
+    if hint_phase is not None:
+        if not 0 <= hint_phase < len(phases):
+            raise ValueError(f"orientation hint phase {hint_phase} does not exist (phases 0..{len(phases) - 1})")
+        first = sum(counts[:hint_phase])
+        axis = np.asarray(hint_axis, dtype=float)
+        hint = OrientationHint(first, first + counts[hint_phase], tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint_angle), hint_ramp)
+    axis = None if flip_axis is None else np.asarray(flip_axis, dtype=float) / np.linalg.norm(flip_axis)
+    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases), hint, axis)
 
 
 def check_configuration(robot: Robot, q: np.ndarray, what: str) -> None:

@@ -87,6 +87,18 @@ def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
         model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
 
 
+def snap_to_ground(model: pin.Model, stance_q: np.ndarray, point: ContactPoint) -> ContactPoint:
+    """The point moved along the world vertical so that it lies on z = 0 at ``stance_q``."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, stance_q)
+    parent = data.oMf[model.getFrameId(point.parent_frame)]
+    height = (parent * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))).translation[2]
+    if abs(height) > 1e-3:
+        raise ValueError(f"contact point {point.name!r} is {height:.4f} m off the ground at the stance pose")
+    offset = np.asarray(point.offset) - parent.rotation.T @ np.array([0.0, 0.0, height])
+    return ContactPoint(point.name, point.parent_frame, tuple(float(c) for c in offset))
+
+
 def custom_robot(
     name: str,
     urdf_path: str | Path,
@@ -94,12 +106,16 @@ def custom_robot(
     contact_groups: dict[str, list[ContactPoint]],
     package_dir: str | Path | None = None,
     locked_joints: tuple[str, ...] = (),
+    ground_groups: tuple[str, ...] = (),
 ) -> Robot:
     """Bring your own robot: a URDF with a free-flyer root, a stance pose and contact points.
 
     ``stance_q`` is in Pinocchio format for the reduced model (after locking
     ``locked_joints`` at neutral). ``contact_groups`` maps a group name to the
-    points it holds.
+    points it holds. The points of ``ground_groups`` touch the ground at the
+    stance pose: each is moved along the world vertical onto z = 0 (at most
+    1 mm, else ValueError), so that a motion can start and end exactly at the
+    stance pose with its feet on the ground.
     """
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
@@ -113,10 +129,14 @@ def custom_robot(
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
     all_points = [p for points in contact_groups.values() for p in points]
     unique = {p.name: p for p in all_points}
-    add_contact_points(model, list(unique.values()))
     stance_q = np.asarray(stance_q, dtype=float)
     if stance_q.shape != (model.nq,):
         raise ValueError(f"robot {name!r}: stance_q has shape {stance_q.shape}, the model needs ({model.nq},)")
+    unknown = [g for g in ground_groups if g not in contact_groups]
+    if unknown:
+        raise ValueError(f"robot {name!r}: ground_groups {unknown} are not contact groups")
+    on_ground = {p.name for g in ground_groups for p in contact_groups[g]}
+    add_contact_points(model, [snap_to_ground(model, stance_q, p) if p.name in on_ground else p for p in unique.values()])
     groups = {group: tuple(p.name for p in points) for group, points in contact_groups.items()}
     return Robot(name, model, stance_q, groups, urdf_path, Path(package_dir) if package_dir else None, tuple(locked_joints))
 
@@ -151,7 +171,7 @@ def talos() -> Robot:
     model = pin.buildReducedModel(full, [full.getJointId(n) for n in locked], pin.neutral(full))
     pin.loadReferenceConfigurations(model, str(robots / "talos_data/srdf/talos.srdf"), False)
     stance = np.array(model.referenceConfigurations["half_sitting"])
-    return custom_robot("talos", urdf, stance, groups, robots.parent.parent, locked)
+    return custom_robot("talos", urdf, stance, groups, robots.parent.parent, locked, ("left_foot", "right_foot"))
 
 
 def g1() -> Robot:
@@ -175,7 +195,7 @@ def g1() -> Robot:
         for side in ("left", "right")
         for joint, value in (("hip_pitch", -0.6), ("knee", 1.2), ("ankle_pitch", -0.6))
     }
-    return custom_robot("g1", urdf, _stance(model, 0.6756, bent), groups, robots.parent.parent)
+    return custom_robot("g1", urdf, _stance(model, 0.6756, bent), groups, robots.parent.parent, ground_groups=("left_foot", "right_foot"))
 
 
 def go2() -> Robot:
@@ -186,7 +206,7 @@ def go2() -> Robot:
     groups = {f"{leg}_foot": [ContactPoint(f"{leg}_contact", f"{leg}_foot", (0.0, 0.0, 0.0))] for leg in feet}
     model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     legs = {f"{leg}_{part}_joint": value for leg in feet for part, value in (("thigh", 0.7), ("calf", -1.5))}
-    return custom_robot("go2", urdf, _stance(model, 0.31131, legs), groups, robots.parent.parent)
+    return custom_robot("go2", urdf, _stance(model, 0.31131, legs), groups, robots.parent.parent, ground_groups=tuple(groups))
 
 
 ROBOTS = {"talos": talos, "g1": g1, "go2": go2}

@@ -184,9 +184,8 @@ class Transcription:
             high[self.vel_idx[k][6:]] = velocity_limit
             for j, index in self.force_idx[k].items():
                 low[index[2]] = 0.0
-                starts = k == 0 or not self.active[k - 1, j]
-                ends = k == last or not self.active[k + 1, j]
-                if problem.force_rate is not None and ((starts and k > 0) or (ends and k < last)):
+                leaves = k < last and not self.active[k + 1, j]
+                if problem.force_rate is not None and leaves:
                     low[index] = np.maximum(low[index], -problem.force_rate)
                     high[index] = problem.force_rate
             for index in self.pos_idx[k].values():
@@ -377,6 +376,13 @@ class Transcription:
     def rows_of(self, kind: str, node: int | None = None) -> list[RowLabel]:
         """Labels of the rows of one constraint kind (optionally at one node)."""
         return [label for label in self.row_labels if label.kind == kind and (node is None or label.node == node)]
+
+    def most_violated(self, z: np.ndarray, count: int = 10) -> list[tuple[float, RowLabel, int]]:
+        """The ``count`` most violated constraint rows at z: (violation, label, row)."""
+        g = self.constraints(z, np.zeros(self.n_constraints))
+        violation = np.maximum(self.constraint_lower - g, g - self.constraint_upper).clip(min=0.0)
+        worst = np.argsort(violation)[::-1][:count]
+        return [(float(violation[r]), self.label_of_row(int(r)), int(r)) for r in worst if violation[r] > 0]
 
     def label_of_row(self, row: int) -> RowLabel:
         for label in self.row_labels:

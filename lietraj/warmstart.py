@@ -19,9 +19,9 @@ if TYPE_CHECKING:
 def initial_guess(problem: Problem, transcription: Transcription, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
     """The decision vector (n,) of the warm start, plus N(0, sigma^2) noise drawn from ``seed``.
 
-    Base: the start pose in the representation's coordinates; over the hint
-    nodes k1..k2 the base is turned about the hint's world axis by
-    angle (k - k1) / (k2 - k1) (coordinates chosen continuous along the hint).
+    Base: the start pose in the representation's coordinates; over the hint's
+    nodes the base is turned about the hint's world axis (coordinates chosen
+    continuous along the hint).
     Contact forces: m g / (points in contact at the node) along z; contact
     positions: the start pose's contact points on the ground.
     """
@@ -34,10 +34,10 @@ def initial_guess(problem: Problem, transcription: Transcription, sigma: float =
     previous = None
     for k in range(problem.n_nodes):
         pose = start
-        hinted = problem.orientation_hint is not None and problem.orientation_hint[0] <= k <= problem.orientation_hint[1]
+        angle = None if problem.orientation_hint is None else problem.orientation_hint.angle_at(k)
+        hinted = angle is not None
         if hinted:
-            k1, k2, axis, angle = problem.orientation_hint
-            turn = pin.exp3(np.asarray(axis, dtype=float) * angle * (k - k1) / (k2 - k1))
+            turn = pin.exp3(np.asarray(problem.orientation_hint.axis) * angle)
             pose = pin.SE3(turn @ start.rotation, start.translation)
         x = rep.from_pose(pose, previous=previous if hinted else None)
         previous = x

@@ -28,15 +28,23 @@ FORCE_COLOR = 0xE8590C
 GROUND_COLOR = 0xB0B8C0
 
 # Pause and seek when the URL ends with #t=SECONDS (also used by the browser test).
-_SEEK_SCRIPT = """
+# Open the controls on the Animations folder; once the animation is loaded, pause and
+# seek when the URL ends with #t=SECONDS (the browser test uses this).
+_PAGE_SCRIPT = """
 <script>
 (function () {
+  viewer.gui.open();
+  if (viewer.gui.__folders.Scene) { viewer.gui.__folders.Scene.close(); }
   var m = /[#?&]t=([-+0-9.eE]+)/.exec(window.location.hash + window.location.search);
   if (!m) { return; }
   var t = parseFloat(m[1]);
-  viewer.animator.pause();
-  viewer.animator.seek(t);
-  viewer.animator.display_progress(t);
+  var timer = setInterval(function () {
+    if (viewer.animator.actions.length === 0) { return; }
+    clearInterval(timer);
+    viewer.animator.pause();
+    viewer.animator.seek(t);
+    viewer.animator.display_progress(t);
+  }, 20);
 })();
 </script>
 """
@@ -108,13 +116,16 @@ def build_scene(
     centre = 0.5 * (base.min(axis=0) + base.max(axis=0))
     extent = float(np.ptp(base[:, :2], axis=0).max())
     height = float(max(robot.stance_q[2], 0.2))
-    size = 2 * extent + 8 * height
+    size = 2 * extent + max(60 * height, 30.0)
     viewer["ground"].set_object(mg.Box([size, size, 0.01]), mg.MeshLambertMaterial(color=GROUND_COLOR))
-    viewer["ground"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], -0.006])).homogeneous)
-    # Camera: orbit target over the motion's centre, looking from the front-left, robot filling the view.
-    viewer["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], 0.6 * height])).homogeneous)
-    distance = 2.2 * height + 0.8 * extent
-    viewer["/Cameras/default/rotated/<object>"].set_property("position", [1.6 * distance, 0.8 * distance, 1.4 * distance])
+    viewer["ground"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], -0.0051])).homogeneous)
+    viewer["/Axes"].set_property("visible", False)
+    viewer["/Grid"].set_property("visible", False)
+    # Camera: orbit target over the motion's centre, seen from the front-left, robot filling the view.
+    viewer["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], 0.5 * height])).homogeneous)
+    distance = 4.0 * height + extent
+    eye = distance * np.array([0.75, 0.35, 0.55]) / np.linalg.norm([0.75, 0.35, 0.55])  # three.js is y-up
+    viewer["/Cameras/default/rotated/<object>"].set_property("position", eye.tolist())
 
     radius = 0.012 * height / 0.3
     head = 5 * radius
@@ -182,7 +193,7 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
         _close(viz)
     title = f"{result.task} · {result.robot} · {result.representation} · lietraj"
     html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
-    html = html.replace("</body>", _SEEK_SCRIPT + "</body>", 1)
+    html = html.replace("</body>", _PAGE_SCRIPT + "</body>", 1)
     path = Path(path)
     path.write_text(html, encoding="utf-8")
     return path

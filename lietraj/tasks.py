@@ -1,0 +1,187 @@
+"""Task files: declarative TOML (``problems/*.toml``) -> :class:`~lietraj.problem.Problem`.
+
+A task file holds ``robot``, ``h`` (s), ``target_displacement`` (m, world x y z),
+``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
+``[[phases]]`` with ``contacts`` (group names) and ``duration`` (s), an optional
+``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
+optional ``[success]`` table with ``flip_axis``.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .problem import Phase, Problem, build_problem, phase_nodes
+from .robots import load_robot
+
+STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
+
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success"}
+_REQUIRED = ("robot", "h", "target_displacement", "phases")
+_PHASE_KEYS = {"contacts", "duration"}
+_HINT_KEYS = {"phase", "axis", "angle", "ramp"}
+_SUCCESS_KEYS = {"flip_axis"}
+
+
+def problems_directory() -> Path:
+    """Where the study's task files are: shipped inside the package as ``lietraj.problems``."""
+    try:
+        return Path(str(importlib.resources.files("lietraj.problems")))
+    except ModuleNotFoundError:  # running from a source tree that is not installed
+        return Path(__file__).resolve().parent.parent / "problems"
+
+
+def task_path(task: str | Path) -> Path:
+    """The file of a study task by name, or ``task`` itself if it is a path to a file."""
+    path = Path(task)
+    if path.suffix == ".toml" or path.is_file():
+        if not path.is_file():
+            raise FileNotFoundError(f"no task file {path}")
+        return path
+    candidate = problems_directory() / f"{task}.toml"
+    if not candidate.is_file():
+        raise ValueError(f"unknown task {task!r}; study tasks: {', '.join(available_tasks())}, or give a .toml path")
+    return candidate
+
+
+def available_tasks() -> list[str]:
+    return sorted(p.stem for p in problems_directory().glob("*.toml"))
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A parsed, validated task file."""
+
+    name: str
+    path: Path
+    description: str
+    robot: str
+    h: float
+    target_displacement: tuple[float, float, float]
+    w_q: float
+    w_a: float
+    force_rate: float | None
+    phases: tuple[Phase, ...]
+    hint: dict[str, Any] | None
+    flip_axis: tuple[float, float, float] | None
+
+    @property
+    def n_nodes(self) -> int:
+        return sum(phase_nodes(list(self.phases), self.h)) + 1
+
+    @property
+    def duration_s(self) -> float:
+        return (self.n_nodes - 1) * self.h
+
+
+def read_task(task: str | Path) -> TaskSpec:
+    """Parse and validate a task file; errors name the file and the key."""
+    path = task_path(task)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{path}: not valid TOML: {error}") from None
+
+    def fail(message: str):
+        raise ValueError(f"{path}: {message}")
+
+    for key in raw:
+        if key not in _TOP_KEYS:
+            fail(f"unknown key {key!r} (allowed: {', '.join(sorted(_TOP_KEYS))})")
+    for key in _REQUIRED:
+        if key not in raw:
+            fail(f"missing key {key!r}")
+
+    def number(value, key, positive=False):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail(f"{key} must be a number, got {value!r}")
+        if positive and not value > 0:
+            fail(f"{key} must be positive, got {value}")
+        return float(value)
+
+    def vector(value, key):
+        if not isinstance(value, list) or len(value) != 3:
+            fail(f"{key} must be a list of 3 numbers, got {value!r}")
+        return tuple(number(v, key) for v in value)
+
+    phases = []
+    if not isinstance(raw["phases"], list) or not raw["phases"]:
+        fail("phases must be a non-empty list of [[phases]] tables")
+    for i, phase in enumerate(raw["phases"]):
+        for key in phase:
+            if key not in _PHASE_KEYS:
+                fail(f"phases[{i}]: unknown key {key!r} (allowed: contacts, duration)")
+        for key in _PHASE_KEYS:
+            if key not in phase:
+                fail(f"phases[{i}]: missing key {key!r}")
+        if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
+            fail(f"phases[{i}].contacts must be a list of contact group names")
+        phases.append(Phase(tuple(phase["contacts"]), number(phase["duration"], f"phases[{i}].duration", positive=True)))
+
+    hint = raw.get("orientation_hint")
+    if hint is not None:
+        for key in hint:
+            if key not in _HINT_KEYS:
+                fail(f"orientation_hint: unknown key {key!r} (allowed: {', '.join(sorted(_HINT_KEYS))})")
+        for key in ("phase", "axis", "angle"):
+            if key not in hint:
+                fail(f"orientation_hint: missing key {key!r}")
+        hint = dict(phase=int(hint["phase"]), axis=vector(hint["axis"], "orientation_hint.axis"),
+                    angle=number(hint["angle"], "orientation_hint.angle"), ramp=bool(hint.get("ramp", True)))
+        if not 0 <= hint["phase"] < len(phases):
+            fail(f"orientation_hint.phase {hint['phase']} is not a phase index (0..{len(phases) - 1})")
+    success = raw.get("success", {})
+    for key in success:
+        if key not in _SUCCESS_KEYS:
+            fail(f"success: unknown key {key!r} (allowed: flip_axis)")
+    flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
+    force_rate = raw.get("force_rate")
+    return TaskSpec(
+        name=path.stem,
+        path=path,
+        description=str(raw.get("description", "")),
+        robot=str(raw["robot"]),
+        h=number(raw["h"], "h", positive=True),
+        target_displacement=vector(raw["target_displacement"], "target_displacement"),
+        w_q=number(raw.get("w_q", 0.0), "w_q"),
+        w_a=number(raw.get("w_a", 0.0), "w_a"),
+        force_rate=None if force_rate is None else number(force_rate, "force_rate", positive=True),
+        phases=tuple(phases),
+        hint=hint,
+        flip_axis=flip_axis,
+    )
+
+
+def load_problem(task: str | Path, representation: str = "se3") -> Problem:
+    """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation."""
+    spec = read_task(task)
+    try:
+        robot = load_robot(spec.robot)
+    except ValueError as error:
+        raise ValueError(f"{spec.path}: robot: {error}") from None
+    hint = spec.hint or {}
+    try:
+        return build_problem(
+            robot,
+            representation,
+            spec.h,
+            list(spec.phases),
+            spec.target_displacement,
+            name=spec.name,
+            w_q=spec.w_q,
+            w_a=spec.w_a,
+            force_rate=spec.force_rate,
+            hint_phase=hint.get("phase"),
+            hint_axis=hint.get("axis", (0.0, 1.0, 0.0)),
+            hint_angle=hint.get("angle", 0.0),
+            hint_ramp=hint.get("ramp", True),
+            flip_axis=spec.flip_axis,
+        )
+    except ValueError as error:
+        if "representation" in str(error):
+            raise
+        raise ValueError(f"{spec.path}: {error}") from None

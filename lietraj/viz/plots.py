@@ -1,0 +1,127 @@
+"""A one-page summary plot of a result: base motion, torques against limits, contact forces.
+
+Drawn on a bare :class:`matplotlib.figure.Figure` (Agg), so no GUI backend or pyplot state is involved.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from scipy.spatial.transform import Rotation
+
+from lietraj.result import Result
+from lietraj.robots import load_robot
+
+
+def base_rpy(q: np.ndarray) -> np.ndarray:
+    """Continuous roll, pitch, yaw (rad) of the base, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    At each node the angles are the one of the two equivalent triples
+    ``(r, p, y)`` and ``(r + pi, pi - p, y + pi)``, shifted by multiples of
+    2 pi, that is closest to the previous node's, so a flip shows as pitch
+    going smoothly through +-90 deg to +-360 deg.
+
+    Parameters
+    ----------
+    q : (N, nq) array
+        Pinocchio configurations (quaternion x, y, z, w in ``q[:, 3:7]``).
+    """
+    rpy = Rotation.from_quat(q[:, 3:7]).as_euler("ZYX")[:, ::-1]
+    out = np.empty_like(rpy)
+    previous = rpy[0]
+    for k, (r, p, y) in enumerate(rpy):
+        candidates = np.array([[r, p, y], [r + np.pi, np.pi - p, y + np.pi]])
+        candidates += 2 * np.pi * np.round((previous - candidates) / (2 * np.pi))
+        previous = out[k] = candidates[np.argmin(np.abs(candidates - previous).sum(axis=1))]
+    return out
+
+
+def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    """Time intervals where ``mask`` holds, each node covering half-way to its neighbours."""
+    edges = np.concatenate([[times[0]], 0.5 * (times[1:] + times[:-1]), [times[-1]]])
+    padded = np.concatenate([[False], mask, [False]]).astype(int)
+    starts, stops = np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)
+    return [(edges[a], edges[b]) for a, b in zip(starts, stops)]
+
+
+def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6) -> Path:
+    """Write a PNG summary of ``result``.
+
+    Panels, over time: base position; base roll/pitch/yaw (continuous); joint
+    torques as a fraction of their effort limits (the ``top_joints`` closest to
+    their limit are named); vertical contact force per contact group; and the
+    contact schedule per group. Flight phases (no contact) are shaded grey.
+    """
+    robot = load_robot(result.robot)
+    t = result.times
+    groups = {
+        g: [result.contact_names.index(n) for n in names if n in result.contact_names]
+        for g, names in robot.contact_groups.items()
+    }
+    groups = {g: idx for g, idx in groups.items() if idx}
+    flight = _spans(t, ~result.in_contact.any(axis=1))
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+
+    fig = Figure(figsize=(10, 12))  # Agg canvas, no pyplot state
+    axes = fig.subplots(
+        5, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.3, 1.2, 0.2 + 0.12 * len(groups)]}
+    )
+    ax_pos, ax_rot, ax_tau, ax_force, ax_gait = axes
+    status = "converged" if result.converged else f"NOT converged (status {result.status})"
+    fig.suptitle(
+        f"{result.task} · {result.robot} · {result.representation} — {status}, "
+        f"{result.iterations} iterations, {result.wall_time_s:.1f} s",
+        fontsize=13,
+    )
+
+    for i, axis in enumerate("xyz"):
+        ax_pos.plot(t, result.q[:, i], label=axis)
+    ax_pos.set(title="Base position", ylabel="position [m]")
+
+    rpy = np.degrees(base_rpy(result.q))
+    for i, name in enumerate(("roll", "pitch", "yaw")):
+        ax_rot.plot(t, rpy[:, i], label=name)
+    ax_rot.set(title="Base orientation (roll, pitch, yaw; continuous)", ylabel="angle [deg]")
+
+    limits = np.asarray(robot.model.effortLimit[6:], dtype=float)
+    valid = np.isfinite(limits) & (limits > 0) & (limits < 1e10)
+    ratio = np.abs(result.tau) / np.where(valid, limits, np.nan)
+    peak = np.nan_to_num(np.nanmax(ratio, axis=0, initial=0.0), nan=0.0)
+    named = set(np.argsort(-peak)[:top_joints])
+    names = robot.model.names[2:] if len(robot.model.names) - 2 == ratio.shape[1] else [f"joint {j}" for j in range(ratio.shape[1])]
+    for j in range(ratio.shape[1]):
+        if j in named:
+            ax_tau.plot(t, ratio[:, j], lw=1.4, label=f"{names[j]} (peak {peak[j]:.2f})")
+        else:
+            ax_tau.plot(t, ratio[:, j], lw=0.6, color="0.7")
+    ax_tau.axhline(1.0, color="red", ls="--", lw=1.2, label="limit")
+    ax_tau.set(title=f"Joint torques / effort limit (the {len(named)} highest named, others grey)", ylabel="|τ| / limit [-]")
+    ax_tau.set_ylim(0, max(1.1, float(np.nanmax(ratio, initial=0.0)) * 1.05))
+
+    for c, (group, idx) in enumerate(groups.items()):
+        ax_force.plot(t, result.forces[:, idx, 2].sum(axis=1), color=colours[c % len(colours)], label=group)
+    ax_force.set(title="Vertical contact force per contact group", ylabel="force [N]")
+
+    for c, (group, idx) in enumerate(groups.items()):
+        bars = [(a, b - a) for a, b in _spans(t, result.in_contact[:, idx].any(axis=1))]
+        ax_gait.broken_barh(bars, (c - 0.4, 0.8), color=colours[c % len(colours)])
+    ax_gait.set_yticks(range(len(groups)), list(groups))
+    ax_gait.set_ylim(len(groups) - 0.5, -0.5)
+    ax_gait.set(title="Contact phases", xlabel="time [s]")
+
+    for ax in axes:
+        for i, (a, b) in enumerate(flight):
+            ax.axvspan(a, b, color="0.85", zorder=0, label="flight" if i == 0 and ax is ax_force else None)
+        ax.grid(True, alpha=0.3)
+        if ax is not ax_gait:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    ax_gait.set_xlim(t[0], t[-1])
+
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=100)
+    return path
