@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import re
 from pathlib import Path
 
 import meshcat.geometry as mg
@@ -25,7 +26,7 @@ from lietraj.robots import GRAVITY, Robot, load_robot
 
 FPS = 30
 FORCE_COLOR = 0xE8590C
-GROUND_COLOR = 0xB0B8C0
+GROUND_COLOR = 0xD8DDE2
 
 # Pause and seek when the URL ends with #t=SECONDS (also used by the browser test).
 # Open the controls on the Animations folder; once the animation is loaded, pause and
@@ -48,6 +49,29 @@ _PAGE_SCRIPT = """
 })();
 </script>
 """
+
+
+# meshcat's static export replays each scene command through an asynchronous fetch of a
+# data: URL, so commands finish in no set order and a screenshot may catch meshes
+# missing. Replaying them synchronously, in order, makes the page deterministic.
+_ASYNC_COMMAND = re.compile(
+    r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
+    r"\.then\(res => res\.arrayBuffer\(\)\)\s*"
+    r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);"
+)
+_SYNC_HELPER = """
+function lietrajCommand(base64) {
+  var text = atob(base64), bytes = new Uint8Array(text.length);
+  for (var i = 0; i < text.length; i++) { bytes[i] = text.charCodeAt(i); }
+  try { viewer.handle_command_bytearray(bytes); } catch (e) { console.error(e); }
+}
+"""
+
+
+def _synchronous_commands(html: str) -> str:
+    """Replay the scene commands in order while the page loads (unchanged if meshcat's format differs)."""
+    html, count = _ASYNC_COMMAND.subn(lambda m: f'lietrajCommand("{m.group(1)}");', html)
+    return html.replace("var viewer = new MeshCat.Viewer(", _SYNC_HELPER + "var viewer = new MeshCat.Viewer(", 1) if count else html
 
 
 def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
@@ -193,6 +217,7 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
         _close(viz)
     title = f"{result.task} · {result.robot} · {result.representation} · lietraj"
     html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
+    html = _synchronous_commands(html)
     html = html.replace("</body>", _PAGE_SCRIPT + "</body>", 1)
     path = Path(path)
     path.write_text(html, encoding="utf-8")

@@ -1,0 +1,130 @@
+"""The transcription's analytic Jacobians against central finite differences, kind by kind,
+for every representation on all three robots, at random states drawn by hypothesis;
+the assembled pattern (complete, no duplicates, no empty rows); cost gradient.
+
+Bound: relative error max|A - N| / max(1, max|N|) <= 1e-6 per constraint kind
+(tests/fd.py), with central differences of step 1e-6.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from fd import assert_jacobian_close, jacobian_fd
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lietraj import Phase, build_problem, load_robot
+from lietraj.assembly import SparsePattern
+from lietraj.representations import REPRESENTATIONS
+from lietraj.transcription import Transcription
+
+ROBOTS = ("go2", "g1", "talos")
+KINDS = (
+    "start", "target", "dynamics", "kinematics", "friction", "force_norm", "clearance",
+    "velocity_integration", "base_integration", "joint_integration", "no_slip", "force_rate",
+)
+
+
+@functools.cache
+def robot(name):
+    return load_robot(name)
+
+
+@functools.cache
+def small_transcription(robot_name: str, representation: str) -> Transcription:
+    """Four nodes that hold every constraint kind: all contacts, one group, flight, all contacts."""
+    r = robot(robot_name)
+    groups = tuple(r.contact_groups)
+    phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05), Phase((), 0.05)]
+    problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2)
+    return Transcription(problem)
+
+
+def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
+    """A decision vector with joints near stance (+- spread), random base pose, twists, forces."""
+    rng = np.random.default_rng(seed)
+    z = rng.normal(scale=spread, size=t.n_variables)
+    stance = t.problem.robot.stance_q[7:]
+    low, high = t.model.lowerPositionLimit[7:], t.model.upperPositionLimit[7:]
+    for k in range(t.problem.n_nodes):
+        z[t.joint_idx[k]] = np.clip(stance + spread * rng.normal(size=t.nj), low, high)
+        z[t.base_idx[k]] = t.rep.from_pose(t.rep.pose(rng.normal(scale=spread, size=t.nx)))
+        if t.nx == 7:
+            z[t.base_idx[k]][3:] *= rng.uniform(0.5, 2.0)
+        for index in t.force_idx[k].values():
+            z[index] = rng.normal(scale=100.0, size=3)
+    return z
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@settings(max_examples=3, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.05, 0.3, 1.0]))
+def test_every_constraint_block_matches_finite_differences(robot_name, representation, seed, spread):
+    """Each constraint kind's rows of the assembled sparse Jacobian equal central differences of g."""
+    t = small_transcription(robot_name, representation)
+    pattern, data = t.build_pattern()
+    z = random_state(t, seed, spread)
+    analytic = pattern.csr(t.jacobian(z, data)).toarray()
+    numeric = jacobian_fd(lambda y: t.constraints(y, np.zeros(t.n_constraints)), z, eps=1e-6)
+    kinds_seen = set()
+    for kind in KINDS:
+        rows = np.concatenate([np.arange(label.start, label.stop) for label in t.rows_of(kind)])
+        kinds_seen.add(kind)
+        try:
+            assert_jacobian_close(analytic[rows], numeric[rows], rtol=1e-6)
+        except AssertionError as error:
+            raise AssertionError(f"{kind} ({robot_name}, {representation}): {error}") from None
+    assert kinds_seen == {label.kind for label in t.row_labels}
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+@pytest.mark.parametrize("robot_name", ROBOTS)
+def test_pattern_is_complete_unique_and_has_no_empty_row(robot_name, representation):
+    """Finite differences are zero outside the declared pattern; CSR order; every row has an entry."""
+    t = small_transcription(robot_name, representation)
+    pattern, data = t.build_pattern()
+    z = random_state(t, 7, 0.3)
+    numeric = jacobian_fd(lambda y: t.constraints(y, np.zeros(t.n_constraints)), z, eps=1e-6)
+    declared = pattern.csr(np.ones(pattern.nnz)).toarray() > 0
+    assert np.abs(numeric[~declared]).max() < 1e-6
+    keys = pattern.rows.astype(np.int64) * pattern.shape[1] + pattern.cols
+    assert np.all(np.diff(keys) > 0), "entries not in strict CSR order (or duplicated)"
+    assert np.all(np.diff(pattern.indptr) > 0)
+    assert pattern.nnz < 0.2 * t.n_variables * t.n_constraints
+
+
+def test_pattern_rejects_duplicates_and_empty_rows():
+    pattern = SparsePattern(2, 2)
+    pattern.add(np.array([0]), np.array([0, 1]))
+    pattern.add(np.array([0, 1]), np.array([1]))
+    with pytest.raises(AssertionError, match="declared twice"):
+        pattern.freeze()
+    pattern = SparsePattern(3, 2)
+    pattern.add(np.array([0, 2]), np.array([0]))
+    with pytest.raises(AssertionError, match="empty"):
+        pattern.freeze()
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@settings(max_examples=3, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_cost_gradient_matches_finite_differences(robot_name, seed):
+    t = small_transcription(robot_name, "se3")
+    z = random_state(t, seed, 0.3)
+    gradient = t.cost_gradient(z, np.zeros(t.n_variables))
+    assert_jacobian_close(gradient[None, :], jacobian_fd(lambda y: np.array([t.cost(y)]), z), rtol=1e-6)
+    assert t.cost(z) > 0
+
+
+def test_layout_is_inspectable():
+    """Rows can be found by kind and node, and a row maps back to its label."""
+    t = small_transcription("go2", "se3")
+    friction = t.rows_of("friction", node=0)
+    assert len(friction) == 4 and all(label.stop - label.start == 4 for label in friction)
+    label = friction[2]
+    assert t.label_of_row(label.start + 1) == label
+    assert t.rows_of("clearance", node=2)  # the flight node has clearance rows for every point
