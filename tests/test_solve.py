@@ -1,0 +1,102 @@
+"""Solving: a small Go2 hop with every representation, the Result's contents, and bad input."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import lietraj
+from lietraj import Phase, build_problem, load_robot
+from lietraj.transcription import Transcription
+from lietraj.warmstart import initial_guess
+
+
+@functools.cache
+def go2():
+    return load_robot("go2")
+
+
+def hop(representation: str, **kwargs):
+    """Go2 hops 10 cm forward: 0.2 s stance, 0.1 s flight, 0.2 s stance at h = 0.02 s."""
+    feet = tuple(go2().contact_groups)
+    return build_problem(go2(), representation, 0.02, [Phase(feet, 0.2), Phase((), 0.1), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop", **kwargs)
+
+
+@pytest.mark.parametrize("representation", ["se3", "quat1", "quat2", "rpy"])
+def test_small_hop_converges(representation):
+    result = lietraj.solve(hop(representation))
+    assert result.converged, result.message
+    assert result.constraint_violation < 1e-4
+    assert np.allclose(result.q[-1][:3], go2().stance_q[:3] + [0.1, 0.0, 0.0], atol=1e-4)
+    assert 0 < result.iterations < 60
+
+
+def test_quat3_is_solved_faithfully_and_reported():
+    """The paper reports quat3 converging nowhere; here it must at least come back with Ipopt's status."""
+    result = lietraj.solve(hop("quat3"))
+    assert isinstance(result.status, int) and result.message
+    assert result.n_constraints == Transcription(hop("quat3")).n_constraints
+
+
+def test_result_holds_trajectory_and_statistics():
+    problem = hop("se3")
+    result = lietraj.solve(problem)
+    n, model = problem.n_nodes, go2().model
+    assert result.q.shape == (n, model.nq) and result.v.shape == (n, model.nv) and result.a.shape == (n, model.nv)
+    assert result.tau.shape == (n, model.nv - 6)
+    assert result.forces.shape == result.positions.shape == (n, 4, 3)
+    assert np.allclose(result.times, 0.02 * np.arange(n))
+    assert result.jac_evals > 0 and result.con_evals > 0 and result.obj_evals > 0 and result.grad_evals > 0
+    assert 0 < result.callback_time_s < result.wall_time_s
+    flight = ~result.in_contact.any(axis=1)
+    assert flight.sum() == 5 and np.all(result.forces[flight] == 0)
+    stance = result.in_contact.all(axis=1)
+    assert np.allclose(result.forces[stance, :, 2].sum(axis=1).mean(), problem.weight, rtol=0.3)
+    norms = np.linalg.norm(result.q[:, 3:7], axis=1)
+    assert np.allclose(norms, 1.0)
+
+
+def test_ipopt_failure_is_a_result_not_an_exception():
+    result = lietraj.solve(hop("se3"), max_iter=2)
+    assert not result.converged and result.status == -1 and "Maximum" in result.message
+
+
+def test_bad_input_is_named():
+    robot = go2()
+    feet = tuple(robot.contact_groups)
+    with pytest.raises(ValueError, match="unknown representation 'euler'.*se3"):
+        build_problem(robot, "euler", 0.02, [Phase(feet, 0.1)])
+    with pytest.raises(ValueError, match="time step h must be positive"):
+        build_problem(robot, "se3", 0.0, [Phase(feet, 0.1)])
+    with pytest.raises(ValueError, match="at least one phase"):
+        build_problem(robot, "se3", 0.02, [])
+    with pytest.raises(ValueError, match="non-positive duration"):
+        build_problem(robot, "se3", 0.02, [Phase(feet, -1.0)])
+    with pytest.raises(ValueError, match="unknown contact group.*'left_paw'"):
+        build_problem(robot, "se3", 0.02, [Phase(("left_paw",), 0.1)])
+    target = robot.stance_q.copy()
+    target[8] = 10.0
+    with pytest.raises(ValueError, match="joint limits at \\['FL_thigh_joint'\\]"):
+        build_problem(robot, "se3", 0.02, [Phase(feet, 0.1)], start_q=target)
+
+
+def test_bad_warm_start_is_named():
+    problem = hop("se3")
+    guess = initial_guess(problem, Transcription(problem))
+    with pytest.raises(ValueError, match="warm start has shape"):
+        lietraj.solve(problem, guess[:-1])
+    guess[3] = np.nan
+    with pytest.raises(ValueError, match="1 non-finite"):
+        lietraj.solve(problem, guess)
+
+
+def test_contact_frame_not_in_model_is_named(tmp_path):
+    robot = go2()
+    with pytest.raises(ValueError, match="no frame 'FL_hoof'"):
+        lietraj.custom_robot("dog", robot.urdf_path, robot.stance_q, {"paw": [lietraj.ContactPoint("p", "FL_hoof", (0, 0, 0))]})
+    with pytest.raises(ValueError, match="unknown robot 'atlas'"):
+        load_robot("atlas")
+    with pytest.raises(ValueError, match="has no frame 'nope'"):
+        robot.frame_id("nope")

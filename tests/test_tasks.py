@@ -1,0 +1,161 @@
+"""Task files, warm starts and noise, task success on synthetic motions, the verifier, one real task."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lietraj.run import run_task, summary
+from lietraj.tasks import STUDY_TASKS, available_tasks, load_problem, read_task
+from lietraj.transcription import Transcription
+from lietraj.verify import accumulated_rotation, task_outcome, verify
+from lietraj.warmstart import initial_guess
+
+EXPECTED_NODES = {"walk": 69, "hopscotch": 87, "big-jump": 47, "handstand": 69, "backflip": 49, "sideflip": 121}
+
+
+def test_study_tasks_ship_and_parse():
+    assert set(STUDY_TASKS) <= set(available_tasks())
+    for task in STUDY_TASKS:
+        spec = read_task(task)
+        assert spec.n_nodes == EXPECTED_NODES[task], task
+    flip = read_task("backflip")
+    assert flip.robot == "g1" and flip.force_rate == 20.0 and flip.flip_axis == (0.0, 1.0, 0.0)
+    assert flip.w_q == 1e-9 and flip.w_a == 1e-6 and flip.h == 0.05
+
+
+def test_phase_nodes_round_to_nearest():
+    """0.3 / 0.05 is 5.999...: a truncation would give 5 intervals, rounding gives 6."""
+    problem = load_problem("big-jump")
+    assert problem.n_nodes == 20 + 6 + 20 + 1
+    flight = [k for k, active in enumerate(problem.schedule) if not active]
+    assert flight == list(range(20, 26))
+
+
+BAD_FILES = {
+    "unknown key": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\ncolour = 1\n[[phases]]\ncontacts = []\nduration = 0.1\n', "unknown key 'colour'"),
+    "missing field": ('robot = "go2"\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "missing key 'h'"),
+    "bad duration": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0\n', "phases\\[0\\].duration must be positive"),
+    "unknown group": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = ["hoof"]\nduration = 0.1\n', "unknown contact group.*'hoof'"),
+    "unknown robot": ('robot = "atlas"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "robot: unknown robot 'atlas'"),
+    "phase key": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\nspeed = 2\n', "phases\\[0\\]: unknown key 'speed'"),
+    "not toml": ("robot = \n", "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_FILES))
+def test_bad_task_file_names_file_and_key(tmp_path, case):
+    text, message = BAD_FILES[case]
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as error:
+        load_problem(path)
+    assert "mine.toml" in str(error.value)
+
+
+def test_own_task_file_and_unknown_task(tmp_path):
+    path = tmp_path / "stand.toml"
+    path.write_text('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n')
+    problem = load_problem(path, representation="rpy")
+    assert problem.n_nodes == 6 and problem.representation.name == "rpy"
+    with pytest.raises(ValueError, match="unknown task 'moonwalk'"):
+        load_problem("moonwalk")
+
+
+@pytest.mark.parametrize("representation", ["se3", "quat1", "rpy"])
+def test_warm_start_shape_weight_and_hint(representation):
+    problem = load_problem("backflip", representation)
+    t = Transcription(problem)
+    z = initial_guess(problem, t)
+    assert z.shape == (t.n_variables,) and np.all(np.isfinite(z))
+    k = 5
+    forces = np.array([z[i] for i in t.force_idx[k].values()])
+    assert np.allclose(forces[:, 2].sum(), problem.weight) and np.allclose(forces[:, :2], 0)
+    hint = problem.orientation_hint
+    middle = (hint.first + hint.last) // 2
+    expected = pin.exp3(np.array(hint.axis) * hint.angle_at(middle))
+    assert np.allclose(t.rep.pose(z[t.base_idx[middle]]).rotation, expected)
+    assert np.isclose(hint.angle_at(hint.last), -2 * np.pi)
+    assert np.allclose(t.rep.pose(z[t.base_idx[0]]).homogeneous, pin.XYZQUATToSE3(problem.start_q[:7]).homogeneous)
+
+
+def test_seeded_noise_is_reproducible():
+    problem = load_problem("sideflip")
+    t = Transcription(problem)
+    clean = initial_guess(problem, t)
+    a, b = initial_guess(problem, t, sigma=0.1, seed=3), initial_guess(problem, t, sigma=0.1, seed=3)
+    c = initial_guess(problem, t, sigma=0.1, seed=4)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert abs(np.std(a - clean) - 0.1) < 0.01 and abs(np.mean(a - clean)) < 0.01
+
+
+def synthetic_flip(turns: float):
+    """A G1 that rotates its base about y by turns * 2 pi over 40 nodes and lands where it started."""
+    problem = load_problem("backflip")
+    q = np.tile(problem.target_q, (41, 1))
+    for k in range(41):
+        rotation = pin.exp3(np.array([0.0, -2 * np.pi * turns * k / 40, 0.0]))
+        q[k, 3:7] = pin.Quaternion(rotation).coeffs()
+    return problem, q
+
+
+def fake_result(q, converged=True):
+    from lietraj.result import Result
+
+    n = len(q)
+    return Result("backflip", "g1", "se3", 0, "", converged, 1, 1, 1, 1, 1, 0.0, 0.0, 0.0, 0.0, n, 0, 0, 0,
+                  0.05 * np.arange(n), q, np.zeros((n, 35)), np.zeros((n, 35)), np.zeros((n, 29)), (), np.zeros((n, 0, 3)),
+                  np.zeros((n, 0, 3)), np.zeros((n, 0), dtype=bool), np.zeros(0))
+
+
+def test_flip_is_told_from_a_jump():
+    problem, flipping = synthetic_flip(1.0)
+    assert np.isclose(accumulated_rotation(flipping, [0, 1, 0]), -2 * np.pi)
+    done, angle = task_outcome(fake_result(flipping), problem.target_q, problem.flip_axis)
+    assert done and np.isclose(angle, -2 * np.pi)
+    _, jumping = synthetic_flip(0.0)
+    done, angle = task_outcome(fake_result(jumping), problem.target_q, problem.flip_axis)
+    assert not done and abs(angle) < 1e-9
+    done, _ = task_outcome(fake_result(flipping, converged=False), problem.target_q, problem.flip_axis)
+    assert not done
+
+
+@pytest.fixture(scope="module")
+def sideflip():
+    """The real side-flip (Go2, 121 nodes) solved with se3 under the study's settings."""
+    return run_task("sideflip", "se3")
+
+
+def test_sideflip_with_se3_flips_and_verifies(sideflip):
+    record = summary(sideflip)
+    assert record["converged"] and record["task_done"], record["message"]
+    assert abs(record["flip_angle_rad"]) > 1.8 * np.pi
+    assert record["verify"]["passed"], record["verify"]
+    assert record["n_nodes"] == 121 and record["iterations"] <= 200
+
+
+@pytest.mark.parametrize(
+    "corruption, key",
+    [("base_twist", "base_wrench"), ("foot_slide", "slip"), ("sink", "penetration"), ("torque", "torque_excess"),
+     ("pull", "friction_excess"), ("skip", "configuration_integration")],
+)
+def test_verify_catches_a_corrupted_solution(sideflip, corruption, key):
+    result = dataclasses.replace(sideflip, q=sideflip.q.copy(), a=sideflip.a.copy(), forces=sideflip.forces.copy(), positions=sideflip.positions.copy(), v=sideflip.v.copy())
+    k = 10
+    if corruption == "base_twist":
+        result.a[k, 3] += 1.0
+    elif corruption == "foot_slide":
+        result.positions[k + 1, 0, 0] += 0.01
+    elif corruption == "sink":
+        result.q[k, 2] -= 0.01
+    elif corruption == "torque":
+        result.a[k, 8] += 1e4
+    elif corruption == "pull":
+        result.forces[k, 0] = (0.0, 0.0, -5.0)
+    elif corruption == "skip":
+        result.q[k, 0] += 0.01
+    report = verify(result)
+    assert not report["passed"] and report[key] > 10 * verify(sideflip)[key]
