@@ -133,7 +133,8 @@ def _read(path: Path, arrays: bool) -> tuple[dict[str, Any], dict[str, np.ndarra
                     f"{path} has result format version {meta['format_version']}; "
                     f"this lietraj reads up to {FORMAT_VERSION}, upgrade lietraj"
                 )
-            missing = [n for n in _REQUIRED if n not in meta] + [n for n in ARRAY_FIELDS if arrays and n not in npz.files]
+            missing = [n for n in _REQUIRED if n not in meta]
+            missing += [n for n in ARRAY_FIELDS if arrays and n not in npz.files]
             if missing:
                 raise ValueError(f"{path} is an incomplete lietraj result: missing {', '.join(missing)}")
             loaded = {name: npz[name] for name in ARRAY_FIELDS} if arrays else {}

@@ -28,14 +28,17 @@ FPS = 30
 FORCE_COLOR = 0xE8590C
 GROUND_COLOR = 0xD8DDE2
 
-# Pause and seek when the URL ends with #t=SECONDS (also used by the browser test).
-# Open the controls on the Animations folder; once the animation is loaded, pause and
-# seek when the URL ends with #t=SECONDS (the browser test uses this).
+# Open the controls on the Animations folder, aim the camera (TARGET, three.js axes) and,
+# once the animation is loaded, pause and seek when the URL ends with #t=SECONDS
+# (the browser test uses this).
 _PAGE_SCRIPT = """
 <script>
 (function () {
   viewer.gui.open();
   if (viewer.gui.__folders.Scene) { viewer.gui.__folders.Scene.close(); }
+  viewer.controls.target.set(TARGET);
+  viewer.controls.update();
+  viewer.set_dirty();
   var m = /[#?&]t=([-+0-9.eE]+)/.exec(window.location.hash + window.location.search);
   if (!m) { return; }
   var t = parseFloat(m[1]);
@@ -71,7 +74,8 @@ function lietrajCommand(base64) {
 def _synchronous_commands(html: str) -> str:
     """Replay the scene commands in order while the page loads (unchanged if meshcat's format differs)."""
     html, count = _ASYNC_COMMAND.subn(lambda m: f'lietrajCommand("{m.group(1)}");', html)
-    return html.replace("var viewer = new MeshCat.Viewer(", _SYNC_HELPER + "var viewer = new MeshCat.Viewer(", 1) if count else html
+    start = "var viewer = new MeshCat.Viewer("
+    return html.replace(start, _SYNC_HELPER + start, 1) if count else html
 
 
 def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
@@ -106,7 +110,9 @@ def _resample(result: Result, model: pin.Model, fps: float) -> tuple[np.ndarray,
     return times, q, lerp(result.forces), lerp(result.positions)
 
 
-def _arrow_poses(start: np.ndarray, force: np.ndarray, metres_per_newton: float) -> tuple[np.ndarray, np.ndarray, float]:
+def _arrow_poses(
+    start: np.ndarray, force: np.ndarray, metres_per_newton: float
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Shaft pose (rotating +y onto the force), tip position and length of one force arrow."""
     length = float(np.linalg.norm(force)) * metres_per_newton
     pose = np.eye(4)
@@ -127,57 +133,72 @@ def build_scene(
     robot: Robot,
     fps: float = FPS,
     force_scale: float = 0.5,
-) -> Animation:
-    """Load robot, ground and force arrows into ``viz`` and return the animation over ``result``.
+) -> tuple[Animation, np.ndarray]:
+    """Load robot, ground and force arrows into ``viz``.
 
     ``force_scale`` is the arrow length, in metres, of a force equal to the robot's weight.
+
+    Returns
+    -------
+    animation : meshcat.animation.Animation
+        The motion, sampled at ``fps``.
+    target : (3,) array
+        Where the camera should look, in three.js world axes.
     """
     viewer = viz.viewer
     viz.loadViewerModel(rootNodeName="robot")
     times, q, forces, positions = _resample(result, viz.model, fps)
+    data, geom_data = viz.model.createData(), viz.visual_model.createData()
+    placements = []  # per sample, the world placement of each visual
+    for qi in q:
+        pin.forwardKinematics(viz.model, data, qi)
+        pin.updateGeometryPlacements(viz.model, data, viz.visual_model, geom_data)
+        placements.append([m.homogeneous for m in geom_data.oMg])
 
-    base = result.q[:, :3]
-    centre = 0.5 * (base.min(axis=0) + base.max(axis=0))
-    extent = float(np.ptp(base[:, :2], axis=0).max())
+    # The motion's bounding box (mesh origins, contact points, the ground) frames the camera.
+    points = np.concatenate([np.array(placements)[:, :, :3, 3].reshape(-1, 3), positions.reshape(-1, 3)])
+    low, high = points.min(axis=0), points.max(axis=0)
+    low[2] = min(low[2], 0.0)
+    centre, size = 0.5 * (low + high), float(max(np.max(high - low), 0.3))
     height = float(max(robot.stance_q[2], 0.2))
-    size = 2 * extent + max(60 * height, 30.0)
-    viewer["ground"].set_object(mg.Box([size, size, 0.01]), mg.MeshLambertMaterial(color=GROUND_COLOR))
+    ground = 2 * size + max(60 * height, 30.0)
+    viewer["ground"].set_object(mg.Box([ground, ground, 0.01]), mg.MeshLambertMaterial(color=GROUND_COLOR))
     viewer["ground"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], -0.0051])).homogeneous)
     viewer["/Axes"].set_property("visible", False)
     viewer["/Grid"].set_property("visible", False)
-    # Camera: orbit target over the motion's centre, seen from the front-left, robot filling the view.
-    viewer["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], 0.5 * height])).homogeneous)
-    distance = 4.0 * height + extent
-    eye = distance * np.array([0.75, 0.35, 0.55]) / np.linalg.norm([0.75, 0.35, 0.55])  # three.js is y-up
+    # Camera: from the right, a little in front and above, looking at the box's centre. meshcat's
+    # camera lives in three.js world axes (y up: (x, z, -y)); it looks at the origin until the
+    # page script moves the orbit target (see ``write_html``).
+    target = np.array([centre[0], centre[2], -centre[1]])
+    direction = np.array([0.55, 0.35, 0.75])
+    eye = target + (1.05 * size + 0.3) * direction / np.linalg.norm(direction)
     viewer["/Cameras/default/rotated/<object>"].set_property("position", eye.tolist())
 
-    radius = 0.012 * height / 0.3
+    radius = 0.006 + 0.01 * height
     head = 5 * radius
     for name in result.contact_names:
         for part, geometry in (
             ("shaft", mg.Cylinder(1.0, radius)),
-            ("head", mg.Cylinder(head, radiusTop=0.0, radiusBottom=2.5 * radius)),
+            ("head", mg.Cylinder(head, radiusTop=0.0, radiusBottom=2.2 * radius)),
         ):
             node = viewer[f"forces/{name}/{part}/body"]
             node.set_object(geometry, mg.MeshLambertMaterial(color=FORCE_COLOR))
-            node.set_transform(pin.SE3(np.eye(3), np.array([0.0, 0.5 * (1.0 if part == "shaft" else head), 0.0])).homogeneous)
+            offset = 0.5 * (1.0 if part == "shaft" else head)  # the cylinder's base at the node's origin
+            node.set_transform(pin.SE3(np.eye(3), np.array([0.0, offset, 0.0])).homogeneous)
 
     metres_per_newton = force_scale / (robot.mass * GRAVITY)
     animation = Animation(default_framerate=fps)
-    data, geom_data = viz.model.createData(), viz.visual_model.createData()
-    for i, (ti, qi) in enumerate(zip(times, q)):
+    for i, ti in enumerate(times):
         with animation.at_frame(viewer, (ti - times[0]) * fps) as frame:
-            pin.forwardKinematics(viz.model, data, qi)
-            pin.updateGeometryPlacements(viz.model, data, viz.visual_model, geom_data)
-            for g, placement in zip(viz.visual_model.geometryObjects, geom_data.oMg):
-                _scaled(frame[viz.getViewerNodeName(g, pin.GeometryType.VISUAL)], placement.homogeneous, g.meshScale)
+            for g, placement in zip(viz.visual_model.geometryObjects, placements[i]):
+                _scaled(frame[viz.getViewerNodeName(g, pin.GeometryType.VISUAL)], placement, g.meshScale)
             for j, name in enumerate(result.contact_names):
                 pose, tip, length = _arrow_poses(positions[i, j], forces[i, j], metres_per_newton)
                 shown = 1.0 if length > 1e-3 else 1e-6
                 _scaled(frame[f"forces/{name}/shaft"], pose, (shown, max(length, 1e-6), shown))
                 pose[:3, 3] = tip
                 _scaled(frame[f"forces/{name}/head"], pose, (shown,) * 3)
-    return animation
+    return animation, target
 
 
 def _start(result: Result, open_browser: bool = False) -> tuple[MeshcatVisualizer, Robot]:
@@ -210,7 +231,7 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
     """
     viz, robot = _start(result)
     try:
-        animation = build_scene(viz, result, robot, fps, force_scale)
+        animation, target = build_scene(viz, result, robot, fps, force_scale)
         viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)
         html = viz.viewer.static_html()
     finally:
@@ -218,7 +239,7 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
     title = f"{result.task} · {result.robot} · {result.representation} · lietraj"
     html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
     html = _synchronous_commands(html)
-    html = html.replace("</body>", _PAGE_SCRIPT + "</body>", 1)
+    html = html.replace("</body>", _PAGE_SCRIPT.replace("TARGET", ", ".join(f"{x:.4f}" for x in target)) + "</body>", 1)
     path = Path(path)
     path.write_text(html, encoding="utf-8")
     return path
@@ -233,7 +254,7 @@ def show_live(result: Result, open_browser: bool = True, block: bool = True, fps
     """
     viz, robot = _start(result, open_browser)
     try:
-        animation = build_scene(viz, result, robot, fps)
+        animation, _ = build_scene(viz, result, robot, fps)
         viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)
         url = viz.viewer.url()
         print(f"meshcat viewer at {url}")

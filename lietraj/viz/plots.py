@@ -6,6 +6,7 @@ Drawn on a bare :class:`matplotlib.figure.Figure` (Agg), so no GUI backend or py
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -30,7 +31,9 @@ def base_rpy(q: np.ndarray) -> np.ndarray:
     q : (N, nq) array
         Pinocchio configurations (quaternion x, y, z, w in ``q[:, 3:7]``).
     """
-    rpy = Rotation.from_quat(q[:, 3:7]).as_euler("ZYX")[:, ::-1]
+    with warnings.catch_warnings():  # at gimbal lock scipy warns and sets roll to zero; fine here
+        warnings.simplefilter("ignore", UserWarning)
+        rpy = Rotation.from_quat(q[:, 3:7]).as_euler("ZYX")[:, ::-1]
     out = np.empty_like(rpy)
     previous = rpy[0]
     for k, (r, p, y) in enumerate(rpy):
@@ -92,14 +95,18 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6) ->
     ratio = np.abs(result.tau) / np.where(valid, limits, np.nan)
     peak = np.nan_to_num(np.nanmax(ratio, axis=0, initial=0.0), nan=0.0)
     named = set(np.argsort(-peak)[:top_joints])
-    names = robot.model.names[2:] if len(robot.model.names) - 2 == ratio.shape[1] else [f"joint {j}" for j in range(ratio.shape[1])]
+    names = list(robot.model.names[2:])
+    if len(names) != ratio.shape[1]:
+        names = [f"joint {j}" for j in range(ratio.shape[1])]
     for j in range(ratio.shape[1]):
         if j in named:
             ax_tau.plot(t, ratio[:, j], lw=1.4, label=f"{names[j]} (peak {peak[j]:.2f})")
         else:
             ax_tau.plot(t, ratio[:, j], lw=0.6, color="0.7")
     ax_tau.axhline(1.0, color="red", ls="--", lw=1.2, label="limit")
-    ax_tau.set(title=f"Joint torques / effort limit (the {len(named)} highest named, others grey)", ylabel="|τ| / limit [-]")
+    ax_tau.set(
+        title=f"Joint torques / effort limit (the {len(named)} highest named, others grey)", ylabel="|τ| / limit [-]"
+    )
     ax_tau.set_ylim(0, max(1.1, float(np.nanmax(ratio, initial=0.0)) * 1.05))
 
     for c, (group, idx) in enumerate(groups.items()):

@@ -1,0 +1,111 @@
+"""Result files: exact round trip, clear errors on bad files, CSV export."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import zipfile
+
+import numpy as np
+import pytest
+
+from lietraj.io import ARRAY_FIELDS, export_csv, load_result, read_metadata, save_result
+
+
+def test_round_trip_is_exact(synthetic_result, tmp_path):
+    path = save_result(synthetic_result, tmp_path / "result.npz")
+    assert path == tmp_path / "result.npz" and path.is_file()
+    loaded = load_result(path)
+    for field in dataclasses.fields(loaded):
+        before, after = getattr(synthetic_result, field.name), getattr(loaded, field.name)
+        if field.name in ARRAY_FIELDS:
+            assert after.dtype == before.dtype and after.shape == before.shape, field.name
+            assert after.tobytes() == before.tobytes(), field.name
+        else:
+            assert after == before and type(after) is type(before), field.name
+
+
+def test_round_trip_keeps_nan_inf_and_none(synthetic_result, tmp_path):
+    failed = dataclasses.replace(
+        synthetic_result,
+        converged=False,
+        status=-1,
+        constraint_violation=float("inf"),
+        cost=float("nan"),
+        task_done=None,
+    )
+    loaded = load_result(save_result(failed, tmp_path / "failed.npz"))
+    assert loaded.constraint_violation == float("inf") and np.isnan(loaded.cost)
+    assert loaded.task_done is None and loaded.converged is False and loaded.status == -1
+
+
+def test_metadata_has_versions_and_date(synthetic_result, tmp_path):
+    meta = read_metadata(save_result(synthetic_result, tmp_path / "r.npz"))
+    assert set(meta["versions"]) == {"lietraj", "pinocchio", "ipopt"}
+    assert all(isinstance(v, str) and v for v in meta["versions"].values())
+    assert meta["date"][:2] == "20" and meta["robot"] == "go2" and meta["options"]["tol"] == 1e-6
+
+
+def _assert_clear_error(path, *words):
+    with pytest.raises(ValueError) as error:
+        load_result(path)
+    message = str(error.value)
+    assert str(path) in message
+    for word in words:
+        assert word in message, message
+
+
+def test_truncated_file(synthetic_result, tmp_path):
+    good = save_result(synthetic_result, tmp_path / "good.npz").read_bytes()
+    path = tmp_path / "truncated.npz"
+    path.write_bytes(good[: len(good) // 2])
+    _assert_clear_error(path, "truncated or corrupted")
+
+
+def test_corrupted_file(synthetic_result, tmp_path):
+    data = bytearray(save_result(synthetic_result, tmp_path / "good.npz").read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 64] = bytes(64)  # zero a block inside the compressed arrays
+    path = tmp_path / "corrupted.npz"
+    path.write_bytes(bytes(data))
+    _assert_clear_error(path, "truncated or corrupted")
+
+
+def test_foreign_npz(tmp_path):
+    path = tmp_path / "foreign.npz"
+    np.savez(path, x=np.arange(3))
+    _assert_clear_error(path, "not a lietraj result", "metadata")
+
+
+def test_foreign_zip_and_text(tmp_path):
+    archive = tmp_path / "archive.npz"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("readme.txt", "hello")
+    _assert_clear_error(archive, "not a lietraj result")
+    text = tmp_path / "notes.npz"
+    text.write_text("time,x\n0,1\n")
+    _assert_clear_error(text, "not an .npz")
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no result file"):
+        load_result(tmp_path / "nothing.npz")
+
+
+def test_csv_header_and_rows(synthetic_result, tmp_path):
+    path = export_csv(synthetic_result, tmp_path / "trajectory.csv")
+    with open(path, newline="") as file:
+        rows = list(csv.reader(file))
+    header, body = rows[0], rows[1:]
+    r = synthetic_result
+    nj = r.v.shape[1] - 6
+    assert len(body) == len(r.times)
+    assert len(header) == 1 + 7 + 3 * nj + 3 * len(r.contact_names) == len(set(header))
+    assert header[:8] == ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"]
+    assert "q_FL_hip_joint" in header and "v_RR_calf_joint" in header and "tau_FR_thigh_joint" in header
+    assert header[-3:] == ["RR_contact_fx", "RR_contact_fy", "RR_contact_fz"]
+    table = np.array(body, dtype=float)
+    assert np.allclose(table[:, 0], r.times)
+    assert np.allclose(table[:, header.index("base_z")], r.q[:, 2])
+    assert np.allclose(table[:, header.index("tau_FL_hip_joint")], r.tau[:, 0])
+    assert np.allclose(table[:, -1], r.forces[:, -1, 2])

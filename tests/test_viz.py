@@ -1,0 +1,144 @@
+"""Plots, the self-contained HTML player, and the player rendered in headless Chromium."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from PIL import Image
+
+from lietraj.viz import plot_result, write_html
+from lietraj.viz.plots import base_rpy
+
+
+@pytest.fixture(scope="module")
+def html_path(synthetic_result, tmp_path_factory) -> Path:
+    return write_html(synthetic_result, tmp_path_factory.mktemp("player") / "motion.html")
+
+
+def _meshcat_servers() -> list[int]:
+    """Our child processes running a meshcat server (Linux /proc)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (entry / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == os.getpid() and b"meshcat.servers.zmqserver" in cmdline:
+            pids.append(int(entry.name))
+    return pids
+
+
+# ---------------------------------------------------------------- plots
+
+
+def test_plot_png_written(synthetic_result, tmp_path):
+    path = plot_result(synthetic_result, tmp_path / "plots.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    image = np.asarray(Image.open(path).convert("RGB"))
+    assert image.shape[0] >= 800 and image.shape[1] >= 800
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 200  # lines, text, shading: not a blank page
+    assert (image < 128).any(axis=2).mean() > 0.01  # some dark ink (text, axes)
+
+
+def test_base_rpy_is_continuous_through_a_backflip():
+    pitch = np.linspace(0.0, -2 * np.pi, 80)
+    q = np.zeros((len(pitch), 7))
+    q[:, 3:7] = [pin.Quaternion(pin.rpy.rpyToMatrix(0.0, p, 0.3)).coeffs() for p in pitch]
+    rpy = base_rpy(q)
+    assert np.allclose(rpy[:, 1], pitch, atol=1e-6)
+    assert np.allclose(rpy[:, 0], 0.0, atol=1e-6) and np.allclose(rpy[:, 2], 0.3, atol=1e-6)
+    for (r, p, y), qk in zip(rpy, q):  # each triple still describes the same rotation
+        assert np.allclose(pin.rpy.rpyToMatrix(r, p, y), pin.Quaternion(qk[3:7]).matrix(), atol=1e-9)
+
+
+# ---------------------------------------------------------------- HTML player
+
+
+def test_html_is_self_contained(html_path):
+    html = html_path.read_text(encoding="utf-8")
+    assert html_path.stat().st_size > 1_000_000  # the meshes are inside
+    assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
+    assert not re.search(r"<link[^>]*\bhref\s*=\s*[\"']?(https?:)?//", html, re.IGNORECASE)
+    assert "MeshCat.Viewer" in html and "viewer.animator.seek" in html
+    assert html.count('lietrajCommand("') > 17  # 17 Go2 visuals + ground, arrows, camera, animation
+    assert 'fetch("' not in html
+    assert "synthetic_trot" in html  # the title
+
+
+def test_write_html_closes_the_viewer_server(synthetic_result, tmp_path):
+    if not Path("/proc/self/stat").exists():
+        pytest.skip("needs /proc")
+    before = set(_meshcat_servers())
+    write_html(synthetic_result, tmp_path / "again.html")
+    assert set(_meshcat_servers()) <= before
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+# Hides the robot and the force arrows: the background the robot is checked against.
+_HIDE_ROBOT = """<script>
+var hideTimer = setInterval(function () {
+  if (viewer.animator.actions.length === 0) { return; }
+  clearInterval(hideTimer);
+  viewer.set_property(["meshcat", "robot"], "visible", false);
+  viewer.set_property(["meshcat", "forces"], "visible", false);
+}, 20);
+</script>
+"""
+
+
+def test_player_renders_in_headless_chromium(html_path, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        message = "Chromium not found; install it with: apt-get install chromium"
+        if "CI" in os.environ:
+            pytest.fail(message + " (required when CI is set)")
+        pytest.skip(message)
+    hidden = tmp_path / "hidden.html"
+    page = html_path.read_text(encoding="utf-8")
+    hidden.write_text(page.replace("</body>", _HIDE_ROBOT + "</body>", 1), encoding="utf-8")
+    shots = {"early": (html_path, 0.1), "late": (html_path, 0.7), "background": (hidden, 0.1)}
+    processes = {}
+    for name, (page, t) in shots.items():
+        command = [
+            browser, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+            "--disable-gpu", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+            "--disable-sync", f"--user-data-dir={tmp_path / ('profile-' + name)}", "--window-size=800,600",
+            "--virtual-time-budget=1000", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
+        ]  # fmt: skip
+        processes[name] = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    images = {}
+    for name, process in processes.items():
+        try:
+            _, err = process.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.communicate()
+            pytest.fail(f"chromium took over 120 s for the {name} screenshot")
+        png = tmp_path / f"{name}.png"
+        assert png.is_file(), f"no {name} screenshot; chromium said:\n{err.decode(errors='replace')[-2000:]}"
+        images[name] = np.asarray(Image.open(png).convert("RGB"), dtype=np.int16)
+
+    centre = (slice(150, 450), slice(200, 550))  # left of meshcat's control panel
+
+    def changed(a: np.ndarray, b: np.ndarray) -> float:
+        return float((np.abs(a[centre] - b[centre]).max(axis=2) > 20).mean())
+
+    # The whole Go2 covers about 6 % of this region; with meshes missing it is under 3 %.
+    assert changed(images["early"], images["background"]) > 0.03, "the robot is not (fully) drawn in the centre"
+    assert changed(images["late"], images["background"]) > 0.03, "the robot is not (fully) drawn in the centre"
+    assert changed(images["early"], images["late"]) > 0.01, "the robot does not move between 0.1 s and 0.7 s"
