@@ -5,11 +5,15 @@
     >>> result = lietraj.solve(problem)
 """
 
+from .io import load_result
 from .nlp import STUDY_OPTIONS, solve
 from .problem import Phase, Problem, build_problem
 from .representations import REPRESENTATIONS, get_representation
 from .result import Result
 from .robots import ContactPoint, Robot, custom_robot, load_robot
+from .run import run_task, summary
+from .tasks import load_problem
+from .verify import verify
 
 __all__ = [
     "REPRESENTATIONS",
@@ -22,6 +26,11 @@ __all__ = [
     "build_problem",
     "custom_robot",
     "get_representation",
+    "load_problem",
+    "load_result",
     "load_robot",
+    "run_task",
     "solve",
+    "summary",
+    "verify",
 ]

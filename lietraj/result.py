@@ -61,3 +61,9 @@ class Result:
     @property
     def duration_s(self) -> float:
         return float(self.times[-1] - self.times[0])
+
+    def save(self, path) -> None:
+        """Write this result to one ``.npz`` file (see :func:`lietraj.io.save_result`)."""
+        from .io import save_result
+
+        save_result(self, path)

@@ -1,0 +1,110 @@
+"""``lietraj study table | noise | report``: the study's sweeps and reports on the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..representations import REPRESENTATIONS
+from ..tasks import STUDY_TASKS
+
+DEFAULT_OUT = Path("runs/study")
+NOISE_TASKS = ("walk", "big-jump", "backflip", "sideflip")
+NOISE_REPRESENTATIONS = ("rpy", "quat1", "quat2", "se3")
+NOISE_SIGMAS = (1e-6, 1e-3, 0.1, 0.5)
+
+
+def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``study`` sub-command (with ``table``, ``noise``, ``report``) to an argparse subparsers object."""
+    study = commands.add_parser("study", help="reproduce the study: Table III, Table IV and Fig. 3 (resumable, parallel)",
+                                description="Reproduce the study. Results go to DIR/study.sqlite; a rerun skips finished runs.")
+    sub = study.add_subparsers(dest="study_command", required=True)
+
+    table = sub.add_parser("table", help="Table III: every task x representation, no noise (30 runs)")
+    _sweep_arguments(table, STUDY_TASKS, tuple(REPRESENTATIONS))
+
+    noise = sub.add_parser("noise", help="Table IV and Fig. 3: noisy warm starts (640 runs)")
+    _sweep_arguments(noise, NOISE_TASKS, NOISE_REPRESENTATIONS)
+    noise.add_argument("--sigmas", nargs="+", type=float, default=list(NOISE_SIGMAS), metavar="SIGMA",
+                       help="standard deviations of the warm-start noise (default: %(default)s)")
+    noise.add_argument("--seeds", type=int, default=10, metavar="N", help="replicates per sigma, seeds 0..N-1 (default: 10)")
+
+    report = sub.add_parser("report", help="render table3.md/csv, table4.md and fig3.png from DIR/study.sqlite, no solving")
+    report.add_argument("dir", type=Path, help="the study folder (holding study.sqlite)")
+    return study
+
+
+def _sweep_arguments(parser: argparse.ArgumentParser, tasks: tuple[str, ...], reps: tuple[str, ...]) -> None:
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR", help="study folder (default: runs/study)")
+    parser.add_argument("--tasks", nargs="+", default=list(tasks), metavar="TASK", help="tasks (default: %(default)s)")
+    parser.add_argument("--reps", nargs="+", default=list(reps), choices=list(REPRESENTATIONS), metavar="REPR",
+                        help="representations (default: %(default)s)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes (default: one per core)")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help="run on this Dask distributed cluster instead (needs `pip install lietraj[dask]`)")
+    parser.add_argument("--timeout", type=float, default=1800.0, metavar="S", help="time limit per run in seconds (default: 1800)")
+    parser.add_argument("--max-iter", type=int, default=None, metavar="N", help="Ipopt iteration limit (study: 200)")
+    parser.add_argument("--retry-failed", action="store_true", help="run again the runs stored as error or timeout")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run_study_command(args: argparse.Namespace) -> int:
+    """Run a parsed ``study`` command; returns the exit code (2 on bad input, 130 if interrupted)."""
+    try:
+        if args.study_command == "report":
+            return _report(args)
+        return _sweep(args)
+    except (ValueError, FileNotFoundError, RuntimeError) as error:
+        print(f"lietraj study: error: {error}", file=sys.stderr)
+        return 2
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from ..tasks import task_path
+    from .report import DATABASE, render
+    from .sweep import grid, sweep
+
+    for task in args.tasks:
+        task_path(task)  # unknown tasks fail here, not in 640 workers
+    if args.workers is not None and args.workers < 1:
+        raise ValueError("--workers must be at least 1")
+    if args.timeout <= 0:
+        raise ValueError("--timeout must be positive")
+    if args.study_command == "table":
+        specs, which = grid(args.tasks, args.reps), ("table3",)
+    else:
+        if args.seeds < 1 or any(s <= 0 for s in args.sigmas):
+            raise ValueError("--seeds must be at least 1 and every sigma positive")
+        specs, which = grid(args.tasks, args.reps, args.sigmas, args.seeds), ("noise",)
+    options = {} if args.max_iter is None else {"max_iter": args.max_iter}
+    stats = sweep(specs, args.out / DATABASE, options=options, timeout_s=args.timeout, workers=args.workers,
+                  scheduler=args.scheduler, retry_failed=args.retry_failed, progress=None if args.quiet else sys.stderr)
+    print(f"{stats.total} runs: {stats.skipped} stored earlier, {stats.finished} run now ({stats.failed} failed)"
+          + ("; interrupted, rerun the same command to resume" if stats.interrupted else ""))
+    for path in render(args.out, which=which):
+        print(f"wrote {path}")
+    return 130 if stats.interrupted else 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from .report import render
+
+    written = render(args.dir)
+    if not written:
+        print(f"lietraj study: no runs in {args.dir}", file=sys.stderr)
+        return 1
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry point (``python -m lietraj.study.cli study ...``) until the main CLI wires it in."""
+    parser = argparse.ArgumentParser(prog="lietraj")
+    add_study_parser(parser.add_subparsers(dest="command", required=True))
+    return run_study_command(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,308 @@
+"""Many solves in parallel, each stored as it finishes: worker processes or a Dask cluster.
+
+:func:`sweep` skips the runs already in the store (resume), runs the rest on a
+``ProcessPoolExecutor`` (or ``distributed.Client(...).get_executor()``), and
+records every run, including those that raise, kill their worker or exceed the
+time limit, so the sweep always goes on.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import socket
+import sys
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from .store import Store, code_version, options_hash
+
+#: Ipopt's "maximum CPU time exceeded" (-4) and "maximum wall time exceeded" (-5).
+TIMEOUT_STATUSES = {-4, -5}
+Runner = Callable[[str, str, float, int, dict], dict]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the study."""
+
+    task: str
+    representation: str
+    sigma: float = 0.0
+    seed: int = 0
+
+    def key(self) -> tuple[str, str, float, int]:
+        return (self.task, self.representation, float(self.sigma), int(self.seed))
+
+    def fields(self) -> dict[str, Any]:
+        return dict(task=self.task, representation=self.representation, sigma=float(self.sigma), seed=int(self.seed))
+
+
+def grid(tasks: Iterable[str], representations: Iterable[str], sigmas: Iterable[float] = (0.0,), seeds: int = 1) -> list[RunSpec]:
+    """Every (task, representation, sigma, seed) combination, seeds 0..seeds-1."""
+    return [RunSpec(t, r, float(s), n) for t in tasks for r in representations for s in sigmas for n in range(seeds)]
+
+
+def solve_summary(task: str, representation: str, sigma: float, seed: int, options: dict) -> dict:
+    """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`."""
+    from ..run import run_task, summary
+
+    return summary(run_task(task, representation, sigma=sigma, seed=seed, **options))
+
+
+class RunTimeout(BaseException):
+    """Raised inside a run that exceeds the hard time limit (a BaseException so no ``except Exception`` eats it)."""
+
+
+@contextmanager
+def hard_limit(seconds: float):
+    """Raise :class:`RunTimeout` in the calling thread after ``seconds`` (at its next Python instruction).
+
+    In a main thread (a process-pool worker) this is SIGALRM; elsewhere (a Dask
+    worker thread) an asynchronous exception from a timer thread.
+    """
+    if threading.current_thread() is threading.main_thread():
+        def expire(signum, frame):
+            raise RunTimeout
+
+        previous = signal.signal(signal.SIGALRM, expire)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+        return
+    lock, active, ident = threading.Lock(), [True], threading.get_ident()
+
+    def inject():
+        with lock:
+            if active[0]:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(ident), ctypes.py_object(RunTimeout))
+
+    timer = threading.Timer(seconds, inject)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        with lock:
+            active[0] = False
+        timer.cancel()
+
+
+def hard_timeout(timeout_s: float) -> float:
+    """The hard guard's limit: Ipopt's ``max_wall_time`` plus a grace period for setup and verification."""
+    return timeout_s + max(5.0, 0.1 * timeout_s)
+
+
+def execute(runner: Runner, spec: RunSpec, options: dict, timeout_s: float) -> dict:
+    """Run one spec in a worker; never raises for a failed run: the record carries ``run_status`` and ``error``."""
+    started = time.perf_counter()
+    record: dict[str, Any] = {}
+    try:
+        with hard_limit(hard_timeout(timeout_s)):
+            record = dict(runner(spec.task, spec.representation, spec.sigma, spec.seed, {**options, "max_wall_time": float(timeout_s)}))
+        if record.get("status") in TIMEOUT_STATUSES:
+            run_status, error = "timeout", f"Ipopt stopped at max_wall_time = {timeout_s:g} s"
+        else:
+            run_status, error = "ok", None
+    except RunTimeout:
+        run_status, error = "timeout", f"stopped by the hard time limit of {hard_timeout(timeout_s):g} s"
+    except Exception:
+        run_status, error = "error", traceback.format_exc()
+    return {**record, **spec.fields(), "run_status": run_status, "error": error,
+            "elapsed_s": time.perf_counter() - started, "host": socket.gethostname()}
+
+
+def failure(spec: RunSpec, status: str, error: str) -> dict:
+    """The record of a run that produced no summary."""
+    return {**spec.fields(), "run_status": status, "error": error, "host": None, "elapsed_s": None}
+
+
+@dataclass
+class SweepStats:
+    """What a sweep did: runs asked for, already stored, finished now, failed now, stopped by Ctrl-C."""
+
+    total: int
+    skipped: int
+    finished: int = 0
+    failed: int = 0
+    interrupted: bool = False
+
+
+class Progress:
+    """One status line on a stream: done/total, failures, running, elapsed, ETA; in place on a terminal."""
+
+    def __init__(self, total: int, skipped: int, stream: TextIO | None):
+        self.total, self.skipped, self.stream = total, skipped, stream
+        self.finished = self.failed = self.running = 0
+        self.started = time.monotonic()
+        self.tty = bool(stream is not None and hasattr(stream, "isatty") and stream.isatty())
+        self.shown = ""
+
+    def update(self, failed: bool) -> None:
+        self.finished += 1
+        self.failed += failed
+        self.show(new_line=not self.tty)
+
+    def line(self) -> str:
+        elapsed = time.monotonic() - self.started
+        remaining = self.total - self.skipped - self.finished
+        eta = _duration(elapsed / self.finished * remaining) if self.finished else "--"
+        stored = f" ({self.skipped} stored earlier)" if self.skipped else ""
+        return (f"study: {self.skipped + self.finished}/{self.total} done{stored}, {self.failed} failed, "
+                f"{self.running} running, elapsed {_duration(elapsed)}, ETA {eta}")
+
+    def show(self, new_line: bool = False) -> None:
+        if self.stream is None:
+            return
+        line = self.line()
+        if self.tty:
+            self.stream.write("\r" + line + "\x1b[K")
+        elif new_line:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+        self.shown = line
+
+    def close(self) -> None:
+        if self.stream is not None and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    hours, rest = divmod(seconds, 3600)
+    return f"{hours}h{rest // 60:02d}m" if hours else f"{rest // 60}m{rest % 60:02d}s"
+
+
+def _ignore_sigint() -> None:
+    """Pool worker initializer: Ctrl-C is the main process's business (a solve in progress stops itself)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def open_executor(workers: int | None = None, scheduler: str | None = None) -> tuple[Executor, Callable[[], None] | None]:
+    """A process pool of ``workers`` (default: one per core), or the executor of the Dask cluster at ``scheduler``.
+
+    Returns the executor and, for Dask, a function that closes the client.
+    """
+    if scheduler is None:
+        return ProcessPoolExecutor(max_workers=workers or os.cpu_count(), initializer=_ignore_sigint), None
+    try:
+        from distributed import Client
+    except ImportError:
+        raise RuntimeError(
+            "--scheduler needs Dask's distributed scheduler, which is an optional extra: "
+            "pip install 'lietraj[dask]'  (or: pip install 'dask[distributed]')"
+        ) from None
+    client = Client(scheduler)
+    return client.get_executor(pure=False), client.close
+
+
+def sweep(
+    specs: Sequence[RunSpec],
+    database: str | Path,
+    *,
+    options: dict[str, Any] | None = None,
+    timeout_s: float = 1800.0,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    runner: Runner = solve_summary,
+    retry_failed: bool = False,
+    progress: TextIO | None = sys.stderr,
+) -> SweepStats:
+    """Run every spec not yet in the store at ``database`` and store each as it finishes.
+
+    ``options`` are Ipopt options on top of the study's; with ``timeout_s`` they
+    go to every run (as ``max_wall_time``, plus a hard guard). ``runner`` must be
+    a module-level function ``(task, representation, sigma, seed, options) ->
+    summary dict`` (picklable). Failed runs are stored too; ``retry_failed``
+    runs them again. Ctrl-C stops the sweep; finished runs stay stored.
+    """
+    options = dict(options or {})
+    key_hash, version = options_hash(options), code_version()
+    unique = list(dict.fromkeys(specs))
+    with Store(database) as store:
+        stored = store.finished(key_hash, include_failed=not retry_failed)
+        pending = deque(s for s in unique if s.key() not in stored)
+        stats = SweepStats(total=len(unique), skipped=len(unique) - len(pending))
+        bar = Progress(stats.total, stats.skipped, progress)
+        if not pending:
+            bar.show(new_line=True)
+            bar.close()
+            return stats
+        executor, close_client = open_executor(workers, scheduler)
+        pooled = close_client is None
+        limit = (workers or os.cpu_count() or 1) if pooled else len(pending)
+        inflight: dict[Future, RunSpec] = {}
+        suspects: set[RunSpec] = set()  # in flight when a pool broke: rerun alone, so a second break is theirs
+
+        def handle(future: Future, spec: RunSpec) -> bool:
+            """Store a finished future's record; False if its pool broke and it was put back in the queue."""
+            try:
+                record = future.result()
+            except BrokenProcessPool:
+                if spec not in suspects:
+                    suspects.add(spec)
+                    pending.appendleft(spec)
+                    return False
+                record = failure(spec, "error", "the worker process died while running this run alone "
+                                                "(killed, out of memory, or a crash in native code)")
+            except Exception:  # e.g. Dask's KilledWorker, or a runner that cannot be pickled
+                record = failure(spec, "error", traceback.format_exc())
+            if record.get("interrupted"):  # a Ctrl-C reached the solve: not a finished run
+                return True
+            store.put({**record, "options_hash": key_hash, "code_version": version})
+            stats.finished += 1
+            stats.failed += record["run_status"] != "ok"
+            bar.running = len(inflight)
+            bar.update(record["run_status"] != "ok")
+            return True
+
+        try:
+            while pending or inflight:
+                broken = False
+                while pending and len(inflight) < limit and not suspects.intersection(inflight.values()):
+                    if pending[0] in suspects and inflight:
+                        break
+                    try:
+                        inflight[executor.submit(execute, runner, pending[0], options, timeout_s)] = pending[0]
+                    except BrokenProcessPool:
+                        broken = True
+                        break
+                    pending.popleft()
+                if not broken:
+                    bar.running = len(inflight)
+                    done, _ = wait(list(inflight), timeout=1.0, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        broken |= not handle(future, inflight.pop(future))
+                if broken:  # every run in flight died with the pool: collect them, then start a new pool
+                    rest, _ = wait(list(inflight))
+                    for future in rest:
+                        handle(future, inflight.pop(future))
+                    executor.shutdown(wait=True)
+                    executor, _ = open_executor(workers, None)
+                bar.running = len(inflight)
+                bar.show()
+        except KeyboardInterrupt:
+            stats.interrupted = True
+        finally:
+            bar.running = 0
+            bar.close()
+            if pooled:
+                executor.shutdown(wait=True, cancel_futures=True)
+            else:
+                executor.shutdown(wait=False)
+                close_client()
+    return stats
