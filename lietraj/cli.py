@@ -38,9 +38,14 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("result", type=Path)
     export.add_argument("--csv", type=Path, required=True)
 
+    from .study import add_study_parser, run_study_command
+
+    add_study_parser(commands)
+
     args = parser.parse_args(argv)
+    handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "study": run_study_command}
     try:
-        return {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export}[args.command](args)
+        return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
         print(f"lietraj: error: {error}", file=sys.stderr)
         return 2

@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from .assembly import SparsePattern
 from .problem import Problem
-from .representations.base import skew
+from .representations.lie import skew
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -16,51 +16,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 import pinocchio as pin
 
-
-def skew(w: np.ndarray) -> np.ndarray:
-    """[w]x such that skew(w) @ u = w x u."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-def quat_left(q: np.ndarray) -> np.ndarray:
-    """4x4 matrix with quat_left(q) @ p = q (x) p, quaternions x, y, z, w."""
-    v, s = q[:3], q[3]
-    out = np.empty((4, 4))
-    out[:3, :3] = s * np.eye(3) + skew(v)
-    out[:3, 3] = v
-    out[3, :3] = -v
-    out[3, 3] = s
-    return out
-
-
-def quat_right(p: np.ndarray) -> np.ndarray:
-    """4x4 matrix with quat_right(p) @ q = q (x) p, quaternions x, y, z, w."""
-    v, s = p[:3], p[3]
-    out = np.empty((4, 4))
-    out[:3, :3] = s * np.eye(3) - skew(v)
-    out[:3, 3] = v
-    out[3, :3] = -v
-    out[3, 3] = s
-    return out
-
-
-def normalize_quat(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(rho / |rho|, d(rho / |rho|)/d rho) with the (4, 4) Jacobian (I - u u^T) / |rho|."""
-    norm = np.linalg.norm(rho)
-    if not np.isfinite(norm) or norm < 1e-12:
-        raise ValueError(f"quaternion {rho} cannot be normalised")
-    unit = rho / norm
-    return unit, (np.eye(4) - np.outer(unit, unit)) / norm
-
-
-def quat_tangent(unit: np.ndarray) -> np.ndarray:
-    """(4, 3) G with d rho = 1/2 G delta_ang for rho -> rho (x) exp(delta_ang); G^T G = I."""
-    return quat_left(unit)[:, :3]
-
-
-def inverse_adjoint(twist_times_h: np.ndarray) -> np.ndarray:
-    """Ad(exp6(V h)^-1), the (6, 6) map taking a perturbation of M to one of M exp6(V h)."""
-    return pin.exp6(twist_times_h).inverse().action
+from .lie import inverse_adjoint, jexp6, jlog6
 
 
 class Representation(ABC):
@@ -122,7 +78,7 @@ class GroupIntegration:
         moved_pose = self.pose(x) * pin.exp6(step)
         moved = self.from_pose(moved_pose, previous=x)
         chart = self.chart_jacobian(moved)
-        return moved, chart @ inverse_adjoint(step) @ self.tangent_map(x), chart @ pin.Jexp6(step) * h
+        return moved, chart @ inverse_adjoint(step) @ self.tangent_map(x), chart @ jexp6(step) * h
 
 
 class GroupDifference:
@@ -132,7 +88,7 @@ class GroupDifference:
 
     def difference(self, x1, x2):
         relative = self.pose(x1).actInv(self.pose(x2))
-        jlog = pin.Jlog6(relative)
+        jlog = jlog6(relative)
         d_dx2 = jlog @ self.tangent_map(x2)
         d_dx1 = -jlog @ relative.inverse().action @ self.tangent_map(x1)
         return pin.log6(relative).vector, d_dx1, d_dx2

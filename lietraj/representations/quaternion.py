@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .base import GroupDifference, GroupIntegration, Representation, normalize_quat, quat_right, quat_tangent, skew
+from .base import GroupDifference, GroupIntegration, Representation
+from .lie import normalize_quat, quat_right, quat_tangent, skew
 
 
 class QuaternionCoordinates(Representation):

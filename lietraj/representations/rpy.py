@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .base import Representation, skew
+from .base import Representation
+from .lie import skew
 
 
 def body_rate_matrix(theta: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from .base import GroupDifference, GroupIntegration, Representation
+from .lie import jexp6, jlog6
 
 
 class SE3Tangent(GroupIntegration, GroupDifference, Representation):
@@ -22,10 +23,10 @@ class SE3Tangent(GroupIntegration, GroupDifference, Representation):
         return pin.exp6(np.asarray(x, dtype=float))
 
     def tangent_map(self, x):
-        return pin.Jexp6(np.asarray(x, dtype=float))
+        return jexp6(x)
 
     def chart_jacobian(self, x):
-        return pin.Jlog6(self.pose(x))
+        return jlog6(self.pose(x))
 
     def from_pose(self, pose, previous=None):
         return pin.log6(pose).vector.copy()

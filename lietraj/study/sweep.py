@@ -49,8 +49,13 @@ class RunSpec:
 
 
 def grid(tasks: Iterable[str], representations: Iterable[str], sigmas: Iterable[float] = (0.0,), seeds: int = 1) -> list[RunSpec]:
-    """Every (task, representation, sigma, seed) combination, seeds 0..seeds-1."""
-    return [RunSpec(t, r, float(s), n) for t in tasks for r in representations for s in sigmas for n in range(seeds)]
+    """Every (task, representation, sigma, seed) combination, seeds 0..seeds-1, seed by seed.
+
+    Seed-major order: a sweep stopped part-way has covered every task,
+    representation and sigma with the same number of replicates.
+    """
+    tasks, representations, sigmas = list(tasks), list(representations), list(sigmas)
+    return [RunSpec(t, r, float(s), n) for n in range(seeds) for s in sigmas for t in tasks for r in representations]
 
 
 def solve_summary(task: str, representation: str, sigma: float, seed: int, options: dict) -> dict:
@@ -206,7 +211,10 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> t
             "--scheduler needs Dask's distributed scheduler, which is an optional extra: "
             "pip install 'lietraj[dask]'  (or: pip install 'dask[distributed]')"
         ) from None
-    client = Client(scheduler)
+    try:
+        client = Client(scheduler)
+    except OSError as error:
+        raise RuntimeError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
     return client.get_executor(pure=False), client.close
 
 

@@ -1,0 +1,237 @@
+"""The study machinery: results store, sweeps (process pool and Dask), failures, reports, CLI."""
+
+from __future__ import annotations
+
+import csv
+import io
+import multiprocessing
+import os
+import sqlite3
+import threading
+import time
+
+import pytest
+
+from lietraj.study import cli, report
+from lietraj.study.store import Store, code_version, options_hash
+from lietraj.study.sweep import RunSpec, RunTimeout, grid, hard_limit, sweep
+
+REAL_OPTIONS = {"max_iter": 3}  # a few seconds per sideflip run
+
+
+# ---------------------------------------------------------------- fake runners (module level: picklable)
+
+def fake_runner(task, representation, sigma, seed, options):
+    """A cheap stand-in for the solver: converges in 10 + seed iterations."""
+    return dict(task=task, robot="fake", representation=representation, status=0, message="ok", converged=True,
+                task_done=seed % 2 == 0, interrupted=False, iterations=10 + seed, obj_evals=11, grad_evals=11,
+                con_evals=11, jac_evals=11, cost=1.0 + sigma, constraint_violation=0.0, wall_time_s=0.01,
+                callback_time_s=0.0, n_nodes=3, n_variables=9, n_constraints=6, jac_nnz=20,
+                flip_angle_rad=None, sigma=sigma, seed=seed, verify={"passed": True}, options=dict(options))
+
+
+def failing_runner(task, representation, sigma, seed, options):
+    """Raises for the 'bad' task, dies for the 'die' task, exceeds Ipopt's time limit for 'slow'."""
+    if task == "bad":
+        raise RuntimeError("solver exploded")
+    if task == "die":
+        os._exit(3)
+    if task == "slow":
+        return {**fake_runner(task, representation, sigma, seed, options), "status": -5, "converged": False}
+    return fake_runner(task, representation, sigma, seed, options)
+
+
+def _write_rows(path, start, count, barrier):
+    with Store(path) as store:
+        barrier.wait()
+        for seed in range(start, start + count):
+            store.put({**fake_runner("walk", "se3", 0.1, seed, {}), "options_hash": "h", "run_status": "ok"})
+
+
+def _row(task="walk", representation="se3", sigma=0.0, seed=0, **values):
+    return {**fake_runner(task, representation, sigma, seed, {}), "options_hash": "h", "run_status": "ok", **values}
+
+
+# ---------------------------------------------------------------- store
+
+def test_store_reinsert_is_idempotent(tmp_path):
+    with Store(tmp_path / "s.sqlite") as store:
+        store.put(_row(cost=1.0))
+        store.put(_row(cost=2.0))
+        assert store.count() == 1
+        (row,) = store.rows()
+        assert row["cost"] == 2.0 and row["verify"] == {"passed": True} and row["verify_passed"] == 1
+        assert store.finished("h") == {("walk", "se3", 0.0, 0)} and store.finished("other") == set()
+        with pytest.raises(ValueError, match="key"):
+            store.put({"task": "walk"})
+    mode = sqlite3.connect(tmp_path / "s.sqlite").execute("PRAGMA journal_mode").fetchone()[0]
+    assert mode == "wal"
+
+
+def test_options_hash_covers_options_and_code():
+    assert options_hash({}) == options_hash({"tol": 1e-3})  # the study's own setting
+    assert options_hash({}) != options_hash({"max_iter": 3})
+    assert options_hash({}) == options_hash({"max_wall_time": 5.0})  # a limit a finished run stayed within
+    assert options_hash({}, version="0.1.0+aaaa") != options_hash({}, version="0.1.0+bbbb")
+    assert code_version().count("+") >= 1
+
+
+def test_two_processes_write_at_once(tmp_path):
+    path = tmp_path / "s.sqlite"
+    Store(path).close()
+    context = multiprocessing.get_context("fork")
+    barrier = context.Barrier(2)
+    writers = [context.Process(target=_write_rows, args=(path, i * 100, 100, barrier)) for i in range(2)]
+    for w in writers:
+        w.start()
+    for w in writers:
+        w.join(60)
+    assert [w.exitcode for w in writers] == [0, 0]
+    with Store(path) as store:
+        assert store.count() == 200
+        assert store.connection.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def test_resume_skips_finished_runs(tmp_path):
+    db, specs = tmp_path / "s.sqlite", grid(["walk", "bad"], ["se3", "rpy"])
+    first = sweep(specs, db, runner=failing_runner, workers=1, progress=None)
+    assert (first.total, first.skipped, first.finished, first.failed) == (4, 0, 4, 2)
+    again = sweep(specs, db, runner=failing_runner, workers=1, progress=None)
+    assert (again.skipped, again.finished) == (4, 0)
+    retry = sweep(specs, db, runner=failing_runner, workers=1, retry_failed=True, progress=None)
+    assert (retry.skipped, retry.finished) == (2, 2)
+    other = sweep(specs[:1], db, options={"max_iter": 5}, runner=fake_runner, workers=1, progress=None)
+    assert other.finished == 1  # other options: other rows
+    with Store(db) as store:
+        assert store.count() == 5
+        assert len(store.rows()) == 4  # the latest row of each (task, representation, sigma, seed)
+
+
+def test_failures_are_recorded_and_the_sweep_goes_on(tmp_path):
+    db = tmp_path / "s.sqlite"
+    specs = grid(["walk", "bad", "die", "slow"], ["se3"]) + [RunSpec("walk", "rpy")]
+    stats = sweep(specs, db, runner=failing_runner, workers=2, timeout_s=7.0, progress=None)
+    assert (stats.finished, stats.failed) == (5, 3)
+    with Store(db) as store:
+        rows = {(r["task"], r["representation"]): r for r in store.rows()}
+    assert rows["walk", "se3"]["run_status"] == rows["walk", "rpy"]["run_status"] == "ok"
+    assert rows["walk", "se3"]["options"]["max_wall_time"] == 7.0  # the time limit reaches Ipopt
+    assert rows["bad", "se3"]["run_status"] == "error" and "solver exploded" in rows["bad", "se3"]["error"]
+    assert rows["die", "se3"]["run_status"] == "error" and "worker process died" in rows["die", "se3"]["error"]
+    assert rows["slow", "se3"]["run_status"] == "timeout" and "max_wall_time" in rows["slow", "se3"]["error"]
+
+
+@pytest.mark.parametrize("in_thread", [False, True])
+def test_hard_limit_stops_python_code(in_thread):
+    outcome = []
+
+    def busy():
+        started = time.perf_counter()
+        try:
+            with hard_limit(0.2):
+                while time.perf_counter() - started < 5:
+                    sum(range(1000))
+            outcome.append("ran to the end")
+        except RunTimeout:
+            outcome.append(time.perf_counter() - started)
+
+    if in_thread:
+        thread = threading.Thread(target=busy)
+        thread.start()
+        thread.join()
+    else:
+        busy()
+    assert isinstance(outcome[0], float) and outcome[0] < 2
+
+
+# ---------------------------------------------------------------- reports
+
+@pytest.fixture
+def fixture_db(tmp_path):
+    """Two tasks x two representations: sigma 0, and sigmas 1e-3 / 0.1 with 4 seeds; rpy fails at 0.1."""
+    path = tmp_path / "study.sqlite"
+    with Store(path) as store:
+        for task in ("walk", "backflip"):
+            for rep in ("rpy", "se3"):
+                store.put(_row(task, rep, 0.0, 0, flip_angle_rad=6.3 if task == "backflip" else None))
+                for sigma in (1e-3, 0.1):
+                    for seed in range(4):
+                        failed = rep == "rpy" and sigma == 0.1 and seed > 0
+                        store.put(_row(task, rep, sigma, seed, converged=not failed, task_done=not failed and seed < 2,
+                                       iterations=200 if failed else 10 + 5 * seed))
+        store.put({**RunSpec("walk", "quat1").fields(), "options_hash": "h", "run_status": "error",
+                   "error": "Traceback ...\nRuntimeError: boom"})
+    return tmp_path
+
+
+def test_report_renders_from_the_database_alone(fixture_db):
+    written = report.render(fixture_db)
+    assert {p.name for p in written} == {"table3.md", "table3.csv", "table4.md", "fig3.png"}
+    png = (fixture_db / "fig3.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    table4 = (fixture_db / "table4.md").read_text()
+    assert "Rate of convergence to a feasible point" in table4 and "Rate of doing the task" in table4
+    assert "| walk | rpy | 100% (4/4) | 25% (1/4) |" in table4  # convergence
+    assert "| walk | se3 | 50% (2/4) | 50% (2/4) |" in table4  # task done
+    assert "| walk | se3 | 18 [14–21] | 18 [14–21] |" in table4  # iterations: median [p25-p75]
+    table3 = (fixture_db / "table3.md").read_text()
+    assert "| walk | quat1 |" in table3 and "error: RuntimeError: boom" in table3
+    with open(fixture_db / "table3.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 5 and rows[0]["jacobian_evals"] == "22" and {"success", "wall_time_s"} <= set(rows[0])
+
+
+def test_report_cli(fixture_db, capsys):
+    assert cli.main(["study", "report", str(fixture_db)]) == 0
+    assert "table4.md" in capsys.readouterr().out
+    assert cli.main(["study", "report", str(fixture_db / "nowhere")]) == 2
+    assert cli.main(["study", "table", "--out", str(fixture_db), "--tasks", "no-such-task"]) == 2
+
+
+def test_scheduler_without_dask_says_how_to_install(tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    with pytest.raises(RuntimeError, match=r"lietraj\[dask\]"):
+        sweep(grid(["walk"], ["se3"]), tmp_path / "s.sqlite", scheduler="tcp://127.0.0.1:1", runner=fake_runner)
+
+
+# ---------------------------------------------------------------- real solves, end to end
+
+def _check_real_rows(db):
+    with Store(db) as store:
+        rows = {r["representation"]: r for r in store.rows()}
+    assert set(rows) == {"se3", "rpy"}
+    for row in rows.values():
+        assert row["run_status"] == "ok", row["error"]
+        assert row["task"] == "sideflip" and row["robot"] == "go2" and row["iterations"] == 3
+        assert row["obj_evals"] > 0 and row["jac_evals"] > 0 and "passed" in row["verify"]
+
+
+def test_real_sweep_through_the_process_pool(tmp_path):
+    progress = io.StringIO()
+    specs = grid(["sideflip"], ["se3", "rpy"])
+    stats = sweep(specs, tmp_path / "study.sqlite", options=REAL_OPTIONS, workers=2, progress=progress)
+    assert (stats.finished, stats.failed, stats.interrupted) == (2, 0, False)
+    assert "study: 2/2 done, 0 failed" in progress.getvalue() and "ETA" in progress.getvalue()
+    _check_real_rows(tmp_path / "study.sqlite")
+    assert sweep(specs, tmp_path / "study.sqlite", options=REAL_OPTIONS, workers=2, progress=None).skipped == 2
+    assert [p.name for p in report.render(tmp_path)] == ["table3.md", "table3.csv"]
+    assert "| sideflip | se3 |" in (tmp_path / "table3.md").read_text()
+
+
+def test_real_run_over_the_time_limit_is_recorded(tmp_path):
+    stats = sweep([RunSpec("sideflip", "se3")], tmp_path / "s.sqlite", timeout_s=0.3, workers=1, progress=None)
+    assert stats.failed == 1
+    with Store(tmp_path / "s.sqlite") as store:
+        (row,) = store.rows()
+    assert row["run_status"] == "timeout" and row["status"] == -5 and row["wall_time_s"] < 5
+
+
+def test_real_sweep_through_a_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed (pip install 'lietraj[dask]')")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        stats = sweep(grid(["sideflip"], ["se3", "rpy"]), tmp_path / "study.sqlite", options=REAL_OPTIONS,
+                      scheduler=cluster.scheduler_address, progress=None)
+    assert (stats.finished, stats.failed) == (2, 0)
+    _check_real_rows(tmp_path / "study.sqlite")
