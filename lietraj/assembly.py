@@ -16,15 +16,16 @@ import scipy.sparse as sp
 
 @dataclass
 class Block:
-    """Entries of one block: ``positions`` in the data array, ``flat`` indices into the local dense block."""
+    """``count`` blocks of one local pattern: ``positions`` (count, nnz) in the data array,
+    ``flat`` (nnz,) indices into a local dense (rows, cols) block."""
 
     positions: np.ndarray
     flat: np.ndarray
     shape: tuple[int, int]
 
     def write(self, data: np.ndarray, values: np.ndarray) -> None:
-        """Copy the pattern's entries of the dense (rows, cols) ``values`` into ``data``."""
-        data[self.positions] = values.ravel()[self.flat]
+        """Copy the pattern's entries of dense ``values`` (count, rows, cols) into ``data``, in one scatter."""
+        data[self.positions] = values.reshape(self.positions.shape[0], -1)[:, self.flat]
 
 
 class SparsePattern:
@@ -39,16 +40,25 @@ class SparsePattern:
         self.rows = self.cols = self.indptr = None
 
     def add(self, rows: np.ndarray, cols: np.ndarray, mask: np.ndarray | None = None) -> Block:
-        """Declare entries rows x cols (where ``mask`` is true); returns the block to write through."""
-        rows, cols = np.asarray(rows), np.asarray(cols)
-        local = np.ones((rows.size, cols.size), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-        if local.shape != (rows.size, cols.size):
-            raise ValueError(f"mask shape {local.shape} does not match block ({rows.size}, {cols.size})")
+        """Declare ``count`` blocks: entries rows[i] x cols[i] where ``mask`` is true.
+
+        ``rows`` is (count, r) or (r,), ``cols`` (count, c) or (c,); ``mask`` is
+        the (r, c) local pattern shared by all of them (default dense).
+        """
+        rows, cols = np.atleast_2d(rows), np.atleast_2d(cols)
+        if rows.shape[0] != cols.shape[0]:
+            raise ValueError(f"{rows.shape[0]} row sets but {cols.shape[0]} column sets")
+        shape = (rows.shape[1], cols.shape[1])
+        local = np.ones(shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        if local.shape != shape:
+            raise ValueError(f"mask shape {local.shape} does not match block {shape}")
         r, c = np.nonzero(local)
-        self._rows.append(rows[r])
-        self._cols.append(cols[c])
-        block = Block(np.arange(self._count, self._count + r.size), np.ravel_multi_index((r, c), local.shape), local.shape)
-        self._count += r.size
+        count = rows.shape[0]
+        self._rows.append(rows[:, r].ravel())
+        self._cols.append(cols[:, c].ravel())
+        positions = np.arange(self._count, self._count + count * r.size).reshape(count, r.size)
+        block = Block(positions, np.ravel_multi_index((r, c), shape), shape)
+        self._count += count * r.size
         self._blocks.append(block)
         return block
 

@@ -8,7 +8,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from .problem import Problem
 from .result import Result
@@ -157,34 +156,6 @@ def constraint_violation(transcription: Transcription, z: np.ndarray) -> float:
     return float(max(0.0, *(np.max(o) for o in over if o.size)))
 
 
-def decode(transcription: Transcription, z: np.ndarray) -> dict[str, np.ndarray]:
-    """Pinocchio-format trajectory from a decision vector: q, v, a, tau, forces, positions."""
-    problem, model = transcription.problem, transcription.model
-    n, P = problem.n_nodes, len(transcription.points)
-    q = np.zeros((n, model.nq))
-    tau = np.zeros((n, model.nv - 6))
-    forces = np.zeros((n, P, 3))
-    positions = np.zeros((n, P, 3))
-    data = model.createData()
-    for k in range(n):
-        q[k] = transcription._configure(z, k)
-        pin.framesForwardKinematics(model, transcription.data_kin, q[k])
-        fext, _ = transcription._external_forces(z, k)
-        tau[k] = pin.rnea(model, data, q[k], z[transcription.vel_idx[k]], z[transcription.acc_idx[k]], fext)[6:]
-        for j, index in transcription.force_idx[k].items():
-            forces[k, j] = z[index]
-        for j, frame in enumerate(transcription.frame_ids):
-            positions[k, j] = transcription.data_kin.oMf[frame].translation
-    return dict(
-        q=q,
-        v=z[np.array(transcription.vel_idx)],
-        a=z[np.array(transcription.acc_idx)],
-        tau=tau,
-        forces=forces,
-        positions=positions,
-    )
-
-
 def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray, info: dict, wall: float, options: dict) -> Result:
     problem = transcription.problem
     status = int(info["status"])
@@ -215,5 +186,5 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         decision=np.array(z),
         options={k: v for k, v in options.items()},
         interrupted=nlp.stop_requested,
-        **decode(transcription, z),
+        **transcription.trajectory(z),
     )

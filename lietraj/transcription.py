@@ -6,9 +6,9 @@ Decision vector, node after node (k = 0..N)::
     [ x_k (nx: base, the representation's coordinates) | s_k (nj: joint positions)
       | v_k (nv) | a_k (nv) | per contact point in contact at k: f (3, world) , c (3, world) ]
 
-Constraint vector, node after node (rows named in :attr:`Transcription.row_labels`)::
+Constraint vector (rows named in :attr:`Transcription.row_labels`)::
 
-    start boundary (ndiff) at the very beginning, then per node k:
+    start boundary (ndiff), then per node k:
       dynamics (nv: 6 base rows = 0, joint torques within effort limits)
       per contact point: kinematics FK(q) - c = 0 (3), friction pyramid (4, >= 0), |f|^2 <= (1.5 m g)^2 (1)
       per free point: clearance FK_z(q) >= 0 (1)
@@ -17,21 +17,26 @@ Constraint vector, node after node (rows named in :attr:`Transcription.row_label
     target boundary (ndiff) at the very end.
 
 Every Pinocchio derivative is w.r.t. the local tangent q (+) dq; the base columns
-are chained to the representation's coordinates by ``tangent_map``.
+are chained to the representation's coordinates by ``tangent_map``. An
+evaluation runs Pinocchio node by node into stacked arrays, then does all the
+small linear algebra for all nodes at once and writes each block kind into the
+Jacobian's data array with one scatter.
 """
 
 from __future__ import annotations
 
+import time
+from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .assembly import SparsePattern
+from .assembly import Block, SparsePattern
 from .problem import Problem
-from .representations.lie import skew
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+LOCAL = pin.ReferenceFrame.LOCAL
 
 
 @dataclass(frozen=True)
@@ -51,10 +56,9 @@ def tree_pattern(model: pin.Model) -> np.ndarray:
     for joint_id in range(1, model.njoints):
         joint = model.joints[joint_id]
         joint_of_dof[joint.idx_v : joint.idx_v + joint.nv] = joint_id
-    supports = [set(model.supports[j]) for j in range(model.njoints)]
     related = np.zeros((model.njoints, model.njoints), dtype=bool)
     for j in range(model.njoints):
-        for ancestor in supports[j]:
+        for ancestor in model.supports[j]:
             related[j, ancestor] = related[ancestor, j] = True
     return related[np.ix_(joint_of_dof, joint_of_dof)]
 
@@ -69,8 +73,22 @@ def support_dofs(model: pin.Model, joint_id: int) -> np.ndarray:
     return mask
 
 
+def skew_batch(w: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) skew matrices of (..., 3) vectors."""
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
+
+
 class Transcription:
-    """Layout, bounds, Jacobian pattern and evaluation of one problem."""
+    """Layout, bounds, Jacobian pattern and evaluation of one problem.
+
+    Index arrays: ``base_idx`` (N+1, nx), ``joint_idx`` (N+1, nj), ``vel_idx`` and
+    ``acc_idx`` (N+1, nv); contact pairs (node, point) in contact, in layout order,
+    with ``force_cols`` and ``pos_cols`` (pairs, 3); ``force_idx[k][j]`` and
+    ``pos_idx[k][j]`` give the same per node and point.
+    """
 
     def __init__(self, problem: Problem):
         self.problem = problem
@@ -79,44 +97,61 @@ class Transcription:
         self.rep = rep
         self.nx, self.nv = rep.nx, model.nv
         self.nj = model.nv - 6
+        self.n_nodes = problem.n_nodes
         self.points = robot.contact_points
         self.frame_ids = [robot.frame_id(p) for p in self.points]
-        self.frame_joint = [model.frames[f].parentJoint for f in self.frame_ids]
-        self.frame_offset = [model.frames[f].placement.translation.copy() for f in self.frame_ids]
+        self.frame_joint = np.array([model.frames[f].parentJoint for f in self.frame_ids])
+        self.frame_offset = np.array([model.frames[f].placement.translation for f in self.frame_ids])
         self.active = problem.in_contact()
         self.data_kin = model.createData()
         self.data_dyn = model.createData()
-        self.q = pin.neutral(model)
         self._layout_variables()
         self._layout_constraints()
+        self._allocate()
         self.start_x = rep.from_pose(pin.XYZQUATToSE3(problem.start_q[:7]))
         self.target_x = rep.from_pose(pin.XYZQUATToSE3(problem.target_q[:7]))
 
     # ------------------------------------------------------------------ layout
     def _layout_variables(self) -> None:
-        n_nodes, nx, nj, nv = self.problem.n_nodes, self.nx, self.nj, self.nv
-        self.base_idx, self.joint_idx, self.vel_idx, self.acc_idx = [], [], [], []
-        self.force_idx: list[dict[int, np.ndarray]] = []
-        self.pos_idx: list[dict[int, np.ndarray]] = []
+        n, nx, nj, nv = self.n_nodes, self.nx, self.nj, self.nv
+        base, joint, vel, acc, force, position, pair_node, pair_point = [], [], [], [], [], [], [], []
         offset = 0
-        for k in range(n_nodes):
-            for store, size in ((self.base_idx, nx), (self.joint_idx, nj), (self.vel_idx, nv), (self.acc_idx, nv)):
+        for k in range(n):
+            for store, size in ((base, nx), (joint, nj), (vel, nv), (acc, nv)):
                 store.append(np.arange(offset, offset + size))
                 offset += size
-            forces, positions = {}, {}
             for j in np.flatnonzero(self.active[k]):
-                forces[j] = np.arange(offset, offset + 3)
-                positions[j] = np.arange(offset + 3, offset + 6)
+                force.append(np.arange(offset, offset + 3))
+                position.append(np.arange(offset + 3, offset + 6))
+                pair_node.append(k)
+                pair_point.append(j)
                 offset += 6
-            self.force_idx.append(forces)
-            self.pos_idx.append(positions)
         self.n_variables = offset
-        self.joint_all = np.array(self.joint_idx)
-        self.acc_joint_all = np.array(self.acc_idx)[:, 6:]
+        self.base_idx, self.joint_idx = np.array(base), np.array(joint)
+        self.vel_idx, self.acc_idx = np.array(vel), np.array(acc)
+        self.force_cols = np.array(force, dtype=int).reshape(-1, 3)
+        self.pos_cols = np.array(position, dtype=int).reshape(-1, 3)
+        self.pair_node = np.array(pair_node, dtype=int)
+        self.pair_point = np.array(pair_point, dtype=int)
+        self.pair_of = {(k, j): i for i, (k, j) in enumerate(zip(pair_node, pair_point))}
+        self.force_idx = [{} for _ in range(n)]
+        self.pos_idx = [{} for _ in range(n)]
+        for i, (k, j) in enumerate(zip(pair_node, pair_point)):
+            self.force_idx[k][j] = self.force_cols[i]
+            self.pos_idx[k][j] = self.pos_cols[i]
+        free = np.argwhere(~self.active)
+        self.free_node, self.free_point = free[:, 0], free[:, 1]
+        stays = [(self.pair_of[(k, j)], self.pair_of[(k + 1, j)]) for k, j in zip(pair_node, pair_point) if (k + 1, j) in self.pair_of]
+        self.stay_from = np.array([a for a, _ in stays], dtype=int)
+        self.stay_to = np.array([b for _, b in stays], dtype=int)
+        # (node, joint) groups of contact pairs: the world-to-local force rotation is per joint
+        joints = sorted({int(j) for j in self.frame_joint[self.pair_point]})
+        self.contact_joints = joints
+        self.pair_slot = np.array([joints.index(self.frame_joint[j]) for j in self.pair_point], dtype=int)
 
     def _layout_constraints(self) -> None:
-        problem, model, rep = self.problem, self.model, self.rep
-        n_nodes, nv, nj, nx = problem.n_nodes, self.nv, self.nj, self.nx
+        problem, rep = self.problem, self.rep
+        n, nv, nj = self.n_nodes, self.nv, self.nj
         labels: list[RowLabel] = []
         lower: list[np.ndarray] = []
         upper: list[np.ndarray] = []
@@ -130,44 +165,73 @@ class Transcription:
             count += size
             return np.arange(count - size, count)
 
-        effort = model.effortLimit[6:]
+        effort = self.model.effortLimit[6:]
         torque_low = np.concatenate([np.zeros(6), -effort])
         torque_high = np.concatenate([np.zeros(6), effort])
         rate = problem.force_rate
-        self.dyn_rows, self.kin_rows, self.fric_rows, self.norm_rows, self.clear_rows = [], [], [], [], []
-        self.velint_rows, self.baseint_rows, self.jointint_rows, self.slip_rows, self.rate_rows = [], [], [], [], []
+        dyn, kin, fric, norm, clear = [], {}, {}, {}, {}
+        velint, baseint, jointint, slip, rate_rows = [], [], [], {}, {}
         self.start_rows = rows("start", 0, rep.ndiff, 0.0, 0.0)
-        for k in range(n_nodes):
-            self.dyn_rows.append(rows("dynamics", k, nv, torque_low, torque_high))
-            kin, fric, norm, clear = {}, {}, {}, {}
+        for k in range(n):
+            dyn.append(rows("dynamics", k, nv, torque_low, torque_high))
             for j, point in enumerate(self.points):
                 if self.active[k, j]:
-                    kin[j] = rows("kinematics", k, 3, 0.0, 0.0, point)
-                    fric[j] = rows("friction", k, 4, 0.0, np.inf, point)
-                    norm[j] = rows("force_norm", k, 1, -np.inf, problem.force_limit**2, point)
+                    kin[k, j] = rows("kinematics", k, 3, 0.0, 0.0, point)
+                    fric[k, j] = rows("friction", k, 4, 0.0, np.inf, point)
+                    norm[k, j] = rows("force_norm", k, 1, -np.inf, problem.force_limit**2, point)
                 else:
-                    clear[j] = rows("clearance", k, 1, 0.0, np.inf, point)
-            self.kin_rows.append(kin)
-            self.fric_rows.append(fric)
-            self.norm_rows.append(norm)
-            self.clear_rows.append(clear)
-            if k == n_nodes - 1:
+                    clear[k, j] = rows("clearance", k, 1, 0.0, np.inf, point)
+            if k == n - 1:
                 continue
-            self.velint_rows.append(rows("velocity_integration", k, nv, 0.0, 0.0))
-            self.baseint_rows.append(rows("base_integration", k, rep.ndiff, 0.0, 0.0))
-            self.jointint_rows.append(rows("joint_integration", k, nj, 0.0, 0.0))
-            slip, rate_rows = {}, {}
+            velint.append(rows("velocity_integration", k, nv, 0.0, 0.0))
+            baseint.append(rows("base_integration", k, rep.ndiff, 0.0, 0.0))
+            jointint.append(rows("joint_integration", k, nj, 0.0, 0.0))
             for j in np.flatnonzero(self.active[k] & self.active[k + 1]):
-                slip[j] = rows("no_slip", k, 2, 0.0, 0.0, self.points[j])
+                slip[k, j] = rows("no_slip", k, 2, 0.0, 0.0, self.points[j])
                 if rate is not None:
-                    rate_rows[j] = rows("force_rate", k, 3, -rate, rate, self.points[j])
-            self.slip_rows.append(slip)
-            self.rate_rows.append(rate_rows)
-        self.target_rows = rows("target", n_nodes - 1, rep.ndiff, 0.0, 0.0)
+                    rate_rows[k, j] = rows("force_rate", k, 3, -rate, rate, self.points[j])
+        self.target_rows = rows("target", n - 1, rep.ndiff, 0.0, 0.0)
+        pairs = list(zip(self.pair_node, self.pair_point))
+        stays = [(self.pair_node[a], self.pair_point[a]) for a in self.stay_from]
+        self.dyn_rows = np.array(dyn)
+        self.kin_rows = np.array([kin[p] for p in pairs], dtype=int).reshape(-1, 3)
+        self.fric_rows = np.array([fric[p] for p in pairs], dtype=int).reshape(-1, 4)
+        self.norm_rows = np.array([norm[p][0] for p in pairs], dtype=int)
+        self.clear_rows = np.array([clear[k, j][0] for k, j in zip(self.free_node, self.free_point)], dtype=int)
+        self.velint_rows = np.array(velint, dtype=int).reshape(-1, nv)
+        self.baseint_rows = np.array(baseint, dtype=int).reshape(-1, rep.ndiff)
+        self.jointint_rows = np.array(jointint, dtype=int).reshape(-1, nj)
+        self.slip_rows = np.array([slip[p] for p in stays], dtype=int).reshape(-1, 2)
+        self.rate_rows = np.array([rate_rows[p] for p in stays], dtype=int).reshape(-1, 3) if rate is not None else None
         self.n_constraints = count
         self.row_labels = labels
         self.constraint_lower = np.concatenate(lower)
         self.constraint_upper = np.concatenate(upper)
+
+    def _allocate(self) -> None:
+        """Workspace reused by every evaluation (shapes in the comments)."""
+        n, nv, P, pairs = self.n_nodes, self.nv, len(self.points), len(self.pair_node)
+        slots = len(self.contact_joints)
+        self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
+        self.point_jac = np.zeros((n, P, 6, nv))  # LOCAL_WORLD_ALIGNED frame Jacobians
+        self.point_pos = np.zeros((n, P, 3))  # world positions of the contact points
+        self.joint_rot = np.zeros((n, slots, 3, 3))  # world_R_joint of the contact joints
+        self.joint_jac = np.zeros((n, slots, 6, nv))  # LOCAL joint Jacobians of the contact joints
+        self.dtau_dq = np.zeros((n, nv, nv))
+        self.dtau_dv = np.zeros((n, nv, nv))
+        self.mass = np.zeros((n, nv, nv))
+        self.tau = np.zeros((n, nv))
+        self.upper = np.triu(np.ones((nv, nv), dtype=bool))
+        self.fext = pin.StdVec_Force()
+        self.fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
+        self.local_force = np.zeros((pairs, 3))
+        self.section_time: dict[tuple[str, str], float] = defaultdict(float)
+
+    def _lap(self, callback: str, section: str, since: float) -> float:
+        """Add the time since ``since`` to (callback, section) of :attr:`section_time`; return now."""
+        now = time.perf_counter()
+        self.section_time[callback, section] += now - since
+        return now
 
     # ------------------------------------------------------------------ bounds
     def variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -175,21 +239,18 @@ class Transcription:
         problem, model = self.problem, self.model
         low = np.full(self.n_variables, -np.inf)
         high = np.full(self.n_variables, np.inf)
-        last = problem.n_nodes - 1
-        velocity_limit = model.velocityLimit[6:]
-        for k in range(problem.n_nodes):
-            low[self.joint_idx[k]] = model.lowerPositionLimit[7:]
-            high[self.joint_idx[k]] = model.upperPositionLimit[7:]
-            low[self.vel_idx[k][6:]] = -velocity_limit
-            high[self.vel_idx[k][6:]] = velocity_limit
-            for j, index in self.force_idx[k].items():
-                low[index[2]] = 0.0
-                leaves = k < last and not self.active[k + 1, j]
-                if problem.force_rate is not None and leaves:
-                    low[index] = np.maximum(low[index], -problem.force_rate)
-                    high[index] = problem.force_rate
-            for index in self.pos_idx[k].values():
-                low[index[2]] = high[index[2]] = 0.0
+        last = self.n_nodes - 1
+        low[self.joint_idx] = model.lowerPositionLimit[7:]
+        high[self.joint_idx] = model.upperPositionLimit[7:]
+        low[self.vel_idx[:, 6:]] = -model.velocityLimit[6:]
+        high[self.vel_idx[:, 6:]] = model.velocityLimit[6:]
+        low[self.force_cols[:, 2]] = 0.0
+        low[self.pos_cols[:, 2]] = high[self.pos_cols[:, 2]] = 0.0
+        if problem.force_rate is not None:
+            leaving = np.array([k < last and not self.active[k + 1, j] for k, j in zip(self.pair_node, self.pair_point)], dtype=bool)
+            cols = self.force_cols[leaving]
+            low[cols] = np.maximum(low[cols], -problem.force_rate)
+            high[cols] = problem.force_rate
         for k, q in ((0, problem.start_q), (last, problem.target_q)):
             low[self.joint_idx[k]] = high[self.joint_idx[k]] = q[7:]
             low[self.vel_idx[k]] = high[self.vel_idx[k]] = 0.0
@@ -199,178 +260,236 @@ class Transcription:
     # ------------------------------------------------------------------ pattern
     def build_pattern(self) -> tuple[SparsePattern, np.ndarray]:
         """The Jacobian's fixed pattern, and the data array with its constant blocks already written."""
-        model, rep, h = self.model, self.rep, self.problem.h
+        model, h, mu = self.model, self.problem.h, self.problem.mu
         pattern = SparsePattern(self.n_constraints, self.n_variables)
         tree = tree_pattern(model)
-        eye = np.eye
-        constant = []
-        self.blocks = blocks = {}
+        constant: list[tuple[Block, np.ndarray]] = []
+        self.blocks: dict[str, Block] = {}
+        self.point_blocks: dict[str, list[tuple[np.ndarray, Block]]] = {}
 
         def add(name, rows, cols, mask=None, value=None):
             block = pattern.add(rows, cols, mask)
-            if value is None:
-                blocks[name] = block
-            else:
-                constant.append((block, np.broadcast_to(value, block.shape)))
+            if value is not None:
+                constant.append((block, value))
+            elif name is not None:
+                self.blocks[name] = block
 
-        supports = [support_dofs(model, joint) for joint in self.frame_joint]
-        friction = np.array([[1, 0, self.problem.mu], [-1, 0, self.problem.mu], [0, 1, self.problem.mu], [0, -1, self.problem.mu]], dtype=float)
-        last = self.problem.n_nodes - 1
-        add(("start",), self.start_rows, self.base_idx[0])
-        add(("target",), self.target_rows, self.base_idx[last])
-        for k in range(self.problem.n_nodes):
-            rows = self.dyn_rows[k]
-            add(("dyn_base", k), rows, self.base_idx[k])
-            add(("dyn_joint", k), rows, self.joint_idx[k], tree[:, 6:])
-            add(("dyn_vel", k), rows, self.vel_idx[k], tree)
-            add(("dyn_acc", k), rows, self.acc_idx[k], tree)
-            for j, force in self.force_idx[k].items():
-                add(("dyn_force", k, j), rows, force, np.repeat(supports[j][:, None], 3, axis=1))
-                add(("kin_base", k, j), self.kin_rows[k][j], self.base_idx[k])
-                add(("kin_joint", k, j), self.kin_rows[k][j], self.joint_idx[k], np.tile(supports[j][6:], (3, 1)))
-                add(None, self.kin_rows[k][j], self.pos_idx[k][j], value=-eye(3))
-                add(None, self.fric_rows[k][j], force, value=friction)
-                add(("norm", k, j), self.norm_rows[k][j], force)
-            for j, row in self.clear_rows[k].items():
-                add(("clear_base", k, j), row, self.base_idx[k])
-                add(("clear_joint", k, j), row, self.joint_idx[k], supports[j][None, 6:])
-            if k == last:
-                continue
-            rows = self.velint_rows[k]
-            add(None, rows, self.vel_idx[k + 1], eye(self.nv, dtype=bool), eye(self.nv))
-            add(None, rows, self.vel_idx[k], eye(self.nv, dtype=bool), -eye(self.nv))
-            add(None, rows, self.acc_idx[k], eye(self.nv, dtype=bool), -h * eye(self.nv))
-            rows = self.baseint_rows[k]
-            add(("int_base", k), rows, self.base_idx[k])
-            add(("int_twist", k), rows, self.vel_idx[k + 1][:6])
-            add(("int_next", k), rows, self.base_idx[k + 1])
-            rows = self.jointint_rows[k]
-            diagonal = eye(self.nj, dtype=bool)
-            add(None, rows, self.joint_idx[k + 1], diagonal, eye(self.nj))
-            add(None, rows, self.joint_idx[k], diagonal, -eye(self.nj))
-            add(None, rows, self.vel_idx[k + 1][6:], diagonal, -h * eye(self.nj))
-            for j, row in self.slip_rows[k].items():
-                add(None, row, self.pos_idx[k + 1][j][:2], eye(2, dtype=bool), eye(2))
-                add(None, row, self.pos_idx[k][j][:2], eye(2, dtype=bool), -eye(2))
-            for j, row in self.rate_rows[k].items():
-                add(None, row, self.force_idx[k + 1][j], eye(3, dtype=bool), eye(3))
-                add(None, row, self.force_idx[k][j], eye(3, dtype=bool), -eye(3))
+        def add_per_point(name, selection_point, rows, cols, mask_of_point):
+            """One block group per contact point (its support pattern), over the pairs that hold it."""
+            groups = []
+            for j in range(len(self.points)):
+                chosen = np.flatnonzero(selection_point == j)
+                if chosen.size:
+                    groups.append((chosen, pattern.add(rows[chosen], cols[chosen], mask_of_point(j))))
+            self.point_blocks[name] = groups
+
+        supports = [support_dofs(model, int(joint)) for joint in self.frame_joint]
+        eye3, eye2 = np.eye(3, dtype=bool), np.eye(2, dtype=bool)
+        friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
+        last = self.n_nodes - 1
+        add("start", self.start_rows, self.base_idx[0])
+        add("target", self.target_rows, self.base_idx[last])
+        add("dyn_base", self.dyn_rows, self.base_idx)
+        add("dyn_joint", self.dyn_rows, self.joint_idx, tree[:, 6:])
+        add("dyn_vel", self.dyn_rows, self.vel_idx, tree)
+        add("dyn_acc", self.dyn_rows, self.acc_idx, tree)
+        pair_dyn_rows = self.dyn_rows[self.pair_node]
+        add_per_point("dyn_force", self.pair_point, pair_dyn_rows, self.force_cols, lambda j: np.repeat(supports[j][:, None], 3, axis=1))
+        add_per_point("kin_base", self.pair_point, self.kin_rows, self.base_idx[self.pair_node], lambda j: None)
+        add_per_point("kin_joint", self.pair_point, self.kin_rows, self.joint_idx[self.pair_node], lambda j: np.tile(supports[j][6:], (3, 1)))
+        clear_rows = self.clear_rows[:, None]
+        add_per_point("clear_base", self.free_point, clear_rows, self.base_idx[self.free_node], lambda j: None)
+        add_per_point("clear_joint", self.free_point, clear_rows, self.joint_idx[self.free_node], lambda j: supports[j][None, 6:])
+        if len(self.pair_node):
+            add(None, self.kin_rows, self.pos_cols, eye3, -np.eye(3))
+            add(None, self.fric_rows, self.force_cols, None, friction)
+            add("norm", self.norm_rows[:, None], self.force_cols)
+        if last > 0:
+            nv, nj = self.nv, self.nj
+            add(None, self.velint_rows, self.vel_idx[1:], np.eye(nv, dtype=bool), np.eye(nv))
+            add(None, self.velint_rows, self.vel_idx[:-1], np.eye(nv, dtype=bool), -np.eye(nv))
+            add(None, self.velint_rows, self.acc_idx[:-1], np.eye(nv, dtype=bool), -h * np.eye(nv))
+            add("int_base", self.baseint_rows, self.base_idx[:-1])
+            add("int_twist", self.baseint_rows, self.vel_idx[1:, :6])
+            add("int_next", self.baseint_rows, self.base_idx[1:])
+            add(None, self.jointint_rows, self.joint_idx[1:], np.eye(nj, dtype=bool), np.eye(nj))
+            add(None, self.jointint_rows, self.joint_idx[:-1], np.eye(nj, dtype=bool), -np.eye(nj))
+            add(None, self.jointint_rows, self.vel_idx[1:, 6:], np.eye(nj, dtype=bool), -h * np.eye(nj))
+        if len(self.stay_from):
+            add(None, self.slip_rows, self.pos_cols[self.stay_to, :2], eye2, np.eye(2))
+            add(None, self.slip_rows, self.pos_cols[self.stay_from, :2], eye2, -np.eye(2))
+            if self.rate_rows is not None:
+                add(None, self.rate_rows, self.force_cols[self.stay_to], eye3, np.eye(3))
+                add(None, self.rate_rows, self.force_cols[self.stay_from], eye3, -np.eye(3))
         pattern.freeze()
         data = np.zeros(pattern.nnz)
         for block, value in constant:
-            block.write(data, value)
+            block.write(data, np.broadcast_to(value, (block.positions.shape[0],) + block.shape))
         return pattern, data
 
-    # ------------------------------------------------------------------ node kinematics
-    def _configure(self, z: np.ndarray, k: int) -> np.ndarray:
-        """Pinocchio configuration of node k, written into the shared buffer ``self.q``."""
-        self.q[:7] = self.rep.config(z[self.base_idx[k]])
-        self.q[7:] = z[self.joint_idx[k]]
+    # ------------------------------------------------------------------ Pinocchio passes
+    def _configure(self, z: np.ndarray) -> np.ndarray:
+        """(N+1, nq) Pinocchio configurations of all nodes, in the workspace ``self.q``."""
+        x = z[self.base_idx]
+        for k in range(self.n_nodes):
+            self.q[k, :7] = self.rep.config(x[k])
+        self.q[:, 7:] = z[self.joint_idx]
         return self.q
 
-    def _external_forces(self, z: np.ndarray, k: int) -> tuple[pin.StdVec_Force, dict[int, np.ndarray]]:
-        """Contact forces of node k as Pinocchio joint-local forces; also each point's local force f_l."""
-        fext = pin.StdVec_Force()
-        fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
-        local = {}
-        for j, index in self.force_idx[k].items():
-            joint = self.frame_joint[j]
-            f_local = self.data_kin.oMi[joint].rotation.T @ z[index]
-            local[j] = f_local
-            fext[joint] = fext[joint] + pin.Force(f_local, np.cross(self.frame_offset[j], f_local))
-        return fext, local
+    def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
+        """Per node: contact-point positions, contact-joint rotations (and their Jacobians)."""
+        model, data = self.model, self.data_kin
+        for k in range(self.n_nodes):
+            if jacobians:
+                pin.computeJointJacobians(model, data, q[k])
+                pin.updateFramePlacements(model, data)
+            else:
+                pin.framesForwardKinematics(model, data, q[k])
+            for j, frame in enumerate(self.frame_ids):
+                self.point_pos[k, j] = data.oMf[frame].translation
+                if jacobians:
+                    self.point_jac[k, j] = pin.getFrameJacobian(model, data, frame, LWA)
+            for slot, joint in enumerate(self.contact_joints):
+                self.joint_rot[k, slot] = data.oMi[joint].rotation
+                if jacobians:
+                    self.joint_jac[k, slot] = pin.getJointJacobian(model, data, joint, LOCAL)
+
+    def _joint_forces(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Contact forces as Pinocchio joint-local wrenches: (N+1, slots, 6), and each pair's local force."""
+        rotation = self.joint_rot[self.pair_node, self.pair_slot]
+        self.local_force[:] = np.einsum("pji,pj->pi", rotation, z[self.force_cols])
+        wrenches = np.zeros((self.n_nodes, len(self.contact_joints), 6))
+        moment = np.cross(self.frame_offset[self.pair_point], self.local_force)
+        np.add.at(wrenches, (self.pair_node, self.pair_slot), np.concatenate([self.local_force, moment], axis=1))
+        return wrenches, self.local_force
+
+    def _dynamics(self, z: np.ndarray, q: np.ndarray, wrenches: np.ndarray, derivatives: bool) -> None:
+        """Per node: inverse dynamics with the contact wrenches (and its derivatives)."""
+        model, data, fext = self.model, self.data_dyn, self.fext
+        v, a = z[self.vel_idx], z[self.acc_idx]
+        for k in range(self.n_nodes):
+            for slot, joint in enumerate(self.contact_joints):
+                fext[joint] = pin.Force(wrenches[k, slot])
+            if derivatives:
+                pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
+                self.dtau_dq[k] = data.dtau_dq
+                self.dtau_dv[k] = data.dtau_dv
+                self.mass[k] = data.M
+            else:
+                self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
 
     # ------------------------------------------------------------------ values
     def constraints(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the constraint vector (m,) at z into ``out``."""
-        model, rep, dk, dd = self.model, self.rep, self.data_kin, self.data_dyn
-        h, last = self.problem.h, self.problem.n_nodes - 1
-        out[self.start_rows] = rep.difference(self.start_x, z[self.base_idx[0]])[0]
-        out[self.target_rows] = rep.difference(self.target_x, z[self.base_idx[last]])[0]
-        for k in range(self.problem.n_nodes):
-            q = self._configure(z, k)
-            pin.framesForwardKinematics(model, dk, q)
-            fext, _ = self._external_forces(z, k)
-            out[self.dyn_rows[k]] = pin.rnea(model, dd, q, z[self.vel_idx[k]], z[self.acc_idx[k]], fext)
-            for j, index in self.force_idx[k].items():
-                force = z[index]
-                out[self.kin_rows[k][j]] = dk.oMf[self.frame_ids[j]].translation - z[self.pos_idx[k][j]]
-                out[self.fric_rows[k][j]] = self.problem.mu * force[2] + np.array([force[0], -force[0], force[1], -force[1]])
-                out[self.norm_rows[k][j]] = force @ force
-            for j, row in self.clear_rows[k].items():
-                out[row] = dk.oMf[self.frame_ids[j]].translation[2]
-            if k == last:
-                continue
-            v_next = z[self.vel_idx[k + 1]]
-            out[self.velint_rows[k]] = v_next - z[self.vel_idx[k]] - h * z[self.acc_idx[k]]
-            out[self.baseint_rows[k]] = rep.integration_residual(z[self.base_idx[k]], v_next[:6], z[self.base_idx[k + 1]], h)[0]
-            out[self.jointint_rows[k]] = z[self.joint_idx[k + 1]] - z[self.joint_idx[k]] - h * v_next[6:]
-            for j, row in self.slip_rows[k].items():
-                out[row] = z[self.pos_idx[k + 1][j][:2]] - z[self.pos_idx[k][j][:2]]
-            for j, row in self.rate_rows[k].items():
-                out[row] = z[self.force_idx[k + 1][j]] - z[self.force_idx[k][j]]
+        rep, h, last = self.rep, self.problem.h, self.n_nodes - 1
+        tic = time.perf_counter()
+        q = self._configure(z)
+        tic = self._lap("constraints", "configure", tic)
+        self._kinematics(q, jacobians=False)
+        tic = self._lap("constraints", "kinematics", tic)
+        wrenches, _ = self._joint_forces(z)
+        self._dynamics(z, q, wrenches, derivatives=False)
+        out[self.dyn_rows] = self.tau
+        tic = self._lap("constraints", "dynamics", tic)
+        force = z[self.force_cols]
+        out[self.kin_rows] = self.point_pos[self.pair_node, self.pair_point] - z[self.pos_cols]
+        fx, fy, fz = force.T
+        out[self.fric_rows] = self.problem.mu * fz[:, None] + np.stack([fx, -fx, fy, -fy], axis=1)
+        out[self.norm_rows] = np.einsum("pi,pi->p", force, force)
+        out[self.clear_rows] = self.point_pos[self.free_node, self.free_point, 2]
+        if len(self.stay_from):
+            out[self.slip_rows] = z[self.pos_cols[self.stay_to, :2]] - z[self.pos_cols[self.stay_from, :2]]
+            if self.rate_rows is not None:
+                out[self.rate_rows] = z[self.force_cols[self.stay_to]] - z[self.force_cols[self.stay_from]]
+        tic = self._lap("constraints", "contacts", tic)
+        out[self.start_rows] = rep.difference(self.start_x, z[self.base_idx[0]], False)[0]
+        out[self.target_rows] = rep.difference(self.target_x, z[self.base_idx[last]], False)[0]
+        if last > 0:
+            x, v, s = z[self.base_idx], z[self.vel_idx], z[self.joint_idx]
+            out[self.velint_rows] = v[1:] - v[:-1] - h * z[self.acc_idx[:-1]]
+            out[self.jointint_rows] = s[1:] - s[:-1] - h * v[1:, 6:]
+            out[self.baseint_rows] = [rep.integration_residual(x[k], v[k + 1, :6], x[k + 1], h, False)[0] for k in range(last)]
+        self._lap("constraints", "integration", tic)
         return out
 
     # ------------------------------------------------------------------ Jacobian
     def jacobian(self, z: np.ndarray, data: np.ndarray) -> np.ndarray:
         """Write the non-constant Jacobian entries at z into ``data`` (constant ones stay as built)."""
-        model, rep, dk, dd, blocks = self.model, self.rep, self.data_kin, self.data_dyn, self.blocks
-        h, last = self.problem.h, self.problem.n_nodes - 1
-        blocks[("start",)].write(data, rep.difference(self.start_x, z[self.base_idx[0]])[2])
-        blocks[("target",)].write(data, rep.difference(self.target_x, z[self.base_idx[last]])[2])
-        for k in range(self.problem.n_nodes):
-            x = z[self.base_idx[k]]
-            tangent = rep.tangent_map(x)
-            q = self._configure(z, k)
-            pin.computeJointJacobians(model, dk, q)
-            pin.updateFramePlacements(model, dk)
-            fext, local = self._external_forces(z, k)
-            pin.computeRNEADerivatives(model, dd, q, z[self.vel_idx[k]], z[self.acc_idx[k]], fext)
-            dtau_dq = dd.dtau_dq.copy()
-            for joint in {self.frame_joint[j] for j in local}:
-                coupling = np.zeros((6, 3))
-                for j, f_local in local.items():
-                    if self.frame_joint[j] == joint:
-                        f_cross = skew(f_local)
-                        coupling[:3] += f_cross
-                        coupling[3:] += skew(self.frame_offset[j]) @ f_cross
-                jac = pin.getJointJacobian(model, dk, joint, pin.ReferenceFrame.LOCAL)
-                dtau_dq -= jac.T @ coupling @ jac[3:]
-            mass = np.triu(dd.M) + np.triu(dd.M, 1).T
-            blocks[("dyn_base", k)].write(data, dtau_dq[:, :6] @ tangent)
-            blocks[("dyn_joint", k)].write(data, dtau_dq[:, 6:])
-            blocks[("dyn_vel", k)].write(data, dd.dtau_dv)
-            blocks[("dyn_acc", k)].write(data, mass)
-            for j, index in self.force_idx[k].items():
-                point_jac = pin.getFrameJacobian(model, dk, self.frame_ids[j], LWA)[:3]
-                blocks[("dyn_force", k, j)].write(data, -point_jac.T)
-                blocks[("kin_base", k, j)].write(data, point_jac[:, :6] @ tangent)
-                blocks[("kin_joint", k, j)].write(data, point_jac[:, 6:])
-                blocks[("norm", k, j)].write(data, 2.0 * z[index])
-            for j in self.clear_rows[k]:
-                point_jac = pin.getFrameJacobian(model, dk, self.frame_ids[j], LWA)[2:3]
-                blocks[("clear_base", k, j)].write(data, point_jac[:, :6] @ tangent)
-                blocks[("clear_joint", k, j)].write(data, point_jac[:, 6:])
-            if k == last:
-                continue
-            _, d_x, d_twist, d_next = rep.integration_residual(x, z[self.vel_idx[k + 1][:6]], z[self.base_idx[k + 1]], h)
-            blocks[("int_base", k)].write(data, d_x)
-            blocks[("int_twist", k)].write(data, d_twist)
-            blocks[("int_next", k)].write(data, d_next)
+        rep, blocks, h, last = self.rep, self.blocks, self.problem.h, self.n_nodes - 1
+        tic = time.perf_counter()
+        x = z[self.base_idx]
+        tangent = np.array([rep.tangent_map(xk) for xk in x])  # (N+1, 6, nx)
+        q = self._configure(z)
+        tic = self._lap("jacobian", "configure", tic)
+        self._kinematics(q, jacobians=True)
+        tic = self._lap("jacobian", "kinematics", tic)
+        wrenches, local_force = self._joint_forces(z)
+        self._dynamics(z, q, wrenches, derivatives=True)
+        # d(J^T f)/dq for world-frame forces: Pinocchio holds f fixed in the joint frame; add the rotation of
+        # f_local = R^T f under q (+) dq, d f_local = [f_local]x J_ang dq, and its moment about the joint.
+        if len(self.pair_node):
+            f_cross = skew_batch(local_force)
+            coupling = np.concatenate([f_cross, skew_batch(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
+            summed = np.zeros((self.n_nodes, len(self.contact_joints), 6, 3))
+            np.add.at(summed, (self.pair_node, self.pair_slot), coupling)
+            jac = self.joint_jac
+            self.dtau_dq -= np.einsum("ksav,ksab,ksbw->kvw", jac, summed, jac[:, :, 3:], optimize=True)
+        mass = np.where(self.upper, self.mass, self.mass.transpose(0, 2, 1))
+        blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
+        blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
+        blocks["dyn_vel"].write(data, self.dtau_dv)
+        blocks["dyn_acc"].write(data, mass)
+        tic = self._lap("jacobian", "dynamics", tic)
+        linear = self.point_jac[:, :, :3]  # (N+1, P, 3, nv)
+        for pairs, block in self.point_blocks["dyn_force"]:
+            block.write(data, -linear[self.pair_node[pairs], self.pair_point[pairs]].transpose(0, 2, 1))
+        for pairs, block in self.point_blocks["kin_base"]:
+            nodes = self.pair_node[pairs]
+            block.write(data, linear[nodes, self.pair_point[pairs], :, :6] @ tangent[nodes])
+        for pairs, block in self.point_blocks["kin_joint"]:
+            block.write(data, linear[self.pair_node[pairs], self.pair_point[pairs], :, 6:])
+        for free, block in self.point_blocks["clear_base"]:
+            nodes = self.free_node[free]
+            block.write(data, linear[nodes, self.free_point[free], 2:3, :6] @ tangent[nodes])
+        for free, block in self.point_blocks["clear_joint"]:
+            block.write(data, linear[self.free_node[free], self.free_point[free], 2:3, 6:])
+        if len(self.pair_node):
+            blocks["norm"].write(data, 2.0 * z[self.force_cols][:, None, :])
+        tic = self._lap("jacobian", "contacts", tic)
+        blocks["start"].write(data, rep.difference(self.start_x, x[0])[2][None])
+        blocks["target"].write(data, rep.difference(self.target_x, x[last])[2][None])
+        if last > 0:
+            v = z[self.vel_idx]
+            parts = [rep.integration_residual(x[k], v[k + 1, :6], x[k + 1], h)[1:] for k in range(last)]
+            blocks["int_base"].write(data, np.array([p[0] for p in parts]))
+            blocks["int_twist"].write(data, np.array([p[1] for p in parts]))
+            blocks["int_next"].write(data, np.array([p[2] for p in parts]))
+        self._lap("jacobian", "integration", tic)
         return data
 
     # ------------------------------------------------------------------ cost
     def cost(self, z: np.ndarray) -> float:
         """sum_k w_q |s_k - s_stance|^2 + w_a |a_joints,k|^2."""
         problem = self.problem
-        posture = z[self.joint_all] - problem.robot.stance_q[7:]
-        return float(problem.w_q * np.sum(posture**2) + problem.w_a * np.sum(z[self.acc_joint_all] ** 2))
+        posture = z[self.joint_idx] - problem.robot.stance_q[7:]
+        return float(problem.w_q * np.sum(posture**2) + problem.w_a * np.sum(z[self.acc_idx[:, 6:]] ** 2))
 
     def cost_gradient(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         out[:] = 0.0
-        out[self.joint_all] = 2.0 * self.problem.w_q * (z[self.joint_all] - self.problem.robot.stance_q[7:])
-        out[self.acc_joint_all] = 2.0 * self.problem.w_a * z[self.acc_joint_all]
+        out[self.joint_idx] = 2.0 * self.problem.w_q * (z[self.joint_idx] - self.problem.robot.stance_q[7:])
+        out[self.acc_idx[:, 6:]] = 2.0 * self.problem.w_a * z[self.acc_idx[:, 6:]]
         return out
+
+    # ------------------------------------------------------------------ trajectory
+    def trajectory(self, z: np.ndarray) -> dict[str, np.ndarray]:
+        """Pinocchio-format trajectory of z: q, v, a (N+1, nq / nv), tau (N+1, nj), forces and positions (N+1, P, 3)."""
+        q = self._configure(z).copy()
+        self._kinematics(q, jacobians=False)
+        wrenches, _ = self._joint_forces(z)
+        self._dynamics(z, q, wrenches, derivatives=False)
+        forces = np.zeros((self.n_nodes, len(self.points), 3))
+        forces[self.pair_node, self.pair_point] = z[self.force_cols]
+        return dict(q=q, v=z[self.vel_idx], a=z[self.acc_idx], tau=self.tau[:, 6:].copy(), forces=forces, positions=self.point_pos.copy())
 
     # ------------------------------------------------------------------ inspection
     def rows_of(self, kind: str, node: int | None = None) -> list[RowLabel]:

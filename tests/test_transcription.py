@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
@@ -43,6 +44,18 @@ def small_transcription(robot_name: str, representation: str) -> Transcription:
     return Transcription(problem)
 
 
+def random_pose(rng: np.random.Generator, spread: float) -> pin.SE3:
+    """exp6 of N(0, spread^2) with the rotation angle capped at 1.2 rad: the pose differences of the
+    boundary and integration rows (at most 2.4 rad) then stay away from angle pi, where Pinocchio's log3 has round-off
+    of ~1e-15 / (pi - angle)^2 that central differences divide by their step (tests/test_representations.py
+    covers angles near pi with a step adapted to that)."""
+    xi = rng.normal(scale=spread, size=6)
+    angle = np.linalg.norm(xi[3:])
+    if angle > 1.2:
+        xi[3:] *= 1.2 / angle
+    return pin.exp6(xi)
+
+
 def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
     """A decision vector with joints near stance (+- spread), random base pose, twists, forces."""
     rng = np.random.default_rng(seed)
@@ -51,7 +64,7 @@ def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
     low, high = t.model.lowerPositionLimit[7:], t.model.upperPositionLimit[7:]
     for k in range(t.problem.n_nodes):
         z[t.joint_idx[k]] = np.clip(stance + spread * rng.normal(size=t.nj), low, high)
-        z[t.base_idx[k]] = t.rep.from_pose(t.rep.pose(rng.normal(scale=spread, size=t.nx)))
+        z[t.base_idx[k]] = t.rep.from_pose(random_pose(rng, spread / 2))
         if t.nx == 7:
             z[t.base_idx[k]][3:] *= rng.uniform(0.5, 2.0)
         for index in t.force_idx[k].values():

@@ -43,23 +43,26 @@ class Representation(ABC):
         """Coordinates of ``pose``; where several exist, the one nearest ``previous``."""
 
     @abstractmethod
-    def integrate(self, x: np.ndarray, twist: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(x', dx'/dx (nx, nx), dx'/dtwist (nx, 6)): x moved by body twist ``twist`` for time h."""
+    def integrate(self, x: np.ndarray, twist: np.ndarray, h: float, jacobians: bool = True) -> tuple:
+        """(x', dx'/dx (nx, nx), dx'/dtwist (nx, 6)): x moved by body twist ``twist`` for time h.
+
+        With ``jacobians=False`` the two Jacobians are None (the value-only path).
+        """
 
     @abstractmethod
-    def difference(self, x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(x2 - x1 in this space (ndiff,), its Jacobians w.r.t. x1 and x2, each (ndiff, nx))."""
+    def difference(self, x1: np.ndarray, x2: np.ndarray, jacobians: bool = True) -> tuple:
+        """(x2 - x1 in this space (ndiff,), its Jacobians w.r.t. x1 and x2, each (ndiff, nx)), or None."""
 
     def config(self, x: np.ndarray) -> np.ndarray:
         """Pinocchio's free-flyer configuration (7,): position, quaternion x, y, z, w."""
         return pin.SE3ToXYZQUAT(self.pose(x))
 
-    def integration_residual(
-        self, x: np.ndarray, twist: np.ndarray, x_next: np.ndarray, h: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """difference(integrate(x, twist h), x_next) and its Jacobians w.r.t. x, twist, x_next."""
-        moved, d_moved_dx, d_moved_dtwist = self.integrate(x, twist, h)
-        residual, d_dmoved, d_dnext = self.difference(moved, x_next)
+    def integration_residual(self, x: np.ndarray, twist: np.ndarray, x_next: np.ndarray, h: float, jacobians: bool = True) -> tuple:
+        """difference(integrate(x, twist h), x_next) and its Jacobians w.r.t. x, twist, x_next (or None)."""
+        moved, d_moved_dx, d_moved_dtwist = self.integrate(x, twist, h, jacobians)
+        residual, d_dmoved, d_dnext = self.difference(moved, x_next, jacobians)
+        if not jacobians:
+            return residual, None, None, None
         return residual, d_dmoved @ d_moved_dx, d_dmoved @ d_moved_dtwist, d_dnext
 
     def __repr__(self) -> str:
@@ -73,21 +76,42 @@ class GroupIntegration:
     derivative of the coordinates under a local perturbation of the pose.
     """
 
-    def integrate(self, x, twist, h):
+    def integrate(self, x, twist, h, jacobians=True):
         step = np.asarray(twist) * h
         moved_pose = self.pose(x) * pin.exp6(step)
         moved = self.from_pose(moved_pose, previous=x)
+        if not jacobians:
+            return moved, None, None
         chart = self.chart_jacobian(moved)
         return moved, chart @ inverse_adjoint(step) @ self.tangent_map(x), chart @ jexp6(step) * h
 
 
 class GroupDifference:
-    """Mixin: difference on SE(3), log6(pose(x1)^-1 pose(x2)), 6 rows, for se3 and quat3."""
+    """Mixin: difference on SE(3), log6(pose(x1)^-1 pose(x2)), 6 rows, for se3 and quat3.
+
+    With group integration too, difference(integrate(x, V h), x') is
+    log6(exp6(V h)^-1 pose(x)^-1 pose(x')) exactly (exp6 inverts log6 at every
+    angle), so the residual is evaluated in that form: one log instead of two.
+    """
 
     ndiff = 6
 
-    def difference(self, x1, x2):
+    def integration_residual(self, x, twist, x_next, h, jacobians=True):
+        step = np.asarray(twist) * h
+        pose, pose_next, motion = self.pose(x), self.pose(x_next), pin.exp6(step)
+        relative = motion.actInv(pose.actInv(pose_next))
+        residual = pin.log6(relative).vector
+        if not jacobians:
+            return residual, None, None, None
+        jlog = jlog6(relative)
+        d_dx = -jlog @ pose_next.actInv(pose).action @ self.tangent_map(x)
+        d_dtwist = -jlog @ relative.inverse().action @ jexp6(step) * h
+        return residual, d_dx, d_dtwist, jlog @ self.tangent_map(x_next)
+
+    def difference(self, x1, x2, jacobians=True):
         relative = self.pose(x1).actInv(self.pose(x2))
+        if not jacobians:
+            return pin.log6(relative).vector, None, None
         jlog = jlog6(relative)
         d_dx2 = jlog @ self.tangent_map(x2)
         d_dx1 = -jlog @ relative.inverse().action @ self.tangent_map(x1)

@@ -5,8 +5,9 @@ only below a rotation angle of 1.2e-4; just above it, one coefficient of the
 linear-angular block is computed as a difference of nearly equal terms (at
 angle 3e-4 it comes out 2.6e5 instead of 1/360), so that block is wrong by up
 to 5e-5 per metre of translation for angles up to ~1e-3 -- exactly where a
-standing robot's base is. These functions take Pinocchio's result and
-recompute that block with the series below 1e-2 and the closed form above.
+standing robot's base is. Below an angle of 1e-2 these functions recompute
+that block with the series; above it Pinocchio's result is accurate (its
+error falls like angle^-4: 2e-8 at 1e-3) and is returned as it is.
 
     exp6(xi + d) ~ exp6(xi) exp6(jexp6(xi) d)       (right Jacobian)
     jlog6(M) = jexp6(log6(M))^-1
@@ -66,34 +67,42 @@ def inverse_adjoint(twist_times_h: np.ndarray) -> np.ndarray:
     return pin.exp6(twist_times_h).inverse().action
 
 
-def _coefficients(angle: float) -> tuple[float, float]:
-    """beta = 1/t^2 - sin t / (2 t (1 - cos t)) and beta'/t, by series below 1e-2 (error < 1e-16)."""
-    if angle < SERIES_BELOW:
-        t2 = angle * angle
-        return 1 / 12 + t2 / 720 + t2 * t2 / 30240, 1 / 360 + t2 / 7560 + t2 * t2 / 201600
-    s, c = np.sin(angle), np.cos(angle)
-    half = 1 / (2 * (1 - c))
-    return 1 / angle**2 - s / angle * half, -2 / angle**4 + (1 + s / angle) / angle**2 * half
-
-
 def _coupling(omega: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The (3, 3) linear-angular coupling of SE(3)'s log Jacobian for rotation vector omega, translation p."""
-    angle = float(np.linalg.norm(omega))
-    beta, beta_dot = _coefficients(angle)
-    w_p = float(omega @ p)
-    return (
-        0.5 * skew(p)
-        + beta_dot * w_p * np.outer(omega, omega)
-        - (angle * angle * beta_dot + 2 * beta) * np.outer(p, omega)
-        + w_p * beta * np.eye(3)
-        + beta * np.outer(omega, p)
-    )
+    """The (3, 3) linear-angular coupling of SE(3)'s log Jacobian for a rotation vector omega of angle
+    t < 1e-2 and translation p:
+
+        1/2 [p]x + beta' w.p w w^T - (t^2 beta' + 2 beta) p w^T + beta (w.p I + w p^T),
+
+    with beta = 1/t^2 - sin t / (2 t (1 - cos t)) and beta' (here beta'/t) by their series
+    (truncation error below 1e-16). Written with scalars: this runs once per node and call.
+    """
+    w0, w1, w2 = (float(c) for c in omega)
+    p0, p1, p2 = (float(c) for c in p)
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    beta = 1 / 12 + t2 / 720 + t2 * t2 / 30240
+    beta_dot = 1 / 360 + t2 / 7560 + t2 * t2 / 201600
+    w_p = w0 * p0 + w1 * p1 + w2 * p2
+    a, c, d = beta_dot * w_p, t2 * beta_dot + 2 * beta, w_p * beta
+    w, q = (w0, w1, w2), (p0, p1, p2)
+    out = [[a * w[i] * w[j] - c * q[i] * w[j] + beta * w[i] * q[j] for j in range(3)] for i in range(3)]
+    out[0][0] += d
+    out[1][1] += d
+    out[2][2] += d
+    out[0][1] -= 0.5 * p2
+    out[0][2] += 0.5 * p1
+    out[1][0] += 0.5 * p2
+    out[1][2] -= 0.5 * p0
+    out[2][0] -= 0.5 * p1
+    out[2][1] += 0.5 * p0
+    return np.array(out)
 
 
 def jexp6(xi: np.ndarray) -> np.ndarray:
     """(6, 6) right Jacobian of exp6 at xi (linear, angular)."""
     xi = np.asarray(xi, dtype=float)
-    out = np.array(pin.Jexp6(xi))
+    out = pin.Jexp6(xi)
+    if xi[3:] @ xi[3:] >= SERIES_BELOW**2:
+        return out
     rotation_jacobian = out[3:, 3:]
     out[:3, 3:] = -rotation_jacobian @ _coupling(xi[3:], rotation_jacobian.T @ xi[:3])
     return out
@@ -101,6 +110,8 @@ def jexp6(xi: np.ndarray) -> np.ndarray:
 
 def jlog6(pose: pin.SE3) -> np.ndarray:
     """(6, 6) inverse right Jacobian at log6(pose)."""
-    out = np.array(pin.Jlog6(pose))
-    out[:3, 3:] = _coupling(pin.log3(pose.rotation), pose.translation) @ out[:3, :3]
+    out = pin.Jlog6(pose)
+    omega = pin.log3(pose.rotation)
+    if omega @ omega < SERIES_BELOW**2:
+        out[:3, 3:] = _coupling(omega, pose.translation) @ out[:3, :3]
     return out

@@ -63,8 +63,9 @@ class PlainQuaternionDifference:
 
     ndiff = 7
 
-    def difference(self, x1, x2):
-        return np.asarray(x2 - x1, dtype=float), -np.eye(7), np.eye(7)
+    def difference(self, x1, x2, jacobians=True):
+        value = np.asarray(x2 - x1, dtype=float)
+        return (value, -np.eye(7), np.eye(7)) if jacobians else (value, None, None)
 
 
 class Quat1(PlainQuaternionDifference, QuaternionCoordinates):
@@ -72,11 +73,13 @@ class Quat1(PlainQuaternionDifference, QuaternionCoordinates):
 
     name = "quat1"
 
-    def integrate(self, x, twist, h):
+    def integrate(self, x, twist, h, jacobians=True):
         unit, d_unit = normalize_quat(x[3:])
         rotation = pin.Quaternion(unit[3], *unit[:3]).matrix()
         lin_step, ang_step = twist[:3] * h, twist[3:] * h
         moved = np.concatenate([x[:3] + rotation @ lin_step, unit + 0.5 * quat_tangent(unit) @ ang_step])
+        if not jacobians:
+            return moved, None, None
         d_dx = np.zeros((7, 7))
         d_dx[:3, :3] = np.eye(3)
         d_dx[:3, 3:] = -rotation @ skew(lin_step) @ (2.0 * quat_tangent(unit).T / np.linalg.norm(x[3:]))

@@ -53,12 +53,14 @@ class RollPitchYaw(Representation):
             theta = min(candidates, key=lambda c: np.linalg.norm(c - previous[3:]))
         return np.concatenate([pose.translation, theta])
 
-    def integrate(self, x, twist, h):
+    def integrate(self, x, twist, h, jacobians=True):
         theta = x[3:]
         rotation = pin.rpy.rpyToMatrix(theta)
         lin_step, omega = twist[:3] * h, twist[3:] * h
         rates = euler_rate_matrix(theta)
         moved = np.concatenate([x[:3] + rotation @ lin_step, theta + rates @ omega])
+        if not jacobians:
+            return moved, None, None
         roll, pitch = theta[0], theta[1]
         sr, cr, cp, tp = np.sin(roll), np.cos(roll), np.cos(pitch), np.tan(pitch)
         a = sr * omega[1] + cr * omega[2]
@@ -72,5 +74,6 @@ class RollPitchYaw(Representation):
         d_dtwist[3:, 3:] = rates * h
         return moved, d_dx, d_dtwist
 
-    def difference(self, x1, x2):
-        return np.asarray(x2 - x1, dtype=float), -np.eye(6), np.eye(6)
+    def difference(self, x1, x2, jacobians=True):
+        value = np.asarray(x2 - x1, dtype=float)
+        return (value, -np.eye(6), np.eye(6)) if jacobians else (value, None, None)

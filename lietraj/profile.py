@@ -1,0 +1,138 @@
+"""Where a callback's time goes, against the Pinocchio floor.
+
+The floor of a callback is the time of the rigid-body algorithm calls it makes
+(forward kinematics or joint Jacobians, frame and joint Jacobians, RNEA or its
+derivatives, node by node) run in a bare Python loop on the same states: what
+any Python transcription on Pinocchio must spend. The representation's own
+SE(3) calls (exp6, log6, Jexp6, ...) are counted as ours, not as floor.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .problem import Problem
+from .transcription import LOCAL, LWA, Transcription
+from .warmstart import initial_guess
+
+SECTIONS = ("configure", "kinematics", "dynamics", "contacts", "integration")
+
+
+def _timed(function, repeats: int) -> np.ndarray:
+    times = np.empty(repeats)
+    for i in range(repeats):
+        tic = time.perf_counter()
+        function()
+        times[i] = time.perf_counter() - tic
+    return times
+
+
+def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, str], np.ndarray]:
+    """Bare-loop times of the Pinocchio calls of the constraint and Jacobian callbacks."""
+    model = t.model
+    data = model.createData()
+    q = t._configure(z).copy()
+    t._kinematics(q, jacobians=False)
+    wrenches, _ = t._joint_forces(z)
+    fexts = []
+    for k in range(t.n_nodes):
+        fext = pin.StdVec_Force()
+        fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
+        for slot, joint in enumerate(t.contact_joints):
+            fext[joint] = pin.Force(wrenches[k, slot])
+        fexts.append(fext)
+    v, a = z[t.vel_idx], z[t.acc_idx]
+    frames, joints = t.frame_ids, t.contact_joints
+
+    def kinematics_values():
+        for k in range(t.n_nodes):
+            pin.framesForwardKinematics(model, data, q[k])
+
+    def kinematics_jacobians():
+        for k in range(t.n_nodes):
+            pin.computeJointJacobians(model, data, q[k])
+            pin.updateFramePlacements(model, data)
+            for frame in frames:
+                pin.getFrameJacobian(model, data, frame, LWA)
+            for joint in joints:
+                pin.getJointJacobian(model, data, joint, LOCAL)
+
+    def dynamics_values():
+        for k in range(t.n_nodes):
+            pin.rnea(model, data, q[k], v[k], a[k], fexts[k])
+
+    def dynamics_derivatives():
+        for k in range(t.n_nodes):
+            pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fexts[k])
+
+    return {
+        ("constraints", "kinematics"): _timed(kinematics_values, repeats),
+        ("constraints", "dynamics"): _timed(dynamics_values, repeats),
+        ("jacobian", "kinematics"): _timed(kinematics_jacobians, repeats),
+        ("jacobian", "dynamics"): _timed(dynamics_derivatives, repeats),
+    }
+
+
+def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, seed: int = 0) -> list[dict[str, Any]]:
+    """Records (task, representation, callback, kind, time_s, spread_s, floor_s, ratio) of one problem.
+
+    Times are medians over ``repeats`` calls at the warm start plus N(0, sigma^2)
+    noise; ``spread_s`` is the interquartile range. ``kind`` is "total" or a
+    section of the callback; floor and ratio are None where no floor applies.
+    """
+    t = Transcription(problem)
+    pattern, data = t.build_pattern()
+    z = initial_guess(problem, t, sigma=sigma, seed=seed)
+    g, gradient = np.zeros(t.n_constraints), np.zeros(t.n_variables)
+    callbacks = {
+        "constraints": lambda: t.constraints(z, g),
+        "jacobian": lambda: t.jacobian(z, data),
+        "objective": lambda: t.cost(z),
+        "gradient": lambda: t.cost_gradient(z, gradient),
+    }
+    floors = _floors(t, z, repeats)
+    records = []
+
+    def record(callback, kind, times, floor):
+        median = float(np.median(times))
+        floor_s = None if floor is None else float(np.median(floor))
+        records.append(dict(
+            task=problem.name, representation=problem.representation.name, callback=callback, kind=kind,
+            time_s=median, spread_s=float(np.subtract(*np.percentile(times, [75, 25]))),
+            floor_s=floor_s, ratio=None if floor_s is None else median / floor_s,
+        ))
+
+    for name, function in callbacks.items():
+        function()  # warm up
+        sections = {s: np.empty(repeats) for s in SECTIONS}
+        times = np.empty(repeats)
+        for i in range(repeats):
+            t.section_time.clear()
+            tic = time.perf_counter()
+            function()
+            times[i] = time.perf_counter() - tic
+            for s in SECTIONS:
+                sections[s][i] = t.section_time.get((name, s), 0.0)
+        total_floor = None
+        if name in ("constraints", "jacobian"):
+            total_floor = floors[name, "kinematics"] + floors[name, "dynamics"]
+        record(name, "total", times, total_floor)
+        if name in ("constraints", "jacobian"):
+            for s in SECTIONS:
+                record(name, s, sections[s], floors.get((name, s)))
+    return records
+
+
+def format_records(records: list[dict[str, Any]]) -> str:
+    """A readable table of profile records."""
+    lines = [f"{'task':<10} {'repr':<6} {'callback':<12} {'kind':<12} {'time ms':>9} {'+-IQR':>7} {'floor ms':>9} {'ratio':>6}"]
+    for r in records:
+        floor = "" if r["floor_s"] is None else f"{r['floor_s'] * 1e3:9.3f}"
+        ratio = "" if r["ratio"] is None else f"{r['ratio']:6.2f}"
+        lines.append(f"{r['task']:<10} {r['representation']:<6} {r['callback']:<12} {r['kind']:<12} "
+                     f"{r['time_s'] * 1e3:9.3f} {r['spread_s'] * 1e3:7.3f} {floor:>9} {ratio:>6}")
+    return "\n".join(lines)
