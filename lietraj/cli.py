@@ -38,12 +38,19 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("result", type=Path)
     export.add_argument("--csv", type=Path, required=True)
 
+    profile = commands.add_parser("profile", help="time each callback against the Pinocchio floor")
+    profile.add_argument("task", help="a study task or a .toml task file")
+    profile.add_argument("--repr", nargs="+", default=list(REPRESENTATIONS), choices=list(REPRESENTATIONS))
+    profile.add_argument("--repeats", type=int, default=20, help="calls per callback (median and IQR)")
+    profile.add_argument("--json", action="store_true", help="print the records as a JSON list")
+
     from .study import add_study_parser, run_study_command
 
     add_study_parser(commands)
 
     args = parser.parse_args(argv)
-    handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "study": run_study_command}
+    handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
+                "study": run_study_command}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
@@ -135,6 +142,15 @@ def _export(args) -> int:
 
     export_csv(load_result(args.result), args.csv)
     print(f"wrote {args.csv}")
+    return 0
+
+
+def _profile(args) -> int:
+    from .profile import format_records, profile_problem
+    from .tasks import load_problem
+
+    records = [r for rep in args.repr for r in profile_problem(load_problem(args.task, rep), repeats=args.repeats)]
+    print(json.dumps(records, indent=1) if args.json else format_records(records))
     return 0
 
 

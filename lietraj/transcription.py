@@ -34,6 +34,7 @@ import pinocchio as pin
 
 from .assembly import Block, SparsePattern
 from .problem import Problem
+from .representations.lie import skew
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 LOCAL = pin.ReferenceFrame.LOCAL
@@ -71,14 +72,6 @@ def support_dofs(model: pin.Model, joint_id: int) -> np.ndarray:
             joint = model.joints[j]
             mask[joint.idx_v : joint.idx_v + joint.nv] = True
     return mask
-
-
-def skew_batch(w: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) skew matrices of (..., 3) vectors."""
-    out = np.zeros(w.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return out
 
 
 class Transcription:
@@ -330,9 +323,7 @@ class Transcription:
     # ------------------------------------------------------------------ Pinocchio passes
     def _configure(self, z: np.ndarray) -> np.ndarray:
         """(N+1, nq) Pinocchio configurations of all nodes, in the workspace ``self.q``."""
-        x = z[self.base_idx]
-        for k in range(self.n_nodes):
-            self.q[k, :7] = self.rep.config(x[k])
+        self.q[:, :7] = self.rep.configs(z[self.base_idx])
         self.q[:, 7:] = z[self.joint_idx]
         return self.q
 
@@ -408,7 +399,7 @@ class Transcription:
             x, v, s = z[self.base_idx], z[self.vel_idx], z[self.joint_idx]
             out[self.velint_rows] = v[1:] - v[:-1] - h * z[self.acc_idx[:-1]]
             out[self.jointint_rows] = s[1:] - s[:-1] - h * v[1:, 6:]
-            out[self.baseint_rows] = [rep.integration_residual(x[k], v[k + 1, :6], x[k + 1], h, False)[0] for k in range(last)]
+            out[self.baseint_rows] = rep.integration_residuals(x[:-1], v[1:, :6], x[1:], h, jacobians=False)[0]
         self._lap("constraints", "integration", tic)
         return out
 
@@ -418,7 +409,7 @@ class Transcription:
         rep, blocks, h, last = self.rep, self.blocks, self.problem.h, self.n_nodes - 1
         tic = time.perf_counter()
         x = z[self.base_idx]
-        tangent = np.array([rep.tangent_map(xk) for xk in x])  # (N+1, 6, nx)
+        tangent = rep.tangent_maps(x)  # (N+1, 6, nx)
         q = self._configure(z)
         tic = self._lap("jacobian", "configure", tic)
         self._kinematics(q, jacobians=True)
@@ -428,8 +419,8 @@ class Transcription:
         # d(J^T f)/dq for world-frame forces: Pinocchio holds f fixed in the joint frame; add the rotation of
         # f_local = R^T f under q (+) dq, d f_local = [f_local]x J_ang dq, and its moment about the joint.
         if len(self.pair_node):
-            f_cross = skew_batch(local_force)
-            coupling = np.concatenate([f_cross, skew_batch(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
+            f_cross = skew(local_force)
+            coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
             summed = np.zeros((self.n_nodes, len(self.contact_joints), 6, 3))
             np.add.at(summed, (self.pair_node, self.pair_slot), coupling)
             jac = self.joint_jac
@@ -459,11 +450,10 @@ class Transcription:
         blocks["start"].write(data, rep.difference(self.start_x, x[0])[2][None])
         blocks["target"].write(data, rep.difference(self.target_x, x[last])[2][None])
         if last > 0:
-            v = z[self.vel_idx]
-            parts = [rep.integration_residual(x[k], v[k + 1, :6], x[k + 1], h)[1:] for k in range(last)]
-            blocks["int_base"].write(data, np.array([p[0] for p in parts]))
-            blocks["int_twist"].write(data, np.array([p[1] for p in parts]))
-            blocks["int_next"].write(data, np.array([p[2] for p in parts]))
+            _, d_x, d_twist, d_next = rep.integration_residuals(x[:-1], z[self.vel_idx[1:, :6]], x[1:], h)
+            blocks["int_base"].write(data, d_x)
+            blocks["int_twist"].write(data, d_twist)
+            blocks["int_next"].write(data, d_next)
         self._lap("jacobian", "integration", tic)
         return data
 

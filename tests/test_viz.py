@@ -112,17 +112,15 @@ def test_player_renders_in_headless_chromium(html_path, tmp_path):
     page = html_path.read_text(encoding="utf-8")
     hidden.write_text(page.replace("</body>", _HIDE_ROBOT + "</body>", 1), encoding="utf-8")
     shots = {"early": (html_path, 0.1), "late": (html_path, 0.7), "background": (hidden, 0.1)}
-    processes = {}
-    for name, (page, t) in shots.items():
+    images = {}
+    for name, (page, t) in shots.items():  # one at a time: three browsers at once starve a loaded 2-core machine
         command = [
             browser, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
             "--disable-gpu", "--no-first-run", "--disable-background-networking", "--disable-component-update",
             "--disable-sync", f"--user-data-dir={tmp_path / ('profile-' + name)}", "--window-size=800,600",
-            "--virtual-time-budget=1000", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
+            "--virtual-time-budget=5000", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
         ]  # fmt: skip
-        processes[name] = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    images = {}
-    for name, process in processes.items():
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
             _, err = process.communicate(timeout=120)
         except subprocess.TimeoutExpired:

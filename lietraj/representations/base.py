@@ -1,4 +1,4 @@
-"""The interface every floating-base representation implements, and shared Lie helpers.
+"""The interface every floating-base representation implements.
 
 Conventions (all representations):
 
@@ -7,6 +7,9 @@ Conventions (all representations):
   first, with ``pose(x + dx) ~ pose(x) * exp6(tangent_map(x) @ dx)``.
 * A body twist ``V`` (6,) is Pinocchio's free-flyer velocity ``v[:6]``.
 * Quaternions are stored x, y, z, w (Pinocchio's order).
+
+The work is done on stacks of nodes (``*_batch`` methods, arrays with a
+leading node axis); the single-node methods are thin wrappers for users and tests.
 """
 
 from __future__ import annotations
@@ -16,74 +19,102 @@ from abc import ABC, abstractmethod
 import numpy as np
 import pinocchio as pin
 
-from .lie import inverse_adjoint, jexp6, jlog6
+from .lie import actions, jexp6, jlog6
 
 
 class Representation(ABC):
-    """A floating-base space: coordinates x (``nx``,), its difference (``ndiff`` rows) and integration.
-
-    Subclasses implement ``pose``, ``tangent_map``, ``from_pose``, ``integrate``
-    and ``difference``; every Jacobian they return is analytic.
-    """
+    """A floating-base space: coordinates x (``nx``,), its difference (``ndiff`` rows) and integration."""
 
     name: str
     nx: int
     ndiff: int
 
     @abstractmethod
-    def pose(self, x: np.ndarray) -> pin.SE3:
-        """world_M_base for coordinates x (quaternions normalised)."""
+    def poses(self, xs: np.ndarray) -> list[pin.SE3]:
+        """world_M_base of each row of xs (n, nx), quaternions normalised."""
 
     @abstractmethod
-    def tangent_map(self, x: np.ndarray) -> np.ndarray:
-        """(6, nx) T with pose(x + dx) ~ pose(x) exp6(T dx)."""
+    def tangent_maps(self, xs: np.ndarray) -> np.ndarray:
+        """(n, 6, nx) T with pose(x + dx) ~ pose(x) exp6(T dx)."""
 
     @abstractmethod
     def from_pose(self, pose: pin.SE3, previous: np.ndarray | None = None) -> np.ndarray:
         """Coordinates of ``pose``; where several exist, the one nearest ``previous``."""
 
     @abstractmethod
-    def integrate(self, x: np.ndarray, twist: np.ndarray, h: float, jacobians: bool = True) -> tuple:
-        """(x', dx'/dx (nx, nx), dx'/dtwist (nx, 6)): x moved by body twist ``twist`` for time h.
+    def integrate_batch(self, xs: np.ndarray, twists: np.ndarray, h: float, jacobians: bool = True) -> tuple:
+        """(x' (n, nx), dx'/dx (n, nx, nx), dx'/dtwist (n, nx, 6)): each x moved by its body twist for time h.
 
-        With ``jacobians=False`` the two Jacobians are None (the value-only path).
+        With ``jacobians=False`` the Jacobians are None (the value-only path).
         """
 
     @abstractmethod
-    def difference(self, x1: np.ndarray, x2: np.ndarray, jacobians: bool = True) -> tuple:
-        """(x2 - x1 in this space (ndiff,), its Jacobians w.r.t. x1 and x2, each (ndiff, nx)), or None."""
+    def difference_batch(self, xs1: np.ndarray, xs2: np.ndarray, jacobians: bool = True) -> tuple:
+        """(x2 - x1 in this space (n, ndiff), its Jacobians w.r.t. x1 and x2 (n, ndiff, nx)), or None."""
 
-    def config(self, x: np.ndarray) -> np.ndarray:
-        """Pinocchio's free-flyer configuration (7,): position, quaternion x, y, z, w."""
-        return pin.SE3ToXYZQUAT(self.pose(x))
+    def configs(self, xs: np.ndarray) -> np.ndarray:
+        """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
+        return np.array([pin.SE3ToXYZQUAT(pose) for pose in self.poses(xs)])
 
-    def integration_residual(self, x: np.ndarray, twist: np.ndarray, x_next: np.ndarray, h: float, jacobians: bool = True) -> tuple:
-        """difference(integrate(x, twist h), x_next) and its Jacobians w.r.t. x, twist, x_next (or None)."""
-        moved, d_moved_dx, d_moved_dtwist = self.integrate(x, twist, h, jacobians)
-        residual, d_dmoved, d_dnext = self.difference(moved, x_next, jacobians)
+    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, xs_next: np.ndarray, h: float, jacobians: bool = True) -> tuple:
+        """difference(integrate(x, V h), x_next) per row and its Jacobians w.r.t. x, V, x_next (or None)."""
+        moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs, twists, h, jacobians)
+        residual, d_dmoved, d_dnext = self.difference_batch(moved, xs_next, jacobians)
         if not jacobians:
             return residual, None, None, None
         return residual, d_dmoved @ d_moved_dx, d_dmoved @ d_moved_dtwist, d_dnext
+
+    # single-node conveniences -------------------------------------------------------------------
+    def pose(self, x: np.ndarray) -> pin.SE3:
+        return self.poses(np.asarray(x, dtype=float)[None])[0]
+
+    def config(self, x: np.ndarray) -> np.ndarray:
+        return self.configs(np.asarray(x, dtype=float)[None])[0]
+
+    def tangent_map(self, x: np.ndarray) -> np.ndarray:
+        return self.tangent_maps(np.asarray(x, dtype=float)[None])[0]
+
+    def integrate(self, x, twist, h, jacobians=True):
+        return _first(self.integrate_batch(_row(x), _row(twist), h, jacobians))
+
+    def difference(self, x1, x2, jacobians=True):
+        return _first(self.difference_batch(_row(x1), _row(x2), jacobians))
+
+    def integration_residual(self, x, twist, x_next, h, jacobians=True):
+        return _first(self.integration_residuals(_row(x), _row(twist), _row(x_next), h, jacobians))
 
     def __repr__(self) -> str:
         return f"<representation {self.name}: {self.nx} coordinates, {self.ndiff} difference rows>"
 
 
+def _row(x) -> np.ndarray:
+    return np.asarray(x, dtype=float)[None]
+
+
+def _first(parts: tuple) -> tuple:
+    return tuple(None if p is None else p[0] for p in parts)
+
+
+def _steps(twists: np.ndarray, h: float) -> tuple[np.ndarray, list[pin.SE3]]:
+    steps = np.asarray(twists, dtype=float) * h
+    return steps, [pin.exp6(step) for step in steps]
+
+
 class GroupIntegration:
     """Mixin: integrate on SE(3), x' = chart(pose(x) exp6(V h)), for se3, quat2, quat3.
 
-    The class provides ``chart_jacobian(x)``: (nx, 6) d x / d delta, the
+    The class provides ``chart_jacobians(xs)``: (n, nx, 6) d x / d delta, the
     derivative of the coordinates under a local perturbation of the pose.
     """
 
-    def integrate(self, x, twist, h, jacobians=True):
-        step = np.asarray(twist) * h
-        moved_pose = self.pose(x) * pin.exp6(step)
-        moved = self.from_pose(moved_pose, previous=x)
+    def integrate_batch(self, xs, twists, h, jacobians=True):
+        steps, motions = _steps(twists, h)
+        moved = np.array([self.from_pose(pose * motion, previous=x) for pose, motion, x in zip(self.poses(xs), motions, xs)])
         if not jacobians:
             return moved, None, None
-        chart = self.chart_jacobian(moved)
-        return moved, chart @ inverse_adjoint(step) @ self.tangent_map(x), chart @ jexp6(step) * h
+        chart = self.chart_jacobians(moved)
+        inverse_motions = actions([motion.inverse() for motion in motions])
+        return moved, chart @ inverse_motions @ self.tangent_maps(xs), chart @ jexp6(steps) * h
 
 
 class GroupDifference:
@@ -96,23 +127,23 @@ class GroupDifference:
 
     ndiff = 6
 
-    def integration_residual(self, x, twist, x_next, h, jacobians=True):
-        step = np.asarray(twist) * h
-        pose, pose_next, motion = self.pose(x), self.pose(x_next), pin.exp6(step)
-        relative = motion.actInv(pose.actInv(pose_next))
-        residual = pin.log6(relative).vector
+    def difference_batch(self, xs1, xs2, jacobians=True):
+        relative = [a.actInv(b) for a, b in zip(self.poses(xs1), self.poses(xs2))]
+        value = np.array([pin.log6(r).vector for r in relative])
+        if not jacobians:
+            return value, None, None
+        jlog = jlog6(relative)
+        d_dx1 = -jlog @ actions([r.inverse() for r in relative]) @ self.tangent_maps(xs1)
+        return value, d_dx1, jlog @ self.tangent_maps(xs2)
+
+    def integration_residuals(self, xs, twists, xs_next, h, jacobians=True):
+        steps, motions = _steps(twists, h)
+        poses, poses_next = self.poses(xs), self.poses(xs_next)
+        relative = [m.actInv(a.actInv(b)) for m, a, b in zip(motions, poses, poses_next)]
+        residual = np.array([pin.log6(r).vector for r in relative])
         if not jacobians:
             return residual, None, None, None
         jlog = jlog6(relative)
-        d_dx = -jlog @ pose_next.actInv(pose).action @ self.tangent_map(x)
-        d_dtwist = -jlog @ relative.inverse().action @ jexp6(step) * h
-        return residual, d_dx, d_dtwist, jlog @ self.tangent_map(x_next)
-
-    def difference(self, x1, x2, jacobians=True):
-        relative = self.pose(x1).actInv(self.pose(x2))
-        if not jacobians:
-            return pin.log6(relative).vector, None, None
-        jlog = jlog6(relative)
-        d_dx2 = jlog @ self.tangent_map(x2)
-        d_dx1 = -jlog @ relative.inverse().action @ self.tangent_map(x1)
-        return pin.log6(relative).vector, d_dx1, d_dx2
+        d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ self.tangent_maps(xs)
+        d_dtwist = -jlog @ actions([r.inverse() for r in relative]) @ jexp6(steps) * h
+        return residual, d_dx, d_dtwist, jlog @ self.tangent_maps(xs_next)

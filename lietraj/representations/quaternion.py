@@ -3,12 +3,12 @@
 They share coordinates and differ (SPEC.md, Table I) in their difference and integration:
 
 * ``quat1``: plain difference (p2 - p1, rho2 - rho1); integration
-  (p + R v_lin h, rho^ + 1/2 L(rho^) H omega h).
+  (p + R v_lin h, rho^ + 1/2 L(rho^) H omega h), rho^ = rho / |rho|.
 * ``quat2``: plain difference; integration Log_q(Exp_q(p, rho) exp6(V h)).
 * ``quat3``: difference log6(Exp_q(x1)^-1 Exp_q(x2)) (6 rows); integration as quat2.
 
-rho^ = rho / |rho|. Log_q picks the quaternion sign nearest (positive dot product
-with) the quaternion it integrates from, so a sequence of steps is continuous.
+Log_q picks the quaternion sign nearest (positive dot product with) the
+quaternion it integrates from, so a sequence of steps is continuous.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .base import GroupDifference, GroupIntegration, Representation
-from .lie import normalize_quat, quat_right, quat_tangent, skew
+from .lie import normalize_quat, quat_matrix, quat_right, quat_tangent, skew
 
 
 class QuaternionCoordinates(Representation):
@@ -25,23 +25,28 @@ class QuaternionCoordinates(Representation):
 
     nx = 7
 
-    def pose(self, x):
-        unit, _ = normalize_quat(x[3:])
-        return pin.XYZQUATToSE3(np.concatenate([x[:3], unit]))
+    def configs(self, xs):
+        xs = np.asarray(xs, dtype=float)
+        unit, _, _ = normalize_quat(xs[:, 3:])
+        return np.concatenate([xs[:, :3], unit], axis=1)
 
-    def tangent_map(self, x):
-        unit, _ = normalize_quat(x[3:])
-        rotation = pin.Quaternion(unit[3], *unit[:3]).matrix()
-        out = np.zeros((6, 7))
-        out[:3, :3] = rotation.T
-        out[3:, 3:] = 2.0 * quat_tangent(unit).T / np.linalg.norm(x[3:])
+    def poses(self, xs):
+        return [pin.XYZQUATToSE3(q) for q in self.configs(xs)]
+
+    def tangent_maps(self, xs):
+        """delta_lin = R^T dp, delta_ang = 2 G(rho^)^T d rho / |rho| (the normalisation's derivative folded in)."""
+        xs = np.asarray(xs, dtype=float)
+        unit, _, norm = normalize_quat(xs[:, 3:])
+        out = np.zeros((len(xs), 6, 7))
+        out[:, :3, :3] = quat_matrix(unit).transpose(0, 2, 1)
+        out[:, 3:, 3:] = 2.0 * quat_tangent(unit).transpose(0, 2, 1) / norm[:, None, None]
         return out
 
-    def chart_jacobian(self, x):
-        """(7, 6): dp = R delta_lin, d rho = 1/2 G(rho) delta_ang at a unit quaternion."""
-        out = np.zeros((7, 6))
-        out[:3, :3] = self.pose(x).rotation
-        out[3:, 3:] = 0.5 * quat_tangent(x[3:])
+    def chart_jacobians(self, xs):
+        """(n, 7, 6): dp = R delta_lin, d rho = 1/2 G(rho) delta_ang at unit quaternions."""
+        out = np.zeros((len(xs), 7, 6))
+        out[:, :3, :3] = quat_matrix(xs[:, 3:])
+        out[:, 3:, 3:] = 0.5 * quat_tangent(xs[:, 3:])
         return out
 
     def from_pose(self, pose, previous=None):
@@ -63,9 +68,12 @@ class PlainQuaternionDifference:
 
     ndiff = 7
 
-    def difference(self, x1, x2, jacobians=True):
-        value = np.asarray(x2 - x1, dtype=float)
-        return (value, -np.eye(7), np.eye(7)) if jacobians else (value, None, None)
+    def difference_batch(self, xs1, xs2, jacobians=True):
+        value = np.asarray(xs2, dtype=float) - xs1
+        if not jacobians:
+            return value, None, None
+        eye = np.broadcast_to(np.eye(7), (len(value), 7, 7))
+        return value, -eye, eye
 
 
 class Quat1(PlainQuaternionDifference, QuaternionCoordinates):
@@ -73,20 +81,23 @@ class Quat1(PlainQuaternionDifference, QuaternionCoordinates):
 
     name = "quat1"
 
-    def integrate(self, x, twist, h, jacobians=True):
-        unit, d_unit = normalize_quat(x[3:])
-        rotation = pin.Quaternion(unit[3], *unit[:3]).matrix()
-        lin_step, ang_step = twist[:3] * h, twist[3:] * h
-        moved = np.concatenate([x[:3] + rotation @ lin_step, unit + 0.5 * quat_tangent(unit) @ ang_step])
+    def integrate_batch(self, xs, twists, h, jacobians=True):
+        xs, twists = np.asarray(xs, dtype=float), np.asarray(twists, dtype=float)
+        unit, d_unit, norm = normalize_quat(xs[:, 3:])
+        rotation, tangent = quat_matrix(unit), quat_tangent(unit)
+        lin_step, ang_step = twists[:, :3] * h, twists[:, 3:] * h
+        moved = np.concatenate([xs[:, :3] + np.einsum("nij,nj->ni", rotation, lin_step),
+                                unit + 0.5 * np.einsum("nij,nj->ni", tangent, ang_step)], axis=1)
         if not jacobians:
             return moved, None, None
-        d_dx = np.zeros((7, 7))
-        d_dx[:3, :3] = np.eye(3)
-        d_dx[:3, 3:] = -rotation @ skew(lin_step) @ (2.0 * quat_tangent(unit).T / np.linalg.norm(x[3:]))
-        d_dx[3:, 3:] = (np.eye(4) + 0.5 * quat_right(np.append(ang_step, 0.0))) @ d_unit
-        d_dtwist = np.zeros((7, 6))
-        d_dtwist[:3, :3] = rotation * h
-        d_dtwist[3:, 3:] = 0.5 * quat_tangent(unit) * h
+        n = len(xs)
+        d_dx = np.zeros((n, 7, 7))
+        d_dx[:, :3, :3] = np.eye(3)
+        d_dx[:, :3, 3:] = -rotation @ skew(lin_step) @ (2.0 * tangent.transpose(0, 2, 1) / norm[:, None, None])
+        d_dx[:, 3:, 3:] = (np.eye(4) + 0.5 * quat_right(np.concatenate([ang_step, np.zeros((n, 1))], axis=1))) @ d_unit
+        d_dtwist = np.zeros((n, 7, 6))
+        d_dtwist[:, :3, :3] = rotation * h
+        d_dtwist[:, 3:, 3:] = 0.5 * tangent * h
         return moved, d_dx, d_dtwist
 
 

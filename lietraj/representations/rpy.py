@@ -14,18 +14,37 @@ from .base import Representation
 from .lie import skew
 
 
+def rpy_matrix(theta: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) R = Rz(yaw) Ry(pitch) Rx(roll) of (..., 3) angles."""
+    cr, cp, cy = (np.cos(theta[..., i]) for i in range(3))
+    sr, sp, sy = (np.sin(theta[..., i]) for i in range(3))
+    out = np.empty(theta.shape[:-1] + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    out[..., 1, 0], out[..., 1, 1], out[..., 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    out[..., 2, 0], out[..., 2, 1], out[..., 2, 2] = -sp, cp * sr, cp * cr
+    return out
+
+
 def body_rate_matrix(theta: np.ndarray) -> np.ndarray:
-    """(3, 3) E(theta): body angular velocity = E(theta) @ d theta / dt."""
-    roll, pitch = theta[0], theta[1]
-    sr, cr, sp, cp = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
-    return np.array([[1.0, 0.0, -sp], [0.0, cr, sr * cp], [0.0, -sr, cr * cp]])
+    """(..., 3, 3) E(theta): body angular velocity = E(theta) @ d theta / dt."""
+    sr, cr = np.sin(theta[..., 0]), np.cos(theta[..., 0])
+    sp, cp = np.sin(theta[..., 1]), np.cos(theta[..., 1])
+    out = np.zeros(theta.shape[:-1] + (3, 3))
+    out[..., 0, 0], out[..., 0, 2] = 1.0, -sp
+    out[..., 1, 1], out[..., 1, 2] = cr, sr * cp
+    out[..., 2, 1], out[..., 2, 2] = -sr, cr * cp
+    return out
 
 
 def euler_rate_matrix(theta: np.ndarray) -> np.ndarray:
-    """(3, 3) W(theta) = E(theta)^-1: d theta / dt = W(theta) @ omega."""
-    roll, pitch = theta[0], theta[1]
-    sr, cr, tp, cp = np.sin(roll), np.cos(roll), np.tan(pitch), np.cos(pitch)
-    return np.array([[1.0, sr * tp, cr * tp], [0.0, cr, -sr], [0.0, sr / cp, cr / cp]])
+    """(..., 3, 3) W(theta) = E(theta)^-1: d theta / dt = W(theta) @ omega."""
+    sr, cr = np.sin(theta[..., 0]), np.cos(theta[..., 0])
+    tp, cp = np.tan(theta[..., 1]), np.cos(theta[..., 1])
+    out = np.zeros(theta.shape[:-1] + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 0, 2] = 1.0, sr * tp, cr * tp
+    out[..., 1, 1], out[..., 1, 2] = cr, -sr
+    out[..., 2, 1], out[..., 2, 2] = sr / cp, cr / cp
+    return out
 
 
 class RollPitchYaw(Representation):
@@ -35,13 +54,15 @@ class RollPitchYaw(Representation):
     nx = 6
     ndiff = 6
 
-    def pose(self, x):
-        return pin.SE3(pin.rpy.rpyToMatrix(x[3:]), np.asarray(x[:3], dtype=float))
+    def poses(self, xs):
+        xs = np.asarray(xs, dtype=float)
+        return [pin.SE3(rotation, x[:3].copy()) for rotation, x in zip(rpy_matrix(xs[:, 3:]), xs)]
 
-    def tangent_map(self, x):
-        out = np.zeros((6, 6))
-        out[:3, :3] = pin.rpy.rpyToMatrix(x[3:]).T
-        out[3:, 3:] = body_rate_matrix(x[3:])
+    def tangent_maps(self, xs):
+        xs = np.asarray(xs, dtype=float)
+        out = np.zeros((len(xs), 6, 6))
+        out[:, :3, :3] = rpy_matrix(xs[:, 3:]).transpose(0, 2, 1)
+        out[:, 3:, 3:] = body_rate_matrix(xs[:, 3:])
         return out
 
     def from_pose(self, pose, previous=None):
@@ -53,27 +74,34 @@ class RollPitchYaw(Representation):
             theta = min(candidates, key=lambda c: np.linalg.norm(c - previous[3:]))
         return np.concatenate([pose.translation, theta])
 
-    def integrate(self, x, twist, h, jacobians=True):
-        theta = x[3:]
-        rotation = pin.rpy.rpyToMatrix(theta)
-        lin_step, omega = twist[:3] * h, twist[3:] * h
-        rates = euler_rate_matrix(theta)
-        moved = np.concatenate([x[:3] + rotation @ lin_step, theta + rates @ omega])
+    def integrate_batch(self, xs, twists, h, jacobians=True):
+        xs, twists = np.asarray(xs, dtype=float), np.asarray(twists, dtype=float)
+        theta = xs[:, 3:]
+        rotation, rates = rpy_matrix(theta), euler_rate_matrix(theta)
+        lin_step, omega = twists[:, :3] * h, twists[:, 3:] * h
+        moved = np.concatenate([xs[:, :3] + np.einsum("nij,nj->ni", rotation, lin_step),
+                                theta + np.einsum("nij,nj->ni", rates, omega)], axis=1)
         if not jacobians:
             return moved, None, None
-        roll, pitch = theta[0], theta[1]
-        sr, cr, cp, tp = np.sin(roll), np.cos(roll), np.cos(pitch), np.tan(pitch)
-        a = sr * omega[1] + cr * omega[2]
-        b = cr * omega[1] - sr * omega[2]
-        d_rates = np.array([[tp * b, a / cp**2, 0.0], [-a, 0.0, 0.0], [b / cp, a * np.sin(pitch) / cp**2, 0.0]])
-        d_dx = np.eye(6)
-        d_dx[:3, 3:] = -rotation @ skew(lin_step) @ body_rate_matrix(theta)
-        d_dx[3:, 3:] += d_rates
-        d_dtwist = np.zeros((6, 6))
-        d_dtwist[:3, :3] = rotation * h
-        d_dtwist[3:, 3:] = rates * h
+        sr, cr = np.sin(theta[:, 0]), np.cos(theta[:, 0])
+        sp, cp, tp = np.sin(theta[:, 1]), np.cos(theta[:, 1]), np.tan(theta[:, 1])
+        a = sr * omega[:, 1] + cr * omega[:, 2]
+        b = cr * omega[:, 1] - sr * omega[:, 2]
+        d_rates = np.zeros((len(xs), 3, 3))  # d(W(theta) omega) / d theta
+        d_rates[:, 0, 0], d_rates[:, 0, 1] = tp * b, a / cp**2
+        d_rates[:, 1, 0] = -a
+        d_rates[:, 2, 0], d_rates[:, 2, 1] = b / cp, a * sp / cp**2
+        d_dx = np.broadcast_to(np.eye(6), (len(xs), 6, 6)).copy()
+        d_dx[:, :3, 3:] = -rotation @ skew(lin_step) @ body_rate_matrix(theta)
+        d_dx[:, 3:, 3:] += d_rates
+        d_dtwist = np.zeros((len(xs), 6, 6))
+        d_dtwist[:, :3, :3] = rotation * h
+        d_dtwist[:, 3:, 3:] = rates * h
         return moved, d_dx, d_dtwist
 
-    def difference(self, x1, x2, jacobians=True):
-        value = np.asarray(x2 - x1, dtype=float)
-        return (value, -np.eye(6), np.eye(6)) if jacobians else (value, None, None)
+    def difference_batch(self, xs1, xs2, jacobians=True):
+        value = np.asarray(xs2, dtype=float) - xs1
+        if not jacobians:
+            return value, None, None
+        eye = np.broadcast_to(np.eye(6), (len(value), 6, 6))
+        return value, -eye, eye

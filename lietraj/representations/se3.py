@@ -12,21 +12,22 @@ from .lie import jexp6, jlog6
 class SE3Tangent(GroupIntegration, GroupDifference, Representation):
     """xi in R^6 with pose = Exp(xi); difference Log(Exp(xi1)^-1 Exp(xi2)); integration Log(Exp(xi) Exp(V h)).
 
-    ``tangent_map`` is the right Jacobian Jexp6(xi); the chart is singular at
-    rotation angle 2 pi. ``from_pose`` returns the canonical log (angle <= pi).
+    ``tangent_maps`` is the right Jacobian Jexp6(xi); the chart is singular at
+    rotation angle 2 pi. ``from_pose`` returns the canonical log (angle <= pi)
+    whatever ``previous`` is: the constraints compare poses, not coordinates.
     """
 
     name = "se3"
     nx = 6
 
-    def pose(self, x):
-        return pin.exp6(np.asarray(x, dtype=float))
+    def poses(self, xs):
+        return [pin.exp6(x) for x in np.asarray(xs, dtype=float)]
 
-    def tangent_map(self, x):
-        return jexp6(x)
+    def tangent_maps(self, xs):
+        return jexp6(np.asarray(xs, dtype=float))
 
-    def chart_jacobian(self, x):
-        return jlog6(self.pose(x))
+    def chart_jacobians(self, xs):
+        return jlog6(self.poses(xs))
 
     def from_pose(self, pose, previous=None):
         return pin.log6(pose).vector.copy()
