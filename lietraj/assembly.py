@@ -16,28 +16,38 @@ import scipy.sparse as sp
 
 @dataclass
 class Block:
-    """``count`` blocks of one local pattern: ``positions`` (count, nnz) in the data array,
-    ``flat`` (nnz,) indices into a local dense (rows, cols) block."""
+    """``count`` blocks of one local pattern, stored contiguously: data[start:stop] holds their entries,
+    block after block, each in the order of ``flat`` (indices into a local dense (rows, cols) block)."""
 
-    positions: np.ndarray
+    start: int
+    count: int
     flat: np.ndarray
     shape: tuple[int, int]
 
+    @property
+    def stop(self) -> int:
+        return self.start + self.count * self.flat.size
+
     def write(self, data: np.ndarray, values: np.ndarray) -> None:
-        """Copy the pattern's entries of dense ``values`` (count, rows, cols) into ``data``, in one scatter."""
-        data[self.positions] = values.reshape(self.positions.shape[0], -1)[:, self.flat]
+        """Copy the pattern's entries of dense ``values`` (count, rows, cols) into ``data``: one slice."""
+        dense = values.reshape(self.count, -1)
+        data[self.start : self.stop] = (dense if self.flat.size == dense.shape[1] else dense[:, self.flat]).ravel()
 
 
 class SparsePattern:
-    """Collects blocks, then freezes into one CSR structure of shape (m, n)."""
+    """Collects blocks, then freezes into one fixed structure of shape (m, n).
+
+    Entries are stored block by block (COO order, what ``jacobianstructure``
+    returns), so that writing a block kind is one slice assignment; :meth:`csr`
+    gives the CSR matrix through a permutation computed once.
+    """
 
     def __init__(self, n_rows: int, n_cols: int):
         self.shape = (n_rows, n_cols)
         self._rows: list[np.ndarray] = []
         self._cols: list[np.ndarray] = []
-        self._blocks: list[Block] = []
         self._count = 0
-        self.rows = self.cols = self.indptr = None
+        self.rows = self.cols = self.indptr = self._csr_order = None
 
     def add(self, rows: np.ndarray, cols: np.ndarray, mask: np.ndarray | None = None) -> Block:
         """Declare ``count`` blocks: entries rows[i] x cols[i] where ``mask`` is true.
@@ -56,31 +66,26 @@ class SparsePattern:
         count = rows.shape[0]
         self._rows.append(rows[:, r].ravel())
         self._cols.append(cols[:, c].ravel())
-        positions = np.arange(self._count, self._count + count * r.size).reshape(count, r.size)
-        block = Block(positions, np.ravel_multi_index((r, c), shape), shape)
-        self._count += count * r.size
-        self._blocks.append(block)
+        block = Block(self._count, count, np.ravel_multi_index((r, c), shape), shape)
+        self._count = block.stop
         return block
 
     def freeze(self) -> None:
-        """Sort entries into CSR order, remap every block, and check duplicates and empty rows."""
+        """Fix the structure; check that no (row, col) appears twice and that no row is empty."""
         rows = np.concatenate(self._rows) if self._rows else np.zeros(0, dtype=int)
         cols = np.concatenate(self._cols) if self._cols else np.zeros(0, dtype=int)
         order = np.lexsort((cols, rows))
-        rows, cols = rows[order], cols[order]
-        duplicate = (np.diff(rows) == 0) & (np.diff(cols) == 0)
+        sorted_rows, sorted_cols = rows[order], cols[order]
+        duplicate = (np.diff(sorted_rows) == 0) & (np.diff(sorted_cols) == 0)
         if duplicate.any():
             i = int(np.flatnonzero(duplicate)[0])
-            raise AssertionError(f"Jacobian entry ({rows[i]}, {cols[i]}) declared twice")
+            raise AssertionError(f"Jacobian entry ({sorted_rows[i]}, {sorted_cols[i]}) declared twice")
         counts = np.bincount(rows, minlength=self.shape[0])
         if (counts == 0).any():
             raise AssertionError(f"Jacobian rows {np.flatnonzero(counts == 0)[:10]} are structurally empty")
-        where = np.empty_like(order)
-        where[order] = np.arange(order.size)
-        for block in self._blocks:
-            block.positions = where[block.positions]
         self.rows, self.cols = rows.astype(np.int32), cols.astype(np.int32)
         self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+        self._csr_order = order
         self._rows = self._cols = []
 
     @property
@@ -88,5 +93,6 @@ class SparsePattern:
         return int(self.rows.size)
 
     def csr(self, data: np.ndarray) -> sp.csr_matrix:
-        """The matrix with these values, sharing the fixed structure."""
-        return sp.csr_matrix((data, self.cols, self.indptr), shape=self.shape)
+        """The matrix with these values as scipy CSR (sorted indices, no duplicates)."""
+        order = self._csr_order
+        return sp.csr_matrix((data[order], self.cols[order], self.indptr), shape=self.shape)

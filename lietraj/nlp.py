@@ -32,6 +32,11 @@ STUDY_OPTIONS: dict[str, Any] = {
     "linear_solver": "mumps",
 }
 
+#: A faster profile that keeps the formulation: MUMPS's AMF ordering (cheaper
+#: factorisations of these block-banded KKT systems, same iterates up to round-off).
+#: Measured in docs/performance.md; the study keeps STUDY_OPTIONS.
+FAST_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "mumps_pivot_order": 2}
+
 #: Ipopt's return codes that mean a (locally) optimal, feasible point.
 CONVERGED_STATUSES = {0, 1}
 

@@ -1,8 +1,8 @@
 """Where a callback's time goes, against the Pinocchio floor.
 
 The floor of a callback is the time of the rigid-body algorithm calls it makes
-(forward kinematics or joint Jacobians, frame and joint Jacobians, RNEA or its
-derivatives, node by node) run in a bare Python loop on the same states: what
+(forward kinematics or all joint Jacobians, the Jacobians of the joints that
+carry contact points, RNEA or its derivatives, node by node) run in a bare Python loop on the same states: what
 any Python transcription on Pinocchio must spend. The representation's own
 SE(3) calls (exp6, log6, Jexp6, ...) are counted as ours, not as floor.
 """
@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from .problem import Problem
-from .transcription import LOCAL, LWA, Transcription
+from .transcription import LOCAL, Transcription
 from .warmstart import initial_guess
 
 SECTIONS = ("configure", "kinematics", "dynamics", "contacts", "integration")
@@ -42,22 +42,19 @@ def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, st
     for k in range(t.n_nodes):
         fext = pin.StdVec_Force()
         fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
-        for slot, joint in enumerate(t.contact_joints):
+        for slot, joint in enumerate(t.point_joints):
             fext[joint] = pin.Force(wrenches[k, slot])
         fexts.append(fext)
     v, a = z[t.vel_idx], z[t.acc_idx]
-    frames, joints = t.frame_ids, t.contact_joints
+    joints = t.point_joints
 
     def kinematics_values():
         for k in range(t.n_nodes):
-            pin.framesForwardKinematics(model, data, q[k])
+            pin.forwardKinematics(model, data, q[k])
 
     def kinematics_jacobians():
         for k in range(t.n_nodes):
             pin.computeJointJacobians(model, data, q[k])
-            pin.updateFramePlacements(model, data)
-            for frame in frames:
-                pin.getFrameJacobian(model, data, frame, LWA)
             for joint in joints:
                 pin.getJointJacobian(model, data, joint, LOCAL)
 

@@ -36,7 +36,6 @@ from .assembly import Block, SparsePattern
 from .problem import Problem
 from .representations.lie import skew
 
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 LOCAL = pin.ReferenceFrame.LOCAL
 
 
@@ -137,10 +136,10 @@ class Transcription:
         stays = [(self.pair_of[(k, j)], self.pair_of[(k + 1, j)]) for k, j in zip(pair_node, pair_point) if (k + 1, j) in self.pair_of]
         self.stay_from = np.array([a for a, _ in stays], dtype=int)
         self.stay_to = np.array([b for _, b in stays], dtype=int)
-        # (node, joint) groups of contact pairs: the world-to-local force rotation is per joint
-        joints = sorted({int(j) for j in self.frame_joint[self.pair_point]})
-        self.contact_joints = joints
-        self.pair_slot = np.array([joints.index(self.frame_joint[j]) for j in self.pair_point], dtype=int)
+        # the joints that carry contact points: their placements and Jacobians give every point's
+        self.point_joints = sorted({int(j) for j in self.frame_joint})
+        self.point_slot = np.array([self.point_joints.index(j) for j in self.frame_joint], dtype=int)
+        self.pair_slot = self.point_slot[self.pair_point]
 
     def _layout_constraints(self) -> None:
         problem, rep = self.problem, self.rep
@@ -204,12 +203,14 @@ class Transcription:
     def _allocate(self) -> None:
         """Workspace reused by every evaluation (shapes in the comments)."""
         n, nv, P, pairs = self.n_nodes, self.nv, len(self.points), len(self.pair_node)
-        slots = len(self.contact_joints)
+        slots = len(self.point_joints)
         self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
-        self.point_jac = np.zeros((n, P, 6, nv))  # LOCAL_WORLD_ALIGNED frame Jacobians
+        self.point_jac = np.zeros((n, P, 3, nv))  # world-frame linear Jacobians of the contact points
         self.point_pos = np.zeros((n, P, 3))  # world positions of the contact points
-        self.joint_rot = np.zeros((n, slots, 3, 3))  # world_R_joint of the contact joints
-        self.joint_jac = np.zeros((n, slots, 6, nv))  # LOCAL joint Jacobians of the contact joints
+        self.joint_rot = np.zeros((n, slots, 3, 3))  # world_R_joint of the point joints
+        self.joint_pos = np.zeros((n, slots, 3))  # world positions of the point joints
+        self.joint_jac = np.zeros((n, slots, 6, nv))  # LOCAL Jacobians of the point joints
+        self.offset_cross = skew(self.frame_offset)  # (P, 3, 3) [r]x of each point in its joint frame
         self.dtau_dq = np.zeros((n, nv, nv))
         self.dtau_dv = np.zeros((n, nv, nv))
         self.mass = np.zeros((n, nv, nv))
@@ -317,7 +318,7 @@ class Transcription:
         pattern.freeze()
         data = np.zeros(pattern.nnz)
         for block, value in constant:
-            block.write(data, np.broadcast_to(value, (block.positions.shape[0],) + block.shape))
+            block.write(data, np.broadcast_to(value, (block.count,) + block.shape))
         return pattern, data
 
     # ------------------------------------------------------------------ Pinocchio passes
@@ -328,28 +329,31 @@ class Transcription:
         return self.q
 
     def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
-        """Per node: contact-point positions, contact-joint rotations (and their Jacobians)."""
+        """Placements (and LOCAL Jacobians) of the point joints node by node, then every contact point's
+        world position p = R r + t and linear Jacobian R (J_v - [r]x J_w) for all nodes at once."""
         model, data = self.model, self.data_kin
         for k in range(self.n_nodes):
             if jacobians:
                 pin.computeJointJacobians(model, data, q[k])
-                pin.updateFramePlacements(model, data)
             else:
-                pin.framesForwardKinematics(model, data, q[k])
-            for j, frame in enumerate(self.frame_ids):
-                self.point_pos[k, j] = data.oMf[frame].translation
-                if jacobians:
-                    self.point_jac[k, j] = pin.getFrameJacobian(model, data, frame, LWA)
-            for slot, joint in enumerate(self.contact_joints):
-                self.joint_rot[k, slot] = data.oMi[joint].rotation
+                pin.forwardKinematics(model, data, q[k])
+            for slot, joint in enumerate(self.point_joints):
+                placement = data.oMi[joint]
+                self.joint_rot[k, slot] = placement.rotation
+                self.joint_pos[k, slot] = placement.translation
                 if jacobians:
                     self.joint_jac[k, slot] = pin.getJointJacobian(model, data, joint, LOCAL)
+        rotation = self.joint_rot[:, self.point_slot]
+        self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
+        if jacobians:
+            jac = self.joint_jac[:, self.point_slot]
+            self.point_jac[:] = rotation @ (jac[:, :, :3] - self.offset_cross @ jac[:, :, 3:])
 
     def _joint_forces(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Contact forces as Pinocchio joint-local wrenches: (N+1, slots, 6), and each pair's local force."""
         rotation = self.joint_rot[self.pair_node, self.pair_slot]
         self.local_force[:] = np.einsum("pji,pj->pi", rotation, z[self.force_cols])
-        wrenches = np.zeros((self.n_nodes, len(self.contact_joints), 6))
+        wrenches = np.zeros((self.n_nodes, len(self.point_joints), 6))
         moment = np.cross(self.frame_offset[self.pair_point], self.local_force)
         np.add.at(wrenches, (self.pair_node, self.pair_slot), np.concatenate([self.local_force, moment], axis=1))
         return wrenches, self.local_force
@@ -359,7 +363,7 @@ class Transcription:
         model, data, fext = self.model, self.data_dyn, self.fext
         v, a = z[self.vel_idx], z[self.acc_idx]
         for k in range(self.n_nodes):
-            for slot, joint in enumerate(self.contact_joints):
+            for slot, joint in enumerate(self.point_joints):
                 fext[joint] = pin.Force(wrenches[k, slot])
             if derivatives:
                 pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
@@ -421,17 +425,17 @@ class Transcription:
         if len(self.pair_node):
             f_cross = skew(local_force)
             coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
-            summed = np.zeros((self.n_nodes, len(self.contact_joints), 6, 3))
+            summed = np.zeros((self.n_nodes, len(self.point_joints), 6, 3))
             np.add.at(summed, (self.pair_node, self.pair_slot), coupling)
             jac = self.joint_jac
-            self.dtau_dq -= np.einsum("ksav,ksab,ksbw->kvw", jac, summed, jac[:, :, 3:], optimize=True)
+            self.dtau_dq -= (jac.transpose(0, 1, 3, 2) @ (summed @ jac[:, :, 3:])).sum(axis=1)
         mass = np.where(self.upper, self.mass, self.mass.transpose(0, 2, 1))
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
         blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
         blocks["dyn_vel"].write(data, self.dtau_dv)
         blocks["dyn_acc"].write(data, mass)
         tic = self._lap("jacobian", "dynamics", tic)
-        linear = self.point_jac[:, :, :3]  # (N+1, P, 3, nv)
+        linear = self.point_jac  # (N+1, P, 3, nv)
         for pairs, block in self.point_blocks["dyn_force"]:
             block.write(data, -linear[self.pair_node[pairs], self.pair_point[pairs]].transpose(0, 2, 1))
         for pairs, block in self.point_blocks["kin_base"]:

@@ -97,7 +97,7 @@ def test_every_constraint_block_matches_finite_differences(robot_name, represent
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))
 @pytest.mark.parametrize("robot_name", ROBOTS)
 def test_pattern_is_complete_unique_and_has_no_empty_row(robot_name, representation):
-    """Finite differences are zero outside the declared pattern; CSR order; every row has an entry."""
+    """Finite differences are zero outside the declared pattern; no duplicates; every row has an entry."""
     t = small_transcription(robot_name, representation)
     pattern, data = t.build_pattern()
     z = random_state(t, 7, 0.3)
@@ -105,8 +105,10 @@ def test_pattern_is_complete_unique_and_has_no_empty_row(robot_name, representat
     declared = pattern.csr(np.ones(pattern.nnz)).toarray() > 0
     assert np.abs(numeric[~declared]).max() < 1e-6
     keys = pattern.rows.astype(np.int64) * pattern.shape[1] + pattern.cols
-    assert np.all(np.diff(keys) > 0), "entries not in strict CSR order (or duplicated)"
-    assert np.all(np.diff(pattern.indptr) > 0)
+    assert np.unique(keys).size == keys.size, "an entry is declared twice"
+    assert np.all(np.diff(pattern.indptr) > 0), "a row is empty"
+    matrix = pattern.csr(data)
+    assert matrix.has_canonical_format and matrix.nnz == pattern.nnz
     assert pattern.nnz < 0.2 * t.n_variables * t.n_constraints
 
 
