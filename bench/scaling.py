@@ -1,6 +1,6 @@
 """How the cost grows with the horizon: big-jump (se3) with its stance phases stretched.
 
-    python bench/scaling.py [--nodes 50 100 200 400] [--max-iter 15] [--repr se3]
+    python bench/scaling.py [--nodes 50 100 200 400] [--max-iter 15] [--repr se3] [--fast]
 
 For each horizon, solves for a fixed number of Ipopt iterations (time per
 iteration does not need convergence) and prints the time per Ipopt iteration
@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from lietraj import Phase, build_problem, load_robot, solve
+from lietraj.nlp import FAST_OPTIONS, STUDY_OPTIONS
 from lietraj.tasks import read_task
 from lietraj.transcription import Transcription
 from lietraj.warmstart import initial_guess
@@ -38,8 +39,11 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, nargs="+", default=[50, 100, 200, 400])
     parser.add_argument("--max-iter", type=int, default=15)
     parser.add_argument("--repr", default="se3")
+    parser.add_argument("--fast", action="store_true", help="use lietraj.nlp.FAST_OPTIONS instead of the study's")
     args = parser.parse_args()
-    print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}, {args.repr}, {args.max_iter} Ipopt iterations each")
+    options = FAST_OPTIONS if args.fast else STUDY_OPTIONS
+    print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}, {args.repr}, {args.max_iter} Ipopt iterations each, "
+          f"{'fast' if args.fast else 'study'} options")
     print(f"{'N':>5} {'vars':>7} {'nnz':>8} | {'s/iter':>7} {'ipopt s/iter':>12} | {'jac ms':>7}")
     rows = []
     for nodes in args.nodes:
@@ -52,7 +56,7 @@ def main() -> None:
             tic = time.perf_counter()
             t.jacobian(z, data)
             jac_times.append(time.perf_counter() - tic)
-        result = solve(problem, max_iter=args.max_iter)
+        result = solve(problem, **{**options, "max_iter": args.max_iter})
         iterations = max(1, result.iterations)
         per_iter = result.wall_time_s / iterations
         ipopt_per_iter = (result.wall_time_s - result.callback_time_s) / iterations

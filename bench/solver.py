@@ -24,6 +24,7 @@ PROFILES = {
     "amf": {"mumps_pivot_order": 2},
     "amd": {"mumps_pivot_order": 0},
     "metis": {"mumps_pivot_order": 5},
+    "pord": {"mumps_pivot_order": 4},
     "history3": {"limited_memory_max_history": 3},
     "history12": {"limited_memory_max_history": 12},
 }

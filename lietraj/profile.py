@@ -42,7 +42,7 @@ def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, st
     for k in range(t.n_nodes):
         fext = pin.StdVec_Force()
         fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
-        for slot, joint in enumerate(t.point_joints):
+        for slot, joint in t.force_slots:
             fext[joint] = pin.Force(wrenches[k, slot])
         fexts.append(fext)
     v, a = z[t.vel_idx], z[t.acc_idx]

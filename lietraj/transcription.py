@@ -140,6 +140,7 @@ class Transcription:
         self.point_joints = sorted({int(j) for j in self.frame_joint})
         self.point_slot = np.array([self.point_joints.index(j) for j in self.frame_joint], dtype=int)
         self.pair_slot = self.point_slot[self.pair_point]
+        self.force_slots = [(slot, joint) for slot, joint in enumerate(self.point_joints) if slot in set(self.pair_slot)]
 
     def _layout_constraints(self) -> None:
         problem, rep = self.problem, self.rep
@@ -215,7 +216,6 @@ class Transcription:
         self.dtau_dv = np.zeros((n, nv, nv))
         self.mass = np.zeros((n, nv, nv))
         self.tau = np.zeros((n, nv))
-        self.upper = np.triu(np.ones((nv, nv), dtype=bool))
         self.fext = pin.StdVec_Force()
         self.fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
         self.local_force = np.zeros((pairs, 3))
@@ -338,9 +338,9 @@ class Transcription:
             else:
                 pin.forwardKinematics(model, data, q[k])
             for slot, joint in enumerate(self.point_joints):
-                placement = data.oMi[joint]
-                self.joint_rot[k, slot] = placement.rotation
-                self.joint_pos[k, slot] = placement.translation
+                placement = data.oMi[joint].homogeneous
+                self.joint_rot[k, slot] = placement[:3, :3]
+                self.joint_pos[k, slot] = placement[:3, 3]
                 if jacobians:
                     self.joint_jac[k, slot] = pin.getJointJacobian(model, data, joint, LOCAL)
         rotation = self.joint_rot[:, self.point_slot]
@@ -363,8 +363,9 @@ class Transcription:
         model, data, fext = self.model, self.data_dyn, self.fext
         v, a = z[self.vel_idx], z[self.acc_idx]
         for k in range(self.n_nodes):
-            for slot, joint in enumerate(self.point_joints):
-                fext[joint] = pin.Force(wrenches[k, slot])
+            for slot, joint in self.force_slots:
+                force = fext[joint]
+                force.linear, force.angular = wrenches[k, slot, :3], wrenches[k, slot, 3:]
             if derivatives:
                 pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
                 self.dtau_dq[k] = data.dtau_dq
@@ -427,13 +428,13 @@ class Transcription:
             coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
             summed = np.zeros((self.n_nodes, len(self.point_joints), 6, 3))
             np.add.at(summed, (self.pair_node, self.pair_slot), coupling)
-            jac = self.joint_jac
+            slots = [slot for slot, _ in self.force_slots]
+            jac, summed = self.joint_jac[:, slots], summed[:, slots]
             self.dtau_dq -= (jac.transpose(0, 1, 3, 2) @ (summed @ jac[:, :, 3:])).sum(axis=1)
-        mass = np.where(self.upper, self.mass, self.mass.transpose(0, 2, 1))
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
         blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
         blocks["dyn_vel"].write(data, self.dtau_dv)
-        blocks["dyn_acc"].write(data, mass)
+        blocks["dyn_acc"].write(data, self.mass)  # computeRNEADerivatives fills all of M (pin 4.1)
         tic = self._lap("jacobian", "dynamics", tic)
         linear = self.point_jac  # (N+1, P, 3, nv)
         for pairs, block in self.point_blocks["dyn_force"]:
