@@ -27,6 +27,7 @@ PROFILES = {
     "pord": {"mumps_pivot_order": 4},
     "history3": {"limited_memory_max_history": 3},
     "history12": {"limited_memory_max_history": 12},
+    "adaptive": {"mu_strategy": "adaptive"},
 }
 
 
