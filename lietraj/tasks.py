@@ -89,12 +89,15 @@ def read_task(task: str | Path) -> TaskSpec:
     def fail(message: str):
         raise ValueError(f"{path}: {message}")
 
-    for key in raw:
-        if key not in _TOP_KEYS:
-            fail(f"unknown key {key!r} (allowed: {', '.join(sorted(_TOP_KEYS))})")
-    for key in _REQUIRED:
-        if key not in raw:
-            fail(f"missing key {key!r}")
+    def check_keys(table: dict, allowed: set[str], required, where: str = "") -> None:
+        for key in table:
+            if key not in allowed:
+                fail(f"{where}unknown key {key!r} (allowed: {', '.join(sorted(allowed))})")
+        for key in required:
+            if key not in table:
+                fail(f"{where}missing key {key!r}")
+
+    check_keys(raw, _TOP_KEYS, _REQUIRED)
 
     def number(value, key, positive=False):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -112,32 +115,20 @@ def read_task(task: str | Path) -> TaskSpec:
     if not isinstance(raw["phases"], list) or not raw["phases"]:
         fail("phases must be a non-empty list of [[phases]] tables")
     for i, phase in enumerate(raw["phases"]):
-        for key in phase:
-            if key not in _PHASE_KEYS:
-                fail(f"phases[{i}]: unknown key {key!r} (allowed: contacts, duration)")
-        for key in _PHASE_KEYS:
-            if key not in phase:
-                fail(f"phases[{i}]: missing key {key!r}")
+        check_keys(phase, _PHASE_KEYS, sorted(_PHASE_KEYS), f"phases[{i}]: ")
         if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
             fail(f"phases[{i}].contacts must be a list of contact group names")
         phases.append(Phase(tuple(phase["contacts"]), number(phase["duration"], f"phases[{i}].duration", positive=True)))
 
     hint = raw.get("orientation_hint")
     if hint is not None:
-        for key in hint:
-            if key not in _HINT_KEYS:
-                fail(f"orientation_hint: unknown key {key!r} (allowed: {', '.join(sorted(_HINT_KEYS))})")
-        for key in ("phase", "axis", "angle"):
-            if key not in hint:
-                fail(f"orientation_hint: missing key {key!r}")
+        check_keys(hint, _HINT_KEYS, ("phase", "axis", "angle"), "orientation_hint: ")
         hint = dict(phase=int(hint["phase"]), axis=vector(hint["axis"], "orientation_hint.axis"),
                     angle=number(hint["angle"], "orientation_hint.angle"), ramp=bool(hint.get("ramp", True)))
         if not 0 <= hint["phase"] < len(phases):
             fail(f"orientation_hint.phase {hint['phase']} is not a phase index (0..{len(phases) - 1})")
     success = raw.get("success", {})
-    for key in success:
-        if key not in _SUCCESS_KEYS:
-            fail(f"success: unknown key {key!r} (allowed: flip_axis)")
+    check_keys(success, _SUCCESS_KEYS, (), "success: ")
     flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
     force_rate = raw.get("force_rate")
     return TaskSpec(

@@ -375,16 +375,21 @@ class Transcription:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
 
     # ------------------------------------------------------------------ values
+    def _robot_pass(self, z: np.ndarray, callback: str, derivatives: bool, since: float) -> tuple[np.ndarray, float]:
+        """Configurations, kinematics, contact wrenches and inverse dynamics (or their derivatives) of
+        all nodes into the workspace; returns each pair's joint-local force and the lap time."""
+        q = self._configure(z)
+        tic = self._lap(callback, "configure", since)
+        self._kinematics(q, jacobians=derivatives)
+        tic = self._lap(callback, "kinematics", tic)
+        wrenches, local_force = self._joint_forces(z)
+        self._dynamics(z, q, wrenches, derivatives=derivatives)
+        return local_force, tic
+
     def constraints(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the constraint vector (m,) at z into ``out``."""
         rep, h, last = self.rep, self.problem.h, self.n_nodes - 1
-        tic = time.perf_counter()
-        q = self._configure(z)
-        tic = self._lap("constraints", "configure", tic)
-        self._kinematics(q, jacobians=False)
-        tic = self._lap("constraints", "kinematics", tic)
-        wrenches, _ = self._joint_forces(z)
-        self._dynamics(z, q, wrenches, derivatives=False)
+        _, tic = self._robot_pass(z, "constraints", False, time.perf_counter())
         out[self.dyn_rows] = self.tau
         tic = self._lap("constraints", "dynamics", tic)
         force = z[self.force_cols]
@@ -415,12 +420,7 @@ class Transcription:
         tic = time.perf_counter()
         x = z[self.base_idx]
         tangent = rep.tangent_maps(x)  # (N+1, 6, nx)
-        q = self._configure(z)
-        tic = self._lap("jacobian", "configure", tic)
-        self._kinematics(q, jacobians=True)
-        tic = self._lap("jacobian", "kinematics", tic)
-        wrenches, local_force = self._joint_forces(z)
-        self._dynamics(z, q, wrenches, derivatives=True)
+        local_force, tic = self._robot_pass(z, "jacobian", True, tic)
         # d(J^T f)/dq for world-frame forces: Pinocchio holds f fixed in the joint frame; add the rotation of
         # f_local = R^T f under q (+) dq, d f_local = [f_local]x J_ang dq, and its moment about the joint.
         if len(self.pair_node):
@@ -478,13 +478,10 @@ class Transcription:
     # ------------------------------------------------------------------ trajectory
     def trajectory(self, z: np.ndarray) -> dict[str, np.ndarray]:
         """Pinocchio-format trajectory of z: q, v, a (N+1, nq / nv), tau (N+1, nj), forces and positions (N+1, P, 3)."""
-        q = self._configure(z).copy()
-        self._kinematics(q, jacobians=False)
-        wrenches, _ = self._joint_forces(z)
-        self._dynamics(z, q, wrenches, derivatives=False)
+        self._robot_pass(z, "trajectory", False, time.perf_counter())
         forces = np.zeros((self.n_nodes, len(self.points), 3))
         forces[self.pair_node, self.pair_point] = z[self.force_cols]
-        return dict(q=q, v=z[self.vel_idx], a=z[self.acc_idx], tau=self.tau[:, 6:].copy(), forces=forces, positions=self.point_pos.copy())
+        return dict(q=self.q.copy(), v=z[self.vel_idx], a=z[self.acc_idx], tau=self.tau[:, 6:].copy(), forces=forces, positions=self.point_pos.copy())
 
     # ------------------------------------------------------------------ inspection
     def rows_of(self, kind: str, node: int | None = None) -> list[RowLabel]:

@@ -100,6 +100,17 @@ def _steps(twists: np.ndarray, h: float) -> tuple[np.ndarray, list[pin.SE3]]:
     return steps, [pin.exp6(step) for step in steps]
 
 
+class PlainDifference:
+    """Mixin: difference x2 - x1 on the raw coordinates (ndiff = nx rows), Jacobians -I and I."""
+
+    def difference_batch(self, xs1, xs2, jacobians=True):
+        value = np.asarray(xs2, dtype=float) - xs1
+        if not jacobians:
+            return value, None, None
+        eye = np.broadcast_to(np.eye(self.nx), (len(value), self.nx, self.nx))
+        return value, -eye, eye
+
+
 class GroupIntegration:
     """Mixin: integrate on SE(3), x' = chart(pose(x) exp6(V h)), for se3, quat2, quat3.
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .base import GroupDifference, GroupIntegration, Representation
+from .base import GroupDifference, GroupIntegration, PlainDifference, Representation
 from .lie import normalize_quat, quat_matrix, quat_right, quat_tangent, skew
 
 
@@ -56,7 +56,7 @@ class QuaternionCoordinates(Representation):
         return x
 
 
-class PlainQuaternionDifference:
+class PlainQuaternionDifference(PlainDifference):
     """Mixin: plain difference x2 - x1 = (p2 - p1, rho2 - rho1), 7 rows, on the raw coordinates.
 
     The arguments are not normalised here: normalising both makes the 4
@@ -67,13 +67,6 @@ class PlainQuaternionDifference:
     """
 
     ndiff = 7
-
-    def difference_batch(self, xs1, xs2, jacobians=True):
-        value = np.asarray(xs2, dtype=float) - xs1
-        if not jacobians:
-            return value, None, None
-        eye = np.broadcast_to(np.eye(7), (len(value), 7, 7))
-        return value, -eye, eye
 
 
 class Quat1(PlainQuaternionDifference, QuaternionCoordinates):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .base import Representation
+from .base import PlainDifference, Representation
 from .lie import skew
 
 
@@ -47,7 +47,7 @@ def euler_rate_matrix(theta: np.ndarray) -> np.ndarray:
     return out
 
 
-class RollPitchYaw(Representation):
+class RollPitchYaw(PlainDifference, Representation):
     """Euler angles (p, roll, pitch, yaw): plain difference, W(theta) integration."""
 
     name = "rpy"
@@ -98,10 +98,3 @@ class RollPitchYaw(Representation):
         d_dtwist[:, :3, :3] = rotation * h
         d_dtwist[:, 3:, 3:] = rates * h
         return moved, d_dx, d_dtwist
-
-    def difference_batch(self, xs1, xs2, jacobians=True):
-        value = np.asarray(xs2, dtype=float) - xs1
-        if not jacobians:
-            return value, None, None
-        eye = np.broadcast_to(np.eye(6), (len(value), 6, 6))
-        return value, -eye, eye
