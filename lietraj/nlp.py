@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .problem import Problem
+from .representations.lie import UndefinedPose
 from .result import Result
 from .transcription import Transcription
 from .warmstart import initial_guess
@@ -61,9 +62,13 @@ class TrajectoryNLP:
         self.stop_requested = False
 
     def _timed(self, kind, function, *args):
+        """Call and time one callback; an iterate that names no pose is an evaluation error for Ipopt,
+        which then shortens its step, instead of an exception that ends the solve."""
         tic = time.perf_counter()
         try:
             return function(*args)
+        except UndefinedPose as error:
+            raise cyipopt.CyIpoptEvaluationError(str(error)) from None
         finally:
             self.callback_time += time.perf_counter() - tic
             self.counts[kind] += 1
@@ -113,6 +118,10 @@ def solve(
         raise ValueError(f"warm start has shape {z0.shape}; this problem has {transcription.n_variables} variables")
     if not np.all(np.isfinite(z0)):
         raise ValueError(f"warm start has {int(np.sum(~np.isfinite(z0)))} non-finite entries")
+    try:
+        problem.representation.configs(z0[transcription.base_idx])
+    except UndefinedPose as error:
+        raise ValueError(f"warm start: a node's base coordinates name no pose ({error})") from None
     nlp = TrajectoryNLP(transcription, on_iteration)
     low, high = transcription.variable_bounds()
     ipopt = cyipopt.Problem(

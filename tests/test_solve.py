@@ -100,3 +100,22 @@ def test_contact_frame_not_in_model_is_named(tmp_path):
         load_robot("atlas")
     with pytest.raises(ValueError, match="has no frame 'nope'"):
         robot.frame_id("nope")
+
+
+def test_an_iterate_without_a_pose_is_an_evaluation_error_for_ipopt():
+    """A zero quaternion mid-solve makes Ipopt step back (CyIpoptEvaluationError), not crash the solve."""
+    import cyipopt
+
+    from lietraj.nlp import TrajectoryNLP
+
+    problem = hop("quat2")
+    t = Transcription(problem)
+    nlp = TrajectoryNLP(t)
+    z = initial_guess(problem, t)
+    z[t.base_idx[3][3:]] = 0.0
+    with pytest.raises(cyipopt.CyIpoptEvaluationError, match="quaternion"):
+        nlp.constraints(z)
+    with pytest.raises(cyipopt.CyIpoptEvaluationError):
+        nlp.jacobian(z)
+    with pytest.raises(ValueError, match="warm start: a node's base coordinates name no pose"):
+        lietraj.solve(problem, z)

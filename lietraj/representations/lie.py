@@ -24,6 +24,10 @@ import pinocchio as pin
 SERIES_BELOW = 1e-2
 
 
+class UndefinedPose(ValueError):
+    """Coordinates that name no pose (a zero or non-finite quaternion): an iterate to step back from."""
+
+
 def skew(w: np.ndarray) -> np.ndarray:
     """(..., 3, 3) [w]x with skew(w) @ u = w x u."""
     w = np.asarray(w, dtype=float)
@@ -64,7 +68,7 @@ def normalize_quat(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     """(rho / |rho| (..., 4), its Jacobian (I - u u^T) / |rho| (..., 4, 4), |rho| (...,))."""
     norm = np.linalg.norm(rho, axis=-1)
     if not np.all(np.isfinite(norm)) or np.any(norm < 1e-12):
-        raise ValueError("a quaternion coordinate cannot be normalised (zero or not finite)")
+        raise UndefinedPose("a quaternion coordinate cannot be normalised (zero or not finite)")
     unit = rho / norm[..., None]
     jac = (np.eye(4) - unit[..., :, None] * unit[..., None, :]) / norm[..., None, None]
     return unit, jac, norm
