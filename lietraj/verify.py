@@ -70,13 +70,13 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
                 report["configuration_integration"], np.abs(pin.difference(model, predicted, result.q[k + 1])).max()
             )
     report["penetration"] = max(0.0, float(-heights.min()))
-    report["slip"] = _max_slip(model, data, result, frame_ids)
+    report["slip"] = _max_slip(result)
     report = {key: float(value) for key, value in report.items()}
     report["passed"] = all(report[key] <= TOLERANCES[key] for key in TOLERANCES)
     return report
 
 
-def _max_slip(model: pin.Model, data: pin.Data, result: Result, frame_ids: list[int]) -> float:
+def _max_slip(result: Result) -> float:
     """Largest horizontal move of a contact point between two nodes it is in contact at."""
     slip = 0.0
     for k in range(len(result.times) - 1):

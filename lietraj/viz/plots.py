@@ -113,7 +113,7 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6) ->
         ax_force.plot(t, result.forces[:, idx, 2].sum(axis=1), color=colours[c % len(colours)], label=group)
     ax_force.set(title="Vertical contact force per contact group", ylabel="force [N]")
 
-    for c, (group, idx) in enumerate(groups.items()):
+    for c, idx in enumerate(groups.values()):
         bars = [(a, b - a) for a, b in _spans(t, result.in_contact[:, idx].any(axis=1))]
         ax_gait.broken_barh(bars, (c - 0.4, 0.8), color=colours[c % len(colours)])
     ax_gait.set_yticks(range(len(groups)), list(groups))
