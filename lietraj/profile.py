@@ -1,8 +1,9 @@
 """Where a callback's time goes, against the Pinocchio floor.
 
-The floor of a callback is the time of the rigid-body algorithm calls it makes
-(forward kinematics or all joint Jacobians, the Jacobians of the joints that
-carry contact points, RNEA or its derivatives, node by node) run in a bare Python loop on the same states: what
+The floor of a callback is the time of the Pinocchio calls it makes (forward
+kinematics, or all joint Jacobians and reading ``data.J``; reading the
+placements of the joints that carry contact points; RNEA or its derivatives
+with the contact wrenches, node by node) run in a bare Python loop on the same states: what
 any Python transcription on Pinocchio must spend. The representation's own
 SE(3) calls (exp6, log6, Jexp6, ...) are counted as ours, not as floor.
 """
@@ -16,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .problem import Problem
-from .transcription import LOCAL, Transcription
+from .transcription import Transcription
 from .warmstart import initial_guess
 
 SECTIONS = ("configure", "kinematics", "dynamics", "contacts", "integration")
@@ -51,12 +52,15 @@ def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, st
     def kinematics_values():
         for k in range(t.n_nodes):
             pin.forwardKinematics(model, data, q[k])
+            for joint in joints:
+                data.oMi[joint].homogeneous
 
     def kinematics_jacobians():
         for k in range(t.n_nodes):
             pin.computeJointJacobians(model, data, q[k])
+            data.J
             for joint in joints:
-                pin.getJointJacobian(model, data, joint, LOCAL)
+                data.oMi[joint].homogeneous
 
     def dynamics_values():
         for k in range(t.n_nodes):

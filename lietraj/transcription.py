@@ -36,8 +36,6 @@ from .assembly import Block, SparsePattern
 from .problem import Problem
 from .representations.lie import skew
 
-LOCAL = pin.ReferenceFrame.LOCAL
-
 
 @dataclass(frozen=True)
 class RowLabel:
@@ -211,7 +209,9 @@ class Transcription:
         self.joint_rot = np.zeros((n, slots, 3, 3))  # world_R_joint of the point joints
         self.joint_pos = np.zeros((n, slots, 3))  # world positions of the point joints
         self.joint_jac = np.zeros((n, slots, 6, nv))  # LOCAL Jacobians of the point joints
-        self.offset_cross = skew(self.frame_offset)  # (P, 3, 3) [r]x of each point in its joint frame
+        self.world_jac = np.zeros((n, 6, nv))  # Pinocchio's data.J: every joint's axis in the world frame
+        supports = np.array([support_dofs(self.model, joint) for joint in self.point_joints])  # (slots, nv)
+        self.slot_support = supports.astype(float)
         self.dtau_dq = np.zeros((n, nv, nv))
         self.dtau_dv = np.zeros((n, nv, nv))
         self.mass = np.zeros((n, nv, nv))
@@ -329,25 +329,31 @@ class Transcription:
         return self.q
 
     def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
-        """Placements (and LOCAL Jacobians) of the point joints node by node, then every contact point's
-        world position p = R r + t and linear Jacobian R (J_v - [r]x J_w) for all nodes at once."""
+        """Node by node, the placements of the point joints (and Pinocchio's world-frame joint Jacobian
+        data.J); then for all nodes at once every contact point's world position p = R r + t, its linear
+        Jacobian (J_v - [p]x J_w) over its joint's support, and the point joints' LOCAL Jacobians
+        Ad(oMi^-1) J over their support."""
         model, data = self.model, self.data_kin
         for k in range(self.n_nodes):
             if jacobians:
                 pin.computeJointJacobians(model, data, q[k])
+                self.world_jac[k] = data.J
             else:
                 pin.forwardKinematics(model, data, q[k])
             for slot, joint in enumerate(self.point_joints):
                 placement = data.oMi[joint].homogeneous
                 self.joint_rot[k, slot] = placement[:3, :3]
                 self.joint_pos[k, slot] = placement[:3, 3]
-                if jacobians:
-                    self.joint_jac[k, slot] = pin.getJointJacobian(model, data, joint, LOCAL)
         rotation = self.joint_rot[:, self.point_slot]
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
-        if jacobians:
-            jac = self.joint_jac[:, self.point_slot]
-            self.point_jac[:] = rotation @ (jac[:, :, :3] - self.offset_cross @ jac[:, :, 3:])
+        if not jacobians:
+            return
+        linear, angular = self.world_jac[:, None, :3], self.world_jac[:, None, 3:]  # (N+1, 1, 3, nv)
+        support = self.slot_support[None, :, None, :]  # (1, slots, 1, nv)
+        self.point_jac[:] = (linear - skew(self.point_pos) @ angular) * support[:, self.point_slot]
+        rotation_t = self.joint_rot.transpose(0, 1, 3, 2)
+        self.joint_jac[:, :, :3] = rotation_t @ (linear - skew(self.joint_pos) @ angular) * support
+        self.joint_jac[:, :, 3:] = rotation_t @ angular * support
 
     def _joint_forces(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Contact forces as Pinocchio joint-local wrenches: (N+1, slots, 6), and each pair's local force."""
