@@ -3,7 +3,9 @@
 :func:`verify` recomputes the physics with Pinocchio, without the NLP's
 residuals: unactuated base dynamics, torque limits, friction and force
 bounds, contact slip and ground penetration, and semi-implicit Euler
-consistency of q, v, a. :func:`task_outcome` decides whether the motion did
+consistency of q, v, a. It also checks what the transcription does not
+constrain (the study's formulation keeps only the contact points above the
+ground): that no joint origin of the robot goes below the ground. :func:`task_outcome` decides whether the motion did
 the task (target reached; for flips a full turn).
 """
 
@@ -25,6 +27,7 @@ TOLERANCES = {
     "slip": 1e-4,
     "contact_height": 1e-4,
     "penetration": 1e-4,
+    "body_below_ground": 1e-4,
     "velocity_integration": 1e-4,
     "configuration_integration": 1e-4,
 }
@@ -61,6 +64,8 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
             report["friction_excess"] = max(report["friction_excess"], cone)
             report["force_bound_excess"] = max(report["force_bound_excess"], np.linalg.norm(force) - FORCE_LIMIT_IN_WEIGHTS * weight)
             report["contact_height"] = max(report["contact_height"], abs(heights[k, j]))
+        lowest_joint = min(data.oMi[joint].translation[2] for joint in range(1, model.njoints))
+        report["body_below_ground"] = max(report["body_below_ground"], -lowest_joint)
         report["base_wrench"] = max(report["base_wrench"], np.abs(generalized[:6]).max())
         report["torque_excess"] = max(report["torque_excess"], (np.abs(generalized[6:]) - effort).max())
         if k + 1 < len(result.times):

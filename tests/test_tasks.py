@@ -140,7 +140,7 @@ def test_sideflip_with_se3_flips_and_verifies(sideflip):
 @pytest.mark.parametrize(
     "corruption, key",
     [("base_twist", "base_wrench"), ("foot_slide", "slip"), ("sink", "penetration"), ("torque", "torque_excess"),
-     ("pull", "friction_excess"), ("skip", "configuration_integration")],
+     ("pull", "friction_excess"), ("skip", "configuration_integration"), ("dig", "body_below_ground")],
 )
 def test_verify_catches_a_corrupted_solution(sideflip, corruption, key):
     result = dataclasses.replace(sideflip, q=sideflip.q.copy(), a=sideflip.a.copy(), forces=sideflip.forces.copy(), positions=sideflip.positions.copy(), v=sideflip.v.copy())
@@ -157,5 +157,7 @@ def test_verify_catches_a_corrupted_solution(sideflip, corruption, key):
         result.forces[k, 0] = (0.0, 0.0, -5.0)
     elif corruption == "skip":
         result.q[k, 0] += 0.01
+    elif corruption == "dig":
+        result.q[k + 20, 2] -= 1.0  # a flight node: the whole body 1 m lower
     report = verify(result)
-    assert not report["passed"] and report[key] > 10 * verify(sideflip)[key]
+    assert not report["passed"] and report[key] > max(1e-3, 10 * verify(sideflip)[key])
