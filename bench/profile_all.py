@@ -1,6 +1,6 @@
 """Callback cost per task and representation against the Pinocchio floor (issue: fast callbacks).
 
-    python bench/profile_all.py [--tasks ...] [--repeats 20] [--json FILE]
+    pip install . && python bench/profile_all.py [--tasks ...] [--repeats 20] [--json FILE]
 
 Prints, per task and representation, the problem size and the median time of
 one constraint and one Jacobian evaluation next to the Pinocchio floor (the same

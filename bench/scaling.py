@@ -1,6 +1,6 @@
 """How the cost grows with the horizon: big-jump (se3) with its stance phases stretched.
 
-    python bench/scaling.py [--nodes 50 100 200 400] [--max-iter 15] [--repr se3] [--fast]
+    pip install . && python bench/scaling.py [--nodes 50 100 200 400] [--max-iter 15] [--repr se3] [--fast]
 
 For each horizon, solves for a fixed number of Ipopt iterations (time per
 iteration does not need convergence) and prints the time per Ipopt iteration

@@ -1,6 +1,6 @@
 """Where a solve's time goes (our callbacks vs Ipopt) and what Ipopt's options buy.
 
-    python bench/solver.py [--tasks ...] [--profiles study fast ...]
+    pip install . && python bench/solver.py [--tasks ...] [--profiles study fast ...]
 
 Solves each task with se3 under each option profile and prints iterations,
 wall time, the share spent in lietraj's callbacks, and the per-iteration split.
