@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -62,7 +63,7 @@ class Result:
     def duration_s(self) -> float:
         return float(self.times[-1] - self.times[0])
 
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike) -> None:
         """Write this result to one ``.npz`` file (see :func:`lietraj.io.save_result`)."""
         from .io import save_result
 
