@@ -6,17 +6,14 @@ can be added reproducibly.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 import pinocchio as pin
 
-if TYPE_CHECKING:
-    from .problem import Problem
-    from .transcription import Transcription
+from .problem import Problem
+from .transcription import Transcription
 
 
-def initial_guess(problem: Problem, transcription: Transcription, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
+def initial_guess(problem: Problem, transcription: Transcription | None = None, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
     """The decision vector (n,) of the warm start, plus N(0, sigma^2) noise drawn from ``seed``.
 
     Base: the start pose in the representation's coordinates; over the hint's
@@ -25,7 +22,7 @@ def initial_guess(problem: Problem, transcription: Transcription, sigma: float =
     Contact forces: m g / (points in contact at the node) along z; contact
     positions: the start pose's contact points on the ground.
     """
-    t = transcription
+    t = Transcription(problem) if transcription is None else transcription
     model, rep = t.model, t.rep
     z = np.zeros(t.n_variables)
     start = pin.XYZQUATToSE3(problem.start_q[:7])
