@@ -49,18 +49,15 @@ def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, st
     v, a = z[t.vel_idx], z[t.acc_idx]
     joints = t.point_joints
 
-    def kinematics_values():
+    def kinematics_values():  # the reads are binding calls that copy out of Pinocchio: part of the floor
         for k in range(t.n_nodes):
             pin.forwardKinematics(model, data, q[k])
-            for joint in joints:
-                data.oMi[joint].homogeneous
+            _ = [data.oMi[joint].homogeneous for joint in joints]
 
     def kinematics_jacobians():
         for k in range(t.n_nodes):
             pin.computeJointJacobians(model, data, q[k])
-            data.J
-            for joint in joints:
-                data.oMi[joint].homogeneous
+            _ = data.J, [data.oMi[joint].homogeneous for joint in joints]
 
     def dynamics_values():
         for k in range(t.n_nodes):
