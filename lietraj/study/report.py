@@ -190,6 +190,9 @@ def plot_fig3(rows: list[dict[str, Any]], path: str | Path) -> Path:
     for ax in axes.flat[len(tasks):]:
         ax.set_visible(False)
     for ax, task in zip(axes.flat, tasks):
+        if not any(converged_iterations(groups.get((task, rep, s), [])) for rep in reps for s in sigmas):
+            ax.text(0.5, 0.5, "no run converged", transform=ax.transAxes, ha="center", va="center", fontsize=12, color="0.4")
+            ax.set_yticks([])
         for j, rep in enumerate(reps):
             dodge = 10 ** (0.04 * (j - (len(reps) - 1) / 2))  # spread the representations a little on the log axis
             xs, med, low, high = [], [], [], []
