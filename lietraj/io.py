@@ -182,18 +182,18 @@ def csv_header(result: Result, model: pin.Model) -> list[str]:
     return columns
 
 
-def export_csv(result: Result, path: str | os.PathLike) -> Path:
+def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     """Write the trajectory as CSV, one row per node, with a header row.
 
     Columns: ``time`` (s); base pose ``base_x, base_y, base_z`` (m) and
     ``base_qx, base_qy, base_qz, base_qw``; joint positions ``q_<joint>`` (rad
     or m); joint velocities ``v_<joint>``; joint torques ``tau_<joint>`` (N m
     or N); world-frame contact forces ``<contact>_fx, _fy, _fz`` (N). Joint
-    names are the model's, from ``load_robot(result.robot)``.
+    names are the model's: ``robot``'s, or the study robot named ``result.robot``.
     """
     from lietraj.robots import load_robot
 
-    model = load_robot(result.robot).model
+    model = (robot or load_robot(result.robot)).model
     if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
         raise ValueError(
             f"result has nq={result.q.shape[1]}, nv={result.v.shape[1]} but robot {result.robot!r} "

@@ -201,9 +201,9 @@ def build_scene(
     return animation, target
 
 
-def _start(result: Result, open_browser: bool = False) -> tuple[MeshcatVisualizer, Robot]:
-    """A visualizer for ``result``'s robot, with its own meshcat server."""
-    robot = load_robot(result.robot)
+def _start(result: Result, open_browser: bool = False, robot: Robot | None = None) -> tuple[MeshcatVisualizer, Robot]:
+    """A visualizer for ``result``'s robot (a study robot by name unless given), with its own meshcat server."""
+    robot = robot or load_robot(result.robot)
     model, visual = visual_models(robot)
     if result.q.shape[1] != model.nq:
         raise ValueError(f"result has nq={result.q.shape[1]} but robot {result.robot!r} has nq={model.nq}")
@@ -222,14 +222,16 @@ def _close(viz: MeshcatVisualizer) -> None:
         window.server_proc.wait()
 
 
-def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_scale: float = 0.5) -> Path:
+def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_scale: float = 0.5,
+               robot: Robot | None = None) -> Path:
     """Write one self-contained, offline HTML file playing ``result`` in real time.
 
     The file holds the robot's meshes, the ground, contact forces as arrows
     (``force_scale`` metres per body weight) and meshcat's play/pause and time
     slider. It loops; append ``#t=SECONDS`` to its URL to open it paused there.
+    Pass ``robot`` for a robot of your own (study robots are found by name).
     """
-    viz, robot = _start(result)
+    viz, robot = _start(result, robot=robot)
     try:
         animation, target = build_scene(viz, result, robot, fps, force_scale)
         viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)
@@ -245,14 +247,15 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
     return path
 
 
-def show_live(result: Result, open_browser: bool = True, block: bool = True, fps: float = FPS) -> str:
+def show_live(result: Result, open_browser: bool = True, block: bool = True, fps: float = FPS,
+              robot: Robot | None = None) -> str:
     """Play ``result`` in the live meshcat viewer (looping, with meshcat's time slider).
 
     With ``block`` (the default) this waits for Enter or Ctrl-C, then stops the
     viewer's server. Without it, the server lives until this Python process
     exits. Returns the viewer's URL.
     """
-    viz, robot = _start(result, open_browser)
+    viz, robot = _start(result, open_browser, robot)
     try:
         animation, _ = build_scene(viz, result, robot, fps)
         viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)

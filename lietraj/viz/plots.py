@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from scipy.spatial.transform import Rotation
 
 from lietraj.result import Result
-from lietraj.robots import load_robot
+from lietraj.robots import Robot, load_robot
 
 
 def base_rpy(q: np.ndarray) -> np.ndarray:
@@ -51,15 +51,16 @@ def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
     return [(edges[a], edges[b]) for a, b in zip(starts, stops)]
 
 
-def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6) -> Path:
+def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, robot: Robot | None = None) -> Path:
     """Write a PNG summary of ``result``.
 
     Panels, over time: base position; base roll/pitch/yaw (continuous); joint
     torques as a fraction of their effort limits (the ``top_joints`` closest to
     their limit are named); vertical contact force per contact group; and the
     contact schedule per group. Flight phases (no contact) are shaded grey.
+    Pass ``robot`` for a robot of your own (study robots are found by name).
     """
-    robot = load_robot(result.robot)
+    robot = robot or load_robot(result.robot)
     t = result.times
     groups = {
         g: [result.contact_names.index(n) for n in names if n in result.contact_names]
