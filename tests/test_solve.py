@@ -119,3 +119,19 @@ def test_an_iterate_without_a_pose_is_an_evaluation_error_for_ipopt():
         nlp.jacobian(z)
     with pytest.raises(ValueError, match="warm start: a node's base coordinates name no pose"):
         lietraj.solve(problem, z)
+
+
+def test_own_robot_end_to_end(tmp_path):
+    """A robot of your own (README's example): solve, verify and plot it, passing the robot where it is not found by name."""
+    from lietraj.viz import plot_result
+
+    base = go2()
+    feet = {f"{leg}_foot": [lietraj.ContactPoint(f"{leg}_sole", f"{leg}_foot", (0.0, 0.0, 0.0))] for leg in ("FL", "FR", "RL", "RR")}
+    robot = lietraj.custom_robot("my-dog", base.urdf_path, base.stance_q, feet, package_dir=base.package_dir, ground_groups=tuple(feet))
+    problem = build_problem(robot, "se3", 0.02, [Phase(tuple(feet), 0.2), Phase((), 0.1), Phase(tuple(feet), 0.2)], (0.1, 0.0, 0.0))
+    result = lietraj.solve(problem)
+    assert result.converged and result.robot == "my-dog"
+    assert lietraj.verify(result, robot)["passed"]
+    with pytest.raises(ValueError, match="unknown robot 'my-dog'"):
+        lietraj.verify(result)
+    assert plot_result(result, tmp_path / "dog.png", robot=robot).stat().st_size > 10_000
