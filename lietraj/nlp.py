@@ -34,9 +34,10 @@ STUDY_OPTIONS: dict[str, Any] = {
     "linear_solver": "mumps",
 }
 
-#: A faster profile that keeps the formulation: MUMPS's AMF ordering (cheaper
-#: factorisations of these block-banded KKT systems, same iterates up to round-off).
-#: Measured in docs/performance.md; the study keeps STUDY_OPTIONS.
+#: The "fast" profile: the study's settings with MUMPS's AMF ordering fixed. Of the
+#: orderings, history lengths and mu strategies benchmarked (docs/performance.md) it is
+#: the only one never slower than STUDY_OPTIONS, but it is within the noise of it; the
+#: study keeps STUDY_OPTIONS.
 FAST_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "mumps_pivot_order": 2}
 
 #: Ipopt's return codes that mean a (locally) optimal, feasible point.
