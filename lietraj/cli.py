@@ -22,6 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit (study: 200)")
     solve.add_argument("--out", type=Path, default=None, help="output folder (default runs/TASK-REPR)")
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
+    solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of the study's")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
 
     commands.add_parser("tasks", help="list the study tasks")
@@ -66,7 +67,11 @@ def _solve(args) -> int:
     from .run import run_task, summary
 
     out = args.out or Path("runs") / f"{Path(args.task).stem}-{args.repr}"
-    options = {} if args.max_iter is None else {"max_iter": args.max_iter}
+    from .nlp import FAST_OPTIONS
+
+    options = dict(FAST_OPTIONS) if args.fast else {}
+    if args.max_iter is not None:
+        options["max_iter"] = args.max_iter
 
     def progress(it):
         print(f"iter {it['iteration']:4d}  objective {it['objective']: .6e}  inf_pr {it['inf_pr']:.2e}  "
