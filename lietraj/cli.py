@@ -99,7 +99,8 @@ def format_summary(record: dict) -> str:
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
         f"status {record['status']}: {record['message']}" + ("  [interrupted]" if record["interrupted"] else ""),
         f"converged {record['converged']}, task done {record['task_done']}"
-        + ("" if record["flip_angle_rad"] is None else f", flip angle {record['flip_angle_rad']:.3f} rad"),
+        + ("" if record["flip_angle_rad"] is None else f", flip angle {record['flip_angle_rad']:.3f} rad")
+        + ("" if record.get("inverted_fraction") is None else f", base upside down at {record['inverted_fraction']:.0%} of its inverted phase"),
         f"iterations {record['iterations']}, evaluations: objective {record['obj_evals']}, gradient {record['grad_evals']}, "
         f"constraints {record['con_evals']}, Jacobian {record['jac_evals']}",
         f"cost {record['cost']:.6g}, constraint violation {record['constraint_violation']:.2e}",

@@ -54,6 +54,9 @@ class Problem:
     ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; ``stance_q``
     is the joint posture of the cost; ``force_rate`` (N per node) bounds each
     force component's change between nodes (None: unbounded).
+    ``clearance_points`` are frames that never touch the ground and stay above
+    it at every node; ``inverted_nodes`` (first, last) is where task success asks
+    for the base upside down.
     """
 
     name: str
@@ -70,6 +73,8 @@ class Problem:
     orientation_hint: OrientationHint | None = None
     flip_axis: np.ndarray | None = None
     mu: float = FRICTION_COEFFICIENT
+    clearance_points: tuple[str, ...] = ()
+    inverted_nodes: tuple[int, int] | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -89,10 +94,14 @@ class Problem:
     def times(self) -> np.ndarray:
         return self.h * np.arange(self.n_nodes)
 
+    @property
+    def points(self) -> tuple[str, ...]:
+        """The robot's contact points, then the clearance points: every point kept above the ground."""
+        return self.robot.contact_points + self.clearance_points
+
     def in_contact(self) -> np.ndarray:
-        """(N+1, P) bool: point j (robot.contact_points order) in contact at node k."""
-        points = self.robot.contact_points
-        return np.array([[p in active for p in points] for active in self.schedule], dtype=bool)
+        """(N+1, P) bool: point j (:attr:`points` order) in contact at node k."""
+        return np.array([[p in active for p in self.points] for active in self.schedule], dtype=bool)
 
 
 def phase_nodes(phases: list[Phase], h: float) -> list[int]:
@@ -117,6 +126,8 @@ def build_problem(
     hint_angle: float = 0.0,
     hint_ramp: bool = True,
     flip_axis: tuple[float, float, float] | None = None,
+    body_clearance: bool = False,
+    inverted_phase: int | None = None,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
 
@@ -124,6 +135,9 @@ def build_problem(
     contacts of the phase holding interval k, the last node those of the last phase.
     ``hint_phase`` turns the warm start's base over that phase's nodes (first to
     the next phase's first); ``flip_axis`` makes a full turn part of task success.
+    ``body_clearance`` keeps every joint origin above the ground, not only the
+    free contact points; ``inverted_phase`` makes holding the base upside down
+    over that phase part of task success.
     """
     rep = get_representation(representation) if isinstance(representation, str) else representation
     if not (np.isfinite(h) and h > 0):
@@ -150,15 +164,22 @@ def build_problem(
     target[:3] += np.asarray(displacement, dtype=float)
     check_configuration(robot, start, "start")
     check_configuration(robot, target, "target")
+    def phase_span(index: int, what: str) -> tuple[int, int]:
+        if not 0 <= index < len(phases):
+            raise ValueError(f"{what} phase {index} does not exist (phases 0..{len(phases) - 1})")
+        first = sum(counts[:index])
+        return first, first + counts[index]
+
     hint = None
     if hint_phase is not None:
-        if not 0 <= hint_phase < len(phases):
-            raise ValueError(f"orientation hint phase {hint_phase} does not exist (phases 0..{len(phases) - 1})")
-        first = sum(counts[:hint_phase])
+        first, last = phase_span(hint_phase, "orientation hint")
         axis = np.asarray(hint_axis, dtype=float)
-        hint = OrientationHint(first, first + counts[hint_phase], tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint_angle), hint_ramp)
+        hint = OrientationHint(first, last, tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint_angle), hint_ramp)
     axis = None if flip_axis is None else np.asarray(flip_axis, dtype=float) / np.linalg.norm(flip_axis)
-    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases), hint, axis)
+    clearance = robot.joint_origin_points() if body_clearance else ()
+    inverted = None if inverted_phase is None else phase_span(inverted_phase, "inverted")
+    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases), hint, axis,
+                   clearance_points=clearance, inverted_nodes=inverted)
 
 
 def check_configuration(robot: Robot, q: np.ndarray, what: str) -> None:

@@ -57,6 +57,7 @@ class Result:
     interrupted: bool = False
     task_done: bool | None = None
     flip_angle_rad: float | None = None
+    inverted_fraction: float | None = None
     verify: dict[str, float] = field(default_factory=dict)
 
     @property

@@ -56,6 +56,21 @@ class Robot:
             seen.update(dict.fromkeys(names))
         return tuple(seen)
 
+    def joint_origin_points(self) -> tuple[str, ...]:
+        """Frames at the origin of every joint (base included), named ``<joint>_origin``; added once.
+
+        These are the points a whole-body ground clearance keeps above the ground.
+        """
+        names = []
+        for joint_id in range(1, self.model.njoints):
+            joint = self.model.names[joint_id]
+            name = f"{joint}_origin"
+            if not self.model.existFrame(name):
+                parent = self.model.getFrameId(joint) if self.model.existFrame(joint) else 0
+                self.model.addFrame(pin.Frame(name, joint_id, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+            names.append(name)
+        return tuple(names)
+
     def frame_id(self, name: str) -> int:
         if not self.model.existFrame(name):
             raise ValueError(f"robot {self.name!r} has no frame {name!r}")

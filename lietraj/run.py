@@ -17,6 +17,7 @@ SUMMARY_KEYS = (
     "task", "robot", "representation", "status", "message", "converged", "task_done", "interrupted",
     "iterations", "obj_evals", "grad_evals", "con_evals", "jac_evals", "cost", "constraint_violation",
     "wall_time_s", "callback_time_s", "n_nodes", "n_variables", "n_constraints", "jac_nnz", "flip_angle_rad",
+    "inverted_fraction",
 )
 
 
@@ -29,7 +30,7 @@ def run_task(
     on_iteration: Callable[[Iteration], None] | None = None,
     **ipopt_options: Any,
 ) -> Result:
-    """Solve a study task (or task file) and fill ``task_done``, ``flip_angle_rad`` and ``verify``.
+    """Solve a study task (or task file) and fill ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and ``verify``.
 
     ``sigma`` and ``seed`` add N(0, sigma^2) noise to the warm start, the same
     vector for the same seed.
@@ -40,7 +41,7 @@ def run_task(
     warm_start = initial_guess(problem, Transcription(problem), sigma=sigma, seed=seed)
     result = solve(problem, warm_start, on_iteration=on_iteration, **ipopt_options)
     result.options.update(sigma=sigma, seed=seed)
-    result.task_done, result.flip_angle_rad = task_outcome(result, problem.target_q, problem.flip_axis)
+    result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = verify(result, problem.robot)
     return result
 

@@ -3,8 +3,10 @@
 A task file holds ``robot``, ``h`` (s), ``target_displacement`` (m, world x y z),
 ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
 ``[[phases]]`` with ``contacts`` (group names) and ``duration`` (s), an optional
+``body_clearance`` (true: every joint origin stays above the ground), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
-optional ``[success]`` table with ``flip_axis``.
+optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
+``inverted_phase`` (the base upside down over most of that phase).
 """
 
 from __future__ import annotations
@@ -20,11 +22,11 @@ from .robots import load_robot
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success"}
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
-_SUCCESS_KEYS = {"flip_axis"}
+_SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
 
 
 def problems_directory() -> Path:
@@ -68,6 +70,8 @@ class TaskSpec:
     phases: tuple[Phase, ...]
     hint: dict[str, Any] | None
     flip_axis: tuple[float, float, float] | None
+    body_clearance: bool = False
+    inverted_phase: int | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -130,6 +134,13 @@ def read_task(task: str | Path) -> TaskSpec:
     success = raw.get("success", {})
     check_keys(success, _SUCCESS_KEYS, (), "success: ")
     flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
+    inverted_phase = success.get("inverted_phase")
+    if inverted_phase is not None and (isinstance(inverted_phase, bool) or not isinstance(inverted_phase, int)
+                                       or not 0 <= inverted_phase < len(phases)):
+        fail(f"success.inverted_phase must be a phase index (0..{len(phases) - 1}), got {inverted_phase!r}")
+    body_clearance = raw.get("body_clearance", False)
+    if not isinstance(body_clearance, bool):
+        fail(f"body_clearance must be true or false, got {body_clearance!r}")
     force_rate = raw.get("force_rate")
     return TaskSpec(
         name=path.stem,
@@ -144,6 +155,8 @@ def read_task(task: str | Path) -> TaskSpec:
         phases=tuple(phases),
         hint=hint,
         flip_axis=flip_axis,
+        body_clearance=body_clearance,
+        inverted_phase=inverted_phase,
     )
 
 
@@ -171,6 +184,8 @@ def load_problem(task: str | Path, representation: str = "se3") -> Problem:
             hint_angle=hint.get("angle", 0.0),
             hint_ramp=hint.get("ramp", True),
             flip_axis=spec.flip_axis,
+            body_clearance=spec.body_clearance,
+            inverted_phase=spec.inverted_phase,
         )
     except ValueError as error:
         if "representation" in str(error):

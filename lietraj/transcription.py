@@ -88,7 +88,8 @@ class Transcription:
         self.nx, self.nv = rep.nx, model.nv
         self.nj = model.nv - 6
         self.n_nodes = problem.n_nodes
-        self.points = robot.contact_points
+        self.points = problem.points
+        self.n_contact_points = len(robot.contact_points)
         self.frame_ids = [robot.frame_id(p) for p in self.points]
         self.frame_joint = np.array([model.frames[f].parentJoint for f in self.frame_ids])
         self.frame_offset = np.array([model.frames[f].placement.translation for f in self.frame_ids])
@@ -139,6 +140,7 @@ class Transcription:
         self.point_slot = np.array([self.point_joints.index(j) for j in self.frame_joint], dtype=int)
         self.pair_slot = self.point_slot[self.pair_point]
         self.force_slots = [(slot, joint) for slot, joint in enumerate(self.point_joints) if slot in set(self.pair_slot)]
+        self.force_slot_index = np.array([slot for slot, _ in self.force_slots], dtype=int)
 
     def _layout_constraints(self) -> None:
         problem, rep = self.problem, self.rep
@@ -208,7 +210,7 @@ class Transcription:
         self.point_pos = np.zeros((n, P, 3))  # world positions of the contact points
         self.joint_rot = np.zeros((n, slots, 3, 3))  # world_R_joint of the point joints
         self.joint_pos = np.zeros((n, slots, 3))  # world positions of the point joints
-        self.joint_jac = np.zeros((n, slots, 6, nv))  # LOCAL Jacobians of the point joints
+        self.joint_jac = np.zeros((n, len(self.force_slots), 6, nv))  # LOCAL Jacobians of the joints that carry forces
         self.world_jac = np.zeros((n, 6, nv))  # Pinocchio's data.J: every joint's axis in the world frame
         supports = np.array([support_dofs(self.model, joint) for joint in self.point_joints])  # (slots, nv)
         self.slot_support = supports.astype(float)
@@ -331,8 +333,8 @@ class Transcription:
     def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
         """Node by node, the placements of the point joints (and Pinocchio's world-frame joint Jacobian
         data.J); then for all nodes at once every contact point's world position p = R r + t, its linear
-        Jacobian (J_v - [p]x J_w) over its joint's support, and the point joints' LOCAL Jacobians
-        Ad(oMi^-1) J over their support."""
+        Jacobian (J_v - [p]x J_w) over its joint's support, and the LOCAL Jacobians Ad(oMi^-1) J of the
+        joints that carry contact forces over their support."""
         model, data = self.model, self.data_kin
         for k in range(self.n_nodes):
             if jacobians:
@@ -351,8 +353,10 @@ class Transcription:
         linear, angular = self.world_jac[:, None, :3], self.world_jac[:, None, 3:]  # (N+1, 1, 3, nv)
         support = self.slot_support[None, :, None, :]  # (1, slots, 1, nv)
         self.point_jac[:] = (linear - skew(self.point_pos) @ angular) * support[:, self.point_slot]
-        rotation_t = self.joint_rot.transpose(0, 1, 3, 2)
-        self.joint_jac[:, :, :3] = rotation_t @ (linear - skew(self.joint_pos) @ angular) * support
+        slots = self.force_slot_index
+        rotation_t = self.joint_rot[:, slots].transpose(0, 1, 3, 2)
+        support = support[:, slots]
+        self.joint_jac[:, :, :3] = rotation_t @ (linear - skew(self.joint_pos[:, slots]) @ angular) * support
         self.joint_jac[:, :, 3:] = rotation_t @ angular * support
 
     def _joint_forces(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -434,8 +438,7 @@ class Transcription:
             coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
             summed = np.zeros((self.n_nodes, len(self.point_joints), 6, 3))
             np.add.at(summed, (self.pair_node, self.pair_slot), coupling)
-            slots = [slot for slot, _ in self.force_slots]
-            jac, summed = self.joint_jac[:, slots], summed[:, slots]
+            jac, summed = self.joint_jac, summed[:, self.force_slot_index]
             self.dtau_dq -= (jac.transpose(0, 1, 3, 2) @ (summed @ jac[:, :, 3:])).sum(axis=1)
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
         blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
@@ -483,11 +486,14 @@ class Transcription:
 
     # ------------------------------------------------------------------ trajectory
     def trajectory(self, z: np.ndarray) -> dict[str, np.ndarray]:
-        """Pinocchio-format trajectory of z: q, v, a (N+1, nq / nv), tau (N+1, nj), forces and positions (N+1, P, 3)."""
+        """Pinocchio-format trajectory of z: q, v, a (N+1, nq / nv), tau (N+1, nj), forces and positions
+        (N+1, P, 3) of the robot's contact points (clearance points left out)."""
         self._robot_pass(z, "trajectory", False, time.perf_counter())
         forces = np.zeros((self.n_nodes, len(self.points), 3))
         forces[self.pair_node, self.pair_point] = z[self.force_cols]
-        return dict(q=self.q.copy(), v=z[self.vel_idx], a=z[self.acc_idx], tau=self.tau[:, 6:].copy(), forces=forces, positions=self.point_pos.copy())
+        contact = slice(0, self.n_contact_points)
+        return dict(q=self.q.copy(), v=z[self.vel_idx], a=z[self.acc_idx], tau=self.tau[:, 6:].copy(),
+                    forces=forces[:, contact], positions=self.point_pos[:, contact].copy())
 
     # ------------------------------------------------------------------ inspection
     def rows_of(self, kind: str, node: int | None = None) -> list[RowLabel]:

@@ -6,7 +6,7 @@ bounds, contact slip and ground penetration, and semi-implicit Euler
 consistency of q, v, a. It also checks what the transcription does not
 constrain (the study's formulation keeps only the contact points above the
 ground): that no joint origin of the robot goes below the ground. :func:`task_outcome` decides whether the motion did
-the task (target reached; for flips a full turn).
+the task (target reached; for flips a full turn; for the handstand the base upside down).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import FORCE_LIMIT_IN_WEIGHTS, FRICTION_COEFFICIENT
+from .problem import FORCE_LIMIT_IN_WEIGHTS, FRICTION_COEFFICIENT, Problem
 from .result import Result
 from .robots import Robot, load_robot
 
@@ -112,12 +112,26 @@ def target_error(result: Result, target_q: np.ndarray) -> tuple[float, float]:
     )
 
 
-def task_outcome(result: Result, target_q: np.ndarray, flip_axis: np.ndarray | None) -> tuple[bool, float | None]:
-    """(task done, accumulated flip angle or None): converged, target reached, and a full turn for flips."""
-    position_error, rotation_error = target_error(result, target_q)
+def inverted_fraction(q: np.ndarray, first: int, last: int) -> float:
+    """Share of nodes first..last at which the base is upside down (its z axis points below the horizontal)."""
+    up = np.array([pin.XYZQUATToSE3(qk[:7]).rotation[2, 2] for qk in q[first : last + 1]])
+    return float(np.mean(up < 0.0))
+
+
+def task_outcome(result: Result, problem: Problem) -> tuple[bool, float | None, float | None]:
+    """(task done, accumulated flip angle or None, inverted fraction or None).
+
+    Done: converged and the target reached; for flips also a full turn (|angle| > pi);
+    for an inverted phase (the handstand) also the base upside down at more than
+    half of that phase's nodes.
+    """
+    position_error, rotation_error = target_error(result, problem.target_q)
     done = result.converged and position_error <= TARGET_TOLERANCE["position_m"] and rotation_error <= TARGET_TOLERANCE["rotation_rad"]
-    angle = None
-    if flip_axis is not None:
-        angle = accumulated_rotation(result.q, flip_axis)
+    angle = inverted = None
+    if problem.flip_axis is not None:
+        angle = accumulated_rotation(result.q, problem.flip_axis)
         done = done and abs(angle) > np.pi
-    return bool(done), angle
+    if problem.inverted_nodes is not None:
+        inverted = inverted_fraction(result.q, *problem.inverted_nodes)
+        done = done and inverted > 0.5
+    return bool(done), angle, inverted

@@ -14,7 +14,7 @@ from lietraj.transcription import Transcription
 from lietraj.verify import accumulated_rotation, task_outcome, verify
 from lietraj.warmstart import initial_guess
 
-EXPECTED_NODES = {"walk": 69, "hopscotch": 87, "big-jump": 47, "handstand": 69, "backflip": 49, "sideflip": 121}
+EXPECTED_NODES = {"walk": 91, "hopscotch": 87, "big-jump": 47, "handstand": 69, "backflip": 49, "sideflip": 121}
 
 
 def test_study_tasks_ship_and_parse():
@@ -43,6 +43,8 @@ BAD_FILES = {
     "unknown robot": ('robot = "atlas"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "robot: unknown robot 'atlas'"),
     "phase key": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\nspeed = 2\n', "phases\\[0\\]: unknown key 'speed'"),
     "not toml": ("robot = \n", "not valid TOML"),
+    "bad clearance": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = "yes"\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance must be true or false"),
+    "bad inverted phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n[success]\ninverted_phase = 3\n', "success.inverted_phase must be a phase index"),
 }
 
 
@@ -114,13 +116,29 @@ def fake_result(q, converged=True):
 def test_flip_is_told_from_a_jump():
     problem, flipping = synthetic_flip(1.0)
     assert np.isclose(accumulated_rotation(flipping, [0, 1, 0]), -2 * np.pi)
-    done, angle = task_outcome(fake_result(flipping), problem.target_q, problem.flip_axis)
-    assert done and np.isclose(angle, -2 * np.pi)
+    done, angle, inverted = task_outcome(fake_result(flipping), problem)
+    assert done and np.isclose(angle, -2 * np.pi) and inverted is None
     _, jumping = synthetic_flip(0.0)
-    done, angle = task_outcome(fake_result(jumping), problem.target_q, problem.flip_axis)
+    done, angle, _ = task_outcome(fake_result(jumping), problem)
     assert not done and abs(angle) < 1e-9
-    done, _ = task_outcome(fake_result(flipping, converged=False), problem.target_q, problem.flip_axis)
+    done, _, _ = task_outcome(fake_result(flipping, converged=False), problem)
     assert not done
+
+
+def test_handstand_needs_the_base_upside_down():
+    """The handstand's success asks for the base inverted over most of the hands-only phase."""
+    problem = load_problem("handstand")
+    first, last = problem.inverted_nodes
+    assert problem.schedule[first] == problem.schedule[last - 1] == problem.robot.contact_groups["left_hand"] + problem.robot.contact_groups["right_hand"]
+    standing = np.tile(problem.target_q, (problem.n_nodes, 1))
+    inverted = standing.copy()
+    upside_down = pin.Quaternion(pin.exp3(np.array([0.0, np.pi * 0.9, 0.0]))).coeffs()
+    inverted[first + 2 : last - 2, 3:7] = upside_down
+    done, angle, fraction = task_outcome(fake_result(inverted), problem)
+    assert done and angle is None and fraction > 0.8
+    done, _, fraction = task_outcome(fake_result(standing), problem)
+    assert not done and fraction == 0.0
+    assert len(problem.clearance_points) == problem.robot.model.njoints - 1  # every joint origin kept above the ground
 
 
 @pytest.fixture(scope="module")

@@ -36,11 +36,13 @@ def robot(name):
 
 @functools.cache
 def small_transcription(robot_name: str, representation: str) -> Transcription:
-    """Four nodes that hold every constraint kind: all contacts, one group, flight, all contacts."""
+    """Four nodes that hold every constraint kind: all contacts, one group, flight, all contacts; with
+    the whole-body clearance, so the clearance rows hold free contact points and joint origins."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
     phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05), Phase((), 0.05)]
-    problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2)
+    problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
+                            body_clearance=True)
     return Transcription(problem)
 
 

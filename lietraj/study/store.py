@@ -74,6 +74,10 @@ class Store:
         )
         with self.connection:
             self.connection.execute(f"CREATE TABLE IF NOT EXISTS runs ({columns}, PRIMARY KEY ({', '.join(KEY_COLUMNS)}))")
+            present = {row[1] for row in self.connection.execute("PRAGMA table_info(runs)")}
+            for column in VALUE_COLUMNS:  # a store written by an older lietraj lacks the newer summary figures
+                if column not in present:
+                    self.connection.execute(f"ALTER TABLE runs ADD COLUMN {column}")
 
     def put(self, record: dict[str, Any]) -> None:
         """Insert (or replace) one run in its own transaction; ``record`` holds the key fields and the summary."""
