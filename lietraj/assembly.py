@@ -31,7 +31,11 @@ class Block:
     def write(self, data: np.ndarray, values: np.ndarray) -> None:
         """Copy the pattern's entries of dense ``values`` (count, rows, cols) into ``data``: one slice."""
         dense = values.reshape(self.count, -1)
-        data[self.start : self.stop] = (dense if self.flat.size == dense.shape[1] else dense[:, self.flat]).ravel()
+        target = data[self.start : self.stop].reshape(self.count, -1)
+        if self.flat.size == dense.shape[1]:
+            target[...] = dense
+        else:
+            np.take(dense, self.flat, axis=1, out=target)
 
 
 class SparsePattern:

@@ -23,17 +23,8 @@ from .warmstart import initial_guess
 SECTIONS = ("configure", "kinematics", "dynamics", "contacts", "integration")
 
 
-def _timed(function, repeats: int) -> np.ndarray:
-    times = np.empty(repeats)
-    for i in range(repeats):
-        tic = time.perf_counter()
-        function()
-        times[i] = time.perf_counter() - tic
-    return times
-
-
-def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, str], np.ndarray]:
-    """Bare-loop times of the Pinocchio calls of the constraint and Jacobian callbacks."""
+def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], Any]:
+    """Bare loops of the Pinocchio calls of the constraint and Jacobian callbacks, by (callback, section)."""
     model = t.model
     data = model.createData()
     q = t._configure(z).copy()
@@ -68,10 +59,10 @@ def _floors(t: Transcription, z: np.ndarray, repeats: int) -> dict[tuple[str, st
             pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fexts[k])
 
     return {
-        ("constraints", "kinematics"): _timed(kinematics_values, repeats),
-        ("constraints", "dynamics"): _timed(dynamics_values, repeats),
-        ("jacobian", "kinematics"): _timed(kinematics_jacobians, repeats),
-        ("jacobian", "dynamics"): _timed(dynamics_derivatives, repeats),
+        ("constraints", "kinematics"): kinematics_values,
+        ("constraints", "dynamics"): dynamics_values,
+        ("jacobian", "kinematics"): kinematics_jacobians,
+        ("jacobian", "dynamics"): dynamics_derivatives,
     }
 
 
@@ -81,6 +72,8 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
     Times are medians over ``repeats`` calls at the warm start plus N(0, sigma^2)
     noise; ``spread_s`` is the interquartile range. ``kind`` is "total" or a
     section of the callback; floor and ratio are None where no floor applies.
+    The floors and the callbacks are timed in turn, round after round, so that a
+    change in the machine's load affects both alike and the ratios stay comparable.
     """
     t = Transcription(problem)
     pattern, data = t.build_pattern()
@@ -92,36 +85,42 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
         "objective": lambda: t.cost(z),
         "gradient": lambda: t.cost_gradient(z, gradient),
     }
-    floors = _floors(t, z, repeats)
-    records = []
-
-    def record(callback, kind, times, floor):
-        median = float(np.median(times))
-        floor_s = None if floor is None else float(np.median(floor))
-        records.append(dict(
-            task=problem.name, representation=problem.representation.name, callback=callback, kind=kind,
-            time_s=median, spread_s=float(np.subtract(*np.percentile(times, [75, 25]))),
-            floor_s=floor_s, ratio=None if floor_s is None else median / floor_s,
-        ))
-
-    for name, function in callbacks.items():
+    floor_functions = _floor_functions(t, z)
+    floor_times = {key: np.empty(repeats) for key in floor_functions}
+    times = {name: np.empty(repeats) for name in callbacks}
+    sections = {(name, s): np.empty(repeats) for name in callbacks for s in SECTIONS}
+    for function in (*callbacks.values(), *floor_functions.values()):
         function()  # warm up
-        sections = {s: np.empty(repeats) for s in SECTIONS}
-        times = np.empty(repeats)
-        for i in range(repeats):
+    for i in range(repeats):
+        for key, function in floor_functions.items():
+            tic = time.perf_counter()
+            function()
+            floor_times[key][i] = time.perf_counter() - tic
+        for name, function in callbacks.items():
             t.section_time.clear()
             tic = time.perf_counter()
             function()
-            times[i] = time.perf_counter() - tic
+            times[name][i] = time.perf_counter() - tic
             for s in SECTIONS:
-                sections[s][i] = t.section_time.get((name, s), 0.0)
-        total_floor = None
-        if name in ("constraints", "jacobian"):
-            total_floor = floors[name, "kinematics"] + floors[name, "dynamics"]
-        record(name, "total", times, total_floor)
-        if name in ("constraints", "jacobian"):
+                sections[name, s][i] = t.section_time.get((name, s), 0.0)
+    records = []
+
+    def record(callback, kind, values, floor):
+        median = float(np.median(values))
+        floor_s = None if floor is None else float(np.median(floor))
+        records.append(dict(
+            task=problem.name, representation=problem.representation.name, callback=callback, kind=kind,
+            time_s=median, spread_s=float(np.subtract(*np.percentile(values, [75, 25]))),
+            floor_s=floor_s, ratio=None if floor_s is None else median / floor_s,
+        ))
+
+    for name in callbacks:
+        evaluated = name in ("constraints", "jacobian")
+        total_floor = floor_times[name, "kinematics"] + floor_times[name, "dynamics"] if evaluated else None
+        record(name, "total", times[name], total_floor)
+        if evaluated:
             for s in SECTIONS:
-                record(name, s, sections[s], floors.get((name, s)))
+                record(name, s, sections[name, s], floor_times.get((name, s)))
     return records
 
 

@@ -208,8 +208,9 @@ class Transcription:
         self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
         self.point_jac = np.zeros((n, P, 3, nv))  # world-frame linear Jacobians of the contact points
         self.point_pos = np.zeros((n, P, 3))  # world positions of the contact points
-        self.joint_rot = np.zeros((n, slots, 3, 3))  # world_R_joint of the point joints
-        self.joint_pos = np.zeros((n, slots, 3))  # world positions of the point joints
+        self.joint_placement = np.zeros((n, slots, 4, 4))  # world_M_joint of the point joints, homogeneous
+        self.joint_rot = self.joint_placement[:, :, :3, :3]  # views: rotations and positions
+        self.joint_pos = self.joint_placement[:, :, :3, 3]
         self.joint_jac = np.zeros((n, len(self.force_slots), 6, nv))  # LOCAL Jacobians of the joints that carry forces
         self.world_jac = np.zeros((n, 6, nv))  # Pinocchio's data.J: every joint's axis in the world frame
         supports = np.array([support_dofs(self.model, joint) for joint in self.point_joints])  # (slots, nv)
@@ -270,16 +271,16 @@ class Transcription:
             elif name is not None:
                 self.blocks[name] = block
 
-        def add_per_point(name, selection_point, rows, cols, mask_of_point):
-            """One block group per contact point (its support pattern), over the pairs that hold it."""
+        def add_per_joint(name, slot_of, rows, cols, mask_of_support):
+            """One block per joint that carries points (its points share its support pattern), over the
+            pairs or free points (``slot_of`` gives each one's joint slot) that it holds."""
             groups = []
-            for j in range(len(self.points)):
-                chosen = np.flatnonzero(selection_point == j)
+            for slot, support in enumerate(self.slot_support.astype(bool)):
+                chosen = np.flatnonzero(slot_of == slot)
                 if chosen.size:
-                    groups.append((chosen, pattern.add(rows[chosen], cols[chosen], mask_of_point(j))))
+                    groups.append((chosen, pattern.add(rows[chosen], cols[chosen], mask_of_support(support))))
             self.point_blocks[name] = groups
 
-        supports = [support_dofs(model, int(joint)) for joint in self.frame_joint]
         eye3, eye2 = np.eye(3, dtype=bool), np.eye(2, dtype=bool)
         friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
         last = self.n_nodes - 1
@@ -290,13 +291,14 @@ class Transcription:
         add("dyn_vel", self.dyn_rows, self.vel_idx, tree)
         add("dyn_acc", self.dyn_rows, self.acc_idx, tree)
         pair_dyn_rows = self.dyn_rows[self.pair_node]
-        add_per_point("dyn_force", self.pair_point, pair_dyn_rows, self.force_cols, lambda j: np.repeat(supports[j][:, None], 3, axis=1))
-        add_per_point("kin_base", self.pair_point, self.kin_rows, self.base_idx[self.pair_node], lambda j: None)
-        add_per_point("kin_joint", self.pair_point, self.kin_rows, self.joint_idx[self.pair_node], lambda j: np.tile(supports[j][6:], (3, 1)))
+        add_per_joint("dyn_force", self.pair_slot, pair_dyn_rows, self.force_cols, lambda support: np.repeat(support[:, None], 3, axis=1))
+        add_per_joint("kin_joint", self.pair_slot, self.kin_rows, self.joint_idx[self.pair_node], lambda support: np.tile(support[6:], (3, 1)))
         clear_rows = self.clear_rows[:, None]
-        add_per_point("clear_base", self.free_point, clear_rows, self.base_idx[self.free_node], lambda j: None)
-        add_per_point("clear_joint", self.free_point, clear_rows, self.joint_idx[self.free_node], lambda j: supports[j][None, 6:])
+        add_per_joint("clear_joint", self.point_slot[self.free_point], clear_rows, self.joint_idx[self.free_node], lambda support: support[None, 6:])
+        if len(self.free_node):
+            add("clear_base", clear_rows, self.base_idx[self.free_node])
         if len(self.pair_node):
+            add("kin_base", self.kin_rows, self.base_idx[self.pair_node])
             add(None, self.kin_rows, self.pos_cols, eye3, -np.eye(3))
             add(None, self.fric_rows, self.force_cols, None, friction)
             add("norm", self.norm_rows[:, None], self.force_cols)
@@ -335,17 +337,15 @@ class Transcription:
         data.J); then for all nodes at once every contact point's world position p = R r + t, its linear
         Jacobian (J_v - [p]x J_w) over its joint's support, and the LOCAL Jacobians Ad(oMi^-1) J of the
         joints that carry contact forces over their support."""
-        model, data = self.model, self.data_kin
+        model, data, joints = self.model, self.data_kin, self.point_joints
         for k in range(self.n_nodes):
             if jacobians:
                 pin.computeJointJacobians(model, data, q[k])
                 self.world_jac[k] = data.J
             else:
                 pin.forwardKinematics(model, data, q[k])
-            for slot, joint in enumerate(self.point_joints):
-                placement = data.oMi[joint].homogeneous
-                self.joint_rot[k, slot] = placement[:3, :3]
-                self.joint_pos[k, slot] = placement[:3, 3]
+            placements = data.oMi
+            self.joint_placement[k] = [placements[joint].homogeneous for joint in joints]
         rotation = self.joint_rot[:, self.point_slot]
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
         if not jacobians:
@@ -377,10 +377,7 @@ class Transcription:
                 force = fext[joint]
                 force.linear, force.angular = wrenches[k, slot, :3], wrenches[k, slot, 3:]
             if derivatives:
-                pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
-                self.dtau_dq[k] = data.dtau_dq
-                self.dtau_dv[k] = data.dtau_dv
-                self.mass[k] = data.M
+                self.dtau_dq[k], self.dtau_dv[k], self.mass[k] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
             else:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
 
@@ -445,26 +442,25 @@ class Transcription:
         blocks["dyn_vel"].write(data, self.dtau_dv)
         blocks["dyn_acc"].write(data, self.mass)  # computeRNEADerivatives fills all of M (pin 4.1)
         tic = self._lap("jacobian", "dynamics", tic)
-        linear = self.point_jac  # (N+1, P, 3, nv)
-        for pairs, block in self.point_blocks["dyn_force"]:
-            block.write(data, -linear[self.pair_node[pairs], self.pair_point[pairs]].transpose(0, 2, 1))
-        for pairs, block in self.point_blocks["kin_base"]:
-            nodes = self.pair_node[pairs]
-            block.write(data, linear[nodes, self.pair_point[pairs], :, :6] @ tangent[nodes])
-        for pairs, block in self.point_blocks["kin_joint"]:
-            block.write(data, linear[self.pair_node[pairs], self.pair_point[pairs], :, 6:])
-        for free, block in self.point_blocks["clear_base"]:
-            nodes = self.free_node[free]
-            block.write(data, linear[nodes, self.free_point[free], 2:3, :6] @ tangent[nodes])
-        for free, block in self.point_blocks["clear_joint"]:
-            block.write(data, linear[self.free_node[free], self.free_point[free], 2:3, 6:])
         if len(self.pair_node):
+            pair_jac = self.point_jac[self.pair_node, self.pair_point]  # (pairs, 3, nv)
+            blocks["kin_base"].write(data, pair_jac[:, :, :6] @ tangent[self.pair_node])
+            for pairs, block in self.point_blocks["dyn_force"]:
+                block.write(data, -pair_jac[pairs].transpose(0, 2, 1))
+            for pairs, block in self.point_blocks["kin_joint"]:
+                block.write(data, pair_jac[pairs, :, 6:])
             blocks["norm"].write(data, 2.0 * z[self.force_cols][:, None, :])
+        if len(self.free_node):
+            free_jac = self.point_jac[self.free_node, self.free_point, 2:3]  # (free, 1, nv): the height row
+            blocks["clear_base"].write(data, free_jac[:, :, :6] @ tangent[self.free_node])
+            for free, block in self.point_blocks["clear_joint"]:
+                block.write(data, free_jac[free, :, 6:])
         tic = self._lap("jacobian", "contacts", tic)
         blocks["start"].write(data, rep.difference(self.start_x, x[0])[2][None])
         blocks["target"].write(data, rep.difference(self.target_x, x[last])[2][None])
         if last > 0:
-            _, d_x, d_twist, d_next = rep.integration_residuals(x[:-1], z[self.vel_idx[1:, :6]], x[1:], h)
+            _, d_x, d_twist, d_next = rep.integration_residuals(x[:-1], z[self.vel_idx[1:, :6]], x[1:], h,
+                                                                tangents=(tangent[:-1], tangent[1:]))
             blocks["int_base"].write(data, d_x)
             blocks["int_twist"].write(data, d_twist)
             blocks["int_next"].write(data, d_next)

@@ -56,8 +56,13 @@ class Representation(ABC):
         """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
         return np.array([pin.SE3ToXYZQUAT(pose) for pose in self.poses(xs)])
 
-    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, xs_next: np.ndarray, h: float, jacobians: bool = True) -> tuple:
-        """difference(integrate(x, V h), x_next) per row and its Jacobians w.r.t. x, V, x_next (or None)."""
+    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, xs_next: np.ndarray, h: float, jacobians: bool = True,
+                              tangents: tuple[np.ndarray, np.ndarray] | None = None) -> tuple:
+        """difference(integrate(x, V h), x_next) per row and its Jacobians w.r.t. x, V, x_next (or None).
+
+        ``tangents``: the tangent maps of xs and xs_next, if the caller has them already (the
+        representations whose residual uses them then skip recomputing them).
+        """
         moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs, twists, h, jacobians)
         residual, d_dmoved, d_dnext = self.difference_batch(moved, xs_next, jacobians)
         if not jacobians:
@@ -147,7 +152,7 @@ class GroupDifference:
         d_dx1 = -jlog @ actions([r.inverse() for r in relative]) @ self.tangent_maps(xs1)
         return value, d_dx1, jlog @ self.tangent_maps(xs2)
 
-    def integration_residuals(self, xs, twists, xs_next, h, jacobians=True):
+    def integration_residuals(self, xs, twists, xs_next, h, jacobians=True, tangents=None):
         steps, motions = _steps(twists, h)
         poses, poses_next = self.poses(xs), self.poses(xs_next)
         relative = [m.actInv(a.actInv(b)) for m, a, b in zip(motions, poses, poses_next)]
@@ -155,6 +160,7 @@ class GroupDifference:
         if not jacobians:
             return residual, None, None, None
         jlog = jlog6(relative)
-        d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ self.tangent_maps(xs)
+        tangent, tangent_next = tangents or (self.tangent_maps(xs), self.tangent_maps(xs_next))
+        d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ tangent
         d_dtwist = -jlog @ actions([r.inverse() for r in relative]) @ jexp6(steps) * h
-        return residual, d_dx, d_dtwist, jlog @ self.tangent_maps(xs_next)
+        return residual, d_dx, d_dtwist, jlog @ tangent_next

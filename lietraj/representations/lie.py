@@ -102,22 +102,16 @@ def _coupling(omega: np.ndarray, p: np.ndarray) -> np.ndarray:
         1/2 [p]x + beta' w.p w w^T - (t^2 beta' + 2 beta) p w^T + beta (w.p I + w p^T),
 
     with beta = 1/t^2 - sin t / (2 t (1 - cos t)) and beta' (here beta'/t) by their series
-    (truncation error below 1e-16).
+    (truncation error below 1e-16); evaluated as 1/2 [p]x + a w^T + b p^T + c I.
     """
     t2 = np.einsum("ni,ni->n", omega, omega)
     beta = 1 / 12 + t2 / 720 + t2 * t2 / 30240
     beta_dot = 1 / 360 + t2 / 7560 + t2 * t2 / 201600
     w_p = np.einsum("ni,ni->n", omega, p)
-    outer_ww = omega[:, :, None] * omega[:, None, :]
-    outer_pw = p[:, :, None] * omega[:, None, :]
-    outer_wp = omega[:, :, None] * p[:, None, :]
-    return (
-        0.5 * skew(p)
-        + (beta_dot * w_p)[:, None, None] * outer_ww
-        - (t2 * beta_dot + 2 * beta)[:, None, None] * outer_pw
-        + (w_p * beta)[:, None, None] * np.eye(3)
-        + beta[:, None, None] * outer_wp
-    )
+    a = (beta_dot * w_p)[:, None] * omega - (t2 * beta_dot + 2 * beta)[:, None] * p
+    out = 0.5 * skew(p) + a[:, :, None] * omega[:, None, :] + (beta[:, None] * omega)[:, :, None] * p[:, None, :]
+    out[:, [0, 1, 2], [0, 1, 2]] += (w_p * beta)[:, None]
+    return out
 
 
 def jexp6(xi: np.ndarray) -> np.ndarray:
