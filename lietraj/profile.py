@@ -34,8 +34,8 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
     for k in range(t.n_nodes):
         fext = pin.StdVec_Force()
         fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
-        for slot, joint in t.force_slots:
-            fext[joint] = pin.Force(wrenches[k, slot])
+        for i, (_, joint) in enumerate(t.force_slots):
+            fext[joint] = pin.Force(wrenches[k, i])
         fexts.append(fext)
     v, a = z[t.vel_idx], z[t.acc_idx]
     joints = t.point_joints

@@ -141,6 +141,7 @@ class Transcription:
         self.pair_slot = self.point_slot[self.pair_point]
         self.force_slots = [(slot, joint) for slot, joint in enumerate(self.point_joints) if slot in set(self.pair_slot)]
         self.force_slot_index = np.array([slot for slot, _ in self.force_slots], dtype=int)
+        self.pair_force_slot = np.searchsorted(self.force_slot_index, self.pair_slot)  # each pair's joint among those
 
     def _layout_constraints(self) -> None:
         problem, rep = self.problem, self.rep
@@ -360,22 +361,23 @@ class Transcription:
         self.joint_jac[:, :, 3:] = rotation_t @ angular * support
 
     def _joint_forces(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Contact forces as Pinocchio joint-local wrenches: (N+1, slots, 6), and each pair's local force."""
+        """Contact forces as Pinocchio joint-local wrenches on the joints that carry them: (N+1, len(force_slots),
+        6), and each pair's local force."""
         rotation = self.joint_rot[self.pair_node, self.pair_slot]
         self.local_force[:] = np.einsum("pji,pj->pi", rotation, z[self.force_cols])
-        wrenches = np.zeros((self.n_nodes, len(self.point_joints), 6))
+        wrenches = np.zeros((self.n_nodes, len(self.force_slots), 6))
         moment = np.cross(self.frame_offset[self.pair_point], self.local_force)
-        np.add.at(wrenches, (self.pair_node, self.pair_slot), np.concatenate([self.local_force, moment], axis=1))
+        np.add.at(wrenches, (self.pair_node, self.pair_force_slot), np.concatenate([self.local_force, moment], axis=1))
         return wrenches, self.local_force
 
     def _dynamics(self, z: np.ndarray, q: np.ndarray, wrenches: np.ndarray, derivatives: bool) -> None:
         """Per node: inverse dynamics with the contact wrenches (and its derivatives)."""
         model, data, fext = self.model, self.data_dyn, self.fext
+        forces = [fext[joint] for _, joint in self.force_slots]  # references into fext
         v, a = z[self.vel_idx], z[self.acc_idx]
         for k in range(self.n_nodes):
-            for slot, joint in self.force_slots:
-                force = fext[joint]
-                force.linear, force.angular = wrenches[k, slot, :3], wrenches[k, slot, 3:]
+            for force, wrench in zip(forces, wrenches[k]):
+                force.vector = wrench
             if derivatives:
                 self.dtau_dq[k], self.dtau_dv[k], self.mass[k] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
             else:
@@ -416,7 +418,7 @@ class Transcription:
             x, v, s = z[self.base_idx], z[self.vel_idx], z[self.joint_idx]
             out[self.velint_rows] = v[1:] - v[:-1] - h * z[self.acc_idx[:-1]]
             out[self.jointint_rows] = s[1:] - s[:-1] - h * v[1:, 6:]
-            out[self.baseint_rows] = rep.integration_residuals(x[:-1], v[1:, :6], x[1:], h, jacobians=False)[0]
+            out[self.baseint_rows] = rep.integration_residuals(x, v[1:, :6], h, jacobians=False)[0]
         self._lap("constraints", "integration", tic)
         return out
 
@@ -433,9 +435,9 @@ class Transcription:
         if len(self.pair_node):
             f_cross = skew(local_force)
             coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
-            summed = np.zeros((self.n_nodes, len(self.point_joints), 6, 3))
-            np.add.at(summed, (self.pair_node, self.pair_slot), coupling)
-            jac, summed = self.joint_jac, summed[:, self.force_slot_index]
+            summed = np.zeros((self.n_nodes, len(self.force_slots), 6, 3))
+            np.add.at(summed, (self.pair_node, self.pair_force_slot), coupling)
+            jac = self.joint_jac
             self.dtau_dq -= (jac.transpose(0, 1, 3, 2) @ (summed @ jac[:, :, 3:])).sum(axis=1)
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
         blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
@@ -459,8 +461,7 @@ class Transcription:
         blocks["start"].write(data, rep.difference(self.start_x, x[0])[2][None])
         blocks["target"].write(data, rep.difference(self.target_x, x[last])[2][None])
         if last > 0:
-            _, d_x, d_twist, d_next = rep.integration_residuals(x[:-1], z[self.vel_idx[1:, :6]], x[1:], h,
-                                                                tangents=(tangent[:-1], tangent[1:]))
+            _, d_x, d_twist, d_next = rep.integration_residuals(x, z[self.vel_idx[1:, :6]], h, tangents=tangent)
             blocks["int_base"].write(data, d_x)
             blocks["int_twist"].write(data, d_twist)
             blocks["int_next"].write(data, d_next)

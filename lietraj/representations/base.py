@@ -56,15 +56,16 @@ class Representation(ABC):
         """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
         return np.array([pin.SE3ToXYZQUAT(pose) for pose in self.poses(xs)])
 
-    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, xs_next: np.ndarray, h: float, jacobians: bool = True,
-                              tangents: tuple[np.ndarray, np.ndarray] | None = None) -> tuple:
-        """difference(integrate(x, V h), x_next) per row and its Jacobians w.r.t. x, V, x_next (or None).
+    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, h: float, jacobians: bool = True,
+                              tangents: np.ndarray | None = None) -> tuple:
+        """Along a chain of nodes xs (n+1, nx) with twists (n, 6): row k is difference(integrate(x_k, V_k h),
+        x_k+1); and its Jacobians w.r.t. x_k, V_k, x_k+1 (or None).
 
-        ``tangents``: the tangent maps of xs and xs_next, if the caller has them already (the
+        ``tangents``: the tangent maps of xs, if the caller has them already (the
         representations whose residual uses them then skip recomputing them).
         """
-        moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs, twists, h, jacobians)
-        residual, d_dmoved, d_dnext = self.difference_batch(moved, xs_next, jacobians)
+        moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs[:-1], twists, h, jacobians)
+        residual, d_dmoved, d_dnext = self.difference_batch(moved, xs[1:], jacobians)
         if not jacobians:
             return residual, None, None, None
         return residual, d_dmoved @ d_moved_dx, d_dmoved @ d_moved_dtwist, d_dnext
@@ -86,7 +87,8 @@ class Representation(ABC):
         return _first(self.difference_batch(_row(x1), _row(x2), jacobians))
 
     def integration_residual(self, x, twist, x_next, h, jacobians=True):
-        return _first(self.integration_residuals(_row(x), _row(twist), _row(x_next), h, jacobians))
+        chain = np.stack([np.asarray(x, dtype=float), np.asarray(x_next, dtype=float)])
+        return _first(self.integration_residuals(chain, _row(twist), h, jacobians))
 
     def __repr__(self) -> str:
         return f"<representation {self.name}: {self.nx} coordinates, {self.ndiff} difference rows>"
@@ -152,15 +154,16 @@ class GroupDifference:
         d_dx1 = -jlog @ actions([r.inverse() for r in relative]) @ self.tangent_maps(xs1)
         return value, d_dx1, jlog @ self.tangent_maps(xs2)
 
-    def integration_residuals(self, xs, twists, xs_next, h, jacobians=True, tangents=None):
+    def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None):
         steps, motions = _steps(twists, h)
-        poses, poses_next = self.poses(xs), self.poses(xs_next)
+        chain = self.poses(xs)
+        poses, poses_next = chain[:-1], chain[1:]
         relative = [m.actInv(a.actInv(b)) for m, a, b in zip(motions, poses, poses_next)]
         residual = np.array([pin.log6(r).vector for r in relative])
         if not jacobians:
             return residual, None, None, None
         jlog = jlog6(relative)
-        tangent, tangent_next = tangents or (self.tangent_maps(xs), self.tangent_maps(xs_next))
-        d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ tangent
+        tangents = self.tangent_maps(xs) if tangents is None else tangents
+        d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ tangents[:-1]
         d_dtwist = -jlog @ actions([r.inverse() for r in relative]) @ jexp6(steps) * h
-        return residual, d_dx, d_dtwist, jlog @ tangent_next
+        return residual, d_dx, d_dtwist, jlog @ tangents[1:]
