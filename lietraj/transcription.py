@@ -99,8 +99,10 @@ class Transcription:
         self._layout_variables()
         self._layout_constraints()
         self._allocate()
-        self.start_x = rep.from_pose(pin.XYZQUATToSE3(problem.start_q[:7]))
-        self.target_x = rep.from_pose(pin.XYZQUATToSE3(problem.target_q[:7]))
+        # the start and target base poses, in the representation's coordinates
+        self.boundary_x = np.stack([rep.from_pose(pin.XYZQUATToSE3(q[:7])) for q in (problem.start_q, problem.target_q)])
+        self.boundary_nodes = np.array([0, self.n_nodes - 1])
+        self.boundary_tangents = rep.tangent_maps(self.boundary_x)
 
     # ------------------------------------------------------------------ layout
     def _layout_variables(self) -> None:
@@ -185,6 +187,7 @@ class Transcription:
                 if rate is not None:
                     rate_rows[k, j] = rows("force_rate", k, 3, -rate, rate, self.points[j])
         self.target_rows = rows("target", n - 1, rep.ndiff, 0.0, 0.0)
+        self.boundary_rows = np.stack([self.start_rows, self.target_rows])
         pairs = list(zip(self.pair_node, self.pair_point))
         stays = [(self.pair_node[a], self.pair_point[a]) for a in self.stay_from]
         self.dyn_rows = np.array(dyn)
@@ -285,8 +288,7 @@ class Transcription:
         eye3, eye2 = np.eye(3, dtype=bool), np.eye(2, dtype=bool)
         friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
         last = self.n_nodes - 1
-        add("start", self.start_rows, self.base_idx[0])
-        add("target", self.target_rows, self.base_idx[last])
+        add("boundary", self.boundary_rows, self.base_idx[self.boundary_nodes])
         add("dyn_base", self.dyn_rows, self.base_idx)
         add("dyn_joint", self.dyn_rows, self.joint_idx, tree[:, 6:])
         add("dyn_vel", self.dyn_rows, self.vel_idx, tree)
@@ -412,8 +414,7 @@ class Transcription:
             if self.rate_rows is not None:
                 out[self.rate_rows] = z[self.force_cols[self.stay_to]] - z[self.force_cols[self.stay_from]]
         tic = self._lap("constraints", "contacts", tic)
-        out[self.start_rows] = rep.difference(self.start_x, z[self.base_idx[0]], False)[0]
-        out[self.target_rows] = rep.difference(self.target_x, z[self.base_idx[last]], False)[0]
+        out[self.boundary_rows] = rep.difference_batch(self.boundary_x, z[self.base_idx[self.boundary_nodes]], False)[0]
         if last > 0:
             x, v, s = z[self.base_idx], z[self.vel_idx], z[self.joint_idx]
             out[self.velint_rows] = v[1:] - v[:-1] - h * z[self.acc_idx[:-1]]
@@ -437,8 +438,10 @@ class Transcription:
             coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
             summed = np.zeros((self.n_nodes, len(self.force_slots), 6, 3))
             np.add.at(summed, (self.pair_node, self.pair_force_slot), coupling)
-            jac = self.joint_jac
-            self.dtau_dq -= (jac.transpose(0, 1, 3, 2) @ (summed @ jac[:, :, 3:])).sum(axis=1)
+            jac = self.joint_jac  # (N+1, joints, 6, nv): the sum over joints is one product over (joints x 6)
+            n, joints, nv = self.n_nodes, jac.shape[1], self.nv
+            stacked = jac.reshape(n, joints * 6, nv).transpose(0, 2, 1)
+            self.dtau_dq -= stacked @ (summed @ jac[:, :, 3:]).reshape(n, joints * 6, nv)
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
         blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
         blocks["dyn_vel"].write(data, self.dtau_dv)
@@ -458,8 +461,8 @@ class Transcription:
             for free, block in self.point_blocks["clear_joint"]:
                 block.write(data, free_jac[free, :, 6:])
         tic = self._lap("jacobian", "contacts", tic)
-        blocks["start"].write(data, rep.difference(self.start_x, x[0])[2][None])
-        blocks["target"].write(data, rep.difference(self.target_x, x[last])[2][None])
+        ends = self.boundary_nodes
+        blocks["boundary"].write(data, rep.difference_batch(self.boundary_x, x[ends], tangents=(self.boundary_tangents, tangent[ends]))[2])
         if last > 0:
             _, d_x, d_twist, d_next = rep.integration_residuals(x, z[self.vel_idx[1:, :6]], h, tangents=tangent)
             blocks["int_base"].write(data, d_x)

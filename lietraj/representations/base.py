@@ -49,8 +49,12 @@ class Representation(ABC):
         """
 
     @abstractmethod
-    def difference_batch(self, xs1: np.ndarray, xs2: np.ndarray, jacobians: bool = True) -> tuple:
-        """(x2 - x1 in this space (n, ndiff), its Jacobians w.r.t. x1 and x2 (n, ndiff, nx)), or None."""
+    def difference_batch(self, xs1: np.ndarray, xs2: np.ndarray, jacobians: bool = True,
+                         tangents: tuple[np.ndarray, np.ndarray] | None = None) -> tuple:
+        """(x2 - x1 in this space (n, ndiff), its Jacobians w.r.t. x1 and x2 (n, ndiff, nx)), or None.
+
+        ``tangents``: the tangent maps of xs1 and xs2, if the caller has them already.
+        """
 
     def configs(self, xs: np.ndarray) -> np.ndarray:
         """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
@@ -110,7 +114,7 @@ def _steps(twists: np.ndarray, h: float) -> tuple[np.ndarray, list[pin.SE3]]:
 class PlainDifference:
     """Mixin: difference x2 - x1 on the raw coordinates (ndiff = nx rows), Jacobians -I and I."""
 
-    def difference_batch(self, xs1, xs2, jacobians=True):
+    def difference_batch(self, xs1, xs2, jacobians=True, tangents=None):
         value = np.asarray(xs2, dtype=float) - xs1
         if not jacobians:
             return value, None, None
@@ -145,14 +149,15 @@ class GroupDifference:
 
     ndiff = 6
 
-    def difference_batch(self, xs1, xs2, jacobians=True):
+    def difference_batch(self, xs1, xs2, jacobians=True, tangents=None):
         relative = [a.actInv(b) for a, b in zip(self.poses(xs1), self.poses(xs2))]
         value = np.array([pin.log6(r).vector for r in relative])
         if not jacobians:
             return value, None, None
-        jlog = jlog6(relative)
-        d_dx1 = -jlog @ actions([r.inverse() for r in relative]) @ self.tangent_maps(xs1)
-        return value, d_dx1, jlog @ self.tangent_maps(xs2)
+        jlog = jlog6(relative, value)
+        tangent1, tangent2 = tangents or (self.tangent_maps(xs1), self.tangent_maps(xs2))
+        d_dx1 = -jlog @ actions([r.inverse() for r in relative]) @ tangent1
+        return value, d_dx1, jlog @ tangent2
 
     def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None):
         steps, motions = _steps(twists, h)
@@ -162,7 +167,7 @@ class GroupDifference:
         residual = np.array([pin.log6(r).vector for r in relative])
         if not jacobians:
             return residual, None, None, None
-        jlog = jlog6(relative)
+        jlog = jlog6(relative, residual)
         tangents = self.tangent_maps(xs) if tangents is None else tangents
         d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ tangents[:-1]
         d_dtwist = -jlog @ actions([r.inverse() for r in relative]) @ jexp6(steps) * h

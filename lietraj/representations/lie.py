@@ -125,10 +125,10 @@ def jexp6(xi: np.ndarray) -> np.ndarray:
     return out
 
 
-def jlog6(poses: list[pin.SE3]) -> np.ndarray:
-    """(n, 6, 6) inverse right Jacobians at log6 of each pose."""
+def jlog6(poses: list[pin.SE3], logs: np.ndarray | None = None) -> np.ndarray:
+    """(n, 6, 6) inverse right Jacobians at log6 of each pose (``logs``: those log6, if known)."""
     out = np.array([pin.Jlog6(pose) for pose in poses])
-    omega = np.array([pin.log3(pose.rotation) for pose in poses])
+    omega = np.array([pin.log3(pose.rotation) for pose in poses]) if logs is None else logs[:, 3:]
     small = np.einsum("ni,ni->n", omega, omega) < SERIES_BELOW**2
     if small.any():
         translation = np.array([poses[i].translation for i in np.flatnonzero(small)])
