@@ -116,10 +116,12 @@ def format_summary(record: dict) -> str:
 def _tasks(args) -> int:
     from .tasks import available_tasks, read_task
 
-    print(f"{'task':<12} {'robot':<7} {'duration':>9} {'nodes':>6}  description")
-    for name in available_tasks():
+    names = available_tasks()
+    width = max(len("task"), *map(len, names))
+    print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  description")
+    for name in names:
         spec = read_task(name)
-        print(f"{name:<12} {spec.robot:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
+        print(f"{name:<{width}} {spec.robot:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
     return 0
 
 

@@ -68,6 +68,19 @@ def test_store_reinsert_is_idempotent(tmp_path):
     assert mode == "wal"
 
 
+def test_store_from_an_older_lietraj_gains_the_new_columns(tmp_path):
+    """A store written before a summary figure existed opens, keeps its rows and stores the new figure."""
+    path = tmp_path / "old.sqlite"
+    with Store(path) as store:
+        store.put(_row(seed=0))
+    with sqlite3.connect(path) as connection:
+        connection.execute("ALTER TABLE runs DROP COLUMN inverted_fraction")
+    with Store(path) as store:
+        store.put(_row(seed=1, inverted_fraction=0.9))
+        rows = {row["seed"]: row for row in store.rows()}
+    assert rows[0]["inverted_fraction"] is None and rows[1]["inverted_fraction"] == 0.9
+
+
 def test_options_hash_covers_options_and_code():
     assert options_hash({}) == options_hash({"tol": 1e-3})  # the study's own setting
     assert options_hash({}) != options_hash({"max_iter": 3})

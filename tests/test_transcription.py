@@ -145,3 +145,16 @@ def test_layout_is_inspectable():
     label = friction[2]
     assert t.label_of_row(label.start + 1) == label
     assert t.rows_of("clearance", node=2)  # the flight node has clearance rows for every point
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+def test_body_clearance_covers_every_joint_origin(robot_name):
+    """With body clearance every joint origin gets a clearance row at every node; the trajectory still
+    reports the robot's contact points only."""
+    t = small_transcription(robot_name, "se3")
+    joints = t.model.njoints - 1
+    for node in range(t.n_nodes):
+        points = {label.point for label in t.rows_of("clearance", node=node)}
+        assert sum(p.endswith("_origin") for p in points) == joints
+    traj = t.trajectory(random_state(t, 0, 0.1))
+    assert traj["positions"].shape[1] == traj["forces"].shape[1] == len(t.problem.robot.contact_points)
