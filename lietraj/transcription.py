@@ -11,7 +11,8 @@ Constraint vector (rows named in :attr:`Transcription.row_labels`)::
     start boundary (ndiff), then per node k:
       dynamics (nv: 6 base rows = 0, joint torques within effort limits)
       per contact point: kinematics FK(q) - c = 0 (3), friction pyramid (4, >= 0), |f|^2 <= (1.5 m g)^2 (1)
-      per free point: clearance FK_z(q) >= 0 (1)
+      per free point (a contact point not in contact, or with body clearance a joint origin):
+        clearance FK_z(q) >= 0 (1)
       if k < N: velocity integration (nv), configuration integration (ndiff + nj),
         per point in contact at k and k+1: no slip in x, y (2), force rate (3, if bounded)
     target boundary (ndiff) at the very end.
@@ -210,8 +211,8 @@ class Transcription:
         n, nv, P, pairs = self.n_nodes, self.nv, len(self.points), len(self.pair_node)
         slots = len(self.point_joints)
         self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
-        self.point_jac = np.zeros((n, P, 3, nv))  # world-frame linear Jacobians of the contact points
-        self.point_pos = np.zeros((n, P, 3))  # world positions of the contact points
+        self.point_jac = np.zeros((n, P, 3, nv))  # world-frame linear Jacobians of the (contact and clearance) points
+        self.point_pos = np.zeros((n, P, 3))  # world positions of the points
         self.joint_placement = np.zeros((n, slots, 4, 4))  # world_M_joint of the point joints, homogeneous
         self.joint_rot = self.joint_placement[:, :, :3, :3]  # views: rotations and positions
         self.joint_pos = self.joint_placement[:, :, :3, 3]
