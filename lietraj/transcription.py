@@ -338,8 +338,8 @@ class Transcription:
 
     def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
         """Node by node, the placements of the point joints (and Pinocchio's world-frame joint Jacobian
-        data.J); then for all nodes at once every contact point's world position p = R r + t, its linear
-        Jacobian (J_v - [p]x J_w) over its joint's support, and the LOCAL Jacobians Ad(oMi^-1) J of the
+        data.J); then for all nodes at once every point's world position p = R r + t, its linear
+        Jacobian J_v - [p]x J_w (valid over its joint's support), and the LOCAL Jacobians Ad(oMi^-1) J of the
         joints that carry contact forces over their support."""
         model, data, joints = self.model, self.data_kin, self.point_joints
         for k in range(self.n_nodes):
@@ -356,7 +356,8 @@ class Transcription:
             return
         linear, angular = self.world_jac[:, None, :3], self.world_jac[:, None, 3:]  # (N+1, 1, 3, nv)
         support = self.slot_support[None, :, None, :]  # (1, slots, 1, nv)
-        self.point_jac[:] = (linear - skew(self.point_pos) @ angular) * support[:, self.point_slot]
+        # outside a point's support these columns hold other branches' axes: the blocks never read them
+        self.point_jac[:] = linear - skew(self.point_pos) @ angular
         slots = self.force_slot_index
         rotation_t = self.joint_rot[:, slots].transpose(0, 1, 3, 2)
         support = support[:, slots]
