@@ -81,7 +81,7 @@ def table3_markdown(records: list[dict[str, Any]], source: str = "") -> str:
     lines = [
         "# Table III: the six tasks, each representation, no warm-start noise",
         "",
-        f"{len(records)} runs{source}. Success = converged and the task done (for the flips: a full turn). "
+        f"{len(records)} runs{source}. Success = converged and the task done (for the flips: a full turn; for the handstand: the base upside down). "
         "Jacobian evaluations = objective-gradient plus constraint-Jacobian calls.",
         "",
         "| " + " | ".join(_HEADERS) + " |",
