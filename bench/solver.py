@@ -28,6 +28,8 @@ PROFILES = {
     "history3": {"limited_memory_max_history": 3},
     "history12": {"limited_memory_max_history": 12},
     "adaptive": {"mu_strategy": "adaptive"},
+    "noscaling": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
+    "mem100": {"mumps_mem_percent": 100},
 }
 
 
