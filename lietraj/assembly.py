@@ -37,6 +37,41 @@ class Block:
         else:
             np.take(dense, self.flat, axis=1, out=target)
 
+    def gather(self, items: np.ndarray, source_shape: tuple[int, int], offset: tuple[int, int] = (0, 0),
+               transposed: bool = False) -> Gather:
+        """Read block i's entry (r, c) from ``source[items[i], r + offset[0], c + offset[1]]`` of a
+        C-contiguous source (len, *source_shape) (with ``transposed``: from ``source[items[i], c + .., r + ..]``)."""
+        r, c = np.unravel_index(self.flat, self.shape)
+        r, c = r + offset[0], c + offset[1]
+        local = np.ravel_multi_index((c, r) if transposed else (r, c), source_shape)
+        items = np.asarray(items, dtype=np.intp)
+        if items.shape != (self.count,):
+            raise ValueError(f"{items.shape[0]} source items for {self.count} blocks")
+        return Gather(self.start, (items[:, None] * (source_shape[0] * source_shape[1]) + local[None, :]).ravel())
+
+
+@dataclass
+class Gather:
+    """Entries ``data[start : start + len(index)]`` read straight from ``source.ravel()[index]``: a
+    block kind written with one take and no intermediate array."""
+
+    start: int
+    index: np.ndarray
+
+    def write(self, data: np.ndarray, source: np.ndarray, negate: bool = False) -> None:
+        target = data[self.start : self.start + self.index.size]
+        np.take(source.reshape(-1), self.index, out=target)
+        if negate:
+            np.negative(target, out=target)
+
+    @staticmethod
+    def join(parts: list[Gather]) -> Gather:
+        """One gather of blocks stored one after the other."""
+        for before, after in zip(parts, parts[1:]):
+            if after.start != before.start + before.index.size:
+                raise ValueError("gathers to join must be stored contiguously")
+        return Gather(parts[0].start, np.concatenate([p.index for p in parts]))
+
 
 class SparsePattern:
     """Collects blocks, then freezes into one fixed structure of shape (m, n).

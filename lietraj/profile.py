@@ -29,7 +29,7 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
     data = model.createData()
     q = t._configure(z).copy()
     t._kinematics(q, jacobians=False)
-    wrenches, _ = t._joint_forces(z)
+    wrenches = t._joint_forces(z)
     fexts = []
     for k in range(t.n_nodes):
         fext = pin.StdVec_Force()

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .assembly import Block, SparsePattern
+from .assembly import Block, Gather, SparsePattern
 from .problem import Problem
 from .representations.lie import skew
 
@@ -145,6 +145,15 @@ class Transcription:
         self.force_slots = [(slot, joint) for slot, joint in enumerate(self.point_joints) if slot in set(self.pair_slot)]
         self.force_slot_index = np.array([slot for slot, _ in self.force_slots], dtype=int)
         self.pair_force_slot = np.searchsorted(self.force_slot_index, self.pair_slot)  # each pair's joint among those
+        # pairs grouped by (node, force joint): a joint's wrench is the sum over its group, one reduceat
+        self.wrench_order = np.lexsort((self.pair_force_slot, self.pair_node))
+        group_key = (self.pair_node * len(self.force_slots) + self.pair_force_slot)[self.wrench_order]
+        self.wrench_starts = np.flatnonzero(np.diff(group_key, prepend=-1))
+        self.wrench_node = self.pair_node[self.wrench_order][self.wrench_starts]
+        self.wrench_slot = self.pair_force_slot[self.wrench_order][self.wrench_starts]
+        # a pair's joint-local wrench (f, r x f) = lever @ f for its offset r in the joint frame
+        offsets = self.frame_offset[self.pair_point]
+        self.pair_lever = np.concatenate([np.broadcast_to(np.eye(3), (len(offsets), 3, 3)), skew(offsets)], axis=1)
 
     def _layout_constraints(self) -> None:
         problem, rep = self.problem, self.rep
@@ -211,12 +220,12 @@ class Transcription:
         n, nv, P, pairs = self.n_nodes, self.nv, len(self.points), len(self.pair_node)
         slots = len(self.point_joints)
         self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
-        self.point_jac = np.zeros((n, P, 3, nv))  # world-frame linear Jacobians of the (contact and clearance) points
+        self.pair_jac = np.zeros((pairs, 3, nv))  # world-frame linear Jacobians of the points in contact
+        self.free_height_jac = np.zeros((len(self.free_node), 1, nv))  # height rows of the free points' Jacobians
         self.point_pos = np.zeros((n, P, 3))  # world positions of the points
         self.joint_placement = np.zeros((n, slots, 4, 4))  # world_M_joint of the point joints, homogeneous
         self.joint_rot = self.joint_placement[:, :, :3, :3]  # views: rotations and positions
         self.joint_pos = self.joint_placement[:, :, :3, 3]
-        self.joint_jac = np.zeros((n, len(self.force_slots), 6, nv))  # LOCAL Jacobians of the joints that carry forces
         self.world_jac = np.zeros((n, 6, nv))  # Pinocchio's data.J: every joint's axis in the world frame
         supports = np.array([support_dofs(self.model, joint) for joint in self.point_joints])  # (slots, nv)
         self.slot_support = supports.astype(float)
@@ -226,7 +235,6 @@ class Transcription:
         self.tau = np.zeros((n, nv))
         self.fext = pin.StdVec_Force()
         self.fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
-        self.local_force = np.zeros((pairs, 3))
         self.section_time: dict[tuple[str, str], float] = defaultdict(float)
 
     def _lap(self, callback: str, section: str, since: float) -> float:
@@ -267,7 +275,7 @@ class Transcription:
         tree = tree_pattern(model)
         constant: list[tuple[Block, np.ndarray]] = []
         self.blocks: dict[str, Block] = {}
-        self.point_blocks: dict[str, list[tuple[np.ndarray, Block]]] = {}
+        self.gathers: dict[str, Gather] = {}
 
         def add(name, rows, cols, mask=None, value=None):
             block = pattern.add(rows, cols, mask)
@@ -276,29 +284,36 @@ class Transcription:
             elif name is not None:
                 self.blocks[name] = block
 
-        def add_per_joint(name, slot_of, rows, cols, mask_of_support):
+        def add_per_joint(name, slot_of, rows, cols, mask_of_support, source_shape, offset=(0, 0), transposed=False):
             """One block per joint that carries points (its points share its support pattern), over the
-            pairs or free points (``slot_of`` gives each one's joint slot) that it holds."""
-            groups = []
+            pairs or free points (``slot_of`` gives each one's joint slot) that it holds; all of them read
+            with one gather from a source (pairs or free points, *source_shape)."""
+            parts = []
             for slot, support in enumerate(self.slot_support.astype(bool)):
                 chosen = np.flatnonzero(slot_of == slot)
                 if chosen.size:
-                    groups.append((chosen, pattern.add(rows[chosen], cols[chosen], mask_of_support(support))))
-            self.point_blocks[name] = groups
+                    block = pattern.add(rows[chosen], cols[chosen], mask_of_support(support))
+                    parts.append(block.gather(chosen, source_shape, offset, transposed))
+            if parts:
+                self.gathers[name] = Gather.join(parts)
 
         eye3, eye2 = np.eye(3, dtype=bool), np.eye(2, dtype=bool)
         friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
         last = self.n_nodes - 1
         add("boundary", self.boundary_rows, self.base_idx[self.boundary_nodes])
         add("dyn_base", self.dyn_rows, self.base_idx)
-        add("dyn_joint", self.dyn_rows, self.joint_idx, tree[:, 6:])
+        self.gathers["dyn_joint"] = pattern.add(self.dyn_rows, self.joint_idx, tree[:, 6:]).gather(np.arange(self.n_nodes), (self.nv, self.nv), (0, 6))
         add("dyn_vel", self.dyn_rows, self.vel_idx, tree)
         add("dyn_acc", self.dyn_rows, self.acc_idx, tree)
         pair_dyn_rows = self.dyn_rows[self.pair_node]
-        add_per_joint("dyn_force", self.pair_slot, pair_dyn_rows, self.force_cols, lambda support: np.repeat(support[:, None], 3, axis=1))
-        add_per_joint("kin_joint", self.pair_slot, self.kin_rows, self.joint_idx[self.pair_node], lambda support: np.tile(support[6:], (3, 1)))
+        nv = self.nv
+        add_per_joint("dyn_force", self.pair_slot, pair_dyn_rows, self.force_cols, lambda support: np.repeat(support[:, None], 3, axis=1),
+                      (3, nv), transposed=True)
+        add_per_joint("kin_joint", self.pair_slot, self.kin_rows, self.joint_idx[self.pair_node], lambda support: np.tile(support[6:], (3, 1)),
+                      (3, nv), (0, 6))
         clear_rows = self.clear_rows[:, None]
-        add_per_joint("clear_joint", self.point_slot[self.free_point], clear_rows, self.joint_idx[self.free_node], lambda support: support[None, 6:])
+        add_per_joint("clear_joint", self.point_slot[self.free_point], clear_rows, self.joint_idx[self.free_node], lambda support: support[None, 6:],
+                      (1, nv), (0, 6))
         if len(self.free_node):
             add("clear_base", clear_rows, self.base_idx[self.free_node])
         if len(self.pair_node):
@@ -307,7 +322,7 @@ class Transcription:
             add(None, self.fric_rows, self.force_cols, None, friction)
             add("norm", self.norm_rows[:, None], self.force_cols)
         if last > 0:
-            nv, nj = self.nv, self.nj
+            nj = self.nj
             add(None, self.velint_rows, self.vel_idx[1:], np.eye(nv, dtype=bool), np.eye(nv))
             add(None, self.velint_rows, self.vel_idx[:-1], np.eye(nv, dtype=bool), -np.eye(nv))
             add(None, self.velint_rows, self.acc_idx[:-1], np.eye(nv, dtype=bool), -h * np.eye(nv))
@@ -338,9 +353,9 @@ class Transcription:
 
     def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
         """Node by node, the placements of the point joints (and Pinocchio's world-frame joint Jacobian
-        data.J); then for all nodes at once every point's world position p = R r + t, its linear
-        Jacobian J_v - [p]x J_w (valid over its joint's support), and the LOCAL Jacobians Ad(oMi^-1) J of the
-        joints that carry contact forces over their support."""
+        data.J); then for all nodes at once every point's world position p = R r + t and, with
+        ``jacobians``, the linear Jacobians J_v - p x J_w of the points in contact and the height rows
+        of the free ones (valid over their joint's support: the blocks read no other column)."""
         model, data, joints = self.model, self.data_kin, self.point_joints
         for k in range(self.n_nodes):
             if jacobians:
@@ -354,25 +369,28 @@ class Transcription:
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
         if not jacobians:
             return
-        linear, angular = self.world_jac[:, None, :3], self.world_jac[:, None, 3:]  # (N+1, 1, 3, nv)
-        support = self.slot_support[None, :, None, :]  # (1, slots, 1, nv)
-        # outside a point's support these columns hold other branches' axes: the blocks never read them
-        self.point_jac[:] = linear - skew(self.point_pos) @ angular
-        slots = self.force_slot_index
-        rotation_t = self.joint_rot[:, slots].transpose(0, 1, 3, 2)
-        support = support[:, slots]
-        self.joint_jac[:, :, :3] = rotation_t @ (linear - skew(self.joint_pos[:, slots]) @ angular) * support
-        self.joint_jac[:, :, 3:] = rotation_t @ angular * support
+        jac = self.world_jac
+        if len(self.pair_node):
+            pair_jac = jac[self.pair_node]  # (pairs, 6, nv)
+            x, y, z = (c[:, None] for c in self.point_pos[self.pair_node, self.pair_point].T)
+            wx, wy, wz = pair_jac[:, 3], pair_jac[:, 4], pair_jac[:, 5]
+            self.pair_jac[:, 0] = pair_jac[:, 0] - (y * wz - z * wy)
+            self.pair_jac[:, 1] = pair_jac[:, 1] - (z * wx - x * wz)
+            self.pair_jac[:, 2] = pair_jac[:, 2] - (x * wy - y * wx)
+        if len(self.free_node):
+            x, y = (c[:, None] for c in self.point_pos[self.free_node, self.free_point, :2].T)
+            nodes = self.free_node
+            self.free_height_jac[:, 0] = jac[nodes, 2] - (x * jac[nodes, 4] - y * jac[nodes, 3])
 
-    def _joint_forces(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Contact forces as Pinocchio joint-local wrenches on the joints that carry them: (N+1, len(force_slots),
-        6), and each pair's local force."""
-        rotation = self.joint_rot[self.pair_node, self.pair_slot]
-        self.local_force[:] = np.einsum("pji,pj->pi", rotation, z[self.force_cols])
+    def _joint_forces(self, z: np.ndarray) -> np.ndarray:
+        """Contact forces as Pinocchio joint-local wrenches on the joints that carry them: (N+1, len(force_slots), 6)."""
         wrenches = np.zeros((self.n_nodes, len(self.force_slots), 6))
-        moment = np.cross(self.frame_offset[self.pair_point], self.local_force)
-        np.add.at(wrenches, (self.pair_node, self.pair_force_slot), np.concatenate([self.local_force, moment], axis=1))
-        return wrenches, self.local_force
+        if len(self.pair_node):
+            rotation = self.joint_rot[self.pair_node, self.pair_slot]
+            local_force = np.einsum("pji,pj->pi", rotation, z[self.force_cols])
+            wrench = np.einsum("pij,pj->pi", self.pair_lever, local_force)[self.wrench_order]
+            wrenches[self.wrench_node, self.wrench_slot] = np.add.reduceat(wrench, self.wrench_starts)
+        return wrenches
 
     def _dynamics(self, z: np.ndarray, q: np.ndarray, wrenches: np.ndarray, derivatives: bool) -> None:
         """Per node: inverse dynamics with the contact wrenches (and its derivatives)."""
@@ -388,21 +406,20 @@ class Transcription:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
 
     # ------------------------------------------------------------------ values
-    def _robot_pass(self, z: np.ndarray, callback: str, derivatives: bool, since: float) -> tuple[np.ndarray, float]:
+    def _robot_pass(self, z: np.ndarray, callback: str, derivatives: bool, since: float) -> float:
         """Configurations, kinematics, contact wrenches and inverse dynamics (or their derivatives) of
-        all nodes into the workspace; returns each pair's joint-local force and the lap time."""
+        all nodes into the workspace; returns the lap time."""
         q = self._configure(z)
         tic = self._lap(callback, "configure", since)
         self._kinematics(q, jacobians=derivatives)
         tic = self._lap(callback, "kinematics", tic)
-        wrenches, local_force = self._joint_forces(z)
-        self._dynamics(z, q, wrenches, derivatives=derivatives)
-        return local_force, tic
+        self._dynamics(z, q, self._joint_forces(z), derivatives=derivatives)
+        return tic
 
     def constraints(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the constraint vector (m,) at z into ``out``."""
         rep, h, last = self.rep, self.problem.h, self.n_nodes - 1
-        _, tic = self._robot_pass(z, "constraints", False, time.perf_counter())
+        tic = self._robot_pass(z, "constraints", False, time.perf_counter())
         out[self.dyn_rows] = self.tau
         tic = self._lap("constraints", "dynamics", tic)
         force = z[self.force_cols]
@@ -432,36 +449,22 @@ class Transcription:
         tic = time.perf_counter()
         x = z[self.base_idx]
         tangent = rep.tangent_maps(x)  # (N+1, 6, nx)
-        local_force, tic = self._robot_pass(z, "jacobian", True, tic)
-        # d(J^T f)/dq for world-frame forces: Pinocchio holds f fixed in the joint frame; add the rotation of
-        # f_local = R^T f under q (+) dq, d f_local = [f_local]x J_ang dq, and its moment about the joint.
+        tic = self._robot_pass(z, "jacobian", True, tic)
         if len(self.pair_node):
-            f_cross = skew(local_force)
-            coupling = np.concatenate([f_cross, skew(self.frame_offset[self.pair_point]) @ f_cross], axis=1)
-            summed = np.zeros((self.n_nodes, len(self.force_slots), 6, 3))
-            np.add.at(summed, (self.pair_node, self.pair_force_slot), coupling)
-            jac = self.joint_jac  # (N+1, joints, 6, nv): the sum over joints is one product over (joints x 6)
-            n, joints, nv = self.n_nodes, jac.shape[1], self.nv
-            stacked = jac.reshape(n, joints * 6, nv).transpose(0, 2, 1)
-            self.dtau_dq -= stacked @ (summed @ jac[:, :, 3:]).reshape(n, joints * 6, nv)
+            self.dtau_dq -= self._force_rotation_term(z)
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
-        blocks["dyn_joint"].write(data, self.dtau_dq[:, :, 6:])
+        self.gathers["dyn_joint"].write(data, self.dtau_dq)
         blocks["dyn_vel"].write(data, self.dtau_dv)
         blocks["dyn_acc"].write(data, self.mass)  # computeRNEADerivatives fills all of M (pin 4.1)
         tic = self._lap("jacobian", "dynamics", tic)
         if len(self.pair_node):
-            pair_jac = self.point_jac[self.pair_node, self.pair_point]  # (pairs, 3, nv)
-            blocks["kin_base"].write(data, pair_jac[:, :, :6] @ tangent[self.pair_node])
-            for pairs, block in self.point_blocks["dyn_force"]:
-                block.write(data, -pair_jac[pairs].transpose(0, 2, 1))
-            for pairs, block in self.point_blocks["kin_joint"]:
-                block.write(data, pair_jac[pairs, :, 6:])
+            blocks["kin_base"].write(data, self.pair_jac[:, :, :6] @ tangent[self.pair_node])
+            self.gathers["dyn_force"].write(data, self.pair_jac, negate=True)
+            self.gathers["kin_joint"].write(data, self.pair_jac)
             blocks["norm"].write(data, 2.0 * z[self.force_cols][:, None, :])
         if len(self.free_node):
-            free_jac = self.point_jac[self.free_node, self.free_point, 2:3]  # (free, 1, nv): the height row
-            blocks["clear_base"].write(data, free_jac[:, :, :6] @ tangent[self.free_node])
-            for free, block in self.point_blocks["clear_joint"]:
-                block.write(data, free_jac[free, :, 6:])
+            blocks["clear_base"].write(data, self.free_height_jac[:, :, :6] @ tangent[self.free_node])
+            self.gathers["clear_joint"].write(data, self.free_height_jac)
         tic = self._lap("jacobian", "contacts", tic)
         ends = self.boundary_nodes
         blocks["boundary"].write(data, rep.difference_batch(self.boundary_x, x[ends], tangents=(self.boundary_tangents, tangent[ends]))[2])
@@ -472,6 +475,24 @@ class Transcription:
             blocks["int_next"].write(data, d_next)
         self._lap("jacobian", "integration", tic)
         return data
+
+    def _force_rotation_term(self, z: np.ndarray) -> np.ndarray:
+        """(N+1, nv, nv): d(J^T f)/dq that Pinocchio leaves out. It holds each contact force fixed in its
+        joint's frame; a world-frame force f at world point p turns in that frame under q (+) dq. Over
+        the joint's support, with J Pinocchio's world-frame joint Jacobian (data.J), the term is
+        J^T [[f]x; [p]x [f]x] J_ang, summed over the joint's points in contact."""
+        force = z[self.force_cols][self.wrench_order]
+        point = self.point_pos[self.pair_node, self.pair_point][self.wrench_order]
+        coupling = np.empty((len(force), 6, 3))
+        coupling[:, :3] = skew(force)
+        coupling[:, 3:] = force[:, :, None] * point[:, None, :]  # [p]x [f]x = f p^T - (p . f) I
+        coupling[:, [3, 4, 5], [0, 1, 2]] -= np.einsum("pi,pi->p", point, force)[:, None]
+        summed = np.zeros((self.n_nodes, len(self.force_slots), 6, 3))
+        summed[self.wrench_node, self.wrench_slot] = np.add.reduceat(coupling, self.wrench_starts)
+        n, joints, nv = self.n_nodes, len(self.force_slots), self.nv
+        jac = self.world_jac[:, None] * self.slot_support[self.force_slot_index][None, :, None, :]  # (N+1, joints, 6, nv)
+        turned = summed @ jac[:, :, 3:]
+        return jac.reshape(n, joints * 6, nv).transpose(0, 2, 1) @ turned.reshape(n, joints * 6, nv)
 
     # ------------------------------------------------------------------ cost
     def cost(self, z: np.ndarray) -> float:
