@@ -43,12 +43,14 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
     def kinematics_values():  # the reads are binding calls that copy out of Pinocchio: part of the floor
         for k in range(t.n_nodes):
             pin.forwardKinematics(model, data, q[k])
-            _ = [data.oMi[joint].homogeneous for joint in joints]
+            placements = data.oMi.tolist()
+            _ = [placements[joint].homogeneous for joint in joints]
 
     def kinematics_jacobians():
         for k in range(t.n_nodes):
             pin.computeJointJacobians(model, data, q[k])
-            _ = data.J, [data.oMi[joint].homogeneous for joint in joints]
+            placements = data.oMi.tolist()
+            _ = data.J, [placements[joint].homogeneous for joint in joints]
 
     def dynamics_values():
         for k in range(t.n_nodes):

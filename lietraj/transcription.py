@@ -221,7 +221,7 @@ class Transcription:
         slots = len(self.point_joints)
         self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
         self.pair_jac = np.zeros((pairs, 3, nv))  # world-frame linear Jacobians of the points in contact
-        self.free_height_jac = np.zeros((len(self.free_node), 1, nv))  # height rows of the free points' Jacobians
+        self.height_jac = np.zeros((n, P, nv))  # height rows of every point's Jacobian (the free points' are read)
         self.point_pos = np.zeros((n, P, 3))  # world positions of the points
         self.joint_placement = np.zeros((n, slots, 4, 4))  # world_M_joint of the point joints, homogeneous
         self.joint_rot = self.joint_placement[:, :, :3, :3]  # views: rotations and positions
@@ -284,16 +284,16 @@ class Transcription:
             elif name is not None:
                 self.blocks[name] = block
 
-        def add_per_joint(name, slot_of, rows, cols, mask_of_support, source_shape, offset=(0, 0), transposed=False):
+        def add_per_joint(name, slot_of, rows, cols, mask_of_support, source_shape, offset=(0, 0), transposed=False, items=None):
             """One block per joint that carries points (its points share its support pattern), over the
             pairs or free points (``slot_of`` gives each one's joint slot) that it holds; all of them read
-            with one gather from a source (pairs or free points, *source_shape)."""
+            with one gather from a source (``items`` indexes it; default the pairs or free points themselves)."""
             parts = []
             for slot, support in enumerate(self.slot_support.astype(bool)):
                 chosen = np.flatnonzero(slot_of == slot)
                 if chosen.size:
                     block = pattern.add(rows[chosen], cols[chosen], mask_of_support(support))
-                    parts.append(block.gather(chosen, source_shape, offset, transposed))
+                    parts.append(block.gather(chosen if items is None else items[chosen], source_shape, offset, transposed))
             if parts:
                 self.gathers[name] = Gather.join(parts)
 
@@ -312,8 +312,9 @@ class Transcription:
         add_per_joint("kin_joint", self.pair_slot, self.kin_rows, self.joint_idx[self.pair_node], lambda support: np.tile(support[6:], (3, 1)),
                       (3, nv), (0, 6))
         clear_rows = self.clear_rows[:, None]
+        free_items = self.free_node * len(self.points) + self.free_point  # free points on the (node, point) grid
         add_per_joint("clear_joint", self.point_slot[self.free_point], clear_rows, self.joint_idx[self.free_node], lambda support: support[None, 6:],
-                      (1, nv), (0, 6))
+                      (1, nv), (0, 6), items=free_items)
         if len(self.free_node):
             add("clear_base", clear_rows, self.base_idx[self.free_node])
         if len(self.pair_node):
@@ -363,7 +364,7 @@ class Transcription:
                 self.world_jac[k] = data.J
             else:
                 pin.forwardKinematics(model, data, q[k])
-            placements = data.oMi
+            placements = data.oMi.tolist()  # references into data, read at once: faster than indexing oMi
             self.joint_placement[k] = [placements[joint].homogeneous for joint in joints]
         rotation = self.joint_rot[:, self.point_slot]
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
@@ -377,10 +378,9 @@ class Transcription:
             self.pair_jac[:, 0] = pair_jac[:, 0] - (y * wz - z * wy)
             self.pair_jac[:, 1] = pair_jac[:, 1] - (z * wx - x * wz)
             self.pair_jac[:, 2] = pair_jac[:, 2] - (x * wy - y * wx)
-        if len(self.free_node):
-            x, y = (c[:, None] for c in self.point_pos[self.free_node, self.free_point, :2].T)
-            nodes = self.free_node
-            self.free_height_jac[:, 0] = jac[nodes, 2] - (x * jac[nodes, 4] - y * jac[nodes, 3])
+        if len(self.free_node):  # on the (node, point) grid: broadcasting beats gathering data.J per free point
+            x, y = self.point_pos[:, :, 0, None], self.point_pos[:, :, 1, None]
+            self.height_jac[:] = jac[:, None, 2] - (x * jac[:, None, 4] - y * jac[:, None, 3])
 
     def _joint_forces(self, z: np.ndarray) -> np.ndarray:
         """Contact forces as Pinocchio joint-local wrenches on the joints that carry them: (N+1, len(force_slots), 6)."""
@@ -463,8 +463,8 @@ class Transcription:
             self.gathers["kin_joint"].write(data, self.pair_jac)
             blocks["norm"].write(data, 2.0 * z[self.force_cols][:, None, :])
         if len(self.free_node):
-            blocks["clear_base"].write(data, self.free_height_jac[:, :, :6] @ tangent[self.free_node])
-            self.gathers["clear_joint"].write(data, self.free_height_jac)
+            blocks["clear_base"].write(data, self.height_jac[self.free_node, self.free_point, None, :6] @ tangent[self.free_node])
+            self.gathers["clear_joint"].write(data, self.height_jac)
         tic = self._lap("jacobian", "contacts", tic)
         ends = self.boundary_nodes
         blocks["boundary"].write(data, rep.difference_batch(self.boundary_x, x[ends], tangents=(self.boundary_tangents, tangent[ends]))[2])

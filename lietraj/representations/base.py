@@ -56,6 +56,11 @@ class Representation(ABC):
         ``tangents``: the tangent maps of xs1 and xs2, if the caller has them already.
         """
 
+    def from_poses(self, poses: list[pin.SE3], previous: np.ndarray | None = None) -> np.ndarray:
+        """(n, nx) coordinates of each pose (where several exist, the one nearest the same row of ``previous``)."""
+        rows = [None] * len(poses) if previous is None else previous
+        return np.array([self.from_pose(pose, previous=x) for pose, x in zip(poses, rows)])
+
     def configs(self, xs: np.ndarray) -> np.ndarray:
         """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
         return np.array([pin.SE3ToXYZQUAT(pose) for pose in self.poses(xs)])
@@ -121,6 +126,14 @@ class PlainDifference:
         eye = np.broadcast_to(np.eye(self.nx), (len(value), self.nx, self.nx))
         return value, -eye, eye
 
+    def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None):
+        """x_k+1 - integrate(x_k, V_k h): the difference's Jacobians are -I and I, so no products."""
+        moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs[:-1], twists, h, jacobians)
+        residual = xs[1:] - moved
+        if not jacobians:
+            return residual, None, None, None
+        return residual, -d_moved_dx, -d_moved_dtwist, np.broadcast_to(np.eye(self.nx), d_moved_dx.shape)
+
 
 class GroupIntegration:
     """Mixin: integrate on SE(3), x' = chart(pose(x) exp6(V h)), for se3, quat2, quat3.
@@ -131,7 +144,7 @@ class GroupIntegration:
 
     def integrate_batch(self, xs, twists, h, jacobians=True):
         steps, motions = _steps(twists, h)
-        moved = np.array([self.from_pose(pose * motion, previous=x) for pose, motion, x in zip(self.poses(xs), motions, xs)])
+        moved = self.from_poses([pose * motion for pose, motion in zip(self.poses(xs), motions)], xs)
         if not jacobians:
             return moved, None, None
         chart = self.chart_jacobians(moved)

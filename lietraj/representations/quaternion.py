@@ -50,10 +50,14 @@ class QuaternionCoordinates(Representation):
         return out
 
     def from_pose(self, pose, previous=None):
-        x = pin.SE3ToXYZQUAT(pose).copy()
-        if previous is not None and np.dot(x[3:], previous[3:]) < 0.0:
-            x[3:] *= -1.0
-        return x
+        return self.from_poses([pose], None if previous is None else np.asarray(previous, dtype=float)[None])[0]
+
+    def from_poses(self, poses, previous=None):
+        """The quaternion sign with a non-negative dot product with ``previous``'s, row by row."""
+        xs = np.array([pin.SE3ToXYZQUAT(pose) for pose in poses])
+        if previous is not None:
+            xs[np.einsum("ni,ni->n", xs[:, 3:], previous[:, 3:]) < 0.0, 3:] *= -1.0
+        return xs
 
 
 class PlainQuaternionDifference(PlainDifference):
