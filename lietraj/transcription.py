@@ -145,6 +145,10 @@ class Transcription:
         self.force_slots = [(slot, joint) for slot, joint in enumerate(self.point_joints) if slot in set(self.pair_slot)]
         self.force_slot_index = np.array([slot for slot, _ in self.force_slots], dtype=int)
         self.pair_force_slot = np.searchsorted(self.force_slot_index, self.pair_slot)  # each pair's joint among those
+        # per node, the force joints whose wrench to set: loaded now or at the node before (to clear it)
+        loaded = np.zeros((n, len(self.force_slots)), dtype=bool)
+        loaded[self.pair_node, self.pair_force_slot] = True
+        self.wrench_updates = [np.flatnonzero(now | before).tolist() for now, before in zip(loaded, np.roll(loaded, 1, axis=0))]
         # pairs grouped by (node, force joint): a joint's wrench is the sum over its group, one reduceat
         self.wrench_order = np.lexsort((self.pair_force_slot, self.pair_node))
         group_key = (self.pair_node * len(self.force_slots) + self.pair_force_slot)[self.wrench_order]
@@ -235,6 +239,7 @@ class Transcription:
         self.tau = np.zeros((n, nv))
         self.fext = pin.StdVec_Force()
         self.fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
+        self.fext_holds_last_node = True  # all zero: as after a pass whose last node carries no force
         self.section_time: dict[tuple[str, str], float] = defaultdict(float)
 
     def _lap(self, callback: str, section: str, since: float) -> float:
@@ -397,13 +402,18 @@ class Transcription:
         model, data, fext = self.model, self.data_dyn, self.fext
         forces = [fext[joint] for _, joint in self.force_slots]  # references into fext
         v, a = z[self.vel_idx], z[self.acc_idx]
-        for k in range(self.n_nodes):
-            for force, wrench in zip(forces, wrenches[k]):
-                force.vector = wrench
+        if not self.fext_holds_last_node:  # a pass stopped midway: clear every wrench, then set node 0's
+            for force in forces:
+                force.setZero()
+        self.fext_holds_last_node = False
+        for k, updates in enumerate(self.wrench_updates):  # the node before node 0 is the last one
+            for i in updates:
+                forces[i].vector = wrenches[k, i]
             if derivatives:
                 self.dtau_dq[k], self.dtau_dv[k], self.mass[k] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
             else:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
+        self.fext_holds_last_node = True
 
     # ------------------------------------------------------------------ values
     def _robot_pass(self, z: np.ndarray, callback: str, derivatives: bool, since: float) -> float:

@@ -158,3 +158,22 @@ def test_body_clearance_covers_every_joint_origin(robot_name):
         assert sum(p.endswith("_origin") for p in points) == joints
     traj = t.trajectory(random_state(t, 0, 0.1))
     assert traj["positions"].shape[1] == traj["forces"].shape[1] == len(t.problem.robot.contact_points)
+
+
+def test_contact_wrenches_do_not_leak_between_evaluations():
+    """Each evaluation sets only the wrenches that change from node to node; the values must not depend
+    on what an earlier evaluation (or one stopped midway, which leaves any wrench behind) left set.
+    The hands carry forces in the middle phase only, so their wrenches are cleared nowhere else."""
+    r = robot("talos")
+    feet = ("left_foot", "right_foot")
+    phases = [Phase(feet, 0.05), Phase(tuple(r.contact_groups), 0.05), Phase(feet, 0.05)]
+    problem = build_problem(r, "se3", 0.05, phases, (0.0, 0.0, 0.0))
+    t = Transcription(problem)
+    z1, z2 = random_state(t, 1, 0.3), random_state(t, 2, 0.3)
+    fresh = Transcription(problem).constraints(z2, np.zeros(t.n_constraints))
+    t.constraints(z1, np.zeros(t.n_constraints))
+    np.testing.assert_array_equal(t.constraints(z2, np.zeros(t.n_constraints)), fresh)
+    for _, joint in t.force_slots:  # as if a pass had stopped at a node where the hands push
+        t.fext[joint].vector = np.full(6, 1e3)
+    t.fext_holds_last_node = False
+    np.testing.assert_array_equal(t.constraints(z2, np.zeros(t.n_constraints)), fresh)
