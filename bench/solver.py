@@ -30,6 +30,8 @@ PROFILES = {
     "adaptive": {"mu_strategy": "adaptive"},
     "noscaling": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
     "mem100": {"mumps_mem_percent": 100},
+    "pivtol8": {"mumps_pivtol": 1e-8},
+    "pivtol10": {"mumps_pivtol": 1e-10},
 }
 
 

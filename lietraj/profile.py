@@ -2,9 +2,11 @@
 
 The floor of a callback is the time of the Pinocchio calls it makes (forward
 kinematics, or all joint Jacobians and reading ``data.J``; reading the
-placements of the joints that carry contact points; RNEA or its derivatives
-with the contact wrenches, node by node) run in a bare Python loop on the same states: what
-any Python transcription on Pinocchio must spend. The representation's own
+placements of the joints that carry contact points, the fastest way we found:
+one ``data.oMi.tolist()`` per node, 0.06 us per joint against 0.5 us for indexing
+``data.oMi``; RNEA or its derivatives with the contact wrenches, node by node)
+run in a bare Python loop on the same states: what any Python transcription on
+Pinocchio must spend. The representation's own
 SE(3) calls (exp6, log6, Jexp6, ...) are counted as ours, not as floor.
 """
 
@@ -24,18 +26,22 @@ SECTIONS = ("configure", "kinematics", "dynamics", "contacts", "integration")
 
 
 def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], Any]:
-    """Bare loops of the Pinocchio calls of the constraint and Jacobian callbacks, by (callback, section)."""
+    """Bare loops of the Pinocchio calls of the constraint and Jacobian callbacks, by (callback, section).
+
+    The Jacobian callback follows the constraints at the same point (as Ipopt calls them), so its
+    state (configurations, placements, wrenches) is the constraints' and its Pinocchio calls are
+    the RNEA derivatives and the read of data.J they fill.
+    """
     model = t.model
     data = model.createData()
-    q = t._configure(z).copy()
-    t._kinematics(q, jacobians=False)
-    wrenches = t._joint_forces(z)
+    t.constraints(z, np.zeros(t.n_constraints))
+    q = t.q.copy()
     fexts = []
     for k in range(t.n_nodes):
         fext = pin.StdVec_Force()
         fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
         for i, (_, joint) in enumerate(t.force_slots):
-            fext[joint] = pin.Force(wrenches[k, i])
+            fext[joint] = pin.Force(t.wrenches[k, i])
         fexts.append(fext)
     v, a = z[t.vel_idx], z[t.acc_idx]
     joints = t.point_joints
@@ -46,12 +52,6 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
             placements = data.oMi.tolist()
             _ = [placements[joint].homogeneous for joint in joints]
 
-    def kinematics_jacobians():
-        for k in range(t.n_nodes):
-            pin.computeJointJacobians(model, data, q[k])
-            placements = data.oMi.tolist()
-            _ = data.J, [placements[joint].homogeneous for joint in joints]
-
     def dynamics_values():
         for k in range(t.n_nodes):
             pin.rnea(model, data, q[k], v[k], a[k], fexts[k])
@@ -59,11 +59,11 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
     def dynamics_derivatives():
         for k in range(t.n_nodes):
             pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fexts[k])
+            _ = data.J
 
     return {
         ("constraints", "kinematics"): kinematics_values,
         ("constraints", "dynamics"): dynamics_values,
-        ("jacobian", "kinematics"): kinematics_jacobians,
         ("jacobian", "dynamics"): dynamics_derivatives,
     }
 
@@ -76,13 +76,20 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
     section of the callback; floor and ratio are None where no floor applies.
     The floors and the callbacks are timed in turn, round after round, so that a
     change in the machine's load affects both alike and the ratios stay comparable.
+    As in a solve, the constraints are evaluated at a new point (their kept state is
+    dropped first) and the Jacobian at the point of the constraints just before.
     """
     t = Transcription(problem)
     pattern, data = t.build_pattern()
     z = initial_guess(problem, t, sigma=sigma, seed=seed)
     g, gradient = np.zeros(t.n_constraints), np.zeros(t.n_variables)
+
+    def constraints_at_a_new_point():
+        t.state_z = None
+        t.constraints(z, g)
+
     callbacks = {
-        "constraints": lambda: t.constraints(z, g),
+        "constraints": constraints_at_a_new_point,
         "jacobian": lambda: t.jacobian(z, data),
         "objective": lambda: t.cost(z),
         "gradient": lambda: t.cost_gradient(z, gradient),
@@ -118,7 +125,7 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
 
     for name in callbacks:
         evaluated = name in ("constraints", "jacobian")
-        total_floor = floor_times[name, "kinematics"] + floor_times[name, "dynamics"] if evaluated else None
+        total_floor = sum(times for (callback, _), times in floor_times.items() if callback == name) if evaluated else None
         record(name, "total", times[name], total_floor)
         if evaluated:
             for s in SECTIONS:

@@ -237,10 +237,12 @@ class Transcription:
         self.dtau_dv = np.zeros((n, nv, nv))
         self.mass = np.zeros((n, nv, nv))
         self.tau = np.zeros((n, nv))
+        self.wrenches = np.zeros((n, len(self.force_slots), 6))  # joint-local contact wrenches of the force joints
         self.fext = pin.StdVec_Force()
         self.fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
         self.fext_holds_last_node = True  # all zero: as after a pass whose last node carries no force
         self.section_time: dict[tuple[str, str], float] = defaultdict(float)
+        self.state_z: np.ndarray | None = None  # the decision vector the workspace's state belongs to
 
     def _lap(self, callback: str, section: str, since: float) -> float:
         """Add the time since ``since`` to (callback, section) of :attr:`section_time`; return now."""
@@ -357,24 +359,22 @@ class Transcription:
         self.q[:, 7:] = z[self.joint_idx]
         return self.q
 
-    def _kinematics(self, q: np.ndarray, jacobians: bool) -> None:
-        """Node by node, the placements of the point joints (and Pinocchio's world-frame joint Jacobian
-        data.J); then for all nodes at once every point's world position p = R r + t and, with
-        ``jacobians``, the linear Jacobians J_v - p x J_w of the points in contact and the height rows
-        of the free ones (valid over their joint's support: the blocks read no other column)."""
+    def _kinematics(self, q: np.ndarray) -> None:
+        """Node by node, forward kinematics and the placements of the point joints; then for all nodes
+        at once every point's world position p = R r + t."""
         model, data, joints = self.model, self.data_kin, self.point_joints
         for k in range(self.n_nodes):
-            if jacobians:
-                pin.computeJointJacobians(model, data, q[k])
-                self.world_jac[k] = data.J
-            else:
-                pin.forwardKinematics(model, data, q[k])
+            pin.forwardKinematics(model, data, q[k])
             placements = data.oMi.tolist()  # references into data, read at once: faster than indexing oMi
             self.joint_placement[k] = [placements[joint].homogeneous for joint in joints]
         rotation = self.joint_rot[:, self.point_slot]
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
-        if not jacobians:
-            return
+
+    def _point_jacobians(self) -> None:
+        """From Pinocchio's world-frame joint Jacobians (data.J of each node): the linear Jacobians
+        J_v - p x J_w of the points in contact, and the height rows of every point on the (node, point)
+        grid (broadcasting beats gathering data.J per free point). Valid over each point's support: the
+        blocks read no other column."""
         jac = self.world_jac
         if len(self.pair_node):
             pair_jac = jac[self.pair_node]  # (pairs, 6, nv)
@@ -383,7 +383,7 @@ class Transcription:
             self.pair_jac[:, 0] = pair_jac[:, 0] - (y * wz - z * wy)
             self.pair_jac[:, 1] = pair_jac[:, 1] - (z * wx - x * wz)
             self.pair_jac[:, 2] = pair_jac[:, 2] - (x * wy - y * wx)
-        if len(self.free_node):  # on the (node, point) grid: broadcasting beats gathering data.J per free point
+        if len(self.free_node):
             x, y = self.point_pos[:, :, 0, None], self.point_pos[:, :, 1, None]
             self.height_jac[:] = jac[:, None, 2] - (x * jac[:, None, 4] - y * jac[:, None, 3])
 
@@ -397,8 +397,10 @@ class Transcription:
             wrenches[self.wrench_node, self.wrench_slot] = np.add.reduceat(wrench, self.wrench_starts)
         return wrenches
 
-    def _dynamics(self, z: np.ndarray, q: np.ndarray, wrenches: np.ndarray, derivatives: bool) -> None:
-        """Per node: inverse dynamics with the contact wrenches (and its derivatives)."""
+    def _dynamics(self, z: np.ndarray, derivatives: bool) -> None:
+        """Per node: inverse dynamics with the contact wrenches, or its derivatives and the world-frame
+        joint Jacobians they compute on the way (data.J, the same as computeJointJacobians')."""
+        q, wrenches = self.q, self.wrenches
         model, data, fext = self.model, self.data_dyn, self.fext
         forces = [fext[joint] for _, joint in self.force_slots]  # references into fext
         v, a = z[self.vel_idx], z[self.acc_idx]
@@ -411,25 +413,31 @@ class Transcription:
                 forces[i].vector = wrenches[k, i]
             if derivatives:
                 self.dtau_dq[k], self.dtau_dv[k], self.mass[k] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
+                self.world_jac[k] = data.J
             else:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
         self.fext_holds_last_node = True
 
     # ------------------------------------------------------------------ values
-    def _robot_pass(self, z: np.ndarray, callback: str, derivatives: bool, since: float) -> float:
-        """Configurations, kinematics, contact wrenches and inverse dynamics (or their derivatives) of
-        all nodes into the workspace; returns the lap time."""
+    def _state(self, z: np.ndarray, callback: str, since: float) -> float:
+        """Configurations, joint placements, point positions and contact wrenches of all nodes at z, in
+        the workspace; kept for the next callback at the same z (Ipopt asks for the Jacobian where it
+        last evaluated the constraints), so the forward kinematics runs once per state. Returns the lap time."""
+        if self.state_z is not None and np.array_equal(z, self.state_z):
+            return since
+        self.state_z = None  # until the state is complete
         q = self._configure(z)
         tic = self._lap(callback, "configure", since)
-        self._kinematics(q, jacobians=derivatives)
-        tic = self._lap(callback, "kinematics", tic)
-        self._dynamics(z, q, self._joint_forces(z), derivatives=derivatives)
-        return tic
+        self._kinematics(q)
+        self.wrenches = self._joint_forces(z)
+        self.state_z = z.copy()
+        return self._lap(callback, "kinematics", tic)
 
     def constraints(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the constraint vector (m,) at z into ``out``."""
         rep, h, last = self.rep, self.problem.h, self.n_nodes - 1
-        tic = self._robot_pass(z, "constraints", False, time.perf_counter())
+        tic = self._state(z, "constraints", time.perf_counter())
+        self._dynamics(z, derivatives=False)
         out[self.dyn_rows] = self.tau
         tic = self._lap("constraints", "dynamics", tic)
         force = z[self.force_cols]
@@ -459,7 +467,8 @@ class Transcription:
         tic = time.perf_counter()
         x = z[self.base_idx]
         tangent = rep.tangent_maps(x)  # (N+1, 6, nx)
-        tic = self._robot_pass(z, "jacobian", True, tic)
+        tic = self._state(z, "jacobian", self._lap("jacobian", "configure", tic))
+        self._dynamics(z, derivatives=True)
         if len(self.pair_node):
             self.dtau_dq -= self._force_rotation_term(z)
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
@@ -467,6 +476,8 @@ class Transcription:
         blocks["dyn_vel"].write(data, self.dtau_dv)
         blocks["dyn_acc"].write(data, self.mass)  # computeRNEADerivatives fills all of M (pin 4.1)
         tic = self._lap("jacobian", "dynamics", tic)
+        self._point_jacobians()
+        tic = self._lap("jacobian", "kinematics", tic)
         if len(self.pair_node):
             blocks["kin_base"].write(data, self.pair_jac[:, :, :6] @ tangent[self.pair_node])
             self.gathers["dyn_force"].write(data, self.pair_jac, negate=True)
@@ -521,7 +532,8 @@ class Transcription:
     def trajectory(self, z: np.ndarray) -> dict[str, np.ndarray]:
         """Pinocchio-format trajectory of z: q, v, a (N+1, nq / nv), tau (N+1, nj), forces and positions
         (N+1, P, 3) of the robot's contact points (clearance points left out)."""
-        self._robot_pass(z, "trajectory", False, time.perf_counter())
+        self._state(z, "trajectory", time.perf_counter())
+        self._dynamics(z, derivatives=False)
         forces = np.zeros((self.n_nodes, len(self.points), 3))
         forces[self.pair_node, self.pair_point] = z[self.force_cols]
         contact = slice(0, self.n_contact_points)

@@ -177,3 +177,23 @@ def test_contact_wrenches_do_not_leak_between_evaluations():
         t.fext[joint].vector = np.full(6, 1e3)
     t.fext_holds_last_node = False
     np.testing.assert_array_equal(t.constraints(z2, np.zeros(t.n_constraints)), fresh)
+
+
+def test_jacobian_reuses_the_constraints_state_only_at_the_same_point():
+    """The Jacobian takes the configurations, placements and wrenches of the constraint evaluation at
+    the same point, and computes its own anywhere else (also when the caller changed the same array
+    in place): each time the Jacobian of a fresh transcription."""
+    t = small_transcription("g1", "quat2")
+    _, data = t.build_pattern()
+
+    def fresh_jacobian(z):
+        other = Transcription(t.problem)
+        return other.jacobian(z, other.build_pattern()[1])
+
+    z = random_state(t, 3, 0.3)
+    for before in (z, random_state(t, 4, 0.3)):
+        t.constraints(before, np.zeros(t.n_constraints))
+        np.testing.assert_array_equal(t.jacobian(z, data.copy()), fresh_jacobian(z))
+    t.constraints(z, np.zeros(t.n_constraints))
+    z[t.joint_idx[2]] += 0.05
+    np.testing.assert_array_equal(t.jacobian(z, data.copy()), fresh_jacobian(z))
