@@ -226,6 +226,9 @@ class Transcription:
         self.q = np.zeros((n, self.model.nq))  # (N+1, nq) configurations
         self.pair_jac = np.zeros((pairs, 3, nv))  # world-frame linear Jacobians of the points in contact
         self.height_jac = np.zeros((n, P, nv))  # height rows of every point's Jacobian (the free points' are read)
+        self.pair_lever_t = np.zeros((pairs, 3, 6))  # [I, -[p]x]: a pair's point Jacobian from its joint's
+        self.pair_lever_t[:, :, :3] = np.eye(3)
+        self.height_lever = np.ones((n, P, 3))  # [1, -x, y]: a point's height row from J_vz, J_wy, J_wx
         self.point_pos = np.zeros((n, P, 3))  # world positions of the points
         self.joint_placement = np.zeros((n, slots, 4, 4))  # world_M_joint of the point joints, homogeneous
         self.joint_rot = self.joint_placement[:, :, :3, :3]  # views: rotations and positions
@@ -371,21 +374,18 @@ class Transcription:
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
 
     def _point_jacobians(self) -> None:
-        """From Pinocchio's world-frame joint Jacobians (data.J of each node): the linear Jacobians
-        J_v - p x J_w of the points in contact, and the height rows of every point on the (node, point)
-        grid (broadcasting beats gathering data.J per free point). Valid over each point's support: the
-        blocks read no other column."""
+        """From Pinocchio's world-frame joint Jacobians J (data.J of each node), as batched products:
+        the linear Jacobians [I, -[p]x] J of the points in contact, and the height rows
+        J_vz - x J_wy + y J_wx of every point on the (node, point) grid. Valid over each point's
+        support: the blocks read no other column."""
         jac = self.world_jac
         if len(self.pair_node):
-            pair_jac = jac[self.pair_node]  # (pairs, 6, nv)
-            x, y, z = (c[:, None] for c in self.point_pos[self.pair_node, self.pair_point].T)
-            wx, wy, wz = pair_jac[:, 3], pair_jac[:, 4], pair_jac[:, 5]
-            self.pair_jac[:, 0] = pair_jac[:, 0] - (y * wz - z * wy)
-            self.pair_jac[:, 1] = pair_jac[:, 1] - (z * wx - x * wz)
-            self.pair_jac[:, 2] = pair_jac[:, 2] - (x * wy - y * wx)
+            self.pair_lever_t[:, :, 3:] = -skew(self.point_pos[self.pair_node, self.pair_point])
+            np.matmul(self.pair_lever_t, jac[self.pair_node], out=self.pair_jac)
         if len(self.free_node):
-            x, y = self.point_pos[:, :, 0, None], self.point_pos[:, :, 1, None]
-            self.height_jac[:] = jac[:, None, 2] - (x * jac[:, None, 4] - y * jac[:, None, 3])
+            self.height_lever[:, :, 1] = -self.point_pos[:, :, 0]
+            self.height_lever[:, :, 2] = self.point_pos[:, :, 1]
+            np.matmul(self.height_lever, jac[:, [2, 4, 3]], out=self.height_jac)
 
     def _joint_forces(self, z: np.ndarray) -> np.ndarray:
         """Contact forces as Pinocchio joint-local wrenches on the joints that carry them: (N+1, len(force_slots), 6)."""
