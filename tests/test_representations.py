@@ -22,6 +22,7 @@ from hypothesis.extra.numpy import arrays
 
 from lietraj.representations import REPRESENTATIONS, get_representation
 from lietraj.representations.rpy import body_rate_matrix, euler_rate_matrix
+from lietraj.representations.lie import SERIES_BELOW, jexp6, jlog6
 
 REPS = ["se3", "quat1", "quat2", "quat3", "rpy"]
 QUATS = ["quat1", "quat2", "quat3"]
@@ -455,3 +456,26 @@ def test_get_representation_unknown_name():
     for name in REPS:
         rep = get_representation(name)
         assert rep.name == name and rep.nx in (6, 7) and rep.ndiff in (6, 7)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_se3_jacobians_on_stacks_that_mix_series_and_pinocchio(seed):
+    """jexp6 / jlog6 on a stack whose rotation angles fall on both sides of SERIES_BELOW: Jlog6(exp6(xi))
+    inverts Jexp6(xi) row by row, and both match Pinocchio wherever Pinocchio is accurate (angles below
+    its own Taylor switch at 1.2e-4, and above SERIES_BELOW; in between, its linear-angular block is not)."""
+    rng = np.random.default_rng(seed)
+    angles = np.concatenate([[0.0], 10.0 ** rng.uniform(-9, -4.5, 5), 10.0 ** rng.uniform(-3, -2.01, 5),
+                             rng.uniform(0.011, 3.0, 5)])
+    axes = rng.normal(size=(len(angles), 3))
+    xi = np.concatenate([rng.normal(scale=2.0, size=(len(angles), 3)), axes / np.linalg.norm(axes, axis=1, keepdims=True) * angles[:, None]], axis=1)
+    order = rng.permutation(len(xi))
+    xi, angles = xi[order], angles[order]
+    poses = [pin.exp6(x) for x in xi]
+    logs = np.array([pin.log6(pose).vector for pose in poses])
+    exp_jacobians, log_jacobians = jexp6(xi), jlog6(poses, logs)
+    np.testing.assert_allclose(log_jacobians, jlog6(poses), atol=1e-15)
+    np.testing.assert_allclose(log_jacobians @ jexp6(logs), np.broadcast_to(np.eye(6), log_jacobians.shape), atol=1e-9)
+    accurate = (angles < 1.2e-4) | (angles > SERIES_BELOW)
+    np.testing.assert_allclose(exp_jacobians[accurate], [pin.Jexp6(x) for x in xi[accurate]], atol=1e-12)
+    np.testing.assert_allclose(log_jacobians[accurate], [pin.Jlog6(poses[i]) for i in np.flatnonzero(accurate)], atol=1e-12)

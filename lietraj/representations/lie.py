@@ -9,8 +9,10 @@ linear-angular block is computed as a difference of nearly equal terms (at
 angle 3e-4 it comes out 2.6e5 instead of 1/360), so that block is wrong by up
 to 5e-5 per metre of translation for angles up to ~1e-3 -- exactly where a
 standing robot's base is. Below an angle of 1e-2, :func:`jexp6` and
-:func:`jlog6` recompute that block with the series; above it Pinocchio's
-result is accurate (its error falls like angle^-4: 2e-8 at 1e-3).
+:func:`jlog6` compute the whole Jacobian from its series in numpy, for all
+such nodes at once (no binding call per node; truncation error below 1e-16);
+above it Pinocchio's result is accurate (its error falls like angle^-4: 2e-8
+at 1e-3) and is used.
 
     exp6(xi + d) ~ exp6(xi) exp6(jexp6(xi) d)       (right Jacobian)
     jlog6(M) = jexp6(log6(M))^-1
@@ -114,23 +116,57 @@ def _coupling(omega: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
-def jexp6(xi: np.ndarray) -> np.ndarray:
-    """(n, 6, 6) right Jacobians of exp6 at twists xi (n, 6)."""
-    out = np.array([pin.Jexp6(x) for x in xi])
-    small = np.einsum("ni,ni->n", xi[:, 3:], xi[:, 3:]) < SERIES_BELOW**2
-    if small.any():
-        rotation_jacobian = out[small, 3:, 3:]
-        moved = np.einsum("nji,nj->ni", rotation_jacobian, xi[small, :3])
-        out[small, :3, 3:] = -rotation_jacobian @ _coupling(xi[small, 3:], moved)
+def _series_so3(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Jr, Jr^-1), SO(3)'s right Jacobian and its inverse, (n, 3, 3) at rotation vectors of angle t < 1e-2:
+    Jr = I - (1 - cos t)/t^2 [w]x + (t - sin t)/t^3 [w]x^2, Jr^-1 = I + 1/2 [w]x + beta [w]x^2, by their series."""
+    t2 = np.einsum("ni,ni->n", omega, omega)[:, None, None]
+    w = skew(omega)
+    w2 = w @ w
+    eye = np.eye(3)
+    jr = eye - (0.5 - t2 * (1 / 24 - t2 / 720)) * w + (1 / 6 - t2 * (1 / 120 - t2 / 5040)) * w2
+    jr_inv = eye + 0.5 * w + (1 / 12 + t2 * (1 / 720 + t2 / 30240)) * w2
+    return jr, jr_inv
+
+
+def _upper_block(diagonal: np.ndarray, corner: np.ndarray) -> np.ndarray:
+    """(n, 6, 6) [[diagonal, corner], [0, diagonal]]."""
+    out = np.zeros((len(diagonal), 6, 6))
+    out[:, :3, :3] = out[:, 3:, 3:] = diagonal
+    out[:, :3, 3:] = corner
     return out
+
+
+def _by_angle(omega: np.ndarray, series, pinocchio) -> np.ndarray:
+    """(n, 6, 6): ``series(index)`` for the rows of rotation angle below SERIES_BELOW, ``pinocchio(index)``
+    (one binding call per row) for the others."""
+    small = np.einsum("ni,ni->n", omega, omega) < SERIES_BELOW**2
+    if small.all():
+        return series(slice(None))
+    out = np.empty((len(omega), 6, 6))
+    large = np.flatnonzero(~small)
+    out[large] = pinocchio(large)
+    if small.any():
+        out[small] = series(small)
+    return out
+
+
+def jexp6(xi: np.ndarray) -> np.ndarray:
+    """(n, 6, 6) right Jacobians of exp6 at twists xi (n, 6): [[Jr, -Jr C(w, Jr^T v)], [0, Jr]] by series."""
+    def series(rows):
+        jr, _ = _series_so3(xi[rows, 3:])
+        return _upper_block(jr, -jr @ _coupling(xi[rows, 3:], np.einsum("nji,nj->ni", jr, xi[rows, :3])))
+
+    return _by_angle(xi[:, 3:], series, lambda rows: [pin.Jexp6(x) for x in xi[rows]])
 
 
 def jlog6(poses: list[pin.SE3], logs: np.ndarray | None = None) -> np.ndarray:
-    """(n, 6, 6) inverse right Jacobians at log6 of each pose (``logs``: those log6, if known)."""
-    out = np.array([pin.Jlog6(pose) for pose in poses])
-    omega = np.array([pin.log3(pose.rotation) for pose in poses]) if logs is None else logs[:, 3:]
-    small = np.einsum("ni,ni->n", omega, omega) < SERIES_BELOW**2
-    if small.any():
-        translation = np.array([poses[i].translation for i in np.flatnonzero(small)])
-        out[small, :3, 3:] = _coupling(omega[small], translation) @ out[small, :3, :3]
-    return out
+    """(n, 6, 6) inverse right Jacobians at log6 of each pose (``logs``: those log6, if known):
+    [[Jr^-1, C(w, t) Jr^-1], [0, Jr^-1]] by series, with the translation t = Jr^T v from the log (v, w)."""
+    logs = np.array([pin.log6(pose).vector for pose in poses]) if logs is None else logs
+
+    def series(rows):
+        jr, jr_inv = _series_so3(logs[rows, 3:])
+        translation = np.einsum("nji,nj->ni", jr, logs[rows, :3])
+        return _upper_block(jr_inv, _coupling(logs[rows, 3:], translation) @ jr_inv)
+
+    return _by_angle(logs[:, 3:], series, lambda rows: [pin.Jlog6(poses[i]) for i in rows])
