@@ -58,6 +58,15 @@ class RollPitchYaw(PlainDifference, Representation):
         xs = np.asarray(xs, dtype=float)
         return [pin.SE3(rotation, x[:3].copy()) for rotation, x in zip(rpy_matrix(xs[:, 3:]), xs)]
 
+    def configs(self, xs):
+        """Position and the quaternion qz(yaw) qy(pitch) qx(roll), for all rows at once."""
+        xs = np.asarray(xs, dtype=float)
+        half = xs[:, 3:] / 2
+        (cr, cp, cy), (sr, sp, sy) = np.cos(half).T, np.sin(half).T
+        quaternion = np.stack([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+                               cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy], axis=1)
+        return np.concatenate([xs[:, :3], quaternion], axis=1)
+
     def tangent_maps(self, xs):
         xs = np.asarray(xs, dtype=float)
         out = np.zeros((len(xs), 6, 6))
