@@ -95,6 +95,8 @@ class Transcription:
         self.frame_joint = np.array([model.frames[f].parentJoint for f in self.frame_ids])
         self.frame_offset = np.array([model.frames[f].placement.translation for f in self.frame_ids])
         self.active = problem.in_contact()
+        mu = problem.mu  # the friction pyramid's four faces: rows @ f >= 0
+        self.friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
         self.data_kin = model.createData()
         self.data_dyn = model.createData()
         self._layout_variables()
@@ -138,6 +140,9 @@ class Transcription:
         stays = [(self.pair_of[(k, j)], self.pair_of[(k + 1, j)]) for k, j in zip(pair_node, pair_point) if (k + 1, j) in self.pair_of]
         self.stay_from = np.array([a for a, _ in stays], dtype=int)
         self.stay_to = np.array([b for _, b in stays], dtype=int)
+        # the variables no-slip and force-rate rows compare, at k + 1 and at k
+        self.slip_cols = (self.pos_cols[self.stay_to, :2], self.pos_cols[self.stay_from, :2])
+        self.rate_cols = (self.force_cols[self.stay_to], self.force_cols[self.stay_from])
         # the joints that carry contact points: their placements and Jacobians give every point's
         self.point_joints = sorted({int(j) for j in self.frame_joint})
         self.point_slot = np.array([self.point_joints.index(j) for j in self.frame_joint], dtype=int)
@@ -280,7 +285,7 @@ class Transcription:
     # ------------------------------------------------------------------ pattern
     def build_pattern(self) -> tuple[SparsePattern, np.ndarray]:
         """The Jacobian's fixed pattern, and the data array with its constant blocks already written."""
-        model, h, mu = self.model, self.problem.h, self.problem.mu
+        model, h = self.model, self.problem.h
         pattern = SparsePattern(self.n_constraints, self.n_variables)
         tree = tree_pattern(model)
         constant: list[tuple[Block, np.ndarray]] = []
@@ -308,7 +313,6 @@ class Transcription:
                 self.gathers[name] = Gather.join(parts)
 
         eye3, eye2 = np.eye(3, dtype=bool), np.eye(2, dtype=bool)
-        friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
         last = self.n_nodes - 1
         add("boundary", self.boundary_rows, self.base_idx[self.boundary_nodes])
         add("dyn_base", self.dyn_rows, self.base_idx)
@@ -330,7 +334,7 @@ class Transcription:
         if len(self.pair_node):
             add("kin_base", self.kin_rows, self.base_idx[self.pair_node])
             add(None, self.kin_rows, self.pos_cols, eye3, -np.eye(3))
-            add(None, self.fric_rows, self.force_cols, None, friction)
+            add(None, self.fric_rows, self.force_cols, None, self.friction)
             add("norm", self.norm_rows[:, None], self.force_cols)
         if last > 0:
             nj = self.nj
@@ -442,14 +446,13 @@ class Transcription:
         tic = self._lap("constraints", "dynamics", tic)
         force = z[self.force_cols]
         out[self.kin_rows] = self.point_pos[self.pair_node, self.pair_point] - z[self.pos_cols]
-        fx, fy, fz = force.T
-        out[self.fric_rows] = self.problem.mu * fz[:, None] + np.stack([fx, -fx, fy, -fy], axis=1)
+        out[self.fric_rows] = force @ self.friction.T
         out[self.norm_rows] = np.einsum("pi,pi->p", force, force)
         out[self.clear_rows] = self.point_pos[self.free_node, self.free_point, 2]
         if len(self.stay_from):
-            out[self.slip_rows] = z[self.pos_cols[self.stay_to, :2]] - z[self.pos_cols[self.stay_from, :2]]
+            out[self.slip_rows] = z[self.slip_cols[0]] - z[self.slip_cols[1]]
             if self.rate_rows is not None:
-                out[self.rate_rows] = z[self.force_cols[self.stay_to]] - z[self.force_cols[self.stay_from]]
+                out[self.rate_rows] = z[self.rate_cols[0]] - z[self.rate_cols[1]]
         tic = self._lap("constraints", "contacts", tic)
         out[self.boundary_rows] = rep.difference_batch(self.boundary_x, z[self.base_idx[self.boundary_nodes]], False)[0]
         if last > 0:
