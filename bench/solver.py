@@ -32,6 +32,8 @@ PROFILES = {
     "mem100": {"mumps_mem_percent": 100},
     "pivtol8": {"mumps_pivtol": 1e-8},
     "pivtol10": {"mumps_pivtol": 1e-10},
+    "perturb_cd": {"perturb_always_cd": "yes"},
+    "extended": {"limited_memory_aug_solver": "extended"},
 }
 
 

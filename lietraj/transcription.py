@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from .assembly import Block, Gather, SparsePattern
 from .problem import Problem
+from .representations.base import IntegrationChain
 from .representations.lie import skew
 
 
@@ -251,6 +252,7 @@ class Transcription:
         self.fext_holds_last_node = True  # all zero: as after a pass whose last node carries no force
         self.section_time: dict[tuple[str, str], float] = defaultdict(float)
         self.state_z: np.ndarray | None = None  # the decision vector the workspace's state belongs to
+        self.chain: IntegrationChain | None = None  # the base integration's value pass at that state
 
     def _lap(self, callback: str, section: str, since: float) -> float:
         """Add the time since ``since`` to (callback, section) of :attr:`section_time`; return now."""
@@ -429,7 +431,7 @@ class Transcription:
         last evaluated the constraints), so the forward kinematics runs once per state. Returns the lap time."""
         if self.state_z is not None and np.array_equal(z, self.state_z):
             return since
-        self.state_z = None  # until the state is complete
+        self.state_z = self.chain = None  # until the state is complete; the chain, until the constraints
         q = self._configure(z)
         tic = self._lap(callback, "configure", since)
         self._kinematics(q)
@@ -459,7 +461,8 @@ class Transcription:
             x, v, s = z[self.base_idx], z[self.vel_idx], z[self.joint_idx]
             out[self.velint_rows] = v[1:] - v[:-1] - h * z[self.acc_idx[:-1]]
             out[self.jointint_rows] = s[1:] - s[:-1] - h * v[1:, 6:]
-            out[self.baseint_rows] = rep.integration_residuals(x, v[1:, :6], h, jacobians=False)[0]
+            self.chain = rep.integration_chain(x, v[1:, :6], h)  # kept for the Jacobian at this state
+            out[self.baseint_rows] = self.chain.residual
         self._lap("constraints", "integration", tic)
         return out
 
@@ -493,7 +496,7 @@ class Transcription:
         ends = self.boundary_nodes
         blocks["boundary"].write(data, rep.difference_batch(self.boundary_x, x[ends], tangents=(self.boundary_tangents, tangent[ends]))[2])
         if last > 0:
-            _, d_x, d_twist, d_next = rep.integration_residuals(x, z[self.vel_idx[1:, :6]], h, tangents=tangent)
+            _, d_x, d_twist, d_next = rep.integration_residuals(x, z[self.vel_idx[1:, :6]], h, tangents=tangent, chain=self.chain)
             blocks["int_base"].write(data, d_x)
             blocks["int_twist"].write(data, d_twist)
             blocks["int_next"].write(data, d_next)

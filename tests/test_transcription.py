@@ -179,11 +179,12 @@ def test_contact_wrenches_do_not_leak_between_evaluations():
     np.testing.assert_array_equal(t.constraints(z2, np.zeros(t.n_constraints)), fresh)
 
 
-def test_jacobian_reuses_the_constraints_state_only_at_the_same_point():
-    """The Jacobian takes the configurations, placements and wrenches of the constraint evaluation at
-    the same point, and computes its own anywhere else (also when the caller changed the same array
-    in place): each time the Jacobian of a fresh transcription."""
-    t = small_transcription("g1", "quat2")
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+def test_jacobian_reuses_the_constraints_state_only_at_the_same_point(representation):
+    """The Jacobian takes the configurations, placements, wrenches (and the base integration's value
+    pass) of the constraint evaluation at the same point, and computes its own anywhere else (also when
+    the caller changed the same array in place): each time the Jacobian of a fresh transcription."""
+    t = small_transcription("g1", representation)
     _, data = t.build_pattern()
 
     def fresh_jacobian(z):
@@ -196,4 +197,5 @@ def test_jacobian_reuses_the_constraints_state_only_at_the_same_point():
         np.testing.assert_array_equal(t.jacobian(z, data.copy()), fresh_jacobian(z))
     t.constraints(z, np.zeros(t.n_constraints))
     z[t.joint_idx[2]] += 0.05
+    z[t.vel_idx[1, 3:6]] += 0.5  # and a base twist, which the integration's value pass depends on
     np.testing.assert_array_equal(t.jacobian(z, data.copy()), fresh_jacobian(z))

@@ -22,6 +22,15 @@ import pinocchio as pin
 from .lie import actions, jexp6, jlog6
 
 
+class IntegrationChain:
+    """The value pass of the integration residuals along a chain of nodes (``residual``, (n, ndiff)) and
+    whatever a representation keeps from it for the Jacobians at the same nodes."""
+
+    def __init__(self, residual: np.ndarray, **kept):
+        self.residual = residual
+        self.kept = kept
+
+
 class Representation(ABC):
     """A floating-base space: coordinates x (``nx``,), its difference (``ndiff`` rows) and integration."""
 
@@ -65,13 +74,19 @@ class Representation(ABC):
         """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
         return np.array([pin.SE3ToXYZQUAT(pose) for pose in self.poses(xs)])
 
+    def integration_chain(self, xs: np.ndarray, twists: np.ndarray, h: float) -> IntegrationChain:
+        """The residuals of :meth:`integration_residuals` without Jacobians, with what their Jacobians reuse."""
+        return IntegrationChain(self.integration_residuals(xs, twists, h, jacobians=False)[0])
+
     def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, h: float, jacobians: bool = True,
-                              tangents: np.ndarray | None = None) -> tuple:
+                              tangents: np.ndarray | None = None, chain: IntegrationChain | None = None) -> tuple:
         """Along a chain of nodes xs (n+1, nx) with twists (n, 6): row k is difference(integrate(x_k, V_k h),
         x_k+1); and its Jacobians w.r.t. x_k, V_k, x_k+1 (or None).
 
         ``tangents``: the tangent maps of xs, if the caller has them already (the
         representations whose residual uses them then skip recomputing them).
+        ``chain``: :meth:`integration_chain` of the same arguments, if the caller has it
+        (the representations that keep something in it then skip that work).
         """
         moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs[:-1], twists, h, jacobians)
         residual, d_dmoved, d_dnext = self.difference_batch(moved, xs[1:], jacobians)
@@ -126,7 +141,7 @@ class PlainDifference:
         eye = np.broadcast_to(np.eye(self.nx), (len(value), self.nx, self.nx))
         return value, -eye, eye
 
-    def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None):
+    def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None, chain=None):
         """x_k+1 - integrate(x_k, V_k h): the difference's Jacobians are -I and I, so no products."""
         moved, d_moved_dx, d_moved_dtwist = self.integrate_batch(xs[:-1], twists, h, jacobians)
         residual = xs[1:] - moved
@@ -172,14 +187,21 @@ class GroupDifference:
         d_dx1 = -jlog @ actions([r.inverse() for r in relative]) @ tangent1
         return value, d_dx1, jlog @ tangent2
 
-    def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None):
+    def integration_chain(self, xs, twists, h):
+        """Keeps the steps V h, the poses and the relative poses exp6(V h)^-1 M_k^-1 M_k+1."""
         steps, motions = _steps(twists, h)
-        chain = self.poses(xs)
-        poses, poses_next = chain[:-1], chain[1:]
-        relative = [m.actInv(a.actInv(b)) for m, a, b in zip(motions, poses, poses_next)]
+        poses = self.poses(xs)
+        relative = [m.actInv(a.actInv(b)) for m, a, b in zip(motions, poses[:-1], poses[1:])]
         residual = np.array([pin.log6(r).vector for r in relative])
+        return IntegrationChain(residual, steps=steps, poses=poses, relative=relative)
+
+    def integration_residuals(self, xs, twists, h, jacobians=True, tangents=None, chain=None):
+        chain = self.integration_chain(xs, twists, h) if chain is None else chain
+        residual = chain.residual
         if not jacobians:
             return residual, None, None, None
+        steps, poses, relative = chain.kept["steps"], chain.kept["poses"], chain.kept["relative"]
+        poses, poses_next = poses[:-1], poses[1:]
         jlog = jlog6(relative, residual)
         tangents = self.tangent_maps(xs) if tangents is None else tangents
         d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ tangents[:-1]
