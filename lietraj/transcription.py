@@ -161,6 +161,8 @@ class Transcription:
         self.wrench_starts = np.flatnonzero(np.diff(group_key, prepend=-1))
         self.wrench_node = self.pair_node[self.wrench_order][self.wrench_starts]
         self.wrench_slot = self.pair_force_slot[self.wrench_order][self.wrench_starts]
+        self.loaded_nodes = np.unique(self.pair_node)  # the nodes with a contact force (the others need no wrench terms)
+        self.wrench_loaded_node = np.searchsorted(self.loaded_nodes, self.wrench_node)
         # a pair's joint-local wrench (f, r x f) = lever @ f for its offset r in the joint frame
         offsets = self.frame_offset[self.pair_point]
         self.pair_lever = np.concatenate([np.broadcast_to(np.eye(3), (len(offsets), 3, 3)), skew(offsets)], axis=1)
@@ -476,7 +478,7 @@ class Transcription:
         tic = self._state(z, "jacobian", self._lap("jacobian", "configure", tic))
         self._dynamics(z, derivatives=True)
         if len(self.pair_node):
-            self.dtau_dq -= self._force_rotation_term(z)
+            self.dtau_dq[self.loaded_nodes] -= self._force_rotation_term(z)
         blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
         self.gathers["dyn_joint"].write(data, self.dtau_dq)
         blocks["dyn_vel"].write(data, self.dtau_dv)
@@ -504,7 +506,7 @@ class Transcription:
         return data
 
     def _force_rotation_term(self, z: np.ndarray) -> np.ndarray:
-        """(N+1, nv, nv): d(J^T f)/dq that Pinocchio leaves out. It holds each contact force fixed in its
+        """(nodes with contacts, nv, nv): d(J^T f)/dq that Pinocchio leaves out. It holds each contact force fixed in its
         joint's frame; a world-frame force f at world point p turns in that frame under q (+) dq. Over
         the joint's support, with J Pinocchio's world-frame joint Jacobian (data.J), the term is
         J^T [[f]x; [p]x [f]x] J_ang, summed over the joint's points in contact."""
@@ -514,10 +516,11 @@ class Transcription:
         coupling[:, :3] = skew(force)
         coupling[:, 3:] = force[:, :, None] * point[:, None, :]  # [p]x [f]x = f p^T - (p . f) I
         coupling[:, [3, 4, 5], [0, 1, 2]] -= np.einsum("pi,pi->p", point, force)[:, None]
-        summed = np.zeros((self.n_nodes, len(self.force_slots), 6, 3))
-        summed[self.wrench_node, self.wrench_slot] = np.add.reduceat(coupling, self.wrench_starts)
-        n, joints, nv = self.n_nodes, len(self.force_slots), self.nv
-        jac = self.world_jac[:, None] * self.slot_support[self.force_slot_index][None, :, None, :]  # (N+1, joints, 6, nv)
+        nodes = self.loaded_nodes
+        n, joints, nv = len(nodes), len(self.force_slots), self.nv
+        summed = np.zeros((n, joints, 6, 3))
+        summed[self.wrench_loaded_node, self.wrench_slot] = np.add.reduceat(coupling, self.wrench_starts)
+        jac = self.world_jac[nodes, None] * self.slot_support[self.force_slot_index][None, :, None, :]  # (n, joints, 6, nv)
         turned = summed @ jac[:, :, 3:]
         return jac.reshape(n, joints * 6, nv).transpose(0, 2, 1) @ turned.reshape(n, joints * 6, nv)
 
