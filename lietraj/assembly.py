@@ -8,6 +8,7 @@ positions of its entries in the one data array.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,7 @@ class Gather:
     @staticmethod
     def join(parts: list[Gather]) -> Gather:
         """One gather of blocks stored one after the other."""
-        for before, after in zip(parts, parts[1:]):
+        for before, after in itertools.pairwise(parts):
             if after.start != before.start + before.index.size:
                 raise ValueError("gathers to join must be stored contiguously")
         return Gather(parts[0].start, np.concatenate([p.index for p in parts]))

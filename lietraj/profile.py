@@ -80,7 +80,7 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
     dropped first) and the Jacobian at the point of the constraints just before.
     """
     t = Transcription(problem)
-    pattern, data = t.build_pattern()
+    _, data = t.build_pattern()
     z = initial_guess(problem, t, sigma=sigma, seed=seed)
     g, gradient = np.zeros(t.n_constraints), np.zeros(t.n_variables)
 

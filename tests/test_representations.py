@@ -21,8 +21,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from lietraj.representations import REPRESENTATIONS, get_representation
-from lietraj.representations.rpy import body_rate_matrix, euler_rate_matrix
 from lietraj.representations.lie import SERIES_BELOW, jexp6, jlog6
+from lietraj.representations.rpy import body_rate_matrix, euler_rate_matrix
 
 REPS = ["se3", "quat1", "quat2", "quat3", "rpy"]
 QUATS = ["quat1", "quat2", "quat3"]
