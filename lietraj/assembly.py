@@ -29,14 +29,25 @@ class Block:
     def stop(self) -> int:
         return self.start + self.count * self.flat.size
 
-    def write(self, data: np.ndarray, values: np.ndarray) -> None:
-        """Copy the pattern's entries of dense ``values`` (count, rows, cols) into ``data``: one slice."""
-        dense = values.reshape(self.count, -1)
-        target = data[self.start : self.stop].reshape(self.count, -1)
-        if self.flat.size == dense.shape[1]:
+    def write(self, data: np.ndarray, values: np.ndarray, first: int = 0) -> None:
+        """Copy the pattern's entries of dense ``values`` (c, rows, cols) into blocks first .. first + c
+        of ``data`` (default all of them): one slice."""
+        count, size = len(values), self.flat.size
+        dense = values.reshape(count, -1)
+        target = data[self.start + first * size : self.start + (first + count) * size].reshape(count, -1)
+        if size == dense.shape[1]:
             target[...] = dense
         else:
             np.take(dense, self.flat, axis=1, out=target)
+
+    def entries(self, blocks: np.ndarray) -> np.ndarray:
+        """(len(blocks), entries per block): the positions in data of these blocks' entries."""
+        return self.start + np.asarray(blocks)[:, None] * self.flat.size + np.arange(self.flat.size)
+
+    def subtract(self, data: np.ndarray, values: np.ndarray, entries: np.ndarray) -> None:
+        """Subtract the pattern's entries of dense ``values`` (c, rows, cols) from the blocks at ``entries``."""
+        dense = values.reshape(len(values), -1)
+        data[entries] -= dense if self.flat.size == dense.shape[1] else dense[:, self.flat]
 
     def gather(self, items: np.ndarray, source_shape: tuple[int, int], offset: tuple[int, int] = (0, 0),
                transposed: bool = False) -> Gather:

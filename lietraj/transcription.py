@@ -38,6 +38,9 @@ from .problem import Problem
 from .representations.base import IntegrationChain
 from .representations.lie import skew
 
+#: Bytes of RNEA derivatives held between the Pinocchio loop and the Jacobian's data (3 nv x nv per node).
+CHUNK_BYTES = 1 << 20
+
 
 @dataclass(frozen=True)
 class RowLabel:
@@ -244,9 +247,11 @@ class Transcription:
         self.world_jac = np.zeros((n, 6, nv))  # Pinocchio's data.J: every joint's axis in the world frame
         supports = np.array([support_dofs(self.model, joint) for joint in self.point_joints])  # (slots, nv)
         self.slot_support = supports.astype(float)
-        self.dtau_dq = np.zeros((n, nv, nv))
-        self.dtau_dv = np.zeros((n, nv, nv))
-        self.mass = np.zeros((n, nv, nv))
+        # the RNEA derivatives of a run of nodes, written into the Jacobian while they are in the cache
+        self.chunk = min(n, max(1, CHUNK_BYTES // (3 * nv * nv * 8)))
+        self.dtau_dq = np.zeros((self.chunk, nv, nv))
+        self.dtau_dv = np.zeros((self.chunk, nv, nv))
+        self.mass = np.zeros((self.chunk, nv, nv))
         self.tau = np.zeros((n, nv))
         self.wrenches = np.zeros((n, len(self.force_slots), 6))  # joint-local contact wrenches of the force joints
         self.fext = pin.StdVec_Force()
@@ -320,7 +325,7 @@ class Transcription:
         last = self.n_nodes - 1
         add("boundary", self.boundary_rows, self.base_idx[self.boundary_nodes])
         add("dyn_base", self.dyn_rows, self.base_idx)
-        self.gathers["dyn_joint"] = pattern.add(self.dyn_rows, self.joint_idx, tree[:, 6:]).gather(np.arange(self.n_nodes), (self.nv, self.nv), (0, 6))
+        add("dyn_joint", self.dyn_rows, self.joint_idx, tree[:, 6:])
         add("dyn_vel", self.dyn_rows, self.vel_idx, tree)
         add("dyn_acc", self.dyn_rows, self.acc_idx, tree)
         pair_dyn_rows = self.dyn_rows[self.pair_node]
@@ -358,6 +363,7 @@ class Transcription:
                 add(None, self.rate_rows, self.force_cols[self.stay_to], eye3, np.eye(3))
                 add(None, self.rate_rows, self.force_cols[self.stay_from], eye3, -np.eye(3))
         pattern.freeze()
+        self.loaded_entries = {name: self.blocks[name].entries(self.loaded_nodes) for name in ("dyn_base", "dyn_joint")}
         data = np.zeros(pattern.nnz)
         for block, value in constant:
             block.write(data, np.broadcast_to(value, (block.count,) + block.shape))
@@ -405,9 +411,11 @@ class Transcription:
             wrenches[self.wrench_node, self.wrench_slot] = np.add.reduceat(wrench, self.wrench_starts)
         return wrenches
 
-    def _dynamics(self, z: np.ndarray, derivatives: bool) -> None:
+    def _dynamics(self, z: np.ndarray, derivatives: bool, write_chunk=None) -> None:
         """Per node: inverse dynamics with the contact wrenches, or its derivatives and the world-frame
-        joint Jacobians they compute on the way (data.J, the same as computeJointJacobians')."""
+        joint Jacobians they compute on the way (data.J, the same as computeJointJacobians'). The
+        derivatives of each run of ``self.chunk`` nodes go to ``write_chunk(first, count)`` from the
+        chunk buffers ``dtau_dq``, ``dtau_dv``, ``mass`` (large horizons' would not fit in the cache)."""
         q, wrenches = self.q, self.wrenches
         model, data, fext = self.model, self.data_dyn, self.fext
         forces = [fext[joint] for _, joint in self.force_slots]  # references into fext
@@ -420,8 +428,11 @@ class Transcription:
             for i in updates:
                 forces[i].vector = wrenches[k, i]
             if derivatives:
-                self.dtau_dq[k], self.dtau_dv[k], self.mass[k] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
+                i = k % self.chunk
+                self.dtau_dq[i], self.dtau_dv[i], self.mass[i] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
                 self.world_jac[k] = data.J
+                if i == self.chunk - 1 or k == self.n_nodes - 1:
+                    write_chunk(k - i, i + 1)
             else:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
         self.fext_holds_last_node = True
@@ -476,13 +487,19 @@ class Transcription:
         x = z[self.base_idx]
         tangent = rep.tangent_maps(x)  # (N+1, 6, nx)
         tic = self._state(z, "jacobian", self._lap("jacobian", "configure", tic))
-        self._dynamics(z, derivatives=True)
+
+        def write_chunk(first, count):
+            dq = self.dtau_dq[:count]
+            blocks["dyn_base"].write(data, dq[:, :, :6] @ tangent[first : first + count], first)
+            blocks["dyn_joint"].write(data, dq[:, :, 6:], first)
+            blocks["dyn_vel"].write(data, self.dtau_dv[:count], first)
+            blocks["dyn_acc"].write(data, self.mass[:count], first)  # computeRNEADerivatives fills all of M (pin 4.1)
+
+        self._dynamics(z, True, write_chunk)
         if len(self.pair_node):
-            self.dtau_dq[self.loaded_nodes] -= self._force_rotation_term(z)
-        blocks["dyn_base"].write(data, self.dtau_dq[:, :, :6] @ tangent)
-        self.gathers["dyn_joint"].write(data, self.dtau_dq)
-        blocks["dyn_vel"].write(data, self.dtau_dv)
-        blocks["dyn_acc"].write(data, self.mass)  # computeRNEADerivatives fills all of M (pin 4.1)
+            term = self._force_rotation_term(z)
+            blocks["dyn_base"].subtract(data, term[:, :, :6] @ tangent[self.loaded_nodes], self.loaded_entries["dyn_base"])
+            blocks["dyn_joint"].subtract(data, term[:, :, 6:], self.loaded_entries["dyn_joint"])
         tic = self._lap("jacobian", "dynamics", tic)
         self._point_jacobians()
         tic = self._lap("jacobian", "kinematics", tic)

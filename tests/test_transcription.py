@@ -199,3 +199,21 @@ def test_jacobian_reuses_the_constraints_state_only_at_the_same_point(representa
     z[t.joint_idx[2]] += 0.05
     z[t.vel_idx[1, 3:6]] += 0.5  # and a base twist, which the integration's value pass depends on
     np.testing.assert_array_equal(t.jacobian(z, data.copy()), fresh_jacobian(z))
+
+
+def test_jacobian_is_the_same_whatever_the_chunk_of_nodes(monkeypatch):
+    """The RNEA derivatives go into the Jacobian a run of nodes at a time (sized to stay in the cache):
+    node by node, two at a time and all at once give the same entries."""
+    import lietraj.transcription as transcription
+
+    problem = small_transcription("talos", "quat3").problem
+    z = random_state(small_transcription("talos", "quat3"), 5, 0.3)
+    jacobians = []
+    for nodes in (1, 2, problem.n_nodes):
+        size = 3 * problem.robot.model.nv ** 2 * 8
+        monkeypatch.setattr(transcription, "CHUNK_BYTES", nodes * size)
+        t = Transcription(problem)
+        assert t.chunk == nodes
+        jacobians.append(t.jacobian(z, t.build_pattern()[1]))
+    np.testing.assert_array_equal(jacobians[0], jacobians[2])
+    np.testing.assert_array_equal(jacobians[1], jacobians[2])
