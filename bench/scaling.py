@@ -4,7 +4,8 @@
 
 For each horizon, solves for a fixed number of Ipopt iterations (time per
 iteration does not need convergence) and prints the time per Ipopt iteration
-(all of it, and Ipopt's own share) and per Jacobian evaluation, then the fitted
+(all of it, and Ipopt's own share) and per Jacobian evaluation (median of 15,
+after the constraints at the same point, as in a solve), then the fitted
 exponent b of time ~ N^b (least squares in log-log). Linear is b = 1.
 """
 
@@ -51,8 +52,9 @@ def main() -> None:
         t = Transcription(problem)
         pattern, data = t.build_pattern()
         z = initial_guess(problem, t, sigma=1e-3, seed=0)
+        t.constraints(z, np.zeros(t.n_constraints))  # as in a solve: the Jacobian follows the constraints
         jac_times = []
-        for _ in range(5):
+        for _ in range(15):
             tic = time.perf_counter()
             t.jacobian(z, data)
             jac_times.append(time.perf_counter() - tic)
