@@ -21,7 +21,10 @@ Every Pinocchio derivative is w.r.t. the local tangent q (+) dq; the base column
 are chained to the representation's coordinates by ``tangent_map``. An
 evaluation runs Pinocchio node by node into stacked arrays, then does all the
 small linear algebra for all nodes at once and writes each block kind into the
-Jacobian's data array with one scatter.
+Jacobian's data array with one slice or gather (the RNEA derivatives a run of
+nodes at a time, while they are in the cache). The Jacobian keeps the state of
+the constraint evaluation at the same point (configurations, placements,
+wrenches, the base integration's value pass), where Ipopt asks for it.
 """
 
 from __future__ import annotations
