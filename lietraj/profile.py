@@ -1,13 +1,15 @@
 """Where a callback's time goes, against the Pinocchio floor.
 
-The floor of a callback is the time of the Pinocchio calls it makes (forward
-kinematics, or all joint Jacobians and reading ``data.J``; reading the
-placements of the joints that carry contact points, the fastest way we found:
-one ``data.oMi.tolist()`` per node, 0.06 us per joint against 0.5 us for indexing
-``data.oMi``; RNEA or its derivatives with the contact wrenches, node by node)
-run in a bare Python loop on the same states: what any Python transcription on
-Pinocchio must spend. The representation's own
-SE(3) calls (exp6, log6, Jexp6, ...) are counted as ours, not as floor.
+The floor of a callback is the time of the Pinocchio calls it makes, node by
+node, run in a bare Python loop on the same states: what any Python
+transcription on Pinocchio must spend. For the constraints (at a new point):
+forward kinematics, reading the placements of the joints that carry contact
+points (the fastest way we found: one ``data.oMi.tolist()`` per node, 0.06 us
+per joint against 0.5 us for indexing ``data.oMi``), and RNEA with the contact
+wrenches. For the Jacobian (after the constraints at the same point, whose
+state it keeps): the RNEA derivatives with the contact wrenches and reading
+the ``data.J`` they fill. The representation's own SE(3) calls (exp6, log6,
+Jexp6, ...) are counted as ours, not as floor.
 """
 
 from __future__ import annotations
