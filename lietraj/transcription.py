@@ -244,6 +244,7 @@ class Transcription:
         self.pair_lever_t[:, :, :3] = np.eye(3)
         self.height_lever = np.ones((n, P, 3))  # [1, -x, y]: a point's height row from J_vz, J_wy, J_wx
         self.point_pos = np.zeros((n, P, 3))  # world positions of the points
+        self.pair_pos = np.zeros((pairs, 3))  # world positions of the points in contact
         self.joint_placement = np.zeros((n, slots, 4, 4))  # world_M_joint of the point joints, homogeneous
         self.joint_rot = self.joint_placement[:, :, :3, :3]  # views: rotations and positions
         self.joint_pos = self.joint_placement[:, :, :3, 3]
@@ -389,6 +390,7 @@ class Transcription:
             self.joint_placement[k] = [placements[joint].homogeneous for joint in joints]
         rotation = self.joint_rot[:, self.point_slot]
         self.point_pos[:] = np.einsum("kpij,pj->kpi", rotation, self.frame_offset) + self.joint_pos[:, self.point_slot]
+        self.pair_pos = self.point_pos[self.pair_node, self.pair_point]  # (pairs, 3): the points in contact
 
     def _point_jacobians(self) -> None:
         """From Pinocchio's world-frame joint Jacobians J (data.J of each node), as batched products:
@@ -397,22 +399,21 @@ class Transcription:
         support: the blocks read no other column."""
         jac = self.world_jac
         if len(self.pair_node):
-            self.pair_lever_t[:, :, 3:] = -skew(self.point_pos[self.pair_node, self.pair_point])
+            self.pair_lever_t[:, :, 3:] = -skew(self.pair_pos)
             np.matmul(self.pair_lever_t, jac[self.pair_node], out=self.pair_jac)
         if len(self.free_node):
             self.height_lever[:, :, 1] = -self.point_pos[:, :, 0]
             self.height_lever[:, :, 2] = self.point_pos[:, :, 1]
             np.matmul(self.height_lever, jac[:, [2, 4, 3]], out=self.height_jac)
 
-    def _joint_forces(self, z: np.ndarray) -> np.ndarray:
-        """Contact forces as Pinocchio joint-local wrenches on the joints that carry them: (N+1, len(force_slots), 6)."""
-        wrenches = np.zeros((self.n_nodes, len(self.force_slots), 6))
+    def _joint_forces(self, z: np.ndarray) -> None:
+        """Contact forces as Pinocchio joint-local wrenches on the joints that carry them, into the workspace
+        ``wrenches`` (N+1, len(force_slots), 6); the entries of unloaded joints stay zero."""
         if len(self.pair_node):
             rotation = self.joint_rot[self.pair_node, self.pair_slot]
             local_force = np.einsum("pji,pj->pi", rotation, z[self.force_cols])
             wrench = np.einsum("pij,pj->pi", self.pair_lever, local_force)[self.wrench_order]
-            wrenches[self.wrench_node, self.wrench_slot] = np.add.reduceat(wrench, self.wrench_starts)
-        return wrenches
+            self.wrenches[self.wrench_node, self.wrench_slot] = np.add.reduceat(wrench, self.wrench_starts)
 
     def _dynamics(self, z: np.ndarray, derivatives: bool, write_chunk=None) -> None:
         """Per node: inverse dynamics with the contact wrenches, or its derivatives and the world-frame
@@ -451,7 +452,7 @@ class Transcription:
         q = self._configure(z)
         tic = self._lap(callback, "configure", since)
         self._kinematics(q)
-        self.wrenches = self._joint_forces(z)
+        self._joint_forces(z)
         self.state_z = z.copy()
         return self._lap(callback, "kinematics", tic)
 
@@ -463,7 +464,7 @@ class Transcription:
         out[self.dyn_rows] = self.tau
         tic = self._lap("constraints", "dynamics", tic)
         force = z[self.force_cols]
-        out[self.kin_rows] = self.point_pos[self.pair_node, self.pair_point] - z[self.pos_cols]
+        out[self.kin_rows] = self.pair_pos - z[self.pos_cols]
         out[self.fric_rows] = force @ self.friction.T
         out[self.norm_rows] = np.einsum("pi,pi->p", force, force)
         out[self.clear_rows] = self.point_pos[self.free_node, self.free_point, 2]
@@ -531,7 +532,7 @@ class Transcription:
         the joint's support, with J Pinocchio's world-frame joint Jacobian (data.J), the term is
         J^T [[f]x; [p]x [f]x] J_ang, summed over the joint's points in contact."""
         force = z[self.force_cols][self.wrench_order]
-        point = self.point_pos[self.pair_node, self.pair_point][self.wrench_order]
+        point = self.pair_pos[self.wrench_order]
         coupling = np.empty((len(force), 6, 3))
         coupling[:, :3] = skew(force)
         coupling[:, 3:] = force[:, :, None] * point[:, None, :]  # [p]x [f]x = f p^T - (p . f) I
