@@ -18,6 +18,15 @@ from .robots import Robot
 FRICTION_COEFFICIENT = 0.9
 FORCE_LIMIT_IN_WEIGHTS = 1.5
 
+#: The forms of the force bound on each contact force (the same set, |f| <= F, written as different rows):
+#: ``norm`` sqrt(|f|^2 + eps^2) <= sqrt(F^2 + eps^2) (the paper's ||f|| <= F, eps keeping the row
+#: differentiable at f = 0), ``scaled`` |f|^2 / F <= F, ``squared`` |f|^2 <= F^2.
+FORCE_BOUND_FORMS = ("norm", "scaled", "squared")
+
+#: eps of the ``norm`` form, N: at f = 0 its gradient is 0 instead of undefined; beyond 1 N it differs
+#: from ||f|| by less than 5e-7 N.
+FORCE_NORM_SMOOTHING = 1e-3
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -54,6 +63,8 @@ class Problem:
     ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; ``stance_q``
     is the joint posture of the cost; ``force_rate`` (N per node) bounds each
     force component's change between nodes (None: unbounded).
+    ``force_bound`` is the form of the rows bounding each contact force's norm
+    (:data:`FORCE_BOUND_FORMS`).
     ``clearance_points`` are frames that never touch the ground and stay above
     it at every node; ``inverted_nodes`` (first, last) is where task success asks
     for the base upside down.
@@ -75,6 +86,11 @@ class Problem:
     mu: float = FRICTION_COEFFICIENT
     clearance_points: tuple[str, ...] = ()
     inverted_nodes: tuple[int, int] | None = None
+    force_bound: str = "norm"
+
+    def __post_init__(self) -> None:
+        if self.force_bound not in FORCE_BOUND_FORMS:
+            raise ValueError(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {self.force_bound!r}")
 
     @property
     def n_nodes(self) -> int:
@@ -128,6 +144,7 @@ def build_problem(
     flip_axis: tuple[float, float, float] | None = None,
     body_clearance: bool = False,
     inverted_phase: int | None = None,
+    force_bound: str = "norm",
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
 
@@ -137,7 +154,7 @@ def build_problem(
     the next phase's first); ``flip_axis`` makes a full turn part of task success.
     ``body_clearance`` keeps every joint origin above the ground, not only the
     free contact points; ``inverted_phase`` makes holding the base upside down
-    over that phase part of task success.
+    over that phase part of task success. ``force_bound`` is the form of the force-bound rows.
     """
     rep = get_representation(representation) if isinstance(representation, str) else representation
     if not (np.isfinite(h) and h > 0):
@@ -179,7 +196,7 @@ def build_problem(
     clearance = robot.joint_origin_points() if body_clearance else ()
     inverted = None if inverted_phase is None else phase_span(inverted_phase, "inverted")
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases), hint, axis,
-                   clearance_points=clearance, inverted_nodes=inverted)
+                   clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound)
 
 
 def check_configuration(robot: Robot, q: np.ndarray, what: str) -> None:

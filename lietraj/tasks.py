@@ -17,12 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .problem import Phase, Problem, build_problem, phase_nodes
+from .problem import FORCE_BOUND_FORMS, Phase, Problem, build_problem, phase_nodes
 from .robots import load_robot
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance"}
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
@@ -72,6 +72,7 @@ class TaskSpec:
     flip_axis: tuple[float, float, float] | None
     body_clearance: bool = False
     inverted_phase: int | None = None
+    force_bound: str = "norm"
 
     @property
     def n_nodes(self) -> int:
@@ -142,6 +143,9 @@ def read_task(task: str | Path) -> TaskSpec:
     if not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true or false, got {body_clearance!r}")
     force_rate = raw.get("force_rate")
+    force_bound = raw.get("force_bound", "norm")
+    if force_bound not in FORCE_BOUND_FORMS:
+        fail(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {force_bound!r}")
     return TaskSpec(
         name=path.stem,
         path=path,
@@ -157,6 +161,7 @@ def read_task(task: str | Path) -> TaskSpec:
         flip_axis=flip_axis,
         body_clearance=body_clearance,
         inverted_phase=inverted_phase,
+        force_bound=force_bound,
     )
 
 
@@ -186,6 +191,7 @@ def load_problem(task: str | Path, representation: str = "se3") -> Problem:
             flip_axis=spec.flip_axis,
             body_clearance=spec.body_clearance,
             inverted_phase=spec.inverted_phase,
+            force_bound=spec.force_bound,
         )
     except ValueError as error:
         if "representation" in str(error):

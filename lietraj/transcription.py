@@ -10,7 +10,7 @@ Constraint vector (rows named in :attr:`Transcription.row_labels`)::
 
     start boundary (ndiff), then per node k:
       dynamics (nv: 6 base rows = 0, joint torques within effort limits)
-      per contact point: kinematics FK(q) - c = 0 (3), friction pyramid (4, >= 0), |f|^2 <= (1.5 m g)^2 (1)
+      per contact point: kinematics FK(q) - c = 0 (3), friction pyramid (4, >= 0), force bound |f| <= 1.5 m g (1, in the problem's form)
       per free point (a contact point not in contact, or with body clearance a joint origin):
         clearance FK_z(q) >= 0 (1)
       if k < N: velocity integration (nv), configuration integration (ndiff + nj),
@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from .assembly import Block, Gather, SparsePattern
-from .problem import Problem
+from .problem import FORCE_NORM_SMOOTHING, Problem
 from .representations.base import IntegrationChain
 from .representations.lie import skew
 
@@ -104,6 +104,8 @@ class Transcription:
         self.active = problem.in_contact()
         mu = problem.mu  # the friction pyramid's four faces: rows @ f >= 0
         self.friction = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
+        limit, self.force_bound_form = problem.force_limit, problem.force_bound
+        self.force_bound_upper = {"norm": np.hypot(limit, FORCE_NORM_SMOOTHING), "scaled": limit, "squared": limit**2}[problem.force_bound]
         self.data_kin = model.createData()
         self.data_dyn = model.createData()
         self._layout_variables()
@@ -202,7 +204,7 @@ class Transcription:
                 if self.active[k, j]:
                     kin[k, j] = rows("kinematics", k, 3, 0.0, 0.0, point)
                     fric[k, j] = rows("friction", k, 4, 0.0, np.inf, point)
-                    norm[k, j] = rows("force_norm", k, 1, -np.inf, problem.force_limit**2, point)
+                    norm[k, j] = rows("force_norm", k, 1, -np.inf, self.force_bound_upper, point)
                 else:
                     clear[k, j] = rows("clearance", k, 1, 0.0, np.inf, point)
             if k == n - 1:
@@ -466,7 +468,7 @@ class Transcription:
         force = z[self.force_cols]
         out[self.kin_rows] = self.pair_pos - z[self.pos_cols]
         out[self.fric_rows] = force @ self.friction.T
-        out[self.norm_rows] = np.einsum("pi,pi->p", force, force)
+        out[self.norm_rows] = self._force_bound(force)[0]
         out[self.clear_rows] = self.point_pos[self.free_node, self.free_point, 2]
         if len(self.stay_from):
             out[self.slip_rows] = z[self.slip_cols[0]] - z[self.slip_cols[1]]
@@ -511,7 +513,7 @@ class Transcription:
             blocks["kin_base"].write(data, self.pair_jac[:, :, :6] @ tangent[self.pair_node])
             self.gathers["dyn_force"].write(data, self.pair_jac, negate=True)
             self.gathers["kin_joint"].write(data, self.pair_jac)
-            blocks["norm"].write(data, 2.0 * z[self.force_cols][:, None, :])
+            blocks["norm"].write(data, self._force_bound(z[self.force_cols])[1][:, None, :])
         if len(self.free_node):
             blocks["clear_base"].write(data, self.height_jac[self.free_node, self.free_point, None, :6] @ tangent[self.free_node])
             self.gathers["clear_joint"].write(data, self.height_jac)
@@ -525,6 +527,17 @@ class Transcription:
             blocks["int_next"].write(data, d_next)
         self._lap("jacobian", "integration", tic)
         return data
+
+    def _force_bound(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The force-bound rows of the (pairs, 3) forces in the problem's form, and their gradients (pairs, 3)."""
+        squared = np.einsum("pi,pi->p", force, force)
+        if self.force_bound_form == "squared":
+            return squared, 2.0 * force
+        if self.force_bound_form == "scaled":
+            limit = self.problem.force_limit
+            return squared / limit, (2.0 / limit) * force
+        norm = np.sqrt(squared + FORCE_NORM_SMOOTHING**2)
+        return norm, force / norm[:, None]
 
     def _force_rotation_term(self, z: np.ndarray) -> np.ndarray:
         """(nodes with contacts, nv, nv): d(J^T f)/dq that Pinocchio leaves out. It holds each contact force fixed in its

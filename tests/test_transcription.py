@@ -217,3 +217,36 @@ def test_jacobian_is_the_same_whatever_the_chunk_of_nodes(monkeypatch):
         jacobians.append(t.jacobian(z, t.build_pattern()[1]))
     np.testing.assert_array_equal(jacobians[0], jacobians[2])
     np.testing.assert_array_equal(jacobians[1], jacobians[2])
+
+
+@pytest.mark.parametrize("form", ["norm", "scaled", "squared"])
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@settings(max_examples=3, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), scale=st.sampled_from([1e-2, 1.0, 300.0]))
+def test_force_bound_forms_match_finite_differences_and_bound_the_same_set(robot_name, form, seed, scale):
+    """Each form's force-bound rows: Jacobian against central differences (forces from near zero to
+    beyond the limit), and row <= upper exactly when |f| <= 1.5 m g."""
+    r = robot(robot_name)
+    groups = tuple(r.contact_groups)
+    problem = build_problem(r, "se3", 0.05, [Phase(groups, 0.05)], force_bound=form)
+    t = Transcription(problem)
+    pattern, data = t.build_pattern()
+    z = random_state(t, seed, 0.3)
+    z[t.force_cols] = np.random.default_rng(seed).normal(scale=scale, size=t.force_cols.shape)
+    rows = np.concatenate([np.arange(label.start, label.stop) for label in t.rows_of("force_norm")])
+    analytic = pattern.csr(t.jacobian(z, data)).toarray()[rows]
+    numeric = jacobian_fd(lambda y: t.constraints(y, np.zeros(t.n_constraints))[rows], z, eps=1e-6)
+    assert_jacobian_close(analytic, numeric, rtol=1e-6)
+    g = t.constraints(z, np.zeros(t.n_constraints))[rows]
+    norms = np.linalg.norm(z[t.force_cols], axis=1)
+    for factor in (0.999, 1.001):  # the same set: inside just below the limit, outside just beyond it
+        z[t.force_cols] *= (factor * problem.force_limit / norms)[:, None]
+        g = t.constraints(z, np.zeros(t.n_constraints))[rows]
+        assert np.all((g <= t.constraint_upper[rows]) == (factor < 1))
+        z[t.force_cols] *= (norms / (factor * problem.force_limit))[:, None]
+
+
+def test_force_bound_form_is_validated():
+    r = robot("go2")
+    with pytest.raises(ValueError, match="force_bound must be one of"):
+        build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], force_bound="cubic")
