@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from .problem import FORCE_BOUND_FORMS
 from .representations import REPRESENTATIONS
 
 
@@ -24,6 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
     solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of the study's")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
+    solve.add_argument("--force-bound", default=None, choices=list(FORCE_BOUND_FORMS),
+                       help="form of the force-bound rows (default: the task file's, else norm, the paper's)")
+    solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
 
     commands.add_parser("tasks", help="list the study tasks")
 
@@ -77,8 +81,8 @@ def _solve(args) -> int:
         print(f"iter {it['iteration']:4d}  objective {it['objective']: .6e}  inf_pr {it['inf_pr']:.2e}  "
               f"inf_du {it['inf_du']:.2e}  {it['elapsed_s']:7.1f} s", flush=True)
 
-    result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed,
-                      on_iteration=None if args.quiet else progress, **options)
+    result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
+                      force_bound=args.force_bound, stock_limits=args.stock_limits, **options)
     out.mkdir(parents=True, exist_ok=True)
     save_result(result, out / "result.npz")
     record = summary(result)
@@ -110,6 +114,11 @@ def format_summary(record: dict) -> str:
         "verify: " + ", ".join(f"{k} {v:.2e}" for k, v in record["verify"].items() if k != "passed")
         + f"  -> {'passed' if record['verify'].get('passed') else 'FAILED'}",
     ]
+    if record.get("diagnostics"):
+        worst = record.get("diagnostics_worst", {})
+        lines.append(f"chart ({record['representation']}): " + ", ".join(
+            f"{name} {value:.3g}" + (f" (worst {worst[name][0]:.3g} at iteration {worst[name][1]})" if name in worst else "")
+            for name, value in record["diagnostics"].items()))
     return "\n".join(lines)
 
 

@@ -193,7 +193,7 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     """
     from lietraj.robots import load_robot
 
-    model = (robot or load_robot(result.robot)).model
+    model = (robot or load_robot(result.robot, result.joint_limits)).model
     if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
         raise ValueError(
             f"result has nq={result.q.shape[1]}, nv={result.v.shape[1]} but robot {result.robot!r} "

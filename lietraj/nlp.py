@@ -62,6 +62,13 @@ class TrajectoryNLP:
         self.on_iteration = on_iteration
         self.started = time.perf_counter()
         self.stop_requested = False
+        self.ipopt: cyipopt.Problem | None = None  # set by solve, to read the iterate in ``intermediate``
+        self.diagnostics: dict[str, list[float]] = {name: [] for name in transcription.rep.diagnostic_worse}
+
+    def record_diagnostics(self, z: np.ndarray) -> None:
+        """Append the representation's chart diagnostics at z (base coordinates only) to :attr:`diagnostics`."""
+        for name, value in self.transcription.rep.diagnostics(z[self.transcription.base_idx]).items():
+            self.diagnostics[name].append(value)
 
     def _timed(self, kind, function, *args):
         """Call and time one callback; an iterate that names no pose is an evaluation error for Ipopt,
@@ -92,6 +99,8 @@ class TrajectoryNLP:
 
     def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size, alpha_du, alpha_pr, ls_trials):
         self.iterations = iter_count
+        if self.ipopt is not None and self.diagnostics:
+            self.record_diagnostics(self.ipopt.get_current_iterate()["x"])
         if self.on_iteration is not None:
             self.on_iteration(
                 Iteration(iteration=iter_count, objective=obj_value, inf_pr=inf_pr, inf_du=inf_du, elapsed_s=time.perf_counter() - self.started)
@@ -135,6 +144,7 @@ def solve(
         cl=transcription.constraint_lower,
         cu=transcription.constraint_upper,
     )
+    nlp.ipopt = ipopt
     options = {**STUDY_OPTIONS, "print_level": print_level, "sb": "yes", **ipopt_options}
     for key, value in options.items():
         ipopt.add_option(key, value)
@@ -200,5 +210,8 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         decision=np.array(z),
         options={k: v for k, v in options.items()},
         interrupted=nlp.stop_requested,
+        joint_limits=dict(problem.robot.joint_limits),
+        diagnostics={name: np.array(values) for name, values in nlp.diagnostics.items()},
+        final_diagnostics=problem.representation.diagnostics(z[transcription.base_idx]),
         **transcription.trajectory(z),
     )

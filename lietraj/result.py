@@ -22,6 +22,12 @@ class Result:
     * ``forces``, ``positions`` (N+1, P, 3) world-frame contact force and contact-point
       position (zero force where a point is not in contact);
     * ``in_contact`` (N+1, P) bool, the contact schedule.
+
+    ``joint_limits`` holds the robot's limit overrides (:func:`lietraj.robots.with_joint_limits`), so
+    that ``load_robot(result.robot, result.joint_limits)`` gives the model it was planned for.
+    ``diagnostics`` maps each of the representation's chart diagnostics
+    (:meth:`lietraj.representations.Representation.diagnostics`) to its worst-node value at every
+    Ipopt iteration (iteration 0 first); ``final_diagnostics`` holds them at the returned point.
     """
 
     task: str
@@ -59,6 +65,20 @@ class Result:
     flip_angle_rad: float | None = None
     inverted_fraction: float | None = None
     verify: dict[str, float] = field(default_factory=dict)
+    joint_limits: dict[str, dict[str, float]] = field(default_factory=dict)
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    final_diagnostics: dict[str, float] = field(default_factory=dict)
+
+    def worst_diagnostics(self, worse: dict[str, str]) -> dict[str, tuple[float, int]]:
+        """Each diagnostic's worst value over the iterations and the first iteration that reached it
+        (``worse`` gives each figure's direction, as :attr:`Representation.diagnostic_worse`)."""
+        out = {}
+        for name, values in self.diagnostics.items():
+            values = np.asarray(values, dtype=float)
+            if values.size:
+                i = int(np.argmax(values) if worse[name] == "max" else np.argmin(values))
+                out[name] = (float(values[i]), i)
+        return out
 
     @property
     def duration_s(self) -> float:

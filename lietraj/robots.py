@@ -8,7 +8,10 @@ so its world position is ``data.oMf[frame_id].translation``.
 
 from __future__ import annotations
 
+import dataclasses
+import fnmatch
 import importlib.metadata
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +30,28 @@ class ContactPoint:
     offset: tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class JointLimits:
+    """Overrides of a joint's URDF limits (None: keep the URDF's): effort (N m or N), velocity
+    (rad/s or m/s), lower and upper position (rad or m)."""
+
+    effort: float | None = None
+    velocity: float | None = None
+    lower: float | None = None
+    upper: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("effort", "velocity"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"joint limit {name} must be a positive number, got {value}")
+        if self.lower is not None and self.upper is not None and not self.lower <= self.upper:
+            raise ValueError(f"joint limit lower {self.lower} is above upper {self.upper}")
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+
+
 @dataclass
 class Robot:
     """A floating-base robot ready for transcription.
@@ -43,6 +68,7 @@ class Robot:
     urdf_path: Path | None = None
     package_dir: Path | None = None
     locked_joints: tuple[str, ...] = field(default_factory=tuple)
+    joint_limits: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def mass(self) -> float:
@@ -224,12 +250,41 @@ def go2() -> Robot:
     return custom_robot("go2", urdf, _stance(model, 0.31131, legs), groups, robots.parent.parent, ground_groups=tuple(groups))
 
 
+def with_joint_limits(robot: Robot, overrides: Mapping[str, JointLimits | Mapping[str, float]]) -> Robot:
+    """A copy of ``robot`` whose joints matching each key (a joint name or an fnmatch pattern such as
+    ``"*_ankle_*"``) take that key's limits; later keys win. A key that matches no joint raises
+    ValueError naming the robot's joints. The overrides are kept in ``Robot.joint_limits``."""
+    model = pin.Model(robot.model)
+    names = list(model.names[2:])  # the joints after the free-flyer
+    kept = dict(robot.joint_limits)
+    for pattern, limits in overrides.items():
+        limits = limits if isinstance(limits, JointLimits) else JointLimits(**limits)
+        matched = fnmatch.filter(names, pattern)
+        if not matched:
+            raise ValueError(f"joint_limits: no joint of robot {robot.name!r} matches {pattern!r}; joints: {', '.join(names)}")
+        for joint_name in matched:
+            joint = model.joints[model.getJointId(joint_name)]
+            dofs, coords = slice(joint.idx_v, joint.idx_v + joint.nv), slice(joint.idx_q, joint.idx_q + joint.nq)
+            for array, index, value in ((model.effortLimit, dofs, limits.effort), (model.velocityLimit, dofs, limits.velocity),
+                                        (model.lowerPositionLimit, coords, limits.lower), (model.upperPositionLimit, coords, limits.upper)):
+                if value is not None:
+                    array[index] = value
+        kept[pattern] = limits.as_dict()
+    low, high = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    if np.any(low > high):
+        bad = [names[i] for i in np.flatnonzero(low > high)]
+        raise ValueError(f"joint_limits: lower above upper for {bad} of robot {robot.name!r}")
+    return dataclasses.replace(robot, model=model, joint_limits=kept)
+
+
 ROBOTS = {"talos": talos, "g1": g1, "go2": go2}
 
 
-def load_robot(name: str) -> Robot:
-    """One of the study's robots by name: "talos", "g1" or "go2"."""
+def load_robot(name: str, joint_limits: Mapping[str, JointLimits | Mapping[str, float]] | None = None) -> Robot:
+    """One of the study's robots by name: "talos", "g1" or "go2", with optional limit overrides
+    (:func:`with_joint_limits`)."""
     try:
-        return ROBOTS[name]()
+        robot = ROBOTS[name]()
     except KeyError:
         raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}") from None
+    return with_joint_limits(robot, joint_limits) if joint_limits else robot

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from .nlp import Iteration, solve
+from .representations import get_representation
 from .result import Result
 from .tasks import load_problem
 from .transcription import Transcription
@@ -28,28 +29,48 @@ def run_task(
     sigma: float = 0.0,
     seed: int | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
+    force_bound: str | None = None,
+    stock_limits: bool = False,
+    quaternion_sign: str = "hemisphere",
     **ipopt_options: Any,
 ) -> Result:
     """Solve a study task (or task file) and fill ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and ``verify``.
 
     ``sigma`` and ``seed`` add N(0, sigma^2) noise to the warm start, the same
-    vector for the same seed.
+    vector for the same seed. The formulation options (kept in ``result.options``):
+    ``force_bound`` replaces the task file's form of the force bound,
+    ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
+    warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`).
     """
     if sigma < 0:
         raise ValueError(f"sigma must be >= 0, got {sigma}")
-    problem = load_problem(task, representation)
-    warm_start = initial_guess(problem, Transcription(problem), sigma=sigma, seed=seed)
+    problem = load_problem(task, representation, stock_limits=stock_limits, force_bound=force_bound)
+    warm_start = initial_guess(problem, Transcription(problem), sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
     result = solve(problem, warm_start, on_iteration=on_iteration, **ipopt_options)
-    result.options.update(sigma=sigma, seed=seed)
+    result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, stock_limits=stock_limits,
+                          quaternion_sign=quaternion_sign)
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = verify(result, problem.robot)
     return result
 
 
+#: The formulation options of :func:`run_task` a summary records, with their defaults.
+FORMULATION_DEFAULTS = {"force_bound": "norm", "stock_limits": False, "quaternion_sign": "hemisphere"}
+
+
 def summary(result: Result) -> dict[str, Any]:
-    """Every summary figure of a run, JSON-ready (keys :data:`SUMMARY_KEYS` plus ``verify`` and ``sigma``/``seed``)."""
+    """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
+    the formulation options, and the representation's chart diagnostics: at the solution
+    (``diagnostics``), and the worst over the iterations with the iteration that reached it
+    (``diagnostics_worst``: name -> [value, iteration]) and at every iteration (``diagnostics_series``)."""
     out = {key: getattr(result, key) for key in SUMMARY_KEYS}
     out["sigma"] = result.options.get("sigma", 0.0)
     out["seed"] = result.options.get("seed")
+    for key, default in FORMULATION_DEFAULTS.items():
+        out[key] = result.options.get(key, default)
     out["verify"] = dict(result.verify)
+    out["diagnostics"] = dict(result.final_diagnostics)
+    worse = get_representation(result.representation).diagnostic_worse
+    out["diagnostics_worst"] = {name: list(pair) for name, pair in result.worst_diagnostics(worse).items()}
+    out["diagnostics_series"] = {name: [float(v) for v in values] for name, values in result.diagnostics.items()}
     return out

@@ -18,15 +18,16 @@ from pathlib import Path
 from typing import Any
 
 from .problem import FORCE_BOUND_FORMS, Phase, Problem, build_problem, phase_nodes
-from .robots import load_robot
+from .robots import JointLimits, load_robot
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound"}
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "joint_limits"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
+_LIMIT_KEYS = {"effort", "velocity", "lower", "upper"}
 
 
 def problems_directory() -> Path:
@@ -73,6 +74,7 @@ class TaskSpec:
     body_clearance: bool = False
     inverted_phase: int | None = None
     force_bound: str = "norm"
+    joint_limits: dict[str, JointLimits] | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -146,6 +148,20 @@ def read_task(task: str | Path) -> TaskSpec:
     force_bound = raw.get("force_bound", "norm")
     if force_bound not in FORCE_BOUND_FORMS:
         fail(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {force_bound!r}")
+    joint_limits = raw.get("joint_limits")
+    if joint_limits is not None:
+        if not isinstance(joint_limits, dict):
+            fail("joint_limits must be a table of joint name (or pattern) = { effort = .., velocity = .., lower = .., upper = .. }")
+        parsed = {}
+        for joint, limits in joint_limits.items():
+            if not isinstance(limits, dict):
+                fail(f"joint_limits.{joint} must be a table of {', '.join(sorted(_LIMIT_KEYS))}")
+            check_keys(limits, _LIMIT_KEYS, (), f"joint_limits.{joint}: ")
+            try:
+                parsed[joint] = JointLimits(**{k: number(v, f"joint_limits.{joint}.{k}") for k, v in limits.items()})
+            except ValueError as error:
+                fail(f"joint_limits.{joint}: {error}")
+        joint_limits = parsed
     return TaskSpec(
         name=path.stem,
         path=path,
@@ -162,14 +178,20 @@ def read_task(task: str | Path) -> TaskSpec:
         body_clearance=body_clearance,
         inverted_phase=inverted_phase,
         force_bound=force_bound,
+        joint_limits=joint_limits,
     )
 
 
-def load_problem(task: str | Path, representation: str = "se3") -> Problem:
-    """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation."""
+def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
+                 force_bound: str | None = None) -> Problem:
+    """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
+
+    ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
+    ``force_bound`` replaces the file's form of the force bound.
+    """
     spec = read_task(task)
     try:
-        robot = load_robot(spec.robot)
+        robot = load_robot(spec.robot, None if stock_limits else spec.joint_limits)
     except ValueError as error:
         raise ValueError(f"{spec.path}: robot: {error}") from None
     hint = spec.hint or {}
@@ -191,7 +213,7 @@ def load_problem(task: str | Path, representation: str = "se3") -> Problem:
             flip_axis=spec.flip_axis,
             body_clearance=spec.body_clearance,
             inverted_phase=spec.inverted_phase,
-            force_bound=spec.force_bound,
+            force_bound=spec.force_bound if force_bound is None else force_bound,
         )
     except ValueError as error:
         if "representation" in str(error):

@@ -38,7 +38,7 @@ TARGET_TOLERANCE = {"position_m": 1e-2, "rotation_rad": 5e-2}
 
 def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool]:
     """Maxima of the physical violations of ``result`` and ``passed`` (all within :data:`TOLERANCES`)."""
-    robot = robot or load_robot(result.robot)
+    robot = robot or load_robot(result.robot, result.joint_limits)
     model = robot.model
     data = model.createData()
     h = float(result.times[1] - result.times[0]) if len(result.times) > 1 else 0.0

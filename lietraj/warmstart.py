@@ -13,16 +13,26 @@ from .problem import Problem
 from .transcription import Transcription
 
 
-def initial_guess(problem: Problem, transcription: Transcription | None = None, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
+#: How a quaternion representation's warm start picks each node's sign (q and -q are the same rotation):
+#: ``hemisphere``, w >= 0 at every node; ``continuous``, the sign nearest the node before's along a hint.
+QUATERNION_SIGNS = ("hemisphere", "continuous")
+
+
+def initial_guess(problem: Problem, transcription: Transcription | None = None, sigma: float = 0.0, seed: int | None = None,
+                  quaternion_sign: str = "hemisphere") -> np.ndarray:
     """The decision vector (n,) of the warm start, plus N(0, sigma^2) noise drawn from ``seed``.
 
     Base: the start pose in the representation's coordinates; over the hint's
     nodes the base is turned about the hint's world axis (coordinates chosen
-    continuous along the hint).
+    continuous along the hint, except the quaternion's sign, which follows
+    ``quaternion_sign``, :data:`QUATERNION_SIGNS`).
     Contact forces: m g / (points in contact at the node) along z; contact
     positions: the start pose's contact points on the ground.
     """
+    if quaternion_sign not in QUATERNION_SIGNS:
+        raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
     t = Transcription(problem) if transcription is None else transcription
+    continuous = not (t.rep.double_cover and quaternion_sign == "hemisphere")
     model, rep = t.model, t.rep
     z = np.zeros(t.n_variables)
     start = pin.XYZQUATToSE3(problem.start_q[:7])
@@ -36,7 +46,7 @@ def initial_guess(problem: Problem, transcription: Transcription | None = None, 
         if hinted:
             turn = pin.exp3(np.asarray(problem.orientation_hint.axis) * angle)
             pose = pin.SE3(turn @ start.rotation, start.translation)
-        x = rep.from_pose(pose, previous=previous if hinted else None)
+        x = rep.from_pose(pose, previous=previous if hinted and continuous else None)
         previous = x
         z[t.base_idx[k]] = x
         z[t.joint_idx[k]] = problem.start_q[7:]

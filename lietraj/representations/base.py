@@ -37,6 +37,16 @@ class Representation(ABC):
     name: str
     nx: int
     ndiff: int
+    #: The coordinates hold a unit quaternion: q and -q are the same pose.
+    double_cover: bool = False
+    #: The figures of :meth:`diagnostics`, each with the direction in which it nears the chart's
+    #: singularity ("max": larger is worse, "min": smaller is worse).
+    diagnostic_worse: dict[str, str] = {}
+
+    def diagnostics(self, xs: np.ndarray) -> dict[str, float]:
+        """How near the nodes' coordinates xs (n, nx) are to where this chart fails: the worst node's
+        figure of each of :attr:`diagnostic_worse`, cheap enough for every Ipopt iterate."""
+        return {}
 
     @abstractmethod
     def poses(self, xs: np.ndarray) -> list[pin.SE3]:

@@ -24,6 +24,7 @@ class QuaternionCoordinates(Representation):
     """Shared coordinates (p, rho) and their maps to Pinocchio's tangent."""
 
     nx = 7
+    double_cover = True
 
     def configs(self, xs):
         xs = np.asarray(xs, dtype=float)
@@ -53,11 +54,17 @@ class QuaternionCoordinates(Representation):
         return self.from_poses([pose], None if previous is None else np.asarray(previous, dtype=float)[None])[0]
 
     def from_poses(self, poses, previous=None):
-        """The quaternion sign with a non-negative dot product with ``previous``'s, row by row."""
+        """The quaternion sign with a non-negative dot product with ``previous``'s, row by row; without
+        ``previous``, the hemisphere w >= 0."""
         xs = np.array([pin.SE3ToXYZQUAT(pose) for pose in poses])
-        if previous is not None:
-            xs[np.einsum("ni,ni->n", xs[:, 3:], previous[:, 3:]) < 0.0, 3:] *= -1.0
+        flip = xs[:, 6] < 0.0 if previous is None else np.einsum("ni,ni->n", xs[:, 3:], previous[:, 3:]) < 0.0
+        xs[flip, 3:] *= -1.0
         return xs
+
+
+def quaternion_norms(xs: np.ndarray) -> np.ndarray:
+    """(n,) |rho| of each node's quaternion coordinates."""
+    return np.linalg.norm(np.asarray(xs, dtype=float)[:, 3:], axis=1)
 
 
 class PlainQuaternionDifference(PlainDifference):
@@ -71,6 +78,20 @@ class PlainQuaternionDifference(PlainDifference):
     """
 
     ndiff = 7
+
+
+    diagnostic_worse = {"min_quaternion_norm": "min", "min_neighbour_alignment": "min"}
+
+    def diagnostics(self, xs):
+        """The smallest |rho| over the nodes (the plain difference's rows pass through rho = 0 when a
+        sign flips) and the smallest cosine rho_k . rho_k+1 / (|rho_k| |rho_k+1|) between neighbouring
+        nodes (1: the same quaternion, -1: a sign change, the same rotation seen from the other hemisphere)."""
+        xs = np.asarray(xs, dtype=float)
+        norms = quaternion_norms(xs)
+        unit = xs[:, 3:] / np.maximum(norms, 1e-300)[:, None]
+        alignment = np.einsum("ni,ni->n", unit[1:], unit[:-1])
+        return {"min_quaternion_norm": float(np.min(norms)),
+                "min_neighbour_alignment": float(np.min(alignment)) if len(alignment) else 1.0}
 
 
 class Quat1(PlainQuaternionDifference, QuaternionCoordinates):
@@ -106,5 +127,13 @@ class Quat2(PlainQuaternionDifference, GroupIntegration, QuaternionCoordinates):
 
 class Quat3(GroupDifference, GroupIntegration, QuaternionCoordinates):
     """Quaternions #3: SE(3) difference (6 rows on 7 coordinates), integration on SE(3)."""
+
+    diagnostic_worse = {"quaternion_norm_spread": "max", "min_quaternion_norm": "min"}
+
+    def diagnostics(self, xs):
+        """max |rho| / min |rho| over the nodes: quat3's rows see only the direction of rho, so its norm
+        is free (no row fixes it) and can drift towards 0 or infinity; and the smallest |rho|."""
+        norms = quaternion_norms(xs)
+        return {"quaternion_norm_spread": float(np.max(norms) / max(np.min(norms), 1e-300)), "min_quaternion_norm": float(np.min(norms))}
 
     name = "quat3"

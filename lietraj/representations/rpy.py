@@ -53,6 +53,16 @@ class RollPitchYaw(PlainDifference, Representation):
     name = "rpy"
     nx = 6
     ndiff = 6
+    diagnostic_worse = {"min_pitch_distance_rad": "min", "max_rate_condition": "max"}
+
+    def diagnostics(self, xs):
+        """The smallest distance of a node's pitch to +-pi/2 (gimbal lock), | |pitch mod 2 pi| - pi/2 | with the
+        pitch wrapped to (-pi, pi], and the largest condition number of W(theta) (= that of E(theta),
+        1 at pitch 0, about 2 / distance near +-pi/2: 20 at 0.1 rad, 100 at 0.02 rad, infinite at the lock)."""
+        theta = np.asarray(xs, dtype=float)[:, 3:]
+        pitch = np.angle(np.exp(1j * theta[:, 1]))
+        return {"min_pitch_distance_rad": float(np.min(np.abs(np.abs(pitch) - np.pi / 2))),
+                "max_rate_condition": float(np.max(np.linalg.cond(body_rate_matrix(theta))))}
 
     def poses(self, xs):
         xs = np.asarray(xs, dtype=float)

@@ -31,3 +31,12 @@ class SE3Tangent(GroupIntegration, GroupDifference, Representation):
 
     def from_pose(self, pose, previous=None):
         return pin.log6(pose).vector.copy()
+
+    diagnostic_worse = {"max_rotation_angle_rad": "max", "max_jexp_condition": "max"}
+
+    def diagnostics(self, xs):
+        """The largest chart rotation angle |omega(xi)| (the chart folds at 2 pi) and the largest
+        condition number of the right Jacobian Jexp6(xi) (2-norm; 1 at xi = 0, 19 at a pure rotation of 1.9 pi, 199 at 1.99 pi, infinite at 2 pi)."""
+        xs = np.asarray(xs, dtype=float)
+        return {"max_rotation_angle_rad": float(np.max(np.linalg.norm(xs[:, 3:], axis=1))),
+                "max_jexp_condition": float(np.max(np.linalg.cond(jexp6(xs))))}

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..problem import FORCE_BOUND_FORMS
 from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
 
@@ -13,6 +14,7 @@ DEFAULT_OUT = Path("runs/study")
 NOISE_TASKS = ("walk", "big-jump", "backflip", "sideflip")
 NOISE_REPRESENTATIONS = ("rpy", "quat1", "quat2", "se3")
 NOISE_SIGMAS = (1e-6, 1e-3, 0.1, 0.5)
+ABLATION_REPRESENTATIONS = ("se3", "quat2")
 
 
 def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -30,13 +32,21 @@ def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentP
                        help="standard deviations of the warm-start noise (default: %(default)s)")
     noise.add_argument("--seeds", type=int, default=10, metavar="N", help="replicates per sigma, seeds 0..N-1 (default: 10)")
 
+    ablation = sub.add_parser("ablation", help="Table III's se3 and quat2 rows under each force-bound form and joint-limit set (72 runs)",
+                              description="Beyond the paper: each task x representation under every form of the force bound "
+                                          "(norm, scaled, squared) with the reference models' joint limits and with example-robot-data's.")
+    _sweep_arguments(ablation, STUDY_TASKS, ABLATION_REPRESENTATIONS, Path("runs/ablation"))
+    ablation.add_argument("--forms", nargs="+", default=list(FORCE_BOUND_FORMS), choices=list(FORCE_BOUND_FORMS), metavar="FORM",
+                          help="force-bound forms (default: %(default)s)")
+
     report = sub.add_parser("report", help="render table3.md/csv, table4.md and fig3.png from DIR/study.sqlite, no solving")
     report.add_argument("dir", type=Path, help="the study folder (holding study.sqlite)")
     return study
 
 
-def _sweep_arguments(parser: argparse.ArgumentParser, tasks: tuple[str, ...], reps: tuple[str, ...]) -> None:
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR", help="study folder (default: runs/study)")
+def _sweep_arguments(parser: argparse.ArgumentParser, tasks: tuple[str, ...], reps: tuple[str, ...], out: Path = DEFAULT_OUT) -> None:
+    parser.add_argument("--out", type=Path, default=out, metavar="DIR", help="study folder (default: %(default)s); "
+                        "results go to DIR/study.sqlite, each run's result file to DIR/results/")
     parser.add_argument("--tasks", nargs="+", default=list(tasks), metavar="TASK", help="tasks (default: %(default)s)")
     parser.add_argument("--reps", nargs="+", default=list(reps), choices=list(REPRESENTATIONS), metavar="REPR",
                         help="representations (default: %(default)s)")
@@ -61,9 +71,11 @@ def run_study_command(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    import functools
+
     from ..tasks import task_path
     from .report import DATABASE, render
-    from .sweep import grid, sweep
+    from .sweep import grid, solve_summary, sweep
 
     for task in args.tasks:
         task_path(task)  # unknown tasks fail here, not in 640 workers
@@ -71,20 +83,34 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ValueError("--workers must be at least 1")
     if args.timeout <= 0:
         raise ValueError("--timeout must be positive")
+    options = {} if args.max_iter is None else {"max_iter": args.max_iter}
+    variants = [options]
     if args.study_command == "table":
         specs, which = grid(args.tasks, args.reps), ("table3",)
+    elif args.study_command == "ablation":
+        specs, which = grid(args.tasks, args.reps), ("ablation",)
+        variants = [{**options, "force_bound": form, "stock_limits": stock} for stock in (False, True) for form in args.forms]
     else:
         if args.seeds < 1 or any(s <= 0 for s in args.sigmas):
             raise ValueError("--seeds must be at least 1 and every sigma positive")
         specs, which = grid(args.tasks, args.reps, args.sigmas, args.seeds), ("noise",)
-    options = {} if args.max_iter is None else {"max_iter": args.max_iter}
-    stats = sweep(specs, args.out / DATABASE, options=options, timeout_s=args.timeout, workers=args.workers,
-                  scheduler=args.scheduler, retry_failed=args.retry_failed, progress=None if args.quiet else sys.stderr)
-    print(f"{stats.total} runs: {stats.skipped} stored earlier, {stats.finished} run now ({stats.failed} failed)"
-          + ("; interrupted, rerun the same command to resume" if stats.interrupted else ""))
+    runner = functools.partial(solve_summary, keep=args.out / "results")
+    for variant in variants:
+        stats = sweep(specs, args.out / DATABASE, options=variant, timeout_s=args.timeout, workers=args.workers, runner=runner,
+                      scheduler=args.scheduler, retry_failed=args.retry_failed, progress=None if args.quiet else sys.stderr)
+        print(f"{stats.total} runs{_variant_name(variant)}: {stats.skipped} stored earlier, {stats.finished} run now ({stats.failed} failed)"
+              + ("; interrupted, rerun the same command to resume" if stats.interrupted else ""))
+        if stats.interrupted:
+            return 130
     for path in render(args.out, which=which):
         print(f"wrote {path}")
-    return 130 if stats.interrupted else 0
+    return 0
+
+
+def _variant_name(options: dict) -> str:
+    if "force_bound" not in options:
+        return ""
+    return f" (force bound {options['force_bound']}, {'stock' if options['stock_limits'] else 'reference'} limits)"
 
 
 def _report(args: argparse.Namespace) -> int:

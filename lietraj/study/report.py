@@ -1,7 +1,9 @@
 """Table III, Table IV and Fig. 3 from the results store alone (no solving).
 
 Rows are the most recently finished run of each (task, representation, sigma,
-seed). Table III uses the sigma = 0 rows, Table IV and Fig. 3 the sigma > 0 rows.
+seed) under the study's formulation. Table III uses the sigma = 0 rows, Table IV,
+Fig. 3 and the chart diagnostics the sigma > 0 rows; a store with sigma = 0 rows
+under several formulations also gets the ablation table (:mod:`.ablation`).
 """
 
 from __future__ import annotations
@@ -236,18 +238,29 @@ def _source(database: Path, rows: list[dict]) -> str:
     return f" from `{database.name}` (code {', '.join(versions)}), rendered {time.strftime('%Y-%m-%d %H:%M')}"
 
 
-def render(out_dir: str | Path, database: str | Path | None = None, which: tuple[str, ...] = ("table3", "noise")) -> list[Path]:
+#: The tasks whose chart diagnostics get a figure and a table (the flips, where representations fail).
+DIAGNOSTIC_TASKS = ("backflip", "sideflip")
+
+
+def render(out_dir: str | Path, database: str | Path | None = None,
+           which: tuple[str, ...] = ("table3", "noise", "ablation")) -> list[Path]:
     """Render the reports of ``which`` from the store (default ``out_dir/study.sqlite``); returns the files written.
 
     A report with no rows (no sigma = 0 runs for Table III, no sigma > 0 runs for
-    Table IV / Fig. 3) is skipped.
+    Table IV / Fig. 3 and the chart diagnostics, no rows with a formulation
+    option for the ablation) is skipped.
     """
+    from .ablation import STUDY_VARIANT, ablation_markdown, variant_of
+    from .diagnostics import diagnostics_markdown, plot_diagnostics
+
     out_dir = Path(out_dir)
     database = Path(database) if database else out_dir / DATABASE
     if not database.is_file():
         raise FileNotFoundError(f"no results store {database}")
     with Store(database) as store:
-        rows = store.rows()
+        every_row = store.rows(latest=False)
+    latest = {(r["task"], r["representation"], r["sigma"], r["seed"]): r for r in every_row if variant_of(r) == STUDY_VARIANT}
+    rows = list(latest.values())  # the tables are the study's formulation's; other variants are the ablation's
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     table3 = [r for r in rows if r["sigma"] == 0]
@@ -256,4 +269,15 @@ def render(out_dir: str | Path, database: str | Path | None = None, which: tuple
         written += write_table3(table3, out_dir, _source(database, table3))
     if "noise" in which and noise:
         written += write_noise(noise, out_dir, _source(database, noise))
+        text = diagnostics_markdown(noise, DIAGNOSTIC_TASKS, _source(database, noise))
+        if text is not None:
+            (out_dir / "diagnostics.md").write_text(text)
+            written.append(out_dir / "diagnostics.md")
+        for task in DIAGNOSTIC_TASKS:
+            figure = plot_diagnostics(noise, task, out_dir / f"diagnostics-{task}.png")
+            written += [figure] if figure else []
+    ablation = [r for r in every_row if r["sigma"] == 0]
+    if "ablation" in which and len({variant_of(r) for r in ablation}) > 1:
+        (out_dir / "ablation.md").write_text(ablation_markdown(ablation, _source(database, ablation)))
+        written.append(out_dir / "ablation.md")
     return written

@@ -58,11 +58,23 @@ def grid(tasks: Iterable[str], representations: Iterable[str], sigmas: Iterable[
     return [RunSpec(t, r, float(s), n) for n in range(seeds) for s in sigmas for t in tasks for r in representations]
 
 
-def solve_summary(task: str, representation: str, sigma: float, seed: int, options: dict) -> dict:
-    """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`."""
+def solve_summary(task: str, representation: str, sigma: float, seed: int, options: dict, keep: Path | None = None) -> dict:
+    """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`; with ``keep``, the
+    result file goes there too (:func:`result_file`), so that it can be checked again later."""
     from ..run import run_task, summary
 
-    return summary(run_task(task, representation, sigma=sigma, seed=seed, **options))
+    result = run_task(task, representation, sigma=sigma, seed=seed, **options)
+    if keep is not None:
+        path = result_file(keep, task, representation, sigma, seed, options)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        result.save(path)
+    return summary(result)
+
+
+def result_file(folder: Path, task: str, representation: str, sigma: float, seed: int, options: dict) -> Path:
+    """Where a kept run's result goes: one name per run and formulation."""
+    formulation = "-".join(str(options[k]) for k in ("force_bound", "stock_limits") if k in options)
+    return Path(folder) / f"{task}-{representation}-{sigma:g}-{seed}{'-' + formulation if formulation else ''}.npz"
 
 
 class RunTimeout(BaseException):
@@ -126,13 +138,20 @@ def execute(runner: Runner, spec: RunSpec, options: dict, timeout_s: float) -> d
         run_status, error = "timeout", f"stopped by the hard time limit of {hard_timeout(timeout_s):g} s"
     except Exception:
         run_status, error = "error", traceback.format_exc()
-    return {**record, **spec.fields(), "run_status": run_status, "error": error,
+    return {**formulation(options), **record, **spec.fields(), "run_status": run_status, "error": error,
             "elapsed_s": time.perf_counter() - started, "host": socket.gethostname()}
 
 
-def failure(spec: RunSpec, status: str, error: str) -> dict:
+def formulation(options: dict) -> dict:
+    """The formulation options of a run (:data:`lietraj.run.FORMULATION_DEFAULTS`, overridden by ``options``)."""
+    from ..run import FORMULATION_DEFAULTS
+
+    return {key: options.get(key, default) for key, default in FORMULATION_DEFAULTS.items()}
+
+
+def failure(spec: RunSpec, status: str, error: str, options: dict | None = None) -> dict:
     """The record of a run that produced no summary."""
-    return {**spec.fields(), "run_status": status, "error": error, "host": None, "elapsed_s": None}
+    return {**formulation(options or {}), **spec.fields(), "run_status": status, "error": error, "host": None, "elapsed_s": None}
 
 
 @dataclass
@@ -266,9 +285,9 @@ def sweep(
                     pending.appendleft(spec)
                     return False
                 record = failure(spec, "error", "the worker process died while running this run alone "
-                                                "(killed, out of memory, or a crash in native code)")
+                                                "(killed, out of memory, or a crash in native code)", options)
             except Exception:  # e.g. Dask's KilledWorker, or a runner that cannot be pickled
-                record = failure(spec, "error", traceback.format_exc())
+                record = failure(spec, "error", traceback.format_exc(), options)
             if record.get("interrupted"):  # a Ctrl-C reached the solve: not a finished run
                 return True
             store.put({**record, "options_hash": key_hash, "code_version": version})

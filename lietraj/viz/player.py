@@ -203,7 +203,7 @@ def build_scene(
 
 def _start(result: Result, open_browser: bool = False, robot: Robot | None = None) -> tuple[MeshcatVisualizer, Robot]:
     """A visualizer for ``result``'s robot (a study robot by name unless given), with its own meshcat server."""
-    robot = robot or load_robot(result.robot)
+    robot = robot or load_robot(result.robot, result.joint_limits)
     model, visual = visual_models(robot)
     if result.q.shape[1] != model.nq:
         raise ValueError(f"result has nq={result.q.shape[1]} but robot {result.robot!r} has nq={model.nq}")

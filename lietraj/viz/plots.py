@@ -60,7 +60,7 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, ro
     contact schedule per group. Flight phases (no contact) are shaded grey.
     Pass ``robot`` for a robot of your own (study robots are found by name).
     """
-    robot = robot or load_robot(result.robot)
+    robot = robot or load_robot(result.robot, result.joint_limits)
     t = result.times
     groups = {
         g: [result.contact_names.index(n) for n in names if n in result.contact_names]

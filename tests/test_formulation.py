@@ -1,0 +1,117 @@
+"""The formulation options: joint-limit overrides (API and task files), the study tasks' reference limits,
+the quaternion warm start's sign, the options a run records, and the ablation report."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lietraj import load_robot
+from lietraj.robots import JointLimits, with_joint_limits
+from lietraj.study import report
+from lietraj.study.ablation import variant_of
+from lietraj.study.store import Store
+from lietraj.tasks import load_problem, read_task
+from lietraj.transcription import Transcription
+from lietraj.warmstart import initial_guess
+
+TASK = """robot = "go2"
+h = 0.05
+target_displacement = [0.0, 0.0, 0.0]
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 0.1
+"""
+
+
+def _effort(robot, joint):
+    model = robot.model
+    return model.effortLimit[model.joints[model.getJointId(joint)].idx_v]
+
+
+def test_overrides_by_name_and_pattern_leave_the_original_alone():
+    g1 = load_robot("g1")
+    changed = with_joint_limits(g1, {"*_ankle_*": JointLimits(effort=50.0, velocity=37.0), "waist_pitch_joint": {"lower": -0.1, "upper": 0.2}})
+    assert _effort(changed, "left_ankle_roll_joint") == 50.0 and _effort(g1, "left_ankle_roll_joint") == 35.0
+    joint = changed.model.joints[changed.model.getJointId("waist_pitch_joint")]
+    assert changed.model.lowerPositionLimit[joint.idx_q] == -0.1 and changed.model.upperPositionLimit[joint.idx_q] == 0.2
+    assert changed.model.velocityLimit[changed.model.joints[changed.model.getJointId("right_ankle_pitch_joint")].idx_v] == 37.0
+    assert changed.joint_limits == {"*_ankle_*": {"effort": 50.0, "velocity": 37.0}, "waist_pitch_joint": {"lower": -0.1, "upper": 0.2}}
+    assert _effort(load_robot("g1", changed.joint_limits), "right_ankle_pitch_joint") == 50.0  # what a result file rebuilds
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"elbow_of_mars": {"effort": 1.0}}, "no joint of robot 'go2' matches 'elbow_of_mars'"),
+    ({"FL_*": {"effort": -1.0}}, "effort must be a positive number"),
+    ({"FL_calf_joint": {"lower": 1.0, "upper": 0.0}}, "lower 1.0 is above upper 0.0"),
+    ({"FL_calf_joint": {"lower": 10.0}}, "lower above upper"),
+])
+def test_bad_overrides_are_refused(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        load_robot("go2", overrides)
+
+
+def test_task_file_limits(tmp_path):
+    path = tmp_path / "stand.toml"
+    path.write_text(TASK + '[joint_limits]\n"*_calf_joint" = { effort = 60.0 }\n')
+    assert _effort(load_problem(path).robot, "RR_calf_joint") == 60.0
+    assert _effort(load_problem(path, stock_limits=True).robot, "RR_calf_joint") == _effort(load_robot("go2"), "RR_calf_joint")
+    for text, message in [('"FL_calf_joint" = { torque = 1.0 }', r"joint_limits.FL_calf_joint: unknown key 'torque'"),
+                          ('"FL_calf_joint" = 3', "joint_limits.FL_calf_joint must be a table"),
+                          ('"FL_calf_joint" = { effort = "lots" }', "effort must be a number"),
+                          ('"nope" = { effort = 1.0 }', "no joint of robot 'go2' matches 'nope'")]:
+        path.write_text(TASK + "[joint_limits]\n" + text + "\n")
+        with pytest.raises(ValueError, match=str(path).replace(".", r"\.")) as error:
+            load_problem(path)
+        assert message.replace("\\", "") in str(error.value)
+
+
+def test_study_tasks_carry_the_reference_models_limits():
+    backflip = load_problem("backflip").robot
+    assert _effort(backflip, "waist_pitch_joint") == 50.0 and _effort(backflip, "left_ankle_pitch_joint") == 50.0
+    assert _effort(backflip, "waist_yaw_joint") == 88.0  # unchanged
+    for task in ("walk", "hopscotch", "big-jump", "handstand"):
+        talos = load_problem(task).robot
+        assert _effort(talos, "leg_left_4_joint") == 400.0 and _effort(talos, "leg_right_4_joint") == 400.0
+        assert _effort(load_problem(task, stock_limits=True).robot, "leg_left_4_joint") == 300.0
+    assert read_task("sideflip").joint_limits is None
+
+
+@pytest.mark.parametrize("name", ["quat1", "quat2", "quat3"])
+def test_quaternion_warm_start_sign(name):
+    """Along the back-flip's hint the continuous sign reaches -rho at the last hinted node; the hemisphere keeps w >= 0."""
+    problem = load_problem("backflip", name)
+    hint = problem.orientation_hint
+    for sign, expect_negative in (("hemisphere", False), ("continuous", True)):
+        z = initial_guess(problem, quaternion_sign=sign)
+        x = z[Transcription(problem).base_idx]
+        w = x[:, 6]
+        assert (np.min(w[hint.first : hint.last + 1]) < -0.9) == expect_negative, sign
+        poses = [pin.XYZQUATToSE3(np.r_[row[:3], row[3:] / np.linalg.norm(row[3:])]) for row in x]  # the same rotations either way
+        assert np.allclose(poses[hint.last].rotation, pin.XYZQUATToSE3(problem.start_q[:7]).rotation, atol=1e-9)
+    with pytest.raises(ValueError, match="quaternion_sign must be one of"):
+        initial_guess(problem, quaternion_sign="north")
+
+
+def _run(task, rep, form, stock, iterations, converged=True):
+    return dict(task=task, representation=rep, sigma=0.0, seed=0, options_hash=f"{form}{stock}", run_status="ok",
+                converged=converged, task_done=converged, iterations=iterations, force_bound=form, stock_limits=stock,
+                grad_evals=1, jac_evals=1, obj_evals=1, wall_time_s=1.0)
+
+
+def test_ablation_report_and_the_study_tables_keep_to_the_study_formulation(tmp_path):
+    with Store(tmp_path / "study.sqlite") as store:
+        for form, stock, its in [("norm", False, 11), ("squared", False, 23), ("norm", True, 10), ("squared", True, 25)]:
+            store.put(_run("big-jump", "se3", form, stock, its))
+        store.put(_run("big-jump", "quat2", "norm", False, 14))
+        store.put(_run("big-jump", "quat2", "squared", True, 200, converged=False))
+    written = {p.name for p in report.render(tmp_path)}
+    assert written == {"table3.md", "table3.csv", "ablation.md"}
+    table3 = (tmp_path / "table3.md").read_text()
+    assert "| big-jump | se3 | – | 11 |" in table3 and "| big-jump | quat2 | – | 14 |" in table3  # the study's formulation only
+    text = (tmp_path / "ablation.md").read_text()
+    assert "| big-jump | se3 | 11 ✓ | 23 ✓ | 10 ✓ | 25 ✓ |" in text
+    assert "| big-jump | quat2 | 14 ✓ | – | – | 200 ✗ |" in text
+    assert "| big-jump | 10–25 (x2.5) | 14 | 11–14 (x1.3) |" in text
+    assert variant_of({}) == ("norm", False)  # rows that do not say are the study's
