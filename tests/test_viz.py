@@ -14,7 +14,7 @@ import pytest
 from PIL import Image
 
 from lietraj.viz import plot_result, write_html
-from lietraj.viz.plots import base_rpy
+from lietraj.viz.plots import body_turns, tilt
 
 
 @pytest.fixture(scope="module")
@@ -48,15 +48,17 @@ def test_plot_png_written(synthetic_result, tmp_path):
     assert (image < 128).any(axis=2).mean() > 0.01  # some dark ink (text, axes)
 
 
-def test_base_rpy_is_continuous_through_a_backflip():
+def test_body_turns_follow_a_flip_through_gimbal_lock():
+    """A back-flip with some yaw and a little roll: Euler angles jump near pitch -90 deg, the body turns do not."""
     pitch = np.linspace(0.0, -2 * np.pi, 80)
     q = np.zeros((len(pitch), 7))
     q[:, 3:7] = [pin.Quaternion(pin.rpy.rpyToMatrix(0.0, p, 0.3)).coeffs() for p in pitch]
-    rpy = base_rpy(q)
-    assert np.allclose(rpy[:, 1], pitch, atol=1e-6)
-    assert np.allclose(rpy[:, 0], 0.0, atol=1e-6) and np.allclose(rpy[:, 2], 0.3, atol=1e-6)
-    for (r, p, y), qk in zip(rpy, q):  # each triple still describes the same rotation
-        assert np.allclose(pin.rpy.rpyToMatrix(r, p, y), pin.Quaternion(qk[3:7]).matrix(), atol=1e-9)
+    turns = body_turns(q)
+    assert np.allclose(turns[:, 1], pitch, atol=1e-9) and np.allclose(turns[:, [0, 2]], 0.0, atol=1e-9)
+    assert np.allclose(tilt(q), np.abs(np.angle(np.exp(1j * pitch))), atol=1e-7)
+    q[:, 3:7] = [pin.Quaternion(pin.rpy.rpyToMatrix(0.05 * np.sin(p), p, 0.3)).coeffs() for p in pitch]
+    steps = np.abs(np.diff(body_turns(q), axis=0))
+    assert steps.max() < 0.1 and abs(body_turns(q)[-1, 1] + 2 * np.pi) < 0.05
 
 
 # ---------------------------------------------------------------- HTML player

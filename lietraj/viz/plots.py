@@ -6,41 +6,35 @@ Drawn on a bare :class:`matplotlib.figure.Figure` (Agg), so no GUI backend or py
 from __future__ import annotations
 
 import os
-import warnings
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
-from scipy.spatial.transform import Rotation
+import pinocchio as pin
 
 from lietraj.result import Result
 from lietraj.robots import Robot, load_robot
 
 
-def base_rpy(q: np.ndarray) -> np.ndarray:
-    """Continuous roll, pitch, yaw (rad) of the base, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    At each node the angles are the one of the two equivalent triples
-    ``(r, p, y)`` and ``(r + pi, pi - p, y + pi)``, shifted by multiples of
-    2 pi, that is closest to the previous node's, so a flip shows as pitch
-    going smoothly through +-90 deg to +-360 deg.
+def body_turns(q: np.ndarray) -> np.ndarray:
+    """(N, 3) rotation accumulated about the base's own x, y, z axes since node 0 (rad): the running sum of
+    log3(R_k^T R_k+1). Chart-free: no Euler angles, so no gimbal lock; a back-flip shows as -2 pi about y
+    and a turn in place as a change about z, whatever the other axes do.
 
     Parameters
     ----------
     q : (N, nq) array
         Pinocchio configurations (quaternion x, y, z, w in ``q[:, 3:7]``).
     """
-    with warnings.catch_warnings():  # at gimbal lock scipy warns and sets roll to zero; fine here
-        warnings.simplefilter("ignore", UserWarning)
-        rpy = Rotation.from_quat(q[:, 3:7]).as_euler("ZYX")[:, ::-1]
-    out = np.empty_like(rpy)
-    previous = rpy[0]
-    for k, (r, p, y) in enumerate(rpy):
-        candidates = np.array([[r, p, y], [r + np.pi, np.pi - p, y + np.pi]])
-        candidates += 2 * np.pi * np.round((previous - candidates) / (2 * np.pi))
-        previous = out[k] = candidates[np.argmin(np.abs(candidates - previous).sum(axis=1))]
-    return out
+    rotations = [pin.Quaternion(qk[3:7]).normalized().matrix() for qk in q]
+    steps = [pin.log3(r0.T @ r1) for r0, r1 in zip(rotations, rotations[1:])]
+    return np.vstack([np.zeros(3), np.cumsum(steps, axis=0)]) if steps else np.zeros((len(q), 3))
+
+
+def tilt(q: np.ndarray) -> np.ndarray:
+    """(N,) angle between the base's z axis and the world vertical (rad): 0 upright, pi upside down."""
+    return np.array([np.arccos(np.clip(pin.Quaternion(qk[3:7]).normalized().matrix()[2, 2], -1.0, 1.0)) for qk in q])
 
 
 def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
@@ -54,7 +48,7 @@ def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
 def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, robot: Robot | None = None) -> Path:
     """Write a PNG summary of ``result``.
 
-    Panels, over time: base position; base roll/pitch/yaw (continuous); joint
+    Panels, over time: base position; base orientation (:func:`body_turns` and :func:`tilt`); joint
     torques as a fraction of their effort limits (the ``top_joints`` closest to
     their limit are named); vertical contact force per contact group; and the
     contact schedule per group. Flight phases (no contact) are shaded grey.
@@ -86,10 +80,11 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, ro
         ax_pos.plot(t, result.q[:, i], label=axis)
     ax_pos.set(title="Base position", ylabel="position [m]")
 
-    rpy = np.degrees(base_rpy(result.q))
-    for i, name in enumerate(("roll", "pitch", "yaw")):
-        ax_rot.plot(t, rpy[:, i], label=name)
-    ax_rot.set(title="Base orientation (roll, pitch, yaw; continuous)", ylabel="angle [deg]")
+    turns = np.degrees(body_turns(result.q))
+    for i, axis in enumerate("xyz"):
+        ax_rot.plot(t, turns[:, i], label=f"turned about body {axis}")
+    ax_rot.plot(t, np.degrees(tilt(result.q)), color="0.3", ls="--", label="tilt from upright")
+    ax_rot.set(title="Base orientation: rotation accumulated about the body axes, and tilt (no Euler angles)", ylabel="angle [deg]")
 
     limits = np.asarray(robot.model.effortLimit[6:], dtype=float)
     valid = np.isfinite(limits) & (limits > 0) & (limits < 1e10)
