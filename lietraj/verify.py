@@ -1,12 +1,35 @@
-"""Independent checks of a solution from its Pinocchio-format trajectory alone.
+"""Independent checks of a trajectory from its Pinocchio-format arrays alone (docs/verification.md).
 
 :func:`verify` recomputes the physics with Pinocchio, without the NLP's
-residuals: unactuated base dynamics, torque limits, friction and force
-bounds, contact slip and ground penetration, and semi-implicit Euler
-consistency of q, v, a. It also checks what the transcription does not
-constrain (the study's formulation keeps only the contact points above the
-ground): that no joint origin of the robot goes below the ground. :func:`task_outcome` decides whether the motion did
-the task (target reached; for flips a full turn; for the handstand the base upside down).
+residuals, in four groups:
+
+* **at the nodes**: unactuated base wrench, torques (against the effort
+  limits and against the stored torques), friction cone and force bound with
+  the problem's own mu and force limit, contact height, slip and ground
+  penetration of the contact points (from forward kinematics of q), no joint
+  origin below the ground, joint position and velocity limits, and the
+  transcription's velocity and joint integration;
+* **boundaries**: the start and target configurations reached, v = 0 at both
+  ends;
+* **beyond the grid**: centroidal consistency (the momentum from q and v
+  against the impulse of gravity and the contact forces; the centre of mass
+  from q alone against the motion the forces imply, ballistic in flight) and
+  a rollout (the planned torques and forces replayed through forward
+  dynamics with RK4 at h/10, phase by phase from the planned state at each
+  phase's start; drift of base pose, centre of mass and contact points at the
+  phase's end);
+* **the representation's discretisation drift**, reported apart (``drift_*``)
+  with its own threshold and never a failure: the gap between the base poses
+  of the trajectory and the exact rigid-body integration of its base twists.
+
+The transcription's semi-implicit Euler (v_{k+1} = v_k + h a_k, q_{k+1} =
+q_k (+) h v_{k+1}) is leapfrog with v_{k+1} the velocity over [t_k, t_{k+1}]:
+node k's forces and torques act over [t_k - h/2, t_k + h/2], and the velocity
+at node time t_k is (v_k + v_{k+1}) / 2. The checks beyond the grid read the
+trajectory that way, so that a sound solution agrees with them to O(h^2).
+
+:func:`task_outcome` decides whether the motion did the task (target reached;
+for flips a full turn; for the handstand the base upside down).
 """
 
 from __future__ import annotations
@@ -18,78 +41,315 @@ from .problem import FORCE_LIMIT_IN_WEIGHTS, FRICTION_COEFFICIENT, Problem
 from .result import Result
 from .robots import Robot, load_robot
 
-#: What each verifier maximum is held to (units: N or N m for forces and torques, m, rad, m/s).
+#: What each physical check's maximum is held to; a larger value fails verification.
+#: Units: N or N m (forces, torques), m, rad, m/s, rad/s. Why each value: docs/verification.md.
 TOLERANCES = {
-    "base_wrench": 1e-2,
-    "torque_excess": 1e-2,
-    "friction_excess": 1e-2,
-    "force_bound_excess": 1e-2,
-    "slip": 1e-4,
-    "contact_height": 1e-4,
-    "penetration": 1e-4,
-    "body_below_ground": 1e-4,
-    "velocity_integration": 1e-4,
-    "configuration_integration": 1e-4,
+    # at the nodes
+    "base_wrench": 1e-2,  # N or N m left on the unactuated base
+    "torque_excess": 1e-2,  # N m beyond the effort limit
+    "torque_mismatch": 1e-2,  # N m between the stored torques and inverse dynamics
+    "friction_excess": 1e-2,  # N outside the friction pyramid (or pulling the ground)
+    "force_bound_excess": 1e-2,  # N beyond the force limit
+    "contact_height": 1e-4,  # m off the ground for a point in contact
+    "slip": 1e-4,  # m of horizontal move of a point in contact between two nodes
+    "penetration": 1e-4,  # m of a contact point below the ground
+    "body_below_ground": 1e-4,  # m of a joint origin below the ground
+    "joint_position_excess": 1e-3,  # rad (or m) beyond a joint position limit
+    "joint_velocity_excess": 1e-3,  # rad/s (or m/s) beyond a joint velocity limit
+    "velocity_integration": 1e-4,  # m/s or rad/s: v_{k+1} - v_k - h a_k
+    "joint_integration": 1e-4,  # rad: s_{k+1} - s_k - h v_{k+1} for the joints
+    # boundaries
+    "start_position": 1e-3,  # m between the first base position and the start
+    "start_rotation": 1e-2,  # rad: base orientation and joints at the first node against the start
+    "target_position": 1e-2,  # m between the last base position and the target
+    "target_rotation": 5e-2,  # rad: base orientation and joints at the last node against the target
+    "end_velocity": 1e-3,  # m/s or rad/s of any velocity at the first and last node
+    # beyond the grid: centroidal consistency
+    "linear_momentum": 0.2,  # m/s: CoM velocity gained beyond the impulse of gravity and the forces, per phase
+    "angular_momentum": 0.2,  # rad/s: angular momentum about the CoM beyond the forces' moment, over I_G, per phase
+    "com_acceleration": 2.0,  # m/s^2 (0.2 g): CoM acceleration from q alone against gravity and the forces, per node
+    "ballistic_flight": 1e-2,  # m: CoM from q alone against the best free-fall parabola of each flight phase
+    # beyond the grid: each flight phase rolled out at h/10 from its first node
+    "rollout_base_position": 2e-2,  # m
+    "rollout_base_rotation": 5e-2,  # rad
+    "rollout_com": 2e-2,  # m
+    "rollout_contact_points": 5e-2,  # m, the largest over the contact points
 }
 
-#: Target reached when the final base pose is within these of the target (m, rad).
-TARGET_TOLERANCE = {"position_m": 1e-2, "rotation_rad": 5e-2}
+#: The representation's discretisation drift (m, rad over a phase): reported, compared with
+#: these (``drift_within_threshold``), never a verification failure.
+DRIFT_THRESHOLD = {"drift_position_m": 1e-2, "drift_rotation_rad": 2e-2}
+
+#: Target reached (task success) when the final base pose is within these of the target (m, rad).
+TARGET_TOLERANCE = {"position_m": TOLERANCES["target_position"], "rotation_rad": TOLERANCES["target_rotation"]}
+
+#: RK4 steps per node interval in the rollout (h / ROLLOUT_SUBSTEPS each); even, so that the
+#: switches of the centred hold at t_k + h/2 fall on a step.
+ROLLOUT_SUBSTEPS = 10
 
 
-def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool]:
-    """Maxima of the physical violations of ``result`` and ``passed`` (all within :data:`TOLERANCES`)."""
-    robot = robot or load_robot(result.robot)
-    model = robot.model
-    data = model.createData()
-    h = float(result.times[1] - result.times[0]) if len(result.times) > 1 else 0.0
-    frame_ids = [robot.frame_id(name) for name in result.contact_names]
-    weight = robot.mass * float(np.linalg.norm(model.gravity.linear))
-    effort = model.effortLimit[6:]
-    report = dict.fromkeys(TOLERANCES, 0.0)
-    heights = np.zeros((len(result.times), len(frame_ids)))
-    for k in range(len(result.times)):
-        q, v, a = result.q[k], result.v[k], result.a[k]
-        pin.framesForwardKinematics(model, data, q)
-        generalized = pin.rnea(model, data, q, v, a)
-        pin.computeJointJacobians(model, data, q)
-        for j, frame in enumerate(frame_ids):
-            heights[k, j] = data.oMf[frame].translation[2]
-            force = result.forces[k, j]
-            if not result.in_contact[k, j]:
+class _Context:
+    """What every check needs: the model, the step, the contact frames, the limits, the phases."""
+
+    def __init__(self, result: Result, robot: Robot):
+        self.result, self.robot = result, robot
+        self.model = model = robot.model
+        self.data = model.createData()
+        times = np.asarray(result.times, dtype=float)
+        self.n = len(times)
+        if self.n < 2:
+            raise ValueError("a trajectory to verify needs at least two nodes")
+        steps = np.diff(times)
+        self.h = float(steps.mean())
+        if not np.allclose(steps, self.h, rtol=1e-6, atol=1e-9):
+            raise ValueError(f"node times must be evenly spaced; steps range {steps.min():.6g} to {steps.max():.6g} s")
+        if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
+            raise ValueError(f"trajectory has nq={result.q.shape[1]}, nv={result.v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
+        self.frames = [robot.frame_id(name) for name in result.contact_names]
+        self.mass = robot.mass
+        self.gravity = np.array(model.gravity.linear)
+        weight = self.mass * float(np.linalg.norm(self.gravity))
+        mu = getattr(result, "friction_coefficient", None)
+        limit = getattr(result, "force_limit", None)
+        self.mu = FRICTION_COEFFICIENT if mu is None else float(mu)
+        self.force_limit = FORCE_LIMIT_IN_WEIGHTS * weight if limit is None else float(limit)
+        self.contact = np.asarray(result.in_contact, dtype=bool)
+        self.forces = np.where(self.contact[..., None], result.forces, 0.0)
+        changes = [k for k in range(1, self.n) if not np.array_equal(self.contact[k], self.contact[k - 1])]
+        starts = [0] + changes
+        self.phases = list(zip(starts, starts[1:] + [self.n - 1]))  # (first node, the next phase's first node)
+        self.positions = np.zeros((self.n, len(self.frames), 3))  # contact points by forward kinematics of q
+        self.com = np.zeros((self.n, 3))
+        for k, q in enumerate(result.q):
+            self.positions[k], self.com[k] = _points_and_com(self, q)
+
+    def fext(self, q: np.ndarray, forces: np.ndarray) -> pin.StdVec_Force:
+        """World-frame forces at the contact points as Pinocchio's joint-local external forces (needs oMi of q)."""
+        model, data = self.model, self.data
+        out = pin.StdVec_Force()
+        out.extend([pin.Force.Zero() for _ in range(model.njoints)])
+        for frame_id, force in zip(self.frames, forces):
+            if not force.any():
                 continue
-            jacobian = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-            generalized = generalized - jacobian.T @ force
-            fx, fy, fz = force
-            cone = max(abs(fx) - FRICTION_COEFFICIENT * fz, abs(fy) - FRICTION_COEFFICIENT * fz, -fz)
-            report["friction_excess"] = max(report["friction_excess"], cone)
-            report["force_bound_excess"] = max(report["force_bound_excess"], np.linalg.norm(force) - FORCE_LIMIT_IN_WEIGHTS * weight)
-            report["contact_height"] = max(report["contact_height"], abs(heights[k, j]))
-        lowest_joint = min(data.oMi[joint].translation[2] for joint in range(1, model.njoints))
-        report["body_below_ground"] = max(report["body_below_ground"], -lowest_joint)
-        report["base_wrench"] = max(report["base_wrench"], np.abs(generalized[:6]).max())
-        report["torque_excess"] = max(report["torque_excess"], (np.abs(generalized[6:]) - effort).max())
-        if k + 1 < len(result.times):
-            report["velocity_integration"] = max(report["velocity_integration"], np.abs(result.v[k + 1] - v - h * a).max())
-            predicted = pin.integrate(model, q, result.v[k + 1] * h)
-            report["configuration_integration"] = max(
-                report["configuration_integration"], np.abs(pin.difference(model, predicted, result.q[k + 1])).max()
-            )
-    report["penetration"] = max(0.0, float(-heights.min()))
-    report["slip"] = _max_slip(result)
-    report = {key: float(value) for key, value in report.items()}
-    report["passed"] = all(report[key] <= TOLERANCES[key] for key in TOLERANCES)
+            frame = model.frames[frame_id]
+            joint = frame.parentJoint
+            local = data.oMi[joint].rotation.T @ force
+            out[joint] = out[joint] + pin.Force(local, np.cross(frame.placement.translation, local))
+        return out
+
+
+def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool | list]:
+    """Maxima of the physical violations of ``result``, the representation's drift, and the verdict.
+
+    Keys: every key of :data:`TOLERANCES` (a float, the worst case; NaN where the
+    check cannot be made, e.g. no target stored), ``drift_position_m`` and
+    ``drift_rotation_rad`` with ``drift_within_threshold`` (:data:`DRIFT_THRESHOLD`),
+    ``failed`` (the keys beyond their tolerance, worst ratio first) and
+    ``passed`` (no key failed). ``robot`` defaults to the study robot named ``result.robot``.
+    """
+    ctx = _Context(result, robot or load_robot(result.robot))
+    report: dict = {}
+    report |= _node_checks(ctx)
+    report |= _boundary_checks(ctx)
+    report |= _centroidal_checks(ctx)
+    report |= _rollout(ctx)
+    report = {key: float(report[key]) for key in TOLERANCES}
+    drift = representation_drift(ctx)
+    failed = [key for key in TOLERANCES if not report[key] <= TOLERANCES[key] and not np.isnan(report[key])]
+    failed.sort(key=lambda key: -report[key] / TOLERANCES[key])
+    report |= drift
+    report["drift_within_threshold"] = all(drift[key] <= limit for key, limit in DRIFT_THRESHOLD.items())
+    report["failed"] = failed
+    report["passed"] = not failed
     return report
 
 
-def _max_slip(result: Result) -> float:
+def _node_checks(ctx: _Context) -> dict[str, float]:
+    model, data, r, h = ctx.model, ctx.data, ctx.result, ctx.h
+    effort = model.effortLimit[6:]
+    out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
+                         "contact_height", "body_below_ground"), 0.0)
+    faces = np.array([[1, 0, -ctx.mu], [-1, 0, -ctx.mu], [0, 1, -ctx.mu], [0, -1, -ctx.mu], [0, 0, -1]], dtype=float)
+    for k in range(ctx.n):
+        q, v, a = r.q[k], r.v[k], r.a[k]
+        generalized = pin.rnea(model, data, q, v, a)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for j, frame in enumerate(ctx.frames):
+            if not ctx.contact[k, j]:
+                continue
+            force = ctx.forces[k, j]
+            jacobian = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+            generalized = generalized - jacobian.T @ force
+            out["friction_excess"] = max(out["friction_excess"], float((faces @ force).max()))
+            out["force_bound_excess"] = max(out["force_bound_excess"], float(np.linalg.norm(force)) - ctx.force_limit)
+            out["contact_height"] = max(out["contact_height"], abs(ctx.positions[k, j, 2]))
+        lowest_joint = min(data.oMi[joint].translation[2] for joint in range(1, model.njoints))
+        out["body_below_ground"] = max(out["body_below_ground"], -lowest_joint)
+        out["base_wrench"] = max(out["base_wrench"], float(np.abs(generalized[:6]).max()))
+        out["torque_excess"] = max(out["torque_excess"], float((np.abs(generalized[6:]) - effort).max()))
+        out["torque_mismatch"] = max(out["torque_mismatch"], float(np.abs(generalized[6:] - r.tau[k]).max()))
+    joints = r.q[:, 7:]
+    out["joint_position_excess"] = max(0.0, float(np.max(joints - model.upperPositionLimit[7:])),
+                                       float(np.max(model.lowerPositionLimit[7:] - joints)))
+    out["joint_velocity_excess"] = max(0.0, float(np.max(np.abs(r.v[:, 6:]) - model.velocityLimit[6:])))
+    out["penetration"] = max(0.0, float(-ctx.positions[..., 2].min()))
+    out["slip"] = _max_slip(ctx.positions, ctx.contact)
+    out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - h * r.a[:-1]).max())
+    out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - h * r.v[1:, 6:]).max())
+    return out
+
+
+def _max_slip(positions: np.ndarray, in_contact: np.ndarray) -> float:
     """Largest horizontal move of a contact point between two nodes it is in contact at."""
-    slip = 0.0
-    for k in range(len(result.times) - 1):
-        both = result.in_contact[k] & result.in_contact[k + 1]
-        if both.any():
-            step = result.positions[k + 1, both, :2] - result.positions[k, both, :2]
-            slip = max(slip, float(np.abs(step).max()))
-    return slip
+    both = in_contact[1:] & in_contact[:-1]
+    if not both.any():
+        return 0.0
+    step = np.abs(positions[1:, :, :2] - positions[:-1, :, :2])
+    return float(step[both].max())
+
+
+def _pose_error(q: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
+    """(base position error m, largest of base rotation error and joint errors rad) of q against reference."""
+    pose, ref = pin.XYZQUATToSE3(q[:7]), pin.XYZQUATToSE3(reference[:7])
+    rotation = float(np.linalg.norm(pin.log3(ref.rotation.T @ pose.rotation)))
+    joints = float(np.abs(q[7:] - reference[7:]).max()) if len(q) > 7 else 0.0
+    return float(np.linalg.norm(pose.translation - ref.translation)), max(rotation, joints)
+
+
+def _boundary_checks(ctx: _Context) -> dict[str, float]:
+    r = ctx.result
+    out = {"end_velocity": float(max(np.abs(r.v[0]).max(), np.abs(r.v[-1]).max()))}
+    for end, node in (("start", 0), ("target", -1)):
+        reference = getattr(r, f"{end}_q", None)
+        if reference is None or np.size(reference) != ctx.model.nq:
+            out[f"{end}_position"] = out[f"{end}_rotation"] = np.nan
+        else:
+            out[f"{end}_position"], out[f"{end}_rotation"] = _pose_error(r.q[node], np.asarray(reference, dtype=float))
+    return out
+
+
+def _centroidal_checks(ctx: _Context) -> dict[str, float]:
+    """Centroidal consistency (the half-step reading of v: see the module docstring)."""
+    model, data, r, h, m, n = ctx.model, ctx.data, ctx.result, ctx.h, ctx.mass, ctx.n
+    # the momentum over each interval: A_G at the interval's middle configuration times its velocity v_{k+1};
+    # the end nodes' own momentum (zero where v = 0) stands for the intervals outside the motion
+    momentum = np.zeros((n + 1, 6))
+    momentum[0] = pin.computeCentroidalMomentum(model, data, r.q[0], r.v[0]).vector
+    momentum[-1] = pin.computeCentroidalMomentum(model, data, r.q[-1], r.v[-1]).vector
+    for k in range(n - 1):
+        middle = pin.integrate(model, r.q[k], 0.5 * h * r.v[k + 1])
+        momentum[k + 1] = pin.computeCentroidalMomentum(model, data, middle, r.v[k + 1]).vector
+    # the wrench of gravity and the contact forces at node k, about its CoM, and node k's impulse misfit
+    wrench = np.zeros((n, 6))
+    wrench[:, :3] = m * ctx.gravity + ctx.forces.sum(axis=1)
+    wrench[:, 3:] = np.cross(ctx.positions - ctx.com[:, None, :], ctx.forces).sum(axis=1)
+    residual = momentum[1:] - momentum[:-1] - h * wrench
+    inertia = np.zeros((n, 3, 3))
+    for k in range(n):
+        pin.ccrba(model, data, r.q[k], r.v[k])
+        inertia[k] = data.Ig.inertia
+    linear = angular = flight = 0.0
+    for first, following in ctx.phases:
+        nodes = np.arange(first, following if following < n - 1 else n)
+        total = np.cumsum(residual[nodes], axis=0)
+        linear = max(linear, float(np.linalg.norm(total[:, :3], axis=1).max()) / m)
+        spin = np.linalg.solve(inertia[nodes], total[:, 3:, None])[..., 0]
+        angular = max(angular, float(np.linalg.norm(spin, axis=1).max()))
+        if not ctx.contact[first].any() and following - first >= 2:
+            flight = max(flight, _ballistic_misfit(ctx.com[first : following + 1], h, ctx.gravity))
+    # the CoM from q alone: second differences against gravity and the forces
+    second = (ctx.com[2:] - 2 * ctx.com[1:-1] + ctx.com[:-2]) / h**2
+    acceleration = np.linalg.norm(second - wrench[1:-1, :3] / m, axis=1)
+    return {"linear_momentum": linear, "angular_momentum": angular,
+            "com_acceleration": float(acceleration.max()) if acceleration.size else 0.0, "ballistic_flight": flight}
+
+
+def _ballistic_misfit(com: np.ndarray, h: float, gravity: np.ndarray) -> float:
+    """Largest distance (m) of the CoM positions of a flight to the best parabola c0 + c1 t + g t^2 / 2."""
+    t = h * np.arange(len(com))
+    free = com - 0.5 * np.outer(t**2, gravity)
+    basis = np.stack([np.ones_like(t), t], axis=1)
+    coefficients = np.linalg.lstsq(basis, free, rcond=None)[0]
+    return float(np.linalg.norm(free - basis @ coefficients, axis=1).max())
+
+
+def _rollout(ctx: _Context) -> dict[str, float]:
+    """Each flight phase replayed through forward dynamics (ABA with the contact forces as external
+    forces, tau and forces in the centred hold), RK4 at h / ROLLOUT_SUBSTEPS from the planned state at
+    the phase's first node to half a step before its last (where the landing forces start), against the
+    plan's own motion there, q_{end-1} (+) h/2 v_end.
+
+    Contact phases are not rolled out: replaying prescribed forces on a foot in contact is unstable
+    with a time constant shorter than a node step (docs/verification.md)."""
+    model, data, r, h = ctx.model, ctx.data, ctx.result, ctx.h
+    dt = h / ROLLOUT_SUBSTEPS
+    out = dict.fromkeys(("rollout_base_position", "rollout_base_rotation", "rollout_com", "rollout_contact_points"), 0.0)
+    zeros = np.zeros(6)
+
+    def acceleration(q, v, node):
+        pin.forwardKinematics(model, data, q)
+        tau = np.concatenate([zeros, r.tau[node]])
+        return pin.aba(model, data, q, v, tau, ctx.fext(q, ctx.forces[node]))
+
+    for first, end in ctx.phases:
+        if ctx.contact[first].any():
+            continue
+        q = r.q[first].copy()
+        v = r.v[first] + 0.5 * h * r.a[first]  # the velocity at node time t_first
+        with np.errstate(all="ignore"):
+            for step in range((end - first) * ROLLOUT_SUBSTEPS - ROLLOUT_SUBSTEPS // 2):
+                node = first + (step + ROLLOUT_SUBSTEPS // 2) // ROLLOUT_SUBSTEPS  # node k holds over t_k +- h/2
+                a1 = acceleration(q, v, node)
+                v2 = v + 0.5 * dt * a1
+                a2 = acceleration(pin.integrate(model, q, 0.5 * dt * v), v2, node)
+                v3 = v + 0.5 * dt * a2
+                a3 = acceleration(pin.integrate(model, q, 0.5 * dt * v2), v3, node)
+                v4 = v + dt * a3
+                a4 = acceleration(pin.integrate(model, q, dt * v3), v4, node)
+                q = pin.integrate(model, q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
+                v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                    return dict.fromkeys(out, np.inf)
+        planned = pin.integrate(model, r.q[end - 1], 0.5 * h * r.v[end])
+        position, rotation = _pose_error(np.concatenate([q[:7], planned[7:]]), planned)
+        rolled_points, rolled_com = _points_and_com(ctx, q)
+        planned_points, planned_com = _points_and_com(ctx, planned)
+        out["rollout_base_position"] = max(out["rollout_base_position"], position)
+        out["rollout_base_rotation"] = max(out["rollout_base_rotation"], rotation)
+        out["rollout_com"] = max(out["rollout_com"], float(np.linalg.norm(rolled_com - planned_com)))
+        if len(ctx.frames):
+            drift = float(np.linalg.norm(rolled_points - planned_points, axis=1).max())
+            out["rollout_contact_points"] = max(out["rollout_contact_points"], drift)
+    return out
+
+
+def _points_and_com(ctx: _Context, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World positions of the contact points (P, 3) and the CoM at q."""
+    pin.framesForwardKinematics(ctx.model, ctx.data, q)
+    points = np.array([ctx.data.oMf[f].translation for f in ctx.frames]).reshape(-1, 3)
+    return points, pin.centerOfMass(ctx.model, ctx.data, q)
+
+
+def representation_drift(ctx: _Context) -> dict[str, float]:
+    """The base poses against the exact SE(3) integration of the base twists, per phase from its first node.
+
+    Over phase nodes first..end, M_{k+1} = M_k Exp(h V_{k+1}) from M_first = the
+    first node's pose; the largest position (m) and rotation (rad) gap to the
+    trajectory's own poses. Zero for se3, quat2 and quat3, whose integration is
+    that exponential; a first-order integration (quat1, rpy) leaves a gap.
+    """
+    r, h = ctx.result, ctx.h
+    poses = [pin.XYZQUATToSE3(q[:7]) for q in r.q]
+    position = rotation = 0.0
+    for first, end in ctx.phases:
+        exact = poses[first]
+        for k in range(first, end):
+            exact = exact * pin.exp6(pin.Motion(h * r.v[k + 1][:6]))
+            gap = exact.inverse() * poses[k + 1]
+            position = max(position, float(np.linalg.norm(poses[k + 1].translation - exact.translation)))
+            rotation = max(rotation, float(np.linalg.norm(pin.log3(gap.rotation))))
+    return {"drift_position_m": position, "drift_rotation_rad": rotation}
 
 
 def accumulated_rotation(q: np.ndarray, axis: np.ndarray) -> float:
