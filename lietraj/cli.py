@@ -1,4 +1,10 @@
-"""The ``lietraj`` command: solve tasks, list them, look at results, run the study, profile."""
+"""The ``lietraj`` command: solve tasks, list them, look at results, verify trajectories, run the study, profile.
+
+Exit codes (``lietraj solve`` and ``lietraj verify``; :data:`EXIT_CODES`):
+0 done (converged, task done, verified); 1 the solve did not converge; 2 bad input
+(nothing solved); 3 converged but the task was not done; 4 verification failed;
+130 interrupted (Ctrl-C). The outputs of a solve are written in every case but 2.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +14,9 @@ import sys
 from pathlib import Path
 
 from .representations import REPRESENTATIONS
+
+#: What each exit code of ``lietraj solve`` / ``lietraj verify`` means.
+EXIT_CODES = {0: "done", 1: "not converged", 2: "bad input", 3: "task not done", 4: "verification failed", 130: "interrupted"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +33,17 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
     solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of the study's")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
+    solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
+
+    check = commands.add_parser("verify", help="verify a trajectory: a result .npz, or the CSV / JSON layout of docs/verification.md")
+    check.add_argument("trajectory", type=Path)
+    check.add_argument("--robot", default=None, help="a study robot by name (default: the file's robot)")
+    check.add_argument("--urdf", type=Path, default=None, help="a URDF (free-flyer root added) instead of a study robot")
+    check.add_argument("--contact-frames", default=None, metavar="FRAMES",
+                       help="with --urdf: comma-separated URDF frames that are the contact points (default: the file's)")
+    check.add_argument("--mu", type=float, default=None, help="friction coefficient (default: the file's, else 0.9)")
+    check.add_argument("--force-limit", type=float, default=None, help="bound on each contact force's norm, N (default: the file's, else 1.5 m g)")
+    check.add_argument("--json", action="store_true", help="print the report as JSON")
 
     commands.add_parser("tasks", help="list the study tasks")
 
@@ -37,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
 
     export = commands.add_parser("export", help="export a result's trajectory as CSV")
     export.add_argument("result", type=Path)
-    export.add_argument("--csv", type=Path, required=True)
+    export.add_argument("--csv", type=Path, default=None)
+    export.add_argument("--json", type=Path, default=None)
 
     profile = commands.add_parser("profile", help="time each callback against the Pinocchio floor")
     profile.add_argument("task", help="a study task or a .toml task file")
@@ -51,27 +72,37 @@ def main(argv: list[str] | None = None) -> int:
 
     args = parser.parse_args(argv)
     handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
-                "study": run_study_command}
+                "verify": _verify, "study": run_study_command}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
         print(f"lietraj: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # during set-up or while writing: files are written whole or not at all
+        print("lietraj: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # output piped into e.g. `head`, which has closed it
         sys.stderr.close()
         return 0
 
 
 def _solve(args) -> int:
-    from .io import save_result
+    from .io import atomic_write, save_result
+    from .nlp import FAST_OPTIONS
+    from .preflight import check_boundaries, check_ipopt_options, check_output_dir, parse_ipopt_option, replace_into
     from .run import run_task, summary
+    from .tasks import load_problem
 
     out = args.out or Path("runs") / f"{Path(args.task).stem}-{args.repr}"
-    from .nlp import FAST_OPTIONS
-
     options = dict(FAST_OPTIONS) if args.fast else {}
     if args.max_iter is not None:
+        if args.max_iter < 1:
+            raise ValueError(f"--max-iter must be at least 1, got {args.max_iter}")
         options["max_iter"] = args.max_iter
+    options.update(parse_ipopt_option(text) for text in args.ipopt)
+    check_ipopt_options(options)
+    check_boundaries(load_problem(args.task, args.repr))  # also: unknown task, bad file, joint limits
+    check_output_dir(out)
 
     def progress(it):
         print(f"iter {it['iteration']:4d}  objective {it['objective']: .6e}  inf_pr {it['inf_pr']:.2e}  "
@@ -79,18 +110,50 @@ def _solve(args) -> int:
 
     result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed,
                       on_iteration=None if args.quiet else progress, **options)
-    out.mkdir(parents=True, exist_ok=True)
     save_result(result, out / "result.npz")
     record = summary(result)
-    (out / "summary.json").write_text(json.dumps(record, indent=2) + "\n")
+    with atomic_write(out / "summary.json", "w") as file:
+        file.write(json.dumps(record, indent=2) + "\n")
     if not args.no_viz:
         from .viz import plot_result, write_html
 
-        write_html(result, out / "motion.html")
-        plot_result(result, out / "plots.png")
+        replace_into(out / "motion.html", lambda path: write_html(result, path))
+        replace_into(out / "plots.png", lambda path: plot_result(result, path))
     print(format_summary(record))
     print(f"wrote {out}/")
-    return 0 if result.converged else 1
+    code, why = solve_exit(result)
+    if code:
+        print(f"lietraj: {EXIT_CODES[code]}: {why}", file=sys.stderr)
+    return code
+
+
+def solve_exit(result) -> tuple[int, str]:
+    """(exit code, why) of a finished solve: the first of interrupted, not converged, task not done, not verified."""
+    if result.interrupted:
+        return 130, f"stopped by Ctrl-C after {result.iterations} iterations; the last iterate is written"
+    if not result.converged:
+        return 1, f"Ipopt status {result.status}: {result.message} (constraint violation {result.constraint_violation:.2e})"
+    if not result.task_done:
+        return 3, "the motion does not do the task (target, flip or handstand; see the summary)"
+    report = result.verify or {}
+    if not report.get("passed"):
+        return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"])
+    return 0, ""
+
+
+def format_verify(report: dict) -> str:
+    """The verifier's report, one line per check: value, tolerance, verdict; the drift after."""
+    from .verify import DRIFT_THRESHOLD, TOLERANCES
+
+    lines = []
+    for key, limit in TOLERANCES.items():
+        value = report.get(key, float("nan"))
+        verdict = "not checked" if value != value else ("ok" if value <= limit else "FAILED")
+        lines.append(f"  {key:<24} {value:10.3e}  (tolerance {limit:.0e})  {verdict}")
+    for key, limit in DRIFT_THRESHOLD.items():
+        lines.append(f"  {key:<24} {report.get(key, float('nan')):10.3e}  (threshold {limit:.0e}, not a failure)")
+    verdict = "passed" if report.get("passed") else "FAILED: " + ", ".join(report.get("failed", []))
+    return "\n".join(lines + [f"verify -> {verdict}"])
 
 
 def format_summary(record: dict) -> str:
@@ -107,8 +170,8 @@ def format_summary(record: dict) -> str:
         f"wall time {record['wall_time_s']:.2f} s ({record['callback_time_s']:.2f} s in lietraj's callbacks)",
         f"size: {record['n_nodes']} nodes, {record['n_variables']} variables, {record['n_constraints']} constraints, "
         f"{record['jac_nnz']} Jacobian non-zeros",
-        "verify: " + ", ".join(f"{k} {v:.2e}" for k, v in record["verify"].items() if k != "passed")
-        + f"  -> {'passed' if record['verify'].get('passed') else 'FAILED'}",
+        "verify:",
+        format_verify(record["verify"]),
     ]
     return "\n".join(lines)
 
@@ -149,10 +212,44 @@ def _plot(args) -> int:
 
 
 def _export(args) -> int:
-    from .io import export_csv, load_result
+    from .io import export_csv, export_json, load_result
 
-    export_csv(load_result(args.result), args.csv)
-    print(f"wrote {args.csv}")
+    if args.csv is None and args.json is None:
+        raise ValueError("export needs --csv FILE or --json FILE")
+    result = load_result(args.result)
+    for path, write in ((args.csv, export_csv), (args.json, export_json)):
+        if path is not None:
+            write(result, path)
+            print(f"wrote {path}")
+    return 0
+
+
+def _verify(args) -> int:
+    import dataclasses
+
+    from .io import load_trajectory
+    from .robots import ROBOTS, load_robot, robot_from_urdf
+    from .verify import verify
+
+    trajectory = load_trajectory(args.trajectory)
+    frames = args.contact_frames.split(",") if args.contact_frames else trajectory.contact_frames or list(trajectory.contact_names)
+    if args.urdf is not None:
+        robot = robot_from_urdf(args.urdf, frames)
+    elif args.robot is not None or trajectory.robot in ROBOTS:
+        robot = load_robot(args.robot or trajectory.robot)
+    elif trajectory.robot_urdf:
+        robot = robot_from_urdf(trajectory.robot_urdf, frames, trajectory.robot)
+    else:
+        raise ValueError(f"robot {trajectory.robot!r} is not a study robot ({', '.join(ROBOTS)}); give --robot or --urdf")
+    missing = [c for c in trajectory.contact_names if c not in robot.contact_points and not robot.model.existFrame(c)]
+    if missing:
+        raise ValueError(f"robot {robot.name!r} has no contact frames {missing}")
+    overrides = {k: v for k, v in (("friction_coefficient", args.mu), ("force_limit", args.force_limit)) if v is not None}
+    report = verify(dataclasses.replace(trajectory, **overrides), robot)
+    print(json.dumps(report, indent=1) if args.json else f"{args.trajectory}: robot {robot.name}\n{format_verify(report)}")
+    if not report["passed"]:
+        print(f"lietraj: verification failed: {', '.join(report['failed'])}", file=sys.stderr)
+        return 4
     return 0
 
 

@@ -8,6 +8,7 @@ the date. Files are read with ``allow_pickle=False``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import importlib.metadata
@@ -26,7 +27,9 @@ from lietraj.result import Result
 FORMAT = "lietraj-result"
 FORMAT_VERSION = 1
 ARRAY_FIELDS = ("times", "q", "v", "a", "tau", "forces", "positions", "in_contact", "decision")
-SCALAR_FIELDS = tuple(f.name for f in dataclasses.fields(Result) if f.name not in ARRAY_FIELDS)
+#: Arrays stored when the result has them (older files lack them).
+OPTIONAL_ARRAY_FIELDS = ("start_q", "target_q")
+SCALAR_FIELDS = tuple(f.name for f in dataclasses.fields(Result) if f.name not in ARRAY_FIELDS + OPTIONAL_ARRAY_FIELDS)
 _REQUIRED = tuple(
     f.name
     for f in dataclasses.fields(Result)
@@ -81,11 +84,28 @@ def save_result(result: Result, path: str | os.PathLike) -> Path:
     }
     text = json.dumps(meta, default=_json_default)
     arrays = {name: np.asarray(getattr(result, name)) for name in ARRAY_FIELDS}
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as file:
+    arrays |= {name: np.asarray(getattr(result, name)) for name in OPTIONAL_ARRAY_FIELDS if getattr(result, name) is not None}
+    with atomic_write(path) as file:
         np.savez_compressed(file, metadata=np.array(text), **arrays)
-    os.replace(tmp, path)
     return path
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "wb"):
+    """Open a temporary file next to ``path`` and move it onto ``path`` only once it is written whole.
+
+    On any exception (KeyboardInterrupt included) the temporary file is removed and
+    ``path`` is left as it was: a file is written whole or not at all.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, mode) as file:
+            yield file
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
@@ -138,6 +158,8 @@ def _read(path: Path, arrays: bool) -> tuple[dict[str, Any], dict[str, np.ndarra
             if missing:
                 raise ValueError(f"{path} is an incomplete lietraj result: missing {', '.join(missing)}")
             loaded = {name: npz[name] for name in ARRAY_FIELDS} if arrays else {}
+            if arrays:
+                loaded |= {name: npz[name] for name in OPTIONAL_ARRAY_FIELDS if name in npz.files}
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, json.JSONDecodeError) as error:
         raise ValueError(f"{path} is a truncated or corrupted result file: {error}") from error
     except ValueError as error:
@@ -165,31 +187,57 @@ def _check_shapes(path: Path, r: Result) -> None:
             raise ValueError(f"{path} is an inconsistent lietraj result: {name} has shape {actual}, expected {shown}")
 
 
-def csv_header(result: Result, model: pin.Model) -> list[str]:
-    """Column names for :func:`export_csv`."""
-    joints = []
+TRAJECTORY_FORMAT = "lietraj-trajectory"
+
+#: Metadata a trajectory file may carry (CSV: ``# key = JSON value`` lines before the header; JSON: keys).
+TRAJECTORY_METADATA = ("robot", "friction_coefficient", "force_limit", "start_q", "target_q", "contact_frames", "robot_urdf")
+
+_TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
+
+
+def _dof_names(model: pin.Model, size: str) -> list[str]:
+    """Names of the joint coordinates (``size`` "nq") or velocities ("nv") after the free-flyer."""
+    names = []
     for j in range(2, model.njoints):  # skip universe and the free-flyer root
-        nq = model.joints[j].nq
-        joints += [model.names[j]] if nq == 1 else [f"{model.names[j]}_{i}" for i in range(nq)]
+        count = getattr(model.joints[j], size)
+        names += [model.names[j]] if count == 1 else [f"{model.names[j]}_{i}" for i in range(count)]
+    return names
+
+
+def csv_header(result: Result, model: pin.Model) -> list[str]:
+    """Column names for :func:`export_csv` (the layout is documented there and in docs/verification.md)."""
+    joints, velocities = _dof_names(model, "nq"), _dof_names(model, "nv")
     columns = ["time"] + [f"base_{c}" for c in ("x", "y", "z", "qx", "qy", "qz", "qw")]
     columns += [f"q_{j}" for j in joints]
-    vjoints = []
-    for j in range(2, model.njoints):
-        nv = model.joints[j].nv
-        vjoints += [model.names[j]] if nv == 1 else [f"{model.names[j]}_{i}" for i in range(nv)]
-    columns += [f"v_{j}" for j in vjoints] + [f"tau_{j}" for j in vjoints]
+    columns += [f"v_base_{c}" for c in _TWIST] + [f"v_{j}" for j in velocities]
+    columns += [f"a_base_{c}" for c in _TWIST] + [f"a_{j}" for j in velocities]
+    columns += [f"tau_{j}" for j in velocities]
     columns += [f"{c}_f{axis}" for c in result.contact_names for axis in "xyz"]
+    columns += [f"{c}_active" for c in result.contact_names]
     return columns
 
 
+def trajectory_metadata(result: Result) -> dict[str, Any]:
+    """The metadata of :data:`TRAJECTORY_METADATA` that ``result`` has (JSON-ready)."""
+    meta = {"robot": result.robot}
+    for key in TRAJECTORY_METADATA[1:]:
+        value = getattr(result, key, None)
+        if value is not None:
+            meta[key] = np.asarray(value).tolist() if isinstance(value, np.ndarray) else value
+    return meta
+
+
 def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
-    """Write the trajectory as CSV, one row per node, with a header row.
+    """Write the trajectory as CSV, one row per node, after ``# key = value`` metadata lines and a header row.
 
     Columns: ``time`` (s); base pose ``base_x, base_y, base_z`` (m) and
     ``base_qx, base_qy, base_qz, base_qw``; joint positions ``q_<joint>`` (rad
-    or m); joint velocities ``v_<joint>``; joint torques ``tau_<joint>`` (N m
-    or N); world-frame contact forces ``<contact>_fx, _fy, _fz`` (N). Joint
-    names are the model's: ``robot``'s, or the study robot named ``result.robot``.
+    or m); the base twist in the base frame ``v_base_vx .. v_base_wz`` and joint
+    velocities ``v_<joint>``; accelerations ``a_base_*``, ``a_<joint>`` likewise;
+    joint torques ``tau_<joint>`` (N m or N); world-frame contact forces
+    ``<contact>_fx, _fy, _fz`` (N); the contact schedule ``<contact>_active``
+    (1 in contact, 0 not). Joint names are the model's: ``robot``'s, or the study
+    robot named ``result.robot``. :func:`load_trajectory` reads it back.
     """
     from lietraj.robots import load_robot
 
@@ -201,8 +249,102 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
         )
     n = len(result.times)
     table = np.hstack(
-        [result.times[:, None], result.q, result.v[:, 6:], result.tau, result.forces.reshape(n, -1)]
+        [result.times[:, None], result.q, result.v, result.a, result.tau, result.forces.reshape(n, -1),
+         np.asarray(result.in_contact, dtype=float)]
     )
+    lines = [f"# format = {json.dumps(TRAJECTORY_FORMAT)}"]
+    lines += [f"# {key} = {json.dumps(value, default=_json_default)}" for key, value in trajectory_metadata(result).items()]
+    header = "\n".join(lines + [",".join(csv_header(result, model))])
+    with atomic_write(path, "w") as file:
+        np.savetxt(file, table, delimiter=",", header=header, comments="", fmt="%.17g")
+    return Path(path)
+
+
+def export_json(result: Result, path: str | os.PathLike) -> Path:
+    """Write the trajectory as one JSON object (the layout of docs/verification.md)."""
+    record = {"format": TRAJECTORY_FORMAT, "format_version": 1, **trajectory_metadata(result),
+              "contact_names": list(result.contact_names)}
+    for name in ("times", "q", "v", "a", "tau", "forces", "in_contact"):
+        record[name] = np.asarray(getattr(result, name)).tolist()
+    with atomic_write(path, "w") as file:
+        json.dump(record, file)
+    return Path(path)
+
+
+def trajectory_result(arrays: dict[str, Any], meta: dict[str, Any], name: str) -> Result:
+    """A :class:`Result` holding a trajectory from elsewhere (no solver statistics), checked for shape."""
+    times = np.asarray(arrays["times"], dtype=float)
+    n = len(times)
+    q, v, a, tau = (np.asarray(arrays[k], dtype=float).reshape(n, -1) for k in ("q", "v", "a", "tau"))
+    contacts = tuple(meta.get("contact_names", ()))
+    forces = np.asarray(arrays["forces"], dtype=float).reshape(n, len(contacts), 3)
+    in_contact = np.asarray(arrays["in_contact"]).reshape(n, len(contacts)).astype(bool)
+    result = Result(
+        task=name, robot=str(meta.get("robot") or "unknown"), representation="unknown", status=0, message="trajectory file",
+        converged=True, iterations=0, obj_evals=0, grad_evals=0, con_evals=0, jac_evals=0, cost=float("nan"),
+        constraint_violation=float("nan"), wall_time_s=0.0, callback_time_s=0.0, n_nodes=n, n_variables=0,
+        n_constraints=0, jac_nnz=0, times=times, q=q, v=v, a=a, tau=tau, contact_names=contacts, forces=forces,
+        positions=np.zeros_like(forces), in_contact=in_contact, decision=np.zeros(0),
+        friction_coefficient=meta.get("friction_coefficient"), force_limit=meta.get("force_limit"),
+        start_q=None if meta.get("start_q") is None else np.asarray(meta["start_q"], dtype=float),
+        target_q=None if meta.get("target_q") is None else np.asarray(meta["target_q"], dtype=float),
+        contact_frames=meta.get("contact_frames"), robot_urdf=meta.get("robot_urdf"),
+    )
+    _check_shapes(Path(name), result)
+    return result
+
+
+def load_trajectory(path: str | os.PathLike) -> Result:
+    """A trajectory to verify: a lietraj result (.npz), or the CSV or JSON layout of docs/verification.md.
+
+    Raises FileNotFoundError or ValueError (naming the file and the problem).
+    """
     path = Path(path)
-    np.savetxt(path, table, delimiter=",", header=",".join(csv_header(result, model)), comments="", fmt="%.12g")
-    return path
+    if not path.is_file():
+        raise FileNotFoundError(f"no trajectory file at {path}")
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        return load_result(path)
+    try:
+        if suffix == ".json":
+            record = json.loads(path.read_text())
+            if not isinstance(record, dict):
+                raise ValueError("not a JSON object")
+            missing = [k for k in ("times", "q", "v", "a", "tau", "contact_names", "forces", "in_contact") if k not in record]
+            if missing:
+                raise ValueError(f"missing {', '.join(missing)}")
+            return trajectory_result(record, record, str(path))
+        if suffix == ".csv":
+            return _read_csv(path)
+    except (ValueError, KeyError, TypeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path} is not a readable trajectory: {error}") from None
+    raise ValueError(f"{path}: unknown trajectory format {suffix!r} (.npz, .csv or .json)")
+
+
+def _read_csv(path: Path) -> Result:
+    meta: dict[str, Any] = {}
+    with open(path) as file:
+        line = file.readline()
+        while line.startswith("#"):
+            key, _, value = line[1:].partition("=")
+            meta[key.strip()] = json.loads(value)
+            line = file.readline()
+        header = line.strip().split(",")
+        table = np.loadtxt(file, delimiter=",", ndmin=2)
+    if table.shape[1] != len(header):
+        raise ValueError(f"{table.shape[1]} columns but {len(header)} names in the header")
+    column = {name: i for i, name in enumerate(header)}
+    contacts = [name[: -len("_active")] for name in header if name.endswith("_active")]
+    pick = lambda prefix: [i for name, i in column.items() if name.startswith(prefix)]
+    base = [column[f"base_{c}"] for c in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+    arrays = {
+        "times": table[:, column["time"]],
+        "q": table[:, base + pick("q_")],
+        "v": table[:, pick("v_")],
+        "a": table[:, pick("a_")],
+        "tau": table[:, pick("tau_")],
+        "forces": table[:, [column[f"{c}_f{axis}"] for c in contacts for axis in "xyz"]],
+        "in_contact": table[:, [column[f"{c}_active"] for c in contacts]] > 0.5,
+    }
+    meta["contact_names"] = contacts
+    return trajectory_result(arrays, meta, str(path))

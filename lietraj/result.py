@@ -21,7 +21,13 @@ class Result:
     * ``tau`` (N+1, nv - 6) joint torques from inverse dynamics;
     * ``forces``, ``positions`` (N+1, P, 3) world-frame contact force and contact-point
       position (zero force where a point is not in contact);
-    * ``in_contact`` (N+1, P) bool, the contact schedule.
+    * ``in_contact`` (N+1, P) bool, the contact schedule;
+    * ``start_q``, ``target_q`` (nq,) the problem's boundary configurations (None if unknown).
+
+    ``friction_coefficient`` and ``force_limit`` (N) are the problem's mu and bound on each
+    contact force's norm, which :func:`lietraj.verify` checks against (None: the study's defaults).
+    ``contact_frames`` maps each contact point to [parent frame, [x, y, z] offset in it] and
+    ``robot_urdf`` is the robot's URDF path: with them ``lietraj verify`` rebuilds a robot of your own.
     """
 
     task: str
@@ -59,6 +65,12 @@ class Result:
     flip_angle_rad: float | None = None
     inverted_fraction: float | None = None
     verify: dict[str, float] = field(default_factory=dict)
+    friction_coefficient: float | None = None
+    force_limit: float | None = None
+    start_q: np.ndarray | None = None
+    target_q: np.ndarray | None = None
+    contact_frames: dict[str, list] | None = None
+    robot_urdf: str | None = None
 
     @property
     def duration_s(self) -> float:

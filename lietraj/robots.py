@@ -71,6 +71,15 @@ class Robot:
             names.append(name)
         return tuple(names)
 
+    def contact_frames(self) -> dict[str, list]:
+        """Each contact point as [parent frame name, [x, y, z] offset in that frame]: what rebuilds it on the URDF."""
+        out = {}
+        for name in self.contact_points:
+            frame = self.model.frames[self.frame_id(name)]
+            parent = self.model.frames[frame.parentFrame]
+            out[name] = [parent.name, [float(c) for c in parent.placement.actInv(frame.placement).translation]]
+        return out
+
     def frame_id(self, name: str) -> int:
         if not self.model.existFrame(name):
             raise ValueError(f"robot {self.name!r} has no frame {name!r}")
@@ -154,6 +163,27 @@ def custom_robot(
     add_contact_points(model, [snap_to_ground(model, stance_q, p) if p.name in on_ground else p for p in unique.values()])
     groups = {group: tuple(p.name for p in points) for group, points in contact_groups.items()}
     return Robot(name, model, stance_q, groups, urdf_path, Path(package_dir) if package_dir else None, tuple(locked_joints))
+
+
+def robot_from_urdf(urdf_path: str | Path, contact_frames: dict[str, list] | list[str], name: str | None = None) -> Robot:
+    """A robot to verify a trajectory with: a URDF with a free-flyer root and its contact points.
+
+    ``contact_frames`` maps a contact point's name to [parent frame, [x, y, z] offset]
+    (as :meth:`Robot.contact_frames` gives), or lists frames of the URDF that are
+    the contact points themselves (offset zero). The points are taken as given (no snapping).
+    """
+    urdf_path = Path(urdf_path)
+    if not urdf_path.is_file():
+        raise FileNotFoundError(f"no URDF at {urdf_path}")
+    model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+    if not isinstance(contact_frames, dict):
+        contact_frames = {frame: [frame, [0.0, 0.0, 0.0]] for frame in contact_frames}
+    points = [ContactPoint(point, parent, tuple(offset)) for point, (parent, offset) in contact_frames.items()]
+    add_contact_points(model, [p for p in points if p.name != p.parent_frame or any(p.offset)])
+    robot = Robot(name or urdf_path.stem, model, pin.neutral(model), {p.name: (p.name,) for p in points}, urdf_path)
+    for point in robot.contact_points:
+        robot.frame_id(point)  # each named point exists
+    return robot
 
 
 def _foot(prefix: str, link: str, offsets: list[tuple[float, float, float]]) -> list[ContactPoint]:

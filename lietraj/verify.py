@@ -144,7 +144,7 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
     Keys: every key of :data:`TOLERANCES` (a float, the worst case; NaN where the
     check cannot be made, e.g. no target stored), ``drift_position_m`` and
     ``drift_rotation_rad`` with ``drift_within_threshold`` (:data:`DRIFT_THRESHOLD`),
-    ``failed`` (the keys beyond their tolerance, worst ratio first) and
+    ``failed`` (the keys beyond their tolerance, worst ratio first), ``not_checked`` and
     ``passed`` (no key failed). ``robot`` defaults to the study robot named ``result.robot``.
     """
     ctx = _Context(result, robot or load_robot(result.robot))
@@ -160,6 +160,7 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
     report |= drift
     report["drift_within_threshold"] = all(drift[key] <= limit for key, limit in DRIFT_THRESHOLD.items())
     report["failed"] = failed
+    report["not_checked"] = [key for key in TOLERANCES if np.isnan(report[key])]
     report["passed"] = not failed
     return report
 
