@@ -228,19 +228,17 @@ def _verify(args) -> int:
     import dataclasses
 
     from .io import load_trajectory
-    from .robots import ROBOTS, load_robot, robot_from_urdf
+    from .robots import load_robot, robot_from_urdf, robot_of
     from .verify import verify
 
     trajectory = load_trajectory(args.trajectory)
     frames = args.contact_frames.split(",") if args.contact_frames else trajectory.contact_frames or list(trajectory.contact_names)
     if args.urdf is not None:
         robot = robot_from_urdf(args.urdf, frames)
-    elif args.robot is not None or trajectory.robot in ROBOTS:
-        robot = load_robot(args.robot or trajectory.robot)
-    elif trajectory.robot_urdf:
-        robot = robot_from_urdf(trajectory.robot_urdf, frames, trajectory.robot)
+    elif args.robot is not None:
+        robot = load_robot(args.robot)
     else:
-        raise ValueError(f"robot {trajectory.robot!r} is not a study robot ({', '.join(ROBOTS)}); give --robot or --urdf")
+        robot = robot_of(trajectory)
     missing = [c for c in trajectory.contact_names if c not in robot.contact_points and not robot.model.existFrame(c)]
     if missing:
         raise ValueError(f"robot {robot.name!r} has no contact frames {missing}")

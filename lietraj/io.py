@@ -239,9 +239,9 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     (1 in contact, 0 not). Joint names are the model's: ``robot``'s, or the study
     robot named ``result.robot``. :func:`load_trajectory` reads it back.
     """
-    from lietraj.robots import load_robot
+    from lietraj.robots import robot_of
 
-    model = (robot or load_robot(result.robot)).model
+    model = (robot or robot_of(result)).model
     if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
         raise ValueError(
             f"result has nq={result.q.shape[1]}, nv={result.v.shape[1]} but robot {result.robot!r} "

@@ -257,6 +257,16 @@ def go2() -> Robot:
 ROBOTS = {"talos": talos, "g1": g1, "go2": go2}
 
 
+def robot_of(result) -> Robot:
+    """The robot of a result or trajectory: the study robot it names, else rebuilt from the URDF and
+    contact frames it keeps (a robot of your own); ValueError if neither."""
+    if result.robot in ROBOTS:
+        return load_robot(result.robot)
+    if getattr(result, "robot_urdf", None) and getattr(result, "contact_frames", None):
+        return robot_from_urdf(result.robot_urdf, result.contact_frames, result.robot)
+    raise ValueError(f"robot {result.robot!r} is not a study robot ({', '.join(ROBOTS)}) and the file keeps no URDF; give --robot or --urdf")
+
+
 def load_robot(name: str) -> Robot:
     """One of the study's robots by name: "talos", "g1" or "go2"."""
     try:

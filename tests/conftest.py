@@ -1,4 +1,4 @@
-"""Shared fixtures: a synthetic Go2 result that needs no solver."""
+"""Shared fixtures: a synthetic Go2 result that needs no solver, and one small real hop."""
 
 from __future__ import annotations
 
@@ -92,3 +92,26 @@ def make_synthetic_result(n_nodes: int = 21, duration: float = 1.0) -> Result:
 def synthetic_result() -> Result:
     """A 21-node, 1 s Go2 trajectory with fake forces (built once per session)."""
     return make_synthetic_result()
+
+
+def go2_hop_problem(representation: str = "se3"):
+    """Go2 hops 10 cm forward: 0.2 s stance, 0.16 s flight (8 intervals), 0.2 s stance at h = 0.02 s."""
+    from lietraj import Phase, build_problem
+
+    robot = load_robot("go2")
+    feet = tuple(robot.contact_groups)
+    return build_problem(robot, representation, 0.02, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop")
+
+
+@pytest.fixture(scope="session")
+def go2_hop() -> Result:
+    """That hop solved with se3 (about a second), judged and verified as run_task does."""
+    import lietraj
+    from lietraj.verify import task_outcome
+
+    problem = go2_hop_problem()
+    result = lietraj.solve(problem)
+    assert result.converged, result.message
+    result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
+    result.verify = lietraj.verify(result, problem.robot)
+    return result

@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from lietraj.io import ARRAY_FIELDS, export_csv, load_result, read_metadata, save_result
+from lietraj.io import ARRAY_FIELDS, export_csv, export_json, load_result, load_trajectory, read_metadata, save_result
 
 
 def test_round_trip_is_exact(synthetic_result, tmp_path):
@@ -95,17 +95,46 @@ def test_missing_file(tmp_path):
 def test_csv_header_and_rows(synthetic_result, tmp_path):
     path = export_csv(synthetic_result, tmp_path / "trajectory.csv")
     with open(path, newline="") as file:
-        rows = list(csv.reader(file))
+        lines = file.read().splitlines()
+    meta = [line for line in lines if line.startswith("#")]
+    rows = list(csv.reader(line for line in lines if not line.startswith("#")))
     header, body = rows[0], rows[1:]
     r = synthetic_result
-    nj = r.v.shape[1] - 6
+    nj, p = r.v.shape[1] - 6, len(r.contact_names)
+    assert meta[0] == '# format = "lietraj-trajectory"' and '# robot = "go2"' in meta
     assert len(body) == len(r.times)
-    assert len(header) == 1 + 7 + 3 * nj + 3 * len(r.contact_names) == len(set(header))
+    assert len(header) == 1 + 7 + nj + 2 * (6 + nj) + nj + 3 * p + p == len(set(header))
     assert header[:8] == ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"]
     assert "q_FL_hip_joint" in header and "v_RR_calf_joint" in header and "tau_FR_thigh_joint" in header
-    assert header[-3:] == ["RR_contact_fx", "RR_contact_fy", "RR_contact_fz"]
+    assert "v_base_wz" in header and "a_base_vx" in header and "a_FL_hip_joint" in header
+    assert header[-p - 3 : -p] == ["RR_contact_fx", "RR_contact_fy", "RR_contact_fz"] and header[-1] == "RR_contact_active"
     table = np.array(body, dtype=float)
     assert np.allclose(table[:, 0], r.times)
     assert np.allclose(table[:, header.index("base_z")], r.q[:, 2])
     assert np.allclose(table[:, header.index("tau_FL_hip_joint")], r.tau[:, 0])
-    assert np.allclose(table[:, -1], r.forces[:, -1, 2])
+    assert np.allclose(table[:, header.index("a_base_wy")], r.a[:, 4])
+    assert np.allclose(table[:, -p - 1], r.forces[:, -1, 2])
+    assert np.array_equal(table[:, -p:] > 0.5, r.in_contact)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json"])
+def test_trajectory_round_trip(synthetic_result, tmp_path, suffix):
+    """Exported CSV and JSON read back to the same trajectory, schedule and metadata, to the last bit."""
+    r = dataclasses.replace(synthetic_result, friction_coefficient=0.7, force_limit=321.0, target_q=synthetic_result.q[-1].copy())
+    path = tmp_path / f"trajectory{suffix}"
+    (export_csv if suffix == ".csv" else export_json)(r, path)
+    back = load_trajectory(path)
+    for name in ("times", "q", "v", "a", "tau", "forces", "in_contact", "target_q"):
+        assert np.array_equal(getattr(back, name), getattr(r, name)), name
+    assert back.contact_names == r.contact_names and back.robot == "go2"
+    assert back.friction_coefficient == 0.7 and back.force_limit == 321.0 and back.start_q is None
+
+
+def test_trajectory_file_errors_are_named(tmp_path):
+    path = tmp_path / "other.json"
+    path.write_text('{"times": [0, 1]}')
+    with pytest.raises(ValueError, match="other.json is not a readable trajectory: missing q"):
+        load_trajectory(path)
+    with pytest.raises(ValueError, match="unknown trajectory format '.txt'"):
+        (tmp_path / "x.txt").write_text("1")
+        load_trajectory(tmp_path / "x.txt")

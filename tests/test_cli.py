@@ -1,0 +1,168 @@
+"""`lietraj solve` and `lietraj verify` from the command line: exit codes, bad input first, whole files."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import lietraj.io
+import lietraj.robots
+import lietraj.run
+import lietraj.tasks
+from lietraj.cli import EXIT_CODES, main
+
+HOP_TOML = """robot = "go2"
+h = 0.02
+target_displacement = [0.1, 0.0, {dz}]
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 0.2
+[[phases]]
+contacts = []
+duration = 0.16
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 0.2
+"""
+
+
+@pytest.fixture
+def task(tmp_path):
+    path = tmp_path / "hop.toml"
+    path.write_text(HOP_TOML.format(dz=0.0))
+    return path
+
+
+@pytest.fixture
+def no_solve(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("the solve must not start on bad input")
+
+    monkeypatch.setattr(lietraj.run, "run_task", refuse)
+
+
+def one_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [(["--max-iter", "0"], "--max-iter must be at least 1"),
+     (["--ipopt", "no_such_option=3"], "Ipopt rejects option no_such_option"),
+     (["--ipopt", "linear_solver=nope"], "Ipopt rejects option linear_solver = 'nope'"),
+     (["--ipopt", "tol=-1"], "Ipopt rejects option tol"),
+     (["--ipopt", "tol"], "an Ipopt option is KEY=VALUE")],
+)
+def test_bad_options_stop_before_the_solve(task, tmp_path, no_solve, capsys, extra, message):
+    assert main(["solve", str(task), "--out", str(tmp_path / "out"), "--quiet", *extra]) == 2
+    assert message in one_line(capsys)
+    assert not (tmp_path / "out" / "result.npz").exists()
+
+
+def test_unwritable_out_stops_before_the_solve(task, tmp_path, no_solve, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main(["solve", str(task), "--out", str(blocker / "out")]) == 2
+    assert f"cannot write the outputs to {blocker / 'out'}" in one_line(capsys)
+
+
+def test_target_below_the_ground_stops_before_the_solve(tmp_path, no_solve, capsys):
+    sunk = tmp_path / "sunk.toml"
+    sunk.write_text(HOP_TOML.format(dz=-0.4))
+    assert main(["solve", str(sunk), "--out", str(tmp_path / "out")]) == 2
+    line = one_line(capsys)
+    assert "the target pose puts" in line and "below the ground" in line
+
+
+def fake_run(monkeypatch, result):
+    monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: result)
+
+
+@pytest.mark.parametrize(
+    "change, code",
+    [({}, 0), ({"converged": False, "status": -1, "message": "Maximum Number of Iterations Exceeded."}, 1),
+     ({"task_done": False}, 3), ({"verify": {"passed": False, "failed": ["ballistic_flight"]}}, 4),
+     ({"interrupted": True}, 130)],
+)
+def test_exit_code_says_why_and_outputs_are_written(go2_hop, task, tmp_path, monkeypatch, capsys, change, code):
+    result = dataclasses.replace(go2_hop, **change)
+    fake_run(monkeypatch, result)
+    out = tmp_path / "out"
+    assert main(["solve", str(task), "--out", str(out), "--no-viz", "--quiet"]) == code
+    assert (out / "result.npz").is_file() and json.loads((out / "summary.json").read_text())["task"] == "hop"
+    err = capsys.readouterr().err.strip().splitlines()
+    if code == 0:
+        assert err == []
+    else:
+        assert len(err) == 1 and err[0].startswith(f"lietraj: {EXIT_CODES[code]}: ")
+    if code == 4:
+        assert "ballistic_flight" in err[0]
+
+
+def test_a_real_solve_that_stops_early_exits_1(task, tmp_path, capsys):
+    assert main(["solve", str(task), "--out", str(tmp_path / "out"), "--no-viz", "--quiet", "--max-iter", "1"]) == 1
+    assert "not converged: Ipopt status -1" in capsys.readouterr().err
+    assert (tmp_path / "out" / "result.npz").is_file()
+
+
+def test_ctrl_c_while_writing_leaves_no_partial_file(go2_hop, task, tmp_path, monkeypatch, capsys):
+    fake_run(monkeypatch, go2_hop)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lietraj.io.np, "savez_compressed", interrupted)
+    out = tmp_path / "out"
+    assert main(["solve", str(task), "--out", str(out), "--no-viz", "--quiet"]) == 130
+    assert one_line(capsys) == "lietraj: interrupted"
+    assert list(out.iterdir()) == []  # no result.npz, no temporary file
+
+
+def test_ctrl_c_during_set_up_exits_130_without_traceback(task, tmp_path, monkeypatch, no_solve, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lietraj.tasks, "load_problem", interrupted)
+    assert main(["solve", str(task), "--out", str(tmp_path / "out")]) == 130
+    assert one_line(capsys) == "lietraj: interrupted"
+
+
+@pytest.mark.parametrize("form", ["csv", "json"])
+def test_export_then_verify_round_trip(go2_hop, tmp_path, capsys, form):
+    saved = tmp_path / "result.npz"
+    go2_hop.save(saved)
+    assert main(["verify", str(saved)]) == 0
+    exported = tmp_path / f"trajectory.{form}"
+    assert main(["export", str(saved), f"--{form}", str(exported)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(exported), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] and report["not_checked"] == []
+    assert report["target_position"] == pytest.approx(go2_hop.verify["target_position"], abs=1e-12)
+
+
+def test_verify_names_the_failed_check(go2_hop, tmp_path, capsys):
+    pulling = dataclasses.replace(go2_hop, forces=go2_hop.forces.copy())
+    pulling.forces[3, 0] = (0.0, 0.0, -20.0)
+    path = tmp_path / "pulling.json"
+    lietraj.io.export_json(pulling, path)
+    assert main(["verify", str(path)]) == 4
+    captured = capsys.readouterr()
+    assert "friction_excess" in captured.err and "FAILED" in captured.out
+
+
+def test_verify_with_a_urdf_and_contact_frames(go2_hop, tmp_path, capsys):
+    """Another planner's robot: the URDF, the contact points rebuilt from the frames the file keeps."""
+    path = tmp_path / "trajectory.csv"
+    lietraj.io.export_csv(dataclasses.replace(go2_hop, robot="my-dog", robot_urdf=None), path, robot=lietraj.robots.load_robot("go2"))
+    assert main(["verify", str(path)]) == 2  # not a study robot, and no URDF kept or given
+    assert "give --robot or --urdf" in one_line(capsys)
+    assert main(["verify", str(path), "--urdf", go2_hop.robot_urdf]) == 0
+    assert main(["verify", str(path), "--urdf", go2_hop.robot_urdf, "--contact-frames", "FL_foot,FR_foot,RL_foot,RR_foot"]) == 2
+    assert "no contact frames" in capsys.readouterr().err
+    np.testing.assert_equal(go2_hop.contact_names, ("FL_contact", "FR_contact", "RL_contact", "RR_contact"))

@@ -1,0 +1,181 @@
+"""The verifier: a sound small hop passes every check; fabricated trajectories each fail for their own reason."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import lietraj
+from lietraj import load_robot
+from lietraj.verify import DRIFT_THRESHOLD, TOLERANCES, verify
+
+from conftest import go2_hop_problem
+
+
+@functools.cache
+def go2():
+    return load_robot("go2")
+
+
+@pytest.fixture
+def hop(go2_hop):
+    return go2_hop
+
+
+def copy(result, **changes):
+    arrays = {name: np.array(getattr(result, name)) for name in ("q", "v", "a", "tau", "forces", "in_contact", "start_q", "target_q")}
+    return dataclasses.replace(result, **(arrays | changes))
+
+
+def consistent_velocities(result):
+    """v and a recomputed from q with the transcription's scheme (so that only the motion itself is wrong)."""
+    model, h = go2().model, result.times[1] - result.times[0]
+    result.v[1:] = [pin.difference(model, q0, q1) / h for q0, q1 in zip(result.q[:-1], result.q[1:])]
+    result.a[:-1] = (result.v[1:] - result.v[:-1]) / h
+    return result
+
+
+def flight_nodes(result):
+    return np.flatnonzero(~result.in_contact.any(axis=1))
+
+
+def test_sound_hop_passes_every_check(hop):
+    report = verify(hop, go2())
+    assert report["passed"] and report["failed"] == [] and report["not_checked"] == [], report
+    assert set(TOLERANCES) <= set(report) and set(DRIFT_THRESHOLD) <= set(report)
+    assert report["drift_position_m"] < 1e-6 and report["drift_rotation_rad"] < 1e-6  # se3 integrates exactly
+    assert report["friction_excess"] <= 0.0 and report["force_bound_excess"] <= 0.0
+
+
+def teleport(r):
+    r.q[flight_nodes(r)[3] :, 0] += 0.05  # the base jumps 5 cm forward between two nodes, velocities unchanged
+    return r
+
+
+def over_high(r):
+    flight = flight_nodes(r)
+    s = np.linspace(0.0, 1.0, len(flight) + 2)[1:-1]
+    r.q[flight, 2] += 0.3 * 4 * s * (1 - s)  # 30 cm higher mid-flight, q, v, a consistent with each other
+    return consistent_velocities(r)
+
+
+def pull(r):
+    k = 3
+    r.forces[k, 0] = (0.0, 0.0, -20.0)  # a foot pulling the ground down
+    return r
+
+
+def past_limit(r):
+    model = go2().model
+    r.q[5:9, 8] = model.upperPositionLimit[8] + 0.1  # a thigh 0.1 rad past its limit
+    return consistent_velocities(r)
+
+
+def miss_target(r):
+    r.target_q[0] += 0.05  # the problem's target is 5 cm further than where the motion ends
+    return r
+
+
+def slide(r):
+    stance = np.arange(1, flight_nodes(r)[0])
+    r.q[stance, 1] += 0.002 * np.arange(1, len(stance) + 1)  # the whole robot, feet with it, slides sideways
+    r.q[stance[-1] + 1 :, 1] += 0.002 * len(stance)
+    return consistent_velocities(r)
+
+
+def fast_joint(r):
+    r.v[6, 6] = go2().model.velocityLimit[6] + 1.0
+    return r
+
+
+def weak_torques(r):
+    r.tau[flight_nodes(r)] *= 0.5  # the flight's torques halved: they no longer move the legs as planned
+    return r
+
+
+def bad_start(r):
+    r.start_q[2] += 0.02
+    return r
+
+
+def still_moving(r):
+    r.v[-1, 0] = 0.05
+    return r
+
+
+def spin(r):
+    flight = flight_nodes(r)
+    r.v[flight[1] : flight[-1], 3] += 2.0  # a roll rate in flight that the configurations never show
+    r.a[flight[1] - 1] += 2.0 / 0.02 * np.eye(r.v.shape[1])[3]
+    r.a[flight[-1] - 1] -= 2.0 / 0.02 * np.eye(r.v.shape[1])[3]
+    return r
+
+
+@pytest.mark.parametrize(
+    "fabricate, key",
+    [(teleport, "com_acceleration"), (over_high, "ballistic_flight"), (pull, "friction_excess"),
+     (past_limit, "joint_position_excess"), (miss_target, "target_position"), (slide, "slip"),
+     (fast_joint, "joint_velocity_excess"), (weak_torques, "rollout_contact_points"), (bad_start, "start_position"),
+     (still_moving, "end_velocity"), (spin, "angular_momentum")],
+)
+def test_fabricated_trajectory_fails_for_its_own_reason(hop, fabricate, key):
+    sound = verify(hop, go2())
+    report = verify(fabricate(copy(hop)), go2())
+    assert not report["passed"] and key in report["failed"], (key, report["failed"])
+    assert report[key] > TOLERANCES[key] >= sound[key]
+
+
+def test_teleport_and_over_high_hop_are_caught_beyond_the_grid(hop):
+    """Neither needs the node-by-node equations: the CoM from q alone and the rollout see them."""
+    report = verify(teleport(copy(hop)), go2())
+    assert {"com_acceleration", "ballistic_flight", "rollout_base_position"} <= set(report["failed"])
+    report = verify(over_high(copy(hop)), go2())
+    assert {"ballistic_flight", "com_acceleration", "rollout_base_position", "linear_momentum"} <= set(report["failed"])
+
+
+def test_problem_mu_and_force_limit_are_the_ones_checked(hop):
+    assert hop.friction_coefficient == 0.9 and np.isclose(hop.force_limit, 1.5 * go2_hop_problem().weight)
+    assert "friction_excess" in verify(copy(hop, friction_coefficient=0.01), go2())["failed"]
+    assert "force_bound_excess" in verify(copy(hop, force_limit=10.0), go2())["failed"]
+
+
+def test_unknown_target_is_reported_not_checked(hop):
+    report = verify(copy(hop, target_q=None), go2())
+    assert report["not_checked"] == ["target_position", "target_rotation"] and np.isnan(report["target_position"])
+
+
+def first_order(result):
+    """The base re-integrated from its twists as quat1 does (p + R v h, rho + 1/2 rho (x) (0, omega h), normalised)."""
+    h = result.times[1] - result.times[0]
+    for k in range(len(result.times) - 1):
+        pose = pin.XYZQUATToSE3(result.q[k, :7])
+        twist = result.v[k + 1, :6] * h
+        rho = pin.Quaternion(result.q[k, 6], *result.q[k, 3:6])
+        turned = rho * pin.Quaternion(0.0, *(0.5 * twist[3:]))
+        coeffs = rho.coeffs() + turned.coeffs()
+        result.q[k + 1, :3] = pose.translation + pose.rotation @ twist[:3]
+        result.q[k + 1, 3:7] = coeffs / np.linalg.norm(coeffs)
+    return result
+
+
+def test_first_order_integration_drift_is_a_figure_not_a_failure(synthetic_result):
+    """The synthetic trot turns 1.2 rad and pitches: re-integrated to first order its base drifts from its own
+    twists by millimetres; the drift is measured, with its own threshold, and no check fails on it."""
+    robot = load_robot("go2")
+    trot = consistent_velocities(copy(synthetic_result))  # v_{k+1} the velocity over [t_k, t_k+1], as lietraj's
+    exact = verify(trot, robot)
+    drifted = verify(first_order(copy(trot)), robot)
+    assert exact["drift_position_m"] < 1e-9 and exact["drift_rotation_rad"] < 1e-9
+    assert drifted["drift_position_m"] > 1e-3 and drifted["drift_rotation_rad"] > 1e-5
+    assert exact["drift_within_threshold"] and not any(key.startswith("drift") for key in drifted["failed"])
+
+
+def test_uneven_times_are_refused(hop):
+    times = hop.times.copy()
+    times[3] += 1e-3
+    with pytest.raises(ValueError, match="evenly spaced"):
+        verify(copy(hop, times=times), go2())
