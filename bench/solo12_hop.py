@@ -1,15 +1,21 @@
 """The Solo-12 hop of issue 12: example-robot-data's solo12.urdf through lietraj.custom_robot, stock limits.
 
 All four feet 0.5 s, flight 0.3 s, all four feet 0.5 s at h = 0.02 s, target +0.2 m in x, se3, the
-study's Ipopt settings. Writes the result (default bench/solo12-hop.npz) and prints the verifier's
-report; `lietraj verify bench/solo12-hop.npz` re-checks the file (the robot is rebuilt from the URDF
-path and contact frames the file keeps).
+study's Ipopt settings, no cost weights and no force-rate bound unless given. Writes the result
+(default runs/solo12-hop.npz) and prints the verifier's verdict; `lietraj verify runs/solo12-hop.npz`
+re-checks the file (the robot is rebuilt from the URDF path and contact frames the file keeps).
 
-    python bench/solo12_hop.py [OUT.npz]
+    python bench/solo12_hop.py [--out OUT.npz] [--force-rate N] [--w-q W] [--w-a W] [--max-iter N]
+
+Measured on 2026-12-15 (docs/verification.md): as given, 200 iterations without convergence, the
+base 5.9 m up during the flight, joints at 370 rad/s, rejected on 14 checks; --force-rate 100:
+converged in 15 iterations, rejected (com_acceleration, angular_momentum, rollout_base_position);
+--w-a 1e-4: converged in 141 iterations, every check passed.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -38,16 +44,26 @@ def solo12() -> lietraj.Robot:
     return lietraj.custom_robot("solo12", urdf, q, groups, package_dir=robots_directory().parent.parent, ground_groups=FEET)
 
 
-def main(out: str = "bench/solo12-hop.npz") -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/solo12-hop.npz"))
+    parser.add_argument("--force-rate", type=float, default=None)
+    parser.add_argument("--w-q", type=float, default=0.0)
+    parser.add_argument("--w-a", type=float, default=0.0)
+    parser.add_argument("--max-iter", type=int, default=200)
+    args = parser.parse_args(argv)
+    out = args.out
     robot = solo12()
     limits = robot.model
     print(f"stock limits: velocity {limits.velocityLimit[6:].max():g} rad/s, effort {limits.effortLimit[6:].max():g} N m, "
           f"position +-{limits.upperPositionLimit[7:].max():g} rad")
     phases = [Phase(FEET, 0.5), Phase((), 0.3), Phase(FEET, 0.5)]
-    problem = lietraj.build_problem(robot, "se3", 0.02, phases, displacement=(0.2, 0.0, 0.0), name="solo12-hop")
-    result = lietraj.solve(problem)
+    problem = lietraj.build_problem(robot, "se3", 0.02, phases, displacement=(0.2, 0.0, 0.0), name="solo12-hop",
+                                    w_q=args.w_q, w_a=args.w_a, force_rate=args.force_rate)
+    result = lietraj.solve(problem, max_iter=args.max_iter)
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = lietraj.verify(result, robot)
+    out.parent.mkdir(parents=True, exist_ok=True)
     result.save(out)
     flight = ~result.in_contact.any(axis=1)
     rise = result.q[flight, 2].max() - result.q[0, 2]
@@ -59,4 +75,4 @@ def main(out: str = "bench/solo12-hop.npz") -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(*sys.argv[1:]))
+    sys.exit(main())
