@@ -105,6 +105,9 @@ class _Context:
             raise ValueError(f"node times must be evenly spaced; steps range {steps.min():.6g} to {steps.max():.6g} s")
         if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
             raise ValueError(f"trajectory has nq={result.q.shape[1]}, nv={result.v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
+        for name in ("q", "v", "a", "tau", "forces"):
+            if not np.all(np.isfinite(getattr(result, name))):
+                raise ValueError(f"the trajectory's {name} has non-finite entries")
         self.frames = [robot.frame_id(name) for name in result.contact_names]
         self.mass = robot.mass
         self.gravity = np.array(model.gravity.linear)
