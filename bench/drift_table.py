@@ -55,8 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     for task in args.tasks:
         cells = []
         for representation in args.repr:
-            report = runs[task, representation].verify
-            cells.append(f"{1e3 * report['drift_position_m']:.2g} / {1e3 * report['drift_rotation_rad']:.2g}")
+            result = runs[task, representation]
+            report = result.verify
+            cell = f"{1e3 * report['drift_position_m']:.2g} / {1e3 * report['drift_rotation_rad']:.2g}"
+            cells.append(cell if result.converged else f"({cell}, not converged)")
         print(f"| {task} | " + " | ".join(cells) + " |")
     print("\nVerdict (converged, task done, verified; failed checks):\n")
     print("| task | representation | converged | done | verified | failed |")
