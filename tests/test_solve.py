@@ -132,6 +132,5 @@ def test_own_robot_end_to_end(tmp_path):
     result = lietraj.solve(problem)
     assert result.converged and result.robot == "my-dog"
     assert lietraj.verify(result, robot)["passed"]
-    with pytest.raises(ValueError, match="unknown robot 'my-dog'"):
-        lietraj.verify(result)
-    assert plot_result(result, tmp_path / "dog.png", robot=robot).stat().st_size > 10_000
+    assert lietraj.verify(result)["passed"]  # the robot rebuilt from the URDF and contact frames the result keeps
+    assert plot_result(result, tmp_path / "dog.png").stat().st_size > 10_000

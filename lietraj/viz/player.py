@@ -22,7 +22,7 @@ from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
 from lietraj.result import Result
-from lietraj.robots import GRAVITY, Robot, load_robot
+from lietraj.robots import GRAVITY, Robot, robot_of
 
 FPS = 30
 FORCE_COLOR = 0xE8590C
@@ -203,7 +203,7 @@ def build_scene(
 
 def _start(result: Result, open_browser: bool = False, robot: Robot | None = None) -> tuple[MeshcatVisualizer, Robot]:
     """A visualizer for ``result``'s robot (a study robot by name unless given), with its own meshcat server."""
-    robot = robot or load_robot(result.robot, result.joint_limits)
+    robot = robot or robot_of(result)
     model, visual = visual_models(robot)
     if result.q.shape[1] != model.nq:
         raise ValueError(f"result has nq={result.q.shape[1]} but robot {result.robot!r} has nq={model.nq}")

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 import pinocchio as pin
 
 from lietraj.result import Result
-from lietraj.robots import Robot, load_robot
+from lietraj.robots import Robot, robot_of
 
 
 def body_turns(q: np.ndarray) -> np.ndarray:
@@ -54,7 +54,7 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, ro
     contact schedule per group. Flight phases (no contact) are shaded grey.
     Pass ``robot`` for a robot of your own (study robots are found by name).
     """
-    robot = robot or load_robot(result.robot, result.joint_limits)
+    robot = robot or robot_of(result)
     t = result.times
     groups = {
         g: [result.contact_names.index(n) for n in names if n in result.contact_names]
