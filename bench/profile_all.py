@@ -36,7 +36,7 @@ def main() -> None:
         for rep in args.reps:
             problem = load_problem(task, rep)
             t = Transcription(problem)
-            pattern, _ = t.build_pattern()
+            pattern = t.pattern
             records = profile_problem(problem, repeats=args.repeats)
             everything += records
             total = {r["callback"]: r for r in records if r["kind"] == "total"}

@@ -1,9 +1,11 @@
 """A fixed sparse Jacobian: blocks declare their entries once, evaluations write values in place.
 
-Each block is a set of global rows and columns with a local boolean pattern.
-The assembler owns the global ordering (CSR: by row, then column), checks that
-no (row, col) appears twice and that no row is empty, and gives each block the
-positions of its entries in the one data array.
+Each block is a set of global rows and columns with a local boolean pattern,
+and optionally a constant value, written once into the data array that
+:meth:`SparsePattern.new_data` makes. The assembler owns the global ordering
+(CSR: by row, then column), checks that no (row, col) appears twice and that no
+row is empty, and gives each block the positions of its entries in the one
+data array.
 """
 
 from __future__ import annotations
@@ -98,13 +100,15 @@ class SparsePattern:
         self._rows: list[np.ndarray] = []
         self._cols: list[np.ndarray] = []
         self._count = 0
+        self._constants: list[tuple[Block, np.ndarray]] = []
         self.rows = self.cols = self.indptr = self._csr_order = None
 
-    def add(self, rows: np.ndarray, cols: np.ndarray, mask: np.ndarray | None = None) -> Block:
+    def add(self, rows: np.ndarray, cols: np.ndarray, mask: np.ndarray | None = None, value: np.ndarray | None = None) -> Block:
         """Declare ``count`` blocks: entries rows[i] x cols[i] where ``mask`` is true.
 
         ``rows`` is (count, r) or (r,), ``cols`` (count, c) or (c,); ``mask`` is
-        the (r, c) local pattern shared by all of them (default dense).
+        the (r, c) local pattern shared by all of them (default dense). A constant
+        block gives its dense (r, c) ``value``, shared by all of them.
         """
         rows, cols = np.atleast_2d(rows), np.atleast_2d(cols)
         if rows.shape[0] != cols.shape[0]:
@@ -119,6 +123,8 @@ class SparsePattern:
         self._cols.append(cols[:, c].ravel())
         block = Block(self._count, count, np.ravel_multi_index((r, c), shape), shape)
         self._count = block.stop
+        if value is not None:
+            self._constants.append((block, np.asarray(value, dtype=float)))
         return block
 
     def freeze(self) -> None:
@@ -138,6 +144,14 @@ class SparsePattern:
         self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
         self._csr_order = order
         self._rows = self._cols = []
+
+    def new_data(self) -> np.ndarray:
+        """A data array (nnz,) holding the constant blocks' values (zeros elsewhere)."""
+        data = np.zeros(self.nnz)
+        for block, value in self._constants:
+            if block.count:
+                block.write(data, np.broadcast_to(value, (block.count,) + block.shape))
+        return data
 
     @property
     def nnz(self) -> int:

@@ -53,7 +53,7 @@ class TrajectoryNLP:
 
     def __init__(self, transcription: Transcription, on_iteration: Callable[[Iteration], None] | None = None):
         self.transcription = transcription
-        self.pattern, self.jac_data = transcription.build_pattern()
+        self.pattern = transcription.pattern
         self.g = np.zeros(transcription.n_constraints)
         self.grad = np.zeros(transcription.n_variables)
         self.counts = dict(obj=0, grad=0, con=0, jac=0)
@@ -88,7 +88,7 @@ class TrajectoryNLP:
         return self.pattern.rows, self.pattern.cols
 
     def jacobian(self, z):
-        return self._timed("jac", self.transcription.jacobian, z, self.jac_data)
+        return self._timed("jac", self.transcription.jacobian, z)
 
     def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size, alpha_du, alpha_pr, ls_trials):
         self.iterations = iter_count
@@ -103,25 +103,31 @@ def solve(
     problem: Problem,
     warm_start: np.ndarray | None = None,
     *,
+    transcription: Transcription | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
     print_level: int = 0,
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start`` (default: :func:`initial_guess`).
 
+    ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
+
     Ipopt options default to :data:`STUDY_OPTIONS`; keyword arguments override
     them. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
     status, not an exception; invalid input raises ValueError.
     """
-    transcription = Transcription(problem)
-    z0 = initial_guess(problem, transcription) if warm_start is None else np.array(warm_start, dtype=float)
+    if transcription is None:
+        transcription = Transcription(problem)
+    elif transcription.problem is not problem:
+        raise ValueError("the transcription given is not of this problem")
+    z0 = initial_guess(transcription.layout) if warm_start is None else np.array(warm_start, dtype=float)
     if z0.shape != (transcription.n_variables,):
         raise ValueError(f"warm start has shape {z0.shape}; this problem has {transcription.n_variables} variables")
     if not np.all(np.isfinite(z0)):
         raise ValueError(f"warm start has {int(np.sum(~np.isfinite(z0)))} non-finite entries")
     try:
-        problem.representation.configs(z0[transcription.base_idx])
+        problem.representation.configs(z0[transcription.layout.base_idx])
     except UndefinedPose as error:
         raise ValueError(f"warm start: a node's base coordinates name no pose ({error})") from None
     nlp = TrajectoryNLP(transcription, on_iteration)
@@ -196,7 +202,7 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         jac_nnz=nlp.pattern.nnz,
         times=problem.times,
         contact_names=problem.robot.contact_points,
-        in_contact=transcription.active[:, : transcription.n_contact_points].copy(),
+        in_contact=transcription.layout.active[:, : transcription.layout.n_contact_points].copy(),
         decision=np.array(z),
         options={k: v for k, v in options.items()},
         interrupted=nlp.stop_requested,

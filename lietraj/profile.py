@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .problem import Problem
+from .timing import SectionTimer
 from .transcription import Transcription
 from .warmstart import initial_guess
 
@@ -34,32 +35,33 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
     state (configurations, placements, wrenches) is the constraints' and its Pinocchio calls are
     the RNEA derivatives and the read of data.J they fill.
     """
-    model = t.model
+    lay, ws = t.layout, t.workspace
+    model = lay.model
     data = model.createData()
     t.constraints(z, np.zeros(t.n_constraints))
-    q = t.q.copy()
+    q = ws.q.copy()
     fexts = []
-    for k in range(t.n_nodes):
+    for k in range(lay.n_nodes):
         fext = pin.StdVec_Force()
         fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
-        for i, (_, joint) in enumerate(t.force_slots):
-            fext[joint] = pin.Force(t.wrenches[k, i])
+        for i, (_, joint) in enumerate(lay.force_slots):
+            fext[joint] = pin.Force(ws.wrenches[k, i])
         fexts.append(fext)
-    v, a = z[t.vel_idx], z[t.acc_idx]
-    joints = t.point_joints
+    v, a = z[lay.vel_idx], z[lay.acc_idx]
+    joints = lay.point_joints
 
     def kinematics_values():  # the reads are binding calls that copy out of Pinocchio: part of the floor
-        for k in range(t.n_nodes):
+        for k in range(lay.n_nodes):
             pin.forwardKinematics(model, data, q[k])
             placements = data.oMi.tolist()
             _ = [placements[joint].homogeneous for joint in joints]
 
     def dynamics_values():
-        for k in range(t.n_nodes):
+        for k in range(lay.n_nodes):
             pin.rnea(model, data, q[k], v[k], a[k], fexts[k])
 
     def dynamics_derivatives():
-        for k in range(t.n_nodes):
+        for k in range(lay.n_nodes):
             pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fexts[k])
             _ = data.J
 
@@ -81,18 +83,18 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
     As in a solve, the constraints are evaluated at a new point (their kept state is
     dropped first) and the Jacobian at the point of the constraints just before.
     """
-    t = Transcription(problem)
-    _, data = t.build_pattern()
-    z = initial_guess(problem, t, sigma=sigma, seed=seed)
+    timer = SectionTimer()
+    t = Transcription(problem, timer=timer)
+    z = initial_guess(t.layout, sigma=sigma, seed=seed)
     g, gradient = np.zeros(t.n_constraints), np.zeros(t.n_variables)
 
     def constraints_at_a_new_point():
-        t.state_z = None
+        t.workspace.state_z = None
         t.constraints(z, g)
 
     callbacks = {
         "constraints": constraints_at_a_new_point,
-        "jacobian": lambda: t.jacobian(z, data),
+        "jacobian": lambda: t.jacobian(z),
         "objective": lambda: t.cost(z),
         "gradient": lambda: t.cost_gradient(z, gradient),
     }
@@ -108,12 +110,12 @@ def profile_problem(problem: Problem, repeats: int = 20, sigma: float = 1e-3, se
             function()
             floor_times[key][i] = time.perf_counter() - tic
         for name, function in callbacks.items():
-            t.section_time.clear()
+            timer.section_time.clear()
             tic = time.perf_counter()
             function()
             times[name][i] = time.perf_counter() - tic
             for s in SECTIONS:
-                sections[name, s][i] = t.section_time.get((name, s), 0.0)
+                sections[name, s][i] = timer.section_time.get((name, s), 0.0)
     records = []
 
     def record(callback, kind, values, floor):

@@ -38,8 +38,9 @@ def run_task(
     if sigma < 0:
         raise ValueError(f"sigma must be >= 0, got {sigma}")
     problem = load_problem(task, representation)
-    warm_start = initial_guess(problem, Transcription(problem), sigma=sigma, seed=seed)
-    result = solve(problem, warm_start, on_iteration=on_iteration, **ipopt_options)
+    transcription = Transcription(problem)
+    warm_start = initial_guess(transcription.layout, sigma=sigma, seed=seed)
+    result = solve(problem, warm_start, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
     result.options.update(sigma=sigma, seed=seed)
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = verify(result, problem.robot)

@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import Problem
-from .transcription import Transcription
+from .layout import Layout
 
 
-def initial_guess(problem: Problem, transcription: Transcription | None = None, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
-    """The decision vector (n,) of the warm start, plus N(0, sigma^2) noise drawn from ``seed``.
+def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
+    """The decision vector (n,) of the warm start of ``layout``'s problem, plus N(0, sigma^2) noise drawn
+    from ``seed``. The layout is a transcription's (``Transcription(problem).layout``).
 
     Base: the start pose in the representation's coordinates; over the hint's
     nodes the base is turned about the hint's world axis (coordinates chosen
@@ -22,7 +22,7 @@ def initial_guess(problem: Problem, transcription: Transcription | None = None, 
     Contact forces: m g / (points in contact at the node) along z; contact
     positions: the start pose's contact points on the ground.
     """
-    t = Transcription(problem) if transcription is None else transcription
+    t, problem = layout, layout.problem
     model, rep = t.model, t.rep
     z = np.zeros(t.n_variables)
     start = pin.XYZQUATToSE3(problem.start_q[:7])

@@ -1,0 +1,40 @@
+"""The constraint kinds, one module each; :data:`KINDS` is the registry the transcription loops over.
+
+A new kind is one module here (a :class:`~lietraj.constraints.base.Constraint`
+subclass: its rows, blocks, value and Jacobian fill) and one line in
+:data:`KINDS`; the layout numbers its rows and the tests pick it up from the
+registry. Where a kind's rows go is its ``place`` (see :mod:`lietraj.layout`);
+among kinds of the same place, node and point, the registry's order decides.
+"""
+
+from __future__ import annotations
+
+from .base import Constraint
+from .boundaries import Boundaries
+from .clearance import Clearance
+from .dynamics import Dynamics
+from .force_bound import ForceBound
+from .force_rate import ForceRate
+from .friction import Friction
+from .integration import BaseIntegration, JointIntegration, VelocityIntegration
+from .kinematics import Kinematics
+from .no_slip import NoSlip
+
+KINDS: tuple[type[Constraint], ...] = (
+    Boundaries,
+    Dynamics,
+    Kinematics,
+    Friction,
+    ForceBound,
+    Clearance,
+    VelocityIntegration,
+    BaseIntegration,
+    JointIntegration,
+    NoSlip,
+    ForceRate,
+)
+
+#: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).
+LABELS: tuple[str, ...] = tuple(label for kind in KINDS for label in kind.label_kinds())
+
+__all__ = ["KINDS", "LABELS", "Constraint"]

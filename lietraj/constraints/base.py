@@ -1,0 +1,107 @@
+"""What a constraint kind is: its rows, its Jacobian blocks, its value and its Jacobian fill.
+
+A kind (one module of this package, registered in ``KINDS`` of its
+``__init__``) is a :class:`Constraint` subclass, in the spirit of an ifopt
+constraint set or a crocoddyl residual:
+
+* ``layout_rows(layout)`` (a classmethod) declares its row instances, their bounds,
+  labels and places (:class:`~lietraj.layout.Rows`); the layout numbers them.
+* ``__init__(layout, rows, pattern)`` declares its blocks' true sparsity once
+  on the :class:`~lietraj.assembly.SparsePattern`, constant blocks with their
+  values (written once); ``rows`` is (instances, size), its global rows.
+* ``value(ws, z, out)`` writes its rows of the constraint vector at z, and
+  ``jacobian(ws, z, data)`` its non-constant entries, both for all nodes at
+  once, reading the :class:`~lietraj.workspace.Workspace`'s passes (the state,
+  ``tau``, the tangent maps, the point Jacobians), which the transcription has
+  run before. ``jacobian_chunk`` receives the RNEA derivatives a run of nodes
+  at a time (only the dynamics needs them).
+
+``section`` names the part of a callback its time is counted in by the
+profiler (:mod:`lietraj.profile`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+
+from ..assembly import Gather, SparsePattern
+from ..layout import Layout, Rows
+from ..workspace import Workspace
+
+
+class Constraint:
+    """One kind of constraint rows (see the module docstring)."""
+
+    name: ClassVar[str]
+    #: the label kinds its rows carry (default: its name)
+    labels: ClassVar[tuple[str, ...]] = ()
+    section: ClassVar[str] = "contacts"
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        self.layout = layout
+        self.rows = rows
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        """Its row instances (numbered by the layout into ``rows``)."""
+        raise NotImplementedError
+
+    @classmethod
+    def label_kinds(cls) -> tuple[str, ...]:
+        return cls.labels or (cls.name,)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        """Write the non-constant entries (none by default: every block constant)."""
+
+    jacobian_chunk: Callable[[Workspace, np.ndarray, int, int], None] | None = None
+
+
+class NodeDifference(Constraint):
+    """Rows z[later] - z[earlier] of one variable of a point in contact at k and k + 1 (placed after the
+    node's integration rows): ``columns(layout)`` gives (later, earlier) (instances, size) columns."""
+
+    @classmethod
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    @classmethod
+    def stays(cls, layout: Layout, size: int, lower, upper) -> Rows:
+        first = layout.stay_from
+        return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        self.later, self.earlier = self.columns(layout)
+        identity = np.eye(self.later.shape[1])
+        pattern.add(rows, self.later, identity.astype(bool), identity)
+        pattern.add(rows, self.earlier, identity.astype(bool), -identity)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        out[self.rows] = z[self.later] - z[self.earlier]
+
+
+def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:
+    """A constant block ``scale`` I (diagonal pattern) of each instance's rows against its cols."""
+    size = rows.shape[1]
+    pattern.add(rows, cols, np.eye(size, dtype=bool), scale * np.eye(size))
+
+
+def per_joint_gather(pattern: SparsePattern, layout: Layout, slot_of: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                     mask_of_support: Callable[[np.ndarray], np.ndarray], source_shape: tuple[int, int],
+                     offset: tuple[int, int] = (0, 0), transposed: bool = False, items: np.ndarray | None = None) -> Gather | None:
+    """One block per joint that carries points (its points share its support pattern), over the pairs or
+    free points (``slot_of`` gives each one's joint slot) that it holds; all of them read with one gather
+    from a source (``items`` indexes it; default the pairs or free points themselves). None if empty."""
+    parts = []
+    for slot, support in enumerate(layout.slot_support):
+        chosen = np.flatnonzero(slot_of == slot)
+        if chosen.size:
+            block = pattern.add(rows[chosen], cols[chosen], mask_of_support(support))
+            parts.append(block.gather(chosen if items is None else items[chosen], source_shape, offset, transposed))
+    return Gather.join(parts) if parts else None

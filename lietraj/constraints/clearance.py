@@ -1,0 +1,41 @@
+"""Clearance: a point not in contact stays above the ground, FK_z(q) >= 0, one row per free (node, point).
+
+The points are the robot's contact points where they are not in contact, and
+the problem's clearance points (e.g. every joint origin) at every node. Blocks:
+the height row of the point's Jacobian over its joint's support (one gather
+per joint), and the base coordinates (dense (1, nx)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..assembly import SparsePattern
+from ..layout import Layout, Rows
+from ..workspace import Workspace
+from .base import Constraint, per_joint_gather
+
+
+class Clearance(Constraint):
+    name = "clearance"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return Rows(layout.free_node, 1, 0.0, np.inf, point=layout.free_point, place="point")
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        lay = layout
+        grid = lay.free_node * len(lay.points) + lay.free_point  # free points on the (node, point) grid
+        self.joint = per_joint_gather(pattern, lay, lay.point_slot[lay.free_point], rows, lay.joint_idx[lay.free_node],
+                                      lambda support: support[None, 6:], (1, lay.nv), (0, 6), items=grid)
+        self.base = pattern.add(rows, lay.base_idx[lay.free_node])
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        lay = self.layout
+        out[self.rows[:, 0]] = ws.point_pos[lay.free_node, lay.free_point, 2]
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        lay = self.layout
+        self.base.write(data, ws.height_jac[lay.free_node, lay.free_point, None, :6] @ ws.tangent[lay.free_node])
+        self.joint.write(data, ws.height_jac)

@@ -1,0 +1,27 @@
+"""Force rate: a point in contact at k and k + 1 changes its force by at most D per component,
+-D <= f_{k+1} - f_k <= D (3 rows; only if the problem bounds the rate, ``Problem.force_rate`` = D).
+
+Where a point leaves contact its last force is bounded by +-D instead (variable bounds).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..layout import Layout, Rows
+from .base import NodeDifference
+
+
+class ForceRate(NodeDifference):
+    name = "force_rate"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        rate = layout.problem.force_rate
+        if rate is None:
+            return Rows(np.zeros(0, dtype=int), 3, 0.0, 0.0)
+        return cls.stays(layout, 3, -rate, rate)
+
+    @classmethod
+    def columns(cls, layout: Layout):
+        return layout.force_cols[layout.stay_to], layout.force_cols[layout.stay_from]

@@ -1,0 +1,30 @@
+"""Friction: each contact force in the friction pyramid, 4 rows per pair F f >= 0 (constant Jacobian F).
+
+F's rows are the pyramid's faces (+-1, 0, mu) and (0, +-1, mu), mu the problem's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..assembly import SparsePattern
+from ..layout import Layout, Rows
+from ..workspace import Workspace
+from .base import Constraint
+
+
+class Friction(Constraint):
+    name = "friction"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return Rows(layout.pair_node, 4, 0.0, np.inf, point=layout.pair_point, place="point")
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        mu = layout.problem.mu
+        self.faces = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
+        pattern.add(rows, layout.force_cols, None, self.faces)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        out[self.rows] = z[self.layout.force_cols] @ self.faces.T

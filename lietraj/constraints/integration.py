@@ -1,0 +1,86 @@
+"""Integration between nodes k and k + 1 (k < N), semi-implicit Euler with step h.
+
+* velocity: v_{k+1} - v_k - h a_k = 0 (nv rows; constant diagonal blocks);
+* base: x_{k+1} (-) (x_k (+) h V_{k+1}) = 0 in the representation's difference (ndiff rows;
+  dense blocks against x_k, the base twist V_{k+1} and x_{k+1}; the value pass keeps the
+  representation's chain for the Jacobian at the same state);
+* joint: s_{k+1} - s_k - h v_{k+1, joints} = 0 (nj rows; constant diagonal blocks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..assembly import SparsePattern
+from ..layout import Layout, Rows
+from ..workspace import Workspace
+from .base import Constraint, add_diagonal
+
+
+def intervals(layout: Layout, size: int) -> Rows:
+    return Rows(np.arange(layout.n_nodes - 1), size, 0.0, 0.0, place="interval")
+
+
+class VelocityIntegration(Constraint):
+    name = "velocity_integration"
+    section = "integration"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return intervals(layout, layout.nv)
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        vel, acc = layout.vel_idx, layout.acc_idx
+        for cols, scale in ((vel[1:], 1.0), (vel[:-1], -1.0), (acc[:-1], -layout.problem.h)):
+            add_diagonal(pattern, rows, cols, scale)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        v = z[self.layout.vel_idx]
+        out[self.rows] = v[1:] - v[:-1] - self.layout.problem.h * z[self.layout.acc_idx[:-1]]
+
+
+class BaseIntegration(Constraint):
+    name = "base_integration"
+    section = "integration"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return intervals(layout, layout.rep.ndiff)
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        base, vel = layout.base_idx, layout.vel_idx
+        self.blocks = [pattern.add(rows, cols) for cols in (base[:-1], vel[1:, :6], base[1:])]
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        lay = self.layout
+        chain = lay.rep.integration_chain(z[lay.base_idx], z[lay.vel_idx[1:, :6]], lay.problem.h)
+        ws.kept[self.name] = chain  # for the Jacobian at this state
+        out[self.rows] = chain.residual
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        lay = self.layout
+        parts = lay.rep.integration_residuals(z[lay.base_idx], z[lay.vel_idx[1:, :6]], lay.problem.h,
+                                              tangents=ws.tangent, chain=ws.kept.get(self.name))[1:]
+        for block, part in zip(self.blocks, parts):
+            block.write(data, part)
+
+
+class JointIntegration(Constraint):
+    name = "joint_integration"
+    section = "integration"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return intervals(layout, layout.nj)
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        joint, vel = layout.joint_idx, layout.vel_idx
+        for cols, scale in ((joint[1:], 1.0), (joint[:-1], -1.0), (vel[1:, 6:], -layout.problem.h)):
+            add_diagonal(pattern, rows, cols, scale)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        s, v = z[self.layout.joint_idx], z[self.layout.vel_idx]
+        out[self.rows] = s[1:] - s[:-1] - self.layout.problem.h * v[1:, 6:]

@@ -1,0 +1,18 @@
+"""No slip: a point in contact at k and k + 1 keeps its horizontal position, c_{k+1, xy} - c_{k, xy} = 0 (2 rows)."""
+
+from __future__ import annotations
+
+from ..layout import Layout, Rows
+from .base import NodeDifference
+
+
+class NoSlip(NodeDifference):
+    name = "no_slip"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return cls.stays(layout, 2, 0.0, 0.0)
+
+    @classmethod
+    def columns(cls, layout: Layout):
+        return layout.pos_cols[layout.stay_to, :2], layout.pos_cols[layout.stay_from, :2]
