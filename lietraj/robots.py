@@ -224,11 +224,50 @@ def go2() -> Robot:
     return custom_robot("go2", urdf, _stance(model, 0.31131, legs), groups, robots.parent.parent, ground_groups=tuple(groups))
 
 
-ROBOTS = {"talos": talos, "g1": g1, "go2": go2}
+def tiny() -> Robot:
+    """A small built-in biped for fast tests, from Pinocchio's model-building API (no data files).
+
+    A box base (10 kg) with two legs (hip and knee about y, 0.3 m links) and one arm (shoulder
+    about x, 0.2 m): nq 12, nv 11. Contact groups: each foot (a toe and a heel on the shank, so
+    that two points share a joint) on the ground at the stance pose, and the hand.
+    """
+    model = pin.Model()
+    eye = np.eye(3)
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+    model.appendBodyToJoint(root, pin.Inertia.FromBox(10.0, 0.3, 0.25, 0.1), pin.SE3.Identity())
+    link = pin.Inertia.FromCylinder(1.0, 0.03, 0.3)
+    groups = {}
+    for side, y in (("left", 0.1), ("right", -0.1)):
+        hip = model.addJoint(root, pin.JointModelRY(), pin.SE3(eye, np.array([0.0, y, -0.05])), f"{side}_hip")
+        model.appendBodyToJoint(hip, link, pin.SE3(eye, np.array([0.0, 0.0, -0.15])))
+        knee = model.addJoint(hip, pin.JointModelRY(), pin.SE3(eye, np.array([0.0, 0.0, -0.3])), f"{side}_knee")
+        model.appendBodyToJoint(knee, link, pin.SE3(eye, np.array([0.0, 0.0, -0.15])))
+        model.addFrame(pin.Frame(f"{side}_shank", knee, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        groups[f"{side}_foot"] = [ContactPoint(f"{side}_{end}", f"{side}_shank", (x, 0.0, -0.3)) for end, x in (("toe", 0.06), ("heel", -0.04))]
+    shoulder = model.addJoint(root, pin.JointModelRX(), pin.SE3(eye, np.array([0.15, 0.0, 0.0])), "shoulder")
+    model.appendBodyToJoint(shoulder, pin.Inertia.FromCylinder(0.5, 0.02, 0.2), pin.SE3(eye, np.array([0.0, 0.0, -0.1])))
+    model.addFrame(pin.Frame("arm", shoulder, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    groups["hand"] = [ContactPoint("hand_contact", "arm", (0.0, 0.0, -0.2))]
+    model.lowerPositionLimit = np.concatenate([-np.ones(7), np.full(5, -2.0)])
+    model.upperPositionLimit = np.concatenate([np.ones(7), np.full(5, 2.0)])
+    model.velocityLimit = np.full(model.nv, 20.0)
+    model.effortLimit = np.full(model.nv, 200.0)
+    stance = pin.neutral(model)
+    for side in ("left", "right"):
+        stance[model.joints[model.getJointId(f"{side}_hip")].idx_q] = 0.3
+        stance[model.joints[model.getJointId(f"{side}_knee")].idx_q] = -0.3
+    data = model.createData()
+    pin.forwardKinematics(model, data, stance)
+    stance[2] = 0.3 - data.oMi[model.getJointId("left_knee")].translation[2]  # the soles on z = 0
+    add_contact_points(model, [p for points in groups.values() for p in points])
+    return Robot("tiny", model, stance, {group: tuple(p.name for p in points) for group, points in groups.items()})
+
+
+ROBOTS = {"talos": talos, "g1": g1, "go2": go2, "tiny": tiny}
 
 
 def load_robot(name: str) -> Robot:
-    """One of the study's robots by name: "talos", "g1" or "go2"."""
+    """A robot by name: one of the study's, "talos", "g1" or "go2", or the small built-in "tiny"."""
     try:
         return ROBOTS[name]()
     except KeyError:

@@ -24,8 +24,8 @@ from lietraj.representations import REPRESENTATIONS, get_representation
 from lietraj.representations.lie import SERIES_BELOW, jexp6, jlog6
 from lietraj.representations.rpy import body_rate_matrix, euler_rate_matrix
 
-REPS = ["se3", "quat1", "quat2", "quat3", "rpy"]
-QUATS = ["quat1", "quat2", "quat3"]
+REPS = list(REPRESENTATIONS)  # every registered representation; the groups below name those with a formula of their own
+QUATS = [name for name, cls in REPRESENTATIONS.items() if cls.nx == 7]
 GROUP_INTEGRATION = ["se3", "quat2", "quat3"]
 GROUP_DIFFERENCE = ["se3", "quat3"]
 EPS = 1e-5
@@ -452,7 +452,7 @@ def test_get_representation_unknown_name():
     assert "nope" in str(error.value)
     for name in REPS:
         assert name in str(error.value)
-    assert sorted(REPRESENTATIONS) == sorted(REPS)
+    assert {"se3", "quat1", "quat2", "quat3", "rpy"} <= set(REPRESENTATIONS)  # the paper's five
     for name in REPS:
         rep = get_representation(name)
         assert rep.name == name and rep.nx in (6, 7) and rep.ndiff in (6, 7)

@@ -9,6 +9,7 @@ import pytest
 
 import lietraj
 from lietraj import Phase, build_problem, load_robot
+from lietraj.representations import REPRESENTATIONS
 from lietraj.transcription import Transcription
 from lietraj.warmstart import initial_guess
 
@@ -24,7 +25,7 @@ def hop(representation: str, **kwargs):
     return build_problem(go2(), representation, 0.02, [Phase(feet, 0.2), Phase((), 0.1), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop", **kwargs)
 
 
-@pytest.mark.parametrize("representation", ["se3", "quat1", "quat2", "rpy"])
+@pytest.mark.parametrize("representation", [name for name in REPRESENTATIONS if name != "quat3"])  # quat3: below
 def test_small_hop_converges(representation):
     result = lietraj.solve(hop(representation))
     assert result.converged, result.message
@@ -84,7 +85,7 @@ def test_bad_input_is_named():
 
 def test_bad_warm_start_is_named():
     problem = hop("se3")
-    guess = initial_guess(problem, Transcription(problem))
+    guess = initial_guess(Transcription(problem).layout)
     with pytest.raises(ValueError, match="warm start has shape"):
         lietraj.solve(problem, guess[:-1])
     guess[3] = np.nan
@@ -111,8 +112,8 @@ def test_an_iterate_without_a_pose_is_an_evaluation_error_for_ipopt():
     problem = hop("quat2")
     t = Transcription(problem)
     nlp = TrajectoryNLP(t)
-    z = initial_guess(problem, t)
-    z[t.base_idx[3][3:]] = 0.0
+    z = initial_guess(t.layout)
+    z[t.layout.base_idx[3][3:]] = 0.0
     with pytest.raises(cyipopt.CyIpoptEvaluationError, match="quaternion"):
         nlp.constraints(z)
     with pytest.raises(cyipopt.CyIpoptEvaluationError):

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from lietraj.representations import REPRESENTATIONS
 from lietraj.run import run_task, summary
 from lietraj.tasks import STUDY_TASKS, available_tasks, load_problem, read_task
 from lietraj.transcription import Transcription
@@ -67,11 +68,11 @@ def test_own_task_file_and_unknown_task(tmp_path):
         load_problem("moonwalk")
 
 
-@pytest.mark.parametrize("representation", ["se3", "quat1", "rpy"])
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
 def test_warm_start_shape_weight_and_hint(representation):
     problem = load_problem("backflip", representation)
-    t = Transcription(problem)
-    z = initial_guess(problem, t)
+    t = Transcription(problem).layout
+    z = initial_guess(t)
     assert z.shape == (t.n_variables,) and np.all(np.isfinite(z))
     k = 5
     forces = np.array([z[i] for i in t.force_idx[k].values()])
@@ -86,10 +87,10 @@ def test_warm_start_shape_weight_and_hint(representation):
 
 def test_seeded_noise_is_reproducible():
     problem = load_problem("sideflip")
-    t = Transcription(problem)
-    clean = initial_guess(problem, t)
-    a, b = initial_guess(problem, t, sigma=0.1, seed=3), initial_guess(problem, t, sigma=0.1, seed=3)
-    c = initial_guess(problem, t, sigma=0.1, seed=4)
+    t = Transcription(problem).layout
+    clean = initial_guess(t)
+    a, b = initial_guess(t, sigma=0.1, seed=3), initial_guess(t, sigma=0.1, seed=3)
+    c = initial_guess(t, sigma=0.1, seed=4)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert abs(np.std(a - clean) - 0.1) < 0.01 and abs(np.mean(a - clean)) < 0.01
 
