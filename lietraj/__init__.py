@@ -5,9 +5,9 @@
     >>> result = lietraj.solve(problem)
 """
 
-from .io import load_result
+from .io import load_result, save_result
 from .nlp import STUDY_OPTIONS, solve
-from .problem import Phase, Problem, build_problem
+from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
 from .representations import REPRESENTATIONS, get_representation
 from .result import Result
 from .robots import ContactPoint, Robot, custom_robot, load_robot
@@ -19,10 +19,12 @@ __all__ = [
     "REPRESENTATIONS",
     "STUDY_OPTIONS",
     "ContactPoint",
+    "HintSpec",
     "Phase",
     "Problem",
     "Result",
     "Robot",
+    "SuccessSpec",
     "build_problem",
     "custom_robot",
     "get_representation",
@@ -30,6 +32,7 @@ __all__ = [
     "load_result",
     "load_robot",
     "run_task",
+    "save_result",
     "solve",
     "summary",
     "verify",

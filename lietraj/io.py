@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from lietraj.result import Result
+from .result import Result
 
 FORMAT = "lietraj-result"
 FORMAT_VERSION = 1
@@ -191,7 +191,7 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     or N); world-frame contact forces ``<contact>_fx, _fy, _fz`` (N). Joint
     names are the model's: ``robot``'s, or the study robot named ``result.robot``.
     """
-    from lietraj.robots import load_robot
+    from .robots import load_robot
 
     model = (robot or load_robot(result.robot)).model
     if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:

@@ -1,13 +1,14 @@
 """What a trajectory-optimisation problem is: robot, representation, schedule, boundaries, weights.
 
-A :class:`Problem` is constant; everything an evaluation needs to write into
-lives in the NLP's workspace. Node k = 0..N has time k h; ``schedule[k]`` is
-the tuple of contact-point frames in contact at node k.
+A :class:`Problem` is constant; its transcription's layout is
+:mod:`lietraj.layout`, and everything an evaluation writes into lives in the
+transcription's workspace (:mod:`lietraj.workspace`). Node k = 0..N has time
+k h; ``schedule[k]`` is the tuple of contact-point frames in contact at node k.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -34,6 +35,26 @@ class Phase:
 
     contacts: tuple[str, ...]
     duration: float
+
+
+@dataclass(frozen=True)
+class HintSpec:
+    """Warm-start hint of a phase list: over phase ``phase`` (its nodes, to the next phase's first) turn
+    the base about the world ``axis`` by ``angle`` (rad); with ``ramp`` growing from 0, else all at once."""
+
+    phase: int
+    angle: float
+    axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    ramp: bool = True
+
+
+@dataclass(frozen=True)
+class SuccessSpec:
+    """What task success asks beyond converging to the target: a full turn about ``flip_axis`` (world),
+    or the base upside down over most of phase ``inverted_phase``."""
+
+    flip_axis: tuple[float, float, float] | None = None
+    inverted_phase: int | None = None
 
 
 @dataclass(frozen=True)
@@ -80,7 +101,6 @@ class Problem:
     w_q: float = 0.0
     w_a: float = 0.0
     force_rate: float | None = None
-    phases: list[Phase] = field(default_factory=list)
     orientation_hint: OrientationHint | None = None
     flip_axis: np.ndarray | None = None
     mu: float = FRICTION_COEFFICIENT
@@ -99,7 +119,7 @@ class Problem:
     @property
     def weight(self) -> float:
         """m g in newtons."""
-        return self.robot.mass * float(np.linalg.norm(self.robot.model.gravity.linear))
+        return self.robot.weight
 
     @property
     def force_limit(self) -> float:
@@ -137,24 +157,20 @@ def build_problem(
     w_a: float = 0.0,
     force_rate: float | None = None,
     start_q: np.ndarray | None = None,
-    hint_phase: int | None = None,
-    hint_axis: tuple[float, float, float] = (0.0, 1.0, 0.0),
-    hint_angle: float = 0.0,
-    hint_ramp: bool = True,
-    flip_axis: tuple[float, float, float] | None = None,
+    hint: HintSpec | None = None,
+    success: SuccessSpec = SuccessSpec(),
     body_clearance: bool = False,
-    inverted_phase: int | None = None,
     force_bound: str = "norm",
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
 
     Each phase of duration d gets round(d / h) intervals; node k < N takes the
     contacts of the phase holding interval k, the last node those of the last phase.
-    ``hint_phase`` turns the warm start's base over that phase's nodes (first to
-    the next phase's first); ``flip_axis`` makes a full turn part of task success.
-    ``body_clearance`` keeps every joint origin above the ground, not only the
-    free contact points; ``inverted_phase`` makes holding the base upside down
-    over that phase part of task success. ``force_bound`` is the form of the force-bound rows.
+    ``hint`` turns the warm start's base over one phase; ``success`` adds to task
+    success (a full turn, the base upside down). ``body_clearance`` keeps every
+    joint origin above the ground, not only the free contact points. ``force_bound``
+    is the form of the force-bound rows. These keyword defaults are the only ones
+    (task files left without a key get them: :mod:`lietraj.tasks`).
     """
     rep = get_representation(representation) if isinstance(representation, str) else representation
     if not (np.isfinite(h) and h > 0):
@@ -187,15 +203,15 @@ def build_problem(
         first = sum(counts[:index])
         return first, first + counts[index]
 
-    hint = None
-    if hint_phase is not None:
-        first, last = phase_span(hint_phase, "orientation hint")
-        axis = np.asarray(hint_axis, dtype=float)
-        hint = OrientationHint(first, last, tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint_angle), hint_ramp)
-    axis = None if flip_axis is None else np.asarray(flip_axis, dtype=float) / np.linalg.norm(flip_axis)
+    orientation = None
+    if hint is not None:
+        first, last = phase_span(hint.phase, "orientation hint")
+        axis = np.asarray(hint.axis, dtype=float)
+        orientation = OrientationHint(first, last, tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint.angle), hint.ramp)
+    flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
     clearance = robot.joint_origin_points() if body_clearance else ()
-    inverted = None if inverted_phase is None else phase_span(inverted_phase, "inverted")
-    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, list(phases), hint, axis,
+    inverted = None if success.inverted_phase is None else phase_span(success.inverted_phase, "inverted")
+    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound)
 
 

@@ -1,8 +1,11 @@
-"""The outcome of one solve, in Pinocchio format, independent of the representation."""
+"""The outcome of one solve, in Pinocchio format, independent of the representation.
+
+Plain data: reading and writing result files is :mod:`lietraj.io`'s (which imports this module, not the
+reverse).
+"""
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -63,9 +66,3 @@ class Result:
     @property
     def duration_s(self) -> float:
         return float(self.times[-1] - self.times[0])
-
-    def save(self, path: str | os.PathLike) -> None:
-        """Write this result to one ``.npz`` file (see :func:`lietraj.io.save_result`)."""
-        from .io import save_result
-
-        save_result(self, path)

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+#: m/s^2, the one gravity: every robot's model gets (0, 0, -GRAVITY) (Pinocchio's default value), and
+#: weights come from the model (:attr:`Robot.weight`).
 GRAVITY = 9.81
 
 
@@ -44,9 +46,17 @@ class Robot:
     package_dir: Path | None = None
     locked_joints: tuple[str, ...] = field(default_factory=tuple)
 
+    def __post_init__(self) -> None:
+        self.model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY]), np.zeros(3))
+
     @property
     def mass(self) -> float:
         return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @property
+    def weight(self) -> float:
+        """m g in newtons, with the model's gravity."""
+        return self.mass * float(np.linalg.norm(self.model.gravity.linear))
 
     @property
     def contact_points(self) -> tuple[str, ...]:

@@ -12,12 +12,12 @@ optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
 from __future__ import annotations
 
 import importlib.resources
+import inspect
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-from .problem import FORCE_BOUND_FORMS, Phase, Problem, build_problem, phase_nodes
+from .problem import FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes
 from .robots import load_robot
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
@@ -27,6 +27,8 @@ _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
+#: What a task file leaves out: :func:`~lietraj.problem.build_problem`'s keyword defaults, the only ones.
+_DEFAULTS = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.default is not p.empty}
 
 
 def problems_directory() -> Path:
@@ -68,11 +70,10 @@ class TaskSpec:
     w_a: float
     force_rate: float | None
     phases: tuple[Phase, ...]
-    hint: dict[str, Any] | None
-    flip_axis: tuple[float, float, float] | None
-    body_clearance: bool = False
-    inverted_phase: int | None = None
-    force_bound: str = "norm"
+    hint: HintSpec | None
+    success: SuccessSpec
+    body_clearance: bool
+    force_bound: str
 
     @property
     def n_nodes(self) -> int:
@@ -128,10 +129,11 @@ def read_task(task: str | Path) -> TaskSpec:
     hint = raw.get("orientation_hint")
     if hint is not None:
         check_keys(hint, _HINT_KEYS, ("phase", "axis", "angle"), "orientation_hint: ")
-        hint = dict(phase=int(hint["phase"]), axis=vector(hint["axis"], "orientation_hint.axis"),
-                    angle=number(hint["angle"], "orientation_hint.angle"), ramp=bool(hint.get("ramp", True)))
-        if not 0 <= hint["phase"] < len(phases):
-            fail(f"orientation_hint.phase {hint['phase']} is not a phase index (0..{len(phases) - 1})")
+        ramp = {"ramp": bool(hint["ramp"])} if "ramp" in hint else {}
+        hint = HintSpec(int(hint["phase"]), number(hint["angle"], "orientation_hint.angle"),
+                        vector(hint["axis"], "orientation_hint.axis"), **ramp)
+        if not 0 <= hint.phase < len(phases):
+            fail(f"orientation_hint.phase {hint.phase} is not a phase index (0..{len(phases) - 1})")
     success = raw.get("success", {})
     check_keys(success, _SUCCESS_KEYS, (), "success: ")
     flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
@@ -139,11 +141,11 @@ def read_task(task: str | Path) -> TaskSpec:
     if inverted_phase is not None and (isinstance(inverted_phase, bool) or not isinstance(inverted_phase, int)
                                        or not 0 <= inverted_phase < len(phases)):
         fail(f"success.inverted_phase must be a phase index (0..{len(phases) - 1}), got {inverted_phase!r}")
-    body_clearance = raw.get("body_clearance", False)
+    body_clearance = raw.get("body_clearance", _DEFAULTS["body_clearance"])
     if not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true or false, got {body_clearance!r}")
-    force_rate = raw.get("force_rate")
-    force_bound = raw.get("force_bound", "norm")
+    force_rate = raw.get("force_rate", _DEFAULTS["force_rate"])
+    force_bound = raw.get("force_bound", _DEFAULTS["force_bound"])
     if force_bound not in FORCE_BOUND_FORMS:
         fail(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {force_bound!r}")
     return TaskSpec(
@@ -153,14 +155,13 @@ def read_task(task: str | Path) -> TaskSpec:
         robot=str(raw["robot"]),
         h=number(raw["h"], "h", positive=True),
         target_displacement=vector(raw["target_displacement"], "target_displacement"),
-        w_q=number(raw.get("w_q", 0.0), "w_q"),
-        w_a=number(raw.get("w_a", 0.0), "w_a"),
+        w_q=number(raw.get("w_q", _DEFAULTS["w_q"]), "w_q"),
+        w_a=number(raw.get("w_a", _DEFAULTS["w_a"]), "w_a"),
         force_rate=None if force_rate is None else number(force_rate, "force_rate", positive=True),
         phases=tuple(phases),
         hint=hint,
-        flip_axis=flip_axis,
+        success=SuccessSpec(flip_axis, inverted_phase),
         body_clearance=body_clearance,
-        inverted_phase=inverted_phase,
         force_bound=force_bound,
     )
 
@@ -172,7 +173,6 @@ def load_problem(task: str | Path, representation: str = "se3") -> Problem:
         robot = load_robot(spec.robot)
     except ValueError as error:
         raise ValueError(f"{spec.path}: robot: {error}") from None
-    hint = spec.hint or {}
     try:
         return build_problem(
             robot,
@@ -184,13 +184,9 @@ def load_problem(task: str | Path, representation: str = "se3") -> Problem:
             w_q=spec.w_q,
             w_a=spec.w_a,
             force_rate=spec.force_rate,
-            hint_phase=hint.get("phase"),
-            hint_axis=hint.get("axis", (0.0, 1.0, 0.0)),
-            hint_angle=hint.get("angle", 0.0),
-            hint_ramp=hint.get("ramp", True),
-            flip_axis=spec.flip_axis,
+            hint=spec.hint,
+            success=spec.success,
             body_clearance=spec.body_clearance,
-            inverted_phase=spec.inverted_phase,
             force_bound=spec.force_bound,
         )
     except ValueError as error:

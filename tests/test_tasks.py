@@ -24,7 +24,7 @@ def test_study_tasks_ship_and_parse():
         spec = read_task(task)
         assert spec.n_nodes == EXPECTED_NODES[task], task
     flip = read_task("backflip")
-    assert flip.robot == "g1" and flip.force_rate == 20.0 and flip.flip_axis == (0.0, 1.0, 0.0)
+    assert flip.robot == "g1" and flip.force_rate == 20.0 and flip.success.flip_axis == (0.0, 1.0, 0.0)
     assert flip.w_q == 1e-9 and flip.w_a == 1e-6 and flip.h == 0.05
 
 

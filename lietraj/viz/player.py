@@ -22,7 +22,7 @@ from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
 from lietraj.result import Result
-from lietraj.robots import GRAVITY, Robot, load_robot
+from lietraj.robots import Robot, load_robot
 
 FPS = 30
 FORCE_COLOR = 0xE8590C
@@ -186,7 +186,7 @@ def build_scene(
             offset = 0.5 * (1.0 if part == "shaft" else head)  # the cylinder's base at the node's origin
             node.set_transform(pin.SE3(np.eye(3), np.array([0.0, offset, 0.0])).homogeneous)
 
-    metres_per_newton = force_scale / (robot.mass * GRAVITY)
+    metres_per_newton = force_scale / robot.weight
     animation = Animation(default_framerate=fps)
     for i, ti in enumerate(times):
         with animation.at_frame(viewer, (ti - times[0]) * fps) as frame:
