@@ -89,8 +89,18 @@ def _solve(args) -> int:
         write_html(result, out / "motion.html")
         plot_result(result, out / "plots.png")
     print(format_summary(record))
+    if not result.converged:
+        print("most violated constraint rows at the last iterate:\n" + _most_violated(args.task, args.repr, result.decision))
     print(f"wrote {out}/")
     return 0 if result.converged else 1
+
+
+def _most_violated(task, representation: str, z) -> str:
+    """The worst rows of a task's constraints at z, by kind, node and point."""
+    from .tasks import load_problem
+    from .transcription import Transcription, format_violations
+
+    return format_violations(Transcription(load_problem(task, representation)).most_violated(z))
 
 
 def format_summary(record: dict) -> str:

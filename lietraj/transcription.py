@@ -168,10 +168,12 @@ class Transcription:
 
 
 def format_violations(worst: list[tuple[float, RowLabel, int]]) -> str:
-    """Lines "violation  kind  node  point  row" of :meth:`Transcription.most_violated`'s rows."""
+    """Lines "violation  kind[i]  node  point  row" of :meth:`Transcription.most_violated`'s rows (i: the
+    row within its label's rows, e.g. the dof of a dynamics row)."""
     if not worst:
         return "no constraint row is violated"
-    lines = [f"{'violation':>10}  {'kind':<22} {'node':>4}  {'point':<24} row"]
+    lines = [f"{'violation':>10}  {'kind':<26} {'node':>4}  {'point':<24} row"]
     for violation, label, row in worst:
-        lines.append(f"{violation:10.3e}  {label.kind:<22} {label.node:4d}  {label.point or '-':<24} {row}")
+        kind = f"{label.kind}[{row - label.start}]"
+        lines.append(f"{violation:10.3e}  {kind:<26} {label.node:4d}  {label.point or '-':<24} {row}")
     return "\n".join(lines)

@@ -180,3 +180,18 @@ def test_verify_catches_a_corrupted_solution(sideflip, corruption, key):
         result.q[k + 20, 2] -= 1.0  # a flight node: the whole body 1 m lower
     report = verify(result)
     assert not report["passed"] and report[key] > max(1e-3, 10 * verify(sideflip)[key])
+
+
+def test_solve_command_prints_the_most_violated_rows_when_it_fails(tmp_path, capsys):
+    """`lietraj solve` stopped before convergence names the worst constraint rows by kind, node and point."""
+    from lietraj.cli import main
+
+    task = tmp_path / "stand.toml"
+    task.write_text('robot = "tiny"\nh = 0.05\ntarget_displacement = [0.05, 0, 0]\n[[phases]]\n'
+                    'contacts = ["left_foot", "right_foot"]\nduration = 0.1\n')
+    assert main(["solve", str(task), "--max-iter", "1", "--no-viz", "--quiet", "--out", str(tmp_path / "out")]) == 1
+    printed = capsys.readouterr().out
+    assert "most violated constraint rows" in printed
+    table = printed.split("most violated constraint rows at the last iterate:\n")[1]
+    assert table.splitlines()[0].split()[:4] == ["violation", "kind", "node", "point"]
+    assert len(table.splitlines()) > 2
