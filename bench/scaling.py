@@ -50,15 +50,15 @@ def main() -> None:
     for nodes in args.nodes:
         problem = stretched_big_jump(nodes, args.repr)
         t = Transcription(problem)
-        pattern, data = t.build_pattern()
-        z = initial_guess(problem, t, sigma=1e-3, seed=0)
+        pattern = t.pattern
+        z = initial_guess(t.layout, sigma=1e-3, seed=0)
         t.constraints(z, np.zeros(t.n_constraints))  # as in a solve: the Jacobian follows the constraints
         jac_times = []
         for _ in range(15):
             tic = time.perf_counter()
-            t.jacobian(z, data)
+            t.jacobian(z)
             jac_times.append(time.perf_counter() - tic)
-        result = solve(problem, **{**options, "max_iter": args.max_iter})
+        result = solve(problem, transcription=t, **{**options, "max_iter": args.max_iter})
         iterations = max(1, result.iterations)
         per_iter = result.wall_time_s / iterations
         ipopt_per_iter = (result.wall_time_s - result.callback_time_s) / iterations
