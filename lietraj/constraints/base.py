@@ -62,28 +62,44 @@ class Constraint:
     jacobian_chunk: Callable[[Workspace, np.ndarray, int, int], None] | None = None
 
 
-class NodeDifference(Constraint):
-    """Rows z[later] - z[earlier] of one variable of a point in contact at k and k + 1 (placed after the
-    node's integration rows): ``columns(layout)`` gives (later, earlier) (instances, size) columns."""
+def pair_rows(layout: Layout, size: int, lower, upper) -> Rows:
+    """``size`` rows per contact pair (node, point in contact), placed with the node's points."""
+    return Rows(layout.pair_node, size, lower, upper, point=layout.pair_point, place="point")
+
+
+def interval_rows(layout: Layout, size: int) -> Rows:
+    """``size`` equality rows per interval k = 0 .. N - 1, placed after node k's points."""
+    return Rows(np.arange(layout.n_nodes - 1), size, 0.0, 0.0, place="interval")
+
+
+def stay_rows(layout: Layout, size: int, lower, upper) -> Rows:
+    """``size`` rows per point in contact at k and k + 1, placed after interval k's rows."""
+    first = layout.stay_from
+    return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
+
+
+class LinearDifference(Constraint):
+    """Rows z[later] - z[earlier] (- h z[rate]) between nodes, with constant diagonal blocks:
+    ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each."""
 
     @classmethod
-    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         raise NotImplementedError
-
-    @classmethod
-    def stays(cls, layout: Layout, size: int, lower, upper) -> Rows:
-        first = layout.stay_from
-        return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
-        self.later, self.earlier = self.columns(layout)
-        identity = np.eye(self.later.shape[1])
-        pattern.add(rows, self.later, identity.astype(bool), identity)
-        pattern.add(rows, self.earlier, identity.astype(bool), -identity)
+        self.later, self.earlier, self.rate = self.columns(layout)
+        self.h = layout.problem.h
+        add_diagonal(pattern, rows, self.later, 1.0)
+        add_diagonal(pattern, rows, self.earlier, -1.0)
+        if self.rate is not None:
+            add_diagonal(pattern, rows, self.rate, -self.h)
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
-        out[self.rows] = z[self.later] - z[self.earlier]
+        if self.rate is None:
+            out[self.rows] = z[self.later] - z[self.earlier]
+        else:
+            out[self.rows] = z[self.later] - z[self.earlier] - self.h * z[self.rate]
 
 
 def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:

@@ -13,7 +13,7 @@ from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..problem import FORCE_NORM_SMOOTHING
 from ..workspace import Workspace
-from .base import Constraint
+from .base import Constraint, pair_rows
 
 
 class ForceBound(Constraint):
@@ -24,7 +24,7 @@ class ForceBound(Constraint):
         problem = layout.problem
         limit = problem.force_limit
         upper = {"norm": np.hypot(limit, FORCE_NORM_SMOOTHING), "scaled": limit, "squared": limit**2}[problem.force_bound]
-        return Rows(layout.pair_node, 1, -np.inf, upper, point=layout.pair_point, place="point")
+        return pair_rows(layout, 1, -np.inf, upper)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)

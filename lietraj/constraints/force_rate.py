@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..layout import Layout, Rows
-from .base import NodeDifference
+from .base import LinearDifference, stay_rows
 
 
-class ForceRate(NodeDifference):
+class ForceRate(LinearDifference):
     name = "force_rate"
 
     @classmethod
@@ -20,8 +20,8 @@ class ForceRate(NodeDifference):
         rate = layout.problem.force_rate
         if rate is None:
             return Rows(np.zeros(0, dtype=int), 3, 0.0, 0.0)
-        return cls.stays(layout, 3, -rate, rate)
+        return stay_rows(layout, 3, -rate, rate)
 
     @classmethod
     def columns(cls, layout: Layout):
-        return layout.force_cols[layout.stay_to], layout.force_cols[layout.stay_from]
+        return layout.force_cols[layout.stay_to], layout.force_cols[layout.stay_from], None

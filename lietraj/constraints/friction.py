@@ -10,7 +10,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint
+from .base import Constraint, pair_rows
 
 
 class Friction(Constraint):
@@ -18,7 +18,7 @@ class Friction(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        return Rows(layout.pair_node, 4, 0.0, np.inf, point=layout.pair_point, place="point")
+        return pair_rows(layout, 4, 0.0, np.inf)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)

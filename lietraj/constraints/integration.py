@@ -14,30 +14,25 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, add_diagonal
+from .base import Constraint, LinearDifference, interval_rows
 
 
-def intervals(layout: Layout, size: int) -> Rows:
-    return Rows(np.arange(layout.n_nodes - 1), size, 0.0, 0.0, place="interval")
+class EulerStep(LinearDifference):
+    """y_{k+1} - y_k - h w = 0 per interval, ``columns`` giving the columns of y_{k+1}, y_k and w."""
 
-
-class VelocityIntegration(Constraint):
-    name = "velocity_integration"
     section = "integration"
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        return intervals(layout, layout.nv)
+        return interval_rows(layout, cls.columns(layout)[0].shape[1])
 
-    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
-        super().__init__(layout, rows, pattern)
-        vel, acc = layout.vel_idx, layout.acc_idx
-        for cols, scale in ((vel[1:], 1.0), (vel[:-1], -1.0), (acc[:-1], -layout.problem.h)):
-            add_diagonal(pattern, rows, cols, scale)
 
-    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
-        v = z[self.layout.vel_idx]
-        out[self.rows] = v[1:] - v[:-1] - self.layout.problem.h * z[self.layout.acc_idx[:-1]]
+class VelocityIntegration(EulerStep):
+    name = "velocity_integration"
+
+    @classmethod
+    def columns(cls, layout: Layout):
+        return layout.vel_idx[1:], layout.vel_idx[:-1], layout.acc_idx[:-1]
 
 
 class BaseIntegration(Constraint):
@@ -46,7 +41,7 @@ class BaseIntegration(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        return intervals(layout, layout.rep.ndiff)
+        return interval_rows(layout, layout.rep.ndiff)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
@@ -67,20 +62,9 @@ class BaseIntegration(Constraint):
             block.write(data, part)
 
 
-class JointIntegration(Constraint):
+class JointIntegration(EulerStep):
     name = "joint_integration"
-    section = "integration"
 
     @classmethod
-    def layout_rows(cls, layout: Layout) -> Rows:
-        return intervals(layout, layout.nj)
-
-    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
-        super().__init__(layout, rows, pattern)
-        joint, vel = layout.joint_idx, layout.vel_idx
-        for cols, scale in ((joint[1:], 1.0), (joint[:-1], -1.0), (vel[1:, 6:], -layout.problem.h)):
-            add_diagonal(pattern, rows, cols, scale)
-
-    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
-        s, v = z[self.layout.joint_idx], z[self.layout.vel_idx]
-        out[self.rows] = s[1:] - s[:-1] - self.layout.problem.h * v[1:, 6:]
+    def columns(cls, layout: Layout):
+        return layout.joint_idx[1:], layout.joint_idx[:-1], layout.vel_idx[1:, 6:]

@@ -12,7 +12,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, add_diagonal, per_joint_gather
+from .base import Constraint, add_diagonal, pair_rows, per_joint_gather
 
 
 class Kinematics(Constraint):
@@ -20,7 +20,7 @@ class Kinematics(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        return Rows(layout.pair_node, 3, 0.0, 0.0, point=layout.pair_point, place="point")
+        return pair_rows(layout, 3, 0.0, 0.0)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)

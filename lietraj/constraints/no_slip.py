@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 from ..layout import Layout, Rows
-from .base import NodeDifference
+from .base import LinearDifference, stay_rows
 
 
-class NoSlip(NodeDifference):
+class NoSlip(LinearDifference):
     name = "no_slip"
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        return cls.stays(layout, 2, 0.0, 0.0)
+        return stay_rows(layout, 2, 0.0, 0.0)
 
     @classmethod
     def columns(cls, layout: Layout):
-        return layout.pos_cols[layout.stay_to, :2], layout.pos_cols[layout.stay_from, :2]
+        return layout.pos_cols[layout.stay_to, :2], layout.pos_cols[layout.stay_from, :2], None
