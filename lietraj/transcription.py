@@ -49,6 +49,7 @@ class Transcription:
         self.workspace = Workspace(layout)
         self.timer = timer or NO_TIMER
         self._chunk_writers = [kind.jacobian_chunk for kind in self.kinds if kind.jacobian_chunk is not None]
+        self._fills = [kind for kind in self.kinds if type(kind).jacobian is not Constraint.jacobian]  # not all constant
 
     # ------------------------------------------------------------------ evaluation
     def _update(self, z: np.ndarray, callback: str) -> None:
@@ -91,7 +92,7 @@ class Transcription:
         timer.lap("jacobian", "dynamics")
         ws.point_jacobians()
         timer.lap("jacobian", "kinematics")
-        for kind in self.kinds:
+        for kind in self._fills:
             kind.jacobian(ws, z, data)
             timer.lap("jacobian", kind.section)
         return data
