@@ -29,6 +29,7 @@ from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .problem import Problem
 from .representations.lie import skew
@@ -56,8 +57,8 @@ class Rows:
 
     node: np.ndarray
     size: int
-    lower: Any
-    upper: Any
+    lower: ArrayLike
+    upper: ArrayLike
     point: np.ndarray | None = None
     place: str | Sequence[str] = "node"
     label: str | Sequence[str] | None = None
@@ -221,7 +222,7 @@ class Layout:
         self.rows = {kind.name: (start[:, None] + np.arange(spec.size)).reshape(-1, spec.size)
                      for kind, spec, start in zip(kinds, specs, starts)}
         self.n_constraints = count
-        self.row_labels = labels
+        self.row_labels = tuple(labels)
         self.row_starts = np.array([label.start for label in labels], dtype=int)
         self.constraint_lower = np.concatenate(lower) if lower else np.zeros(0)
         self.constraint_upper = np.concatenate(upper) if upper else np.zeros(0)

@@ -26,6 +26,7 @@ from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..assembly import Gather, SparsePattern
 from ..layout import Layout, Rows
@@ -51,9 +52,11 @@ class Constraint:
 
     @classmethod
     def label_kinds(cls) -> tuple[str, ...]:
+        """The kinds its row labels carry."""
         return cls.labels or (cls.name,)
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        """Write its rows of the constraint vector at z into ``out`` (m,)."""
         raise NotImplementedError
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
@@ -62,7 +65,7 @@ class Constraint:
     jacobian_chunk: Callable[[Workspace, np.ndarray, int, int], None] | None = None
 
 
-def pair_rows(layout: Layout, size: int, lower, upper) -> Rows:
+def pair_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> Rows:
     """``size`` rows per contact pair (node, point in contact), placed with the node's points."""
     return Rows(layout.pair_node, size, lower, upper, point=layout.pair_point, place="point")
 
@@ -72,7 +75,7 @@ def interval_rows(layout: Layout, size: int) -> Rows:
     return Rows(np.arange(layout.n_nodes - 1), size, 0.0, 0.0, place="interval")
 
 
-def stay_rows(layout: Layout, size: int, lower, upper) -> Rows:
+def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> Rows:
     """``size`` rows per point in contact at k and k + 1, placed after interval k's rows."""
     first = layout.stay_from
     return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")

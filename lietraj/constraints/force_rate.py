@@ -23,5 +23,5 @@ class ForceRate(LinearDifference):
         return stay_rows(layout, 3, -rate, rate)
 
     @classmethod
-    def columns(cls, layout: Layout):
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.force_cols[layout.stay_to], layout.force_cols[layout.stay_from], None

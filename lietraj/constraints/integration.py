@@ -31,7 +31,7 @@ class VelocityIntegration(EulerStep):
     name = "velocity_integration"
 
     @classmethod
-    def columns(cls, layout: Layout):
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.vel_idx[1:], layout.vel_idx[:-1], layout.acc_idx[:-1]
 
 
@@ -66,5 +66,5 @@ class JointIntegration(EulerStep):
     name = "joint_integration"
 
     @classmethod
-    def columns(cls, layout: Layout):
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.joint_idx[1:], layout.joint_idx[:-1], layout.vel_idx[1:, 6:]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..layout import Layout, Rows
 from .base import LinearDifference, stay_rows
 
@@ -14,5 +16,5 @@ class NoSlip(LinearDifference):
         return stay_rows(layout, 2, 0.0, 0.0)
 
     @classmethod
-    def columns(cls, layout: Layout):
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.pos_cols[layout.stay_to, :2], layout.pos_cols[layout.stay_from, :2], None
