@@ -1,7 +1,8 @@
-"""The transcription's analytic Jacobians against central finite differences, kind by kind (every kind
-of the registry lietraj.constraints.KINDS), for every registered representation on the small built-in
-robot and the three study robots, at random states drawn by hypothesis; the assembled pattern
-(complete, no duplicates, no empty rows); cost gradient; layout inspection.
+"""The transcription's analytic Jacobians against central finite differences, kind by kind (every row
+label of the registry lietraj.constraints.KINDS), for every registered representation on the small
+built-in robot and the three study robots, at random states drawn by hypothesis; the assembled pattern
+(complete, no duplicates, no empty rows); cost gradient; reuse of the kept state; force-bound forms.
+Each kind alone on the small robot: tests/test_constraints.py.
 
 Bound: relative error max|A - N| / max(1, max|N|) <= 1e-6 per constraint kind
 (tests/fd.py), with central differences of step 1e-6.
@@ -9,103 +10,19 @@ Bound: relative error max|A - N| / max(1, max|N|) <= 1e-6 per constraint kind
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
-import pinocchio as pin
 import pytest
+from cases import ROBOTS, fd_jacobian, random_state, robot, rows_of_label, small_transcription
 from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Phase, build_problem
 from lietraj.assembly import SparsePattern
-from lietraj.constraints import KINDS, LABELS
-from lietraj.layout import Layout, Rows
+from lietraj.constraints import LABELS
 from lietraj.problem import FORCE_BOUND_FORMS
 from lietraj.representations import REPRESENTATIONS
-from lietraj.transcription import Transcription, format_violations
-from lietraj.warmstart import initial_guess
-
-ROBOTS = ("tiny", "go2", "g1", "talos")
-
-
-@functools.cache
-def robot(name):
-    return load_robot(name)
-
-
-def small_problem(robot_name: str, representation: str):
-    """Four nodes that hold every constraint kind: all contacts, one group, flight, all contacts; with
-    the whole-body clearance, so the clearance rows hold free contact points and joint origins."""
-    r = robot(robot_name)
-    groups = tuple(r.contact_groups)
-    phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05), Phase((), 0.05)]
-    return build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
-                         body_clearance=True)
-
-
-@functools.cache
-def small_transcription(robot_name: str, representation: str) -> Transcription:
-    return Transcription(small_problem(robot_name, representation))
-
-
-def random_pose(rng: np.random.Generator, spread: float) -> pin.SE3:
-    """exp6 of N(0, spread^2) with the rotation angle capped at 1.2 rad: the pose differences of the
-    boundary and integration rows (at most 2.4 rad) then stay away from angle pi, where Pinocchio's log3 has round-off
-    of ~1e-15 / (pi - angle)^2 that central differences divide by their step (tests/test_representations.py
-    covers angles near pi with a step adapted to that)."""
-    xi = rng.normal(scale=spread, size=6)
-    angle = np.linalg.norm(xi[3:])
-    if angle > 1.2:
-        xi[3:] *= 1.2 / angle
-    return pin.exp6(xi)
-
-
-def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
-    """A decision vector with joints near stance (+- spread), random base pose, twists, forces."""
-    rng = np.random.default_rng(seed)
-    lay = t.layout
-    z = rng.normal(scale=spread, size=t.n_variables)
-    stance = t.problem.robot.stance_q[7:]
-    low, high = lay.model.lowerPositionLimit[7:], lay.model.upperPositionLimit[7:]
-    for k in range(t.problem.n_nodes):
-        z[lay.joint_idx[k]] = np.clip(stance + spread * rng.normal(size=lay.nj), low, high)
-        z[lay.base_idx[k]] = lay.rep.from_pose(random_pose(rng, spread / 2))
-        if lay.nx == 7:
-            z[lay.base_idx[k]][3:] *= rng.uniform(0.5, 2.0)
-        for index in lay.force_idx[k].values():
-            z[index] = rng.normal(scale=100.0, size=3)
-    return z
-
-
-def rows_of_label(t: Transcription, label: str) -> np.ndarray:
-    return np.concatenate([np.arange(row.start, row.stop) for row in t.rows_of(label)])
-
-
-def fd_jacobian(t: Transcription, z: np.ndarray) -> np.ndarray:
-    return jacobian_fd(lambda y: t.constraints(y, np.zeros(t.n_constraints)), z, eps=1e-6)
-
-
-@functools.cache
-def tiny_jacobians(representation: str):
-    """(transcription, analytic, finite-difference) Jacobians of the tiny robot's small problem at one state."""
-    t = Transcription(small_problem("tiny", representation))
-    z = random_state(t, 11, 0.3)
-    return t, t.pattern.csr(t.jacobian(z)).toarray(), fd_jacobian(t, z)
-
-
-@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
-@pytest.mark.parametrize("kind", KINDS, ids=lambda kind: kind.name)
-def test_each_kind_on_the_tiny_robot(kind, representation):
-    """Each registered kind on the small built-in robot (milliseconds): its rows exist, its Jacobian
-    matches central differences, and differences are zero outside its declared pattern."""
-    t, analytic, numeric = tiny_jacobians(representation)
-    declared = t.pattern.csr(np.ones(t.pattern.nnz)).toarray() > 0
-    for label in kind.label_kinds():
-        rows = rows_of_label(t, label)
-        assert_jacobian_close(analytic[rows], numeric[rows], rtol=1e-6)
-        assert np.abs(numeric[rows][~declared[rows]]).max(initial=0.0) < 1e-6
+from lietraj.transcription import Transcription
 
 
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))
@@ -281,65 +198,3 @@ def test_force_bound_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="force_bound must be one of"):
         build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], force_bound="cubic")
-
-
-def test_layout_is_frozen():
-    layout = small_transcription("tiny", "se3").layout
-    with pytest.raises(AttributeError, match="frozen"):
-        layout.n_nodes = 3
-    with pytest.raises(ValueError, match="read-only"):
-        layout.base_idx[0, 0] = 1
-
-
-def test_most_violated_names_the_worst_rows_by_kind_node_and_point():
-    """A contact position moved 1 km up from its point (more than any residual of the warm start; no other
-    row reads its height): that pair's kinematics row is the worst, printed by kind, node and point."""
-    t = Transcription(small_problem("tiny", "se3"))
-    lay = t.layout
-    z = initial_guess(lay)
-    pair = 3
-    z[lay.pos_cols[pair, 2]] += 1e3
-    worst = t.most_violated(z, count=3)
-    violation, label, row = worst[0]
-    assert np.isclose(violation, 1e3) and label.kind == "kinematics" and row == label.start + 2
-    assert (label.node, label.point) == (lay.pair_node[pair], lay.points[lay.pair_point[pair]])
-    assert t.label_of_row(row) == label
-    text = format_violations(worst)
-    assert "kinematics" in text and label.point in text
-    assert format_violations([]) == "no constraint row is violated"
-
-
-def test_a_new_kind_is_one_class_and_one_registry_entry():
-    """A kind defined outside the package (the base at least 0.1 m high at every node) joins the registry:
-    its rows are laid out after each node's dynamics, its Jacobian matches finite differences, and the
-    other kinds' rows are unchanged."""
-    from lietraj.constraints import Constraint
-
-    class BaseHeight(Constraint):
-        name = "base_height"
-
-        @classmethod
-        def layout_rows(cls, layout: Layout) -> Rows:
-            return Rows(np.arange(layout.n_nodes), 1, 0.1, np.inf, place="point", point=np.full(layout.n_nodes, -1))
-
-        def __init__(self, layout, rows, pattern):
-            super().__init__(layout, rows, pattern)
-            self.block = pattern.add(rows, layout.base_idx)
-
-        def value(self, ws, z, out):
-            out[self.rows[:, 0]] = ws.q[:, 2]
-
-        def jacobian(self, ws, z, data):  # d p_z / dx = (R T_lin)[2]: the linear tangent map turned to the world
-            rotation = np.array([pose.rotation for pose in self.layout.rep.poses(z[self.layout.base_idx])])
-            self.block.write(data, rotation[:, 2:3, :] @ ws.tangent[:, :3, :])
-
-    problem = small_problem("tiny", "quat2")
-    t = Transcription(problem, kinds=KINDS + (BaseHeight,))
-    plain = Transcription(problem)
-    z = random_state(t, 2, 0.3)
-    rows = rows_of_label(t, "base_height")
-    assert len(rows) == problem.n_nodes and t.label_of_row(rows[0]).node == 0
-    analytic = t.pattern.csr(t.jacobian(z)).toarray()
-    assert_jacobian_close(analytic[rows], fd_jacobian(t, z)[rows], rtol=1e-6)
-    others = np.setdiff1d(np.arange(t.n_constraints), rows)
-    np.testing.assert_array_equal(t.constraints(z, np.zeros(t.n_constraints))[others], plain.constraints(z, np.zeros(plain.n_constraints)))

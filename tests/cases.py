@@ -1,0 +1,72 @@
+"""Shared cases of the transcription tests: small problems that hold every constraint kind, random states."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pinocchio as pin
+from fd import jacobian_fd
+
+from lietraj import Phase, build_problem, load_robot
+from lietraj.transcription import Transcription
+
+#: The small built-in robot (milliseconds) and the three study robots.
+ROBOTS = ("tiny", "go2", "g1", "talos")
+
+
+@functools.cache
+def robot(name):
+    return load_robot(name)
+
+
+def small_problem(robot_name: str, representation: str):
+    """Four nodes that hold every constraint kind: all contacts, one group, flight, all contacts; with
+    the whole-body clearance, so the clearance rows hold free contact points and joint origins."""
+    r = robot(robot_name)
+    groups = tuple(r.contact_groups)
+    phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05), Phase((), 0.05)]
+    return build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
+                         body_clearance=True)
+
+
+@functools.cache
+def small_transcription(robot_name: str, representation: str) -> Transcription:
+    return Transcription(small_problem(robot_name, representation))
+
+
+def random_pose(rng: np.random.Generator, spread: float) -> pin.SE3:
+    """exp6 of N(0, spread^2) with the rotation angle capped at 1.2 rad: the pose differences of the
+    boundary and integration rows (at most 2.4 rad) then stay away from angle pi, where Pinocchio's log3 has round-off
+    of ~1e-15 / (pi - angle)^2 that central differences divide by their step (tests/test_representations.py
+    covers angles near pi with a step adapted to that)."""
+    xi = rng.normal(scale=spread, size=6)
+    angle = np.linalg.norm(xi[3:])
+    if angle > 1.2:
+        xi[3:] *= 1.2 / angle
+    return pin.exp6(xi)
+
+
+def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
+    """A decision vector with joints near stance (+- spread), random base pose, twists, forces."""
+    rng = np.random.default_rng(seed)
+    lay = t.layout
+    z = rng.normal(scale=spread, size=t.n_variables)
+    stance = t.problem.robot.stance_q[7:]
+    low, high = lay.model.lowerPositionLimit[7:], lay.model.upperPositionLimit[7:]
+    for k in range(t.problem.n_nodes):
+        z[lay.joint_idx[k]] = np.clip(stance + spread * rng.normal(size=lay.nj), low, high)
+        z[lay.base_idx[k]] = lay.rep.from_pose(random_pose(rng, spread / 2))
+        if lay.nx == 7:
+            z[lay.base_idx[k]][3:] *= rng.uniform(0.5, 2.0)
+        for index in lay.force_idx[k].values():
+            z[index] = rng.normal(scale=100.0, size=3)
+    return z
+
+
+def rows_of_label(t: Transcription, label: str) -> np.ndarray:
+    return np.concatenate([np.arange(row.start, row.stop) for row in t.rows_of(label)])
+
+
+def fd_jacobian(t: Transcription, z: np.ndarray) -> np.ndarray:
+    return jacobian_fd(lambda y: t.constraints(y, np.zeros(t.n_constraints)), z, eps=1e-6)

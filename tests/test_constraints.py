@@ -1,0 +1,102 @@
+"""Each constraint kind of the registry (lietraj.constraints.KINDS) on the small built-in robot, in
+milliseconds: rows, Jacobian against central differences (relative 1e-6, tests/fd.py), pattern; a kind
+added from outside the package; the frozen layout; the most violated rows.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from cases import fd_jacobian, random_state, rows_of_label, small_problem, small_transcription
+from fd import assert_jacobian_close
+
+from lietraj.constraints import KINDS
+from lietraj.layout import Layout, Rows
+from lietraj.representations import REPRESENTATIONS
+from lietraj.transcription import Transcription, format_violations
+from lietraj.warmstart import initial_guess
+
+
+@functools.cache
+def tiny_jacobians(representation: str):
+    """(transcription, analytic, finite-difference) Jacobians of the tiny robot's small problem at one state."""
+    t = Transcription(small_problem("tiny", representation))
+    z = random_state(t, 11, 0.3)
+    return t, t.pattern.csr(t.jacobian(z)).toarray(), fd_jacobian(t, z)
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+@pytest.mark.parametrize("kind", KINDS, ids=lambda kind: kind.name)
+def test_each_kind_on_the_tiny_robot(kind, representation):
+    """Each registered kind on the small built-in robot (milliseconds): its rows exist, its Jacobian
+    matches central differences, and differences are zero outside its declared pattern."""
+    t, analytic, numeric = tiny_jacobians(representation)
+    declared = t.pattern.csr(np.ones(t.pattern.nnz)).toarray() > 0
+    for label in kind.label_kinds():
+        rows = rows_of_label(t, label)
+        assert_jacobian_close(analytic[rows], numeric[rows], rtol=1e-6)
+        assert np.abs(numeric[rows][~declared[rows]]).max(initial=0.0) < 1e-6
+
+
+def test_layout_is_frozen():
+    layout = small_transcription("tiny", "se3").layout
+    with pytest.raises(AttributeError, match="frozen"):
+        layout.n_nodes = 3
+    with pytest.raises(ValueError, match="read-only"):
+        layout.base_idx[0, 0] = 1
+
+
+def test_most_violated_names_the_worst_rows_by_kind_node_and_point():
+    """A contact position moved 1 km up from its point (more than any residual of the warm start; no other
+    row reads its height): that pair's kinematics row is the worst, printed by kind, node and point."""
+    t = Transcription(small_problem("tiny", "se3"))
+    lay = t.layout
+    z = initial_guess(lay)
+    pair = 3
+    z[lay.pos_cols[pair, 2]] += 1e3
+    worst = t.most_violated(z, count=3)
+    violation, label, row = worst[0]
+    assert np.isclose(violation, 1e3) and label.kind == "kinematics" and row == label.start + 2
+    assert (label.node, label.point) == (lay.pair_node[pair], lay.points[lay.pair_point[pair]])
+    assert t.label_of_row(row) == label
+    text = format_violations(worst)
+    assert "kinematics" in text and label.point in text
+    assert format_violations([]) == "no constraint row is violated"
+
+
+def test_a_new_kind_is_one_class_and_one_registry_entry():
+    """A kind defined outside the package (the base at least 0.1 m high at every node) joins the registry:
+    its rows are laid out after each node's dynamics, its Jacobian matches finite differences, and the
+    other kinds' rows are unchanged."""
+    from lietraj.constraints import Constraint
+
+    class BaseHeight(Constraint):
+        name = "base_height"
+
+        @classmethod
+        def layout_rows(cls, layout: Layout) -> Rows:
+            return Rows(np.arange(layout.n_nodes), 1, 0.1, np.inf, place="point", point=np.full(layout.n_nodes, -1))
+
+        def __init__(self, layout, rows, pattern):
+            super().__init__(layout, rows, pattern)
+            self.block = pattern.add(rows, layout.base_idx)
+
+        def value(self, ws, z, out):
+            out[self.rows[:, 0]] = ws.q[:, 2]
+
+        def jacobian(self, ws, z, data):  # d p_z / dx = (R T_lin)[2]: the linear tangent map turned to the world
+            rotation = np.array([pose.rotation for pose in self.layout.rep.poses(z[self.layout.base_idx])])
+            self.block.write(data, rotation[:, 2:3, :] @ ws.tangent[:, :3, :])
+
+    problem = small_problem("tiny", "quat2")
+    t = Transcription(problem, kinds=KINDS + (BaseHeight,))
+    plain = Transcription(problem)
+    z = random_state(t, 2, 0.3)
+    rows = rows_of_label(t, "base_height")
+    assert len(rows) == problem.n_nodes and t.label_of_row(rows[0]).node == 0
+    analytic = t.pattern.csr(t.jacobian(z)).toarray()
+    assert_jacobian_close(analytic[rows], fd_jacobian(t, z)[rows], rtol=1e-6)
+    others = np.setdiff1d(np.arange(t.n_constraints), rows)
+    np.testing.assert_array_equal(t.constraints(z, np.zeros(t.n_constraints))[others], plain.constraints(z, np.zeros(plain.n_constraints)))
