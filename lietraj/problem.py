@@ -79,10 +79,11 @@ class OrientationHint:
 
 @dataclass
 class Problem:
-    """One transcription: robot, representation, step h (s), contact schedule per node, boundaries.
+    """One problem: robot, representation, step h (s), contact schedule per node, boundaries, weights.
 
-    ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; ``stance_q``
-    is the joint posture of the cost; ``force_rate`` (N per node) bounds each
+    Made by :func:`build_problem` (whose keyword defaults are the only ones).
+    ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's
+    joint posture is the robot's stance; ``force_rate`` (N per node) bounds each
     force component's change between nodes (None: unbounded).
     ``force_bound`` is the form of the rows bounding each contact force's norm
     (:data:`FORCE_BOUND_FORMS`).
@@ -98,15 +99,15 @@ class Problem:
     schedule: list[tuple[str, ...]]
     start_q: np.ndarray
     target_q: np.ndarray
-    w_q: float = 0.0
-    w_a: float = 0.0
-    force_rate: float | None = None
-    orientation_hint: OrientationHint | None = None
-    flip_axis: np.ndarray | None = None
+    w_q: float
+    w_a: float
+    force_rate: float | None
+    orientation_hint: OrientationHint | None
+    flip_axis: np.ndarray | None
+    clearance_points: tuple[str, ...]
+    inverted_nodes: tuple[int, int] | None
+    force_bound: str
     mu: float = FRICTION_COEFFICIENT
-    clearance_points: tuple[str, ...] = ()
-    inverted_nodes: tuple[int, int] | None = None
-    force_bound: str = "norm"
 
     def __post_init__(self) -> None:
         if self.force_bound not in FORCE_BOUND_FORMS:
