@@ -4,8 +4,9 @@ A :class:`Workspace` is made from a :class:`~lietraj.layout.Layout` (the
 Model/Data split of Pinocchio and crocoddyl). It runs the Pinocchio passes
 that every constraint kind reads, node by node into stacked arrays:
 
-* :meth:`update` (the state at z): configurations, placements of the joints
-  that carry points, every point's world position, the contact wrenches. It is
+* :meth:`update` (the state at z): z's node arrays (``x``, ``s``, ``v``, ``a``,
+  ``force``, gathered once), configurations, placements of the joints that
+  carry points, every point's world position, the contact wrenches. It is
   kept for the next callback at the same z (Ipopt asks for the Jacobian where it
   last evaluated the constraints), so the forward kinematics runs once per state;
   ``kept`` holds what a kind's value pass leaves for its Jacobian at that state.
@@ -70,12 +71,17 @@ class Workspace:
         return self.state_z is not None and np.array_equal(z, self.state_z)
 
     def configure(self, z: np.ndarray) -> None:
-        """The (N+1, nq) Pinocchio configurations of z into ``q``; the state is incomplete until :meth:`kinematics`."""
+        """z's node arrays: base ``x`` (N+1, nx), joints ``s`` (N+1, nj), ``v`` and ``a`` (N+1, nv), contact
+        forces ``force`` (pairs, 3); and the (N+1, nq) Pinocchio configurations ``q``. The state is
+        incomplete until :meth:`kinematics`."""
         self.state_z = None
         self.kept.clear()
         lay = self.layout
-        self.q[:, :7] = lay.rep.configs(z[lay.base_idx])
-        self.q[:, 7:] = z[lay.joint_idx]
+        self.x, self.s = z[lay.base_idx], z[lay.joint_idx]
+        self.v, self.a = z[lay.vel_idx], z[lay.acc_idx]
+        self.force = z[lay.force_cols]
+        self.q[:, :7] = lay.rep.configs(self.x)
+        self.q[:, 7:] = self.s
 
     def kinematics(self, z: np.ndarray) -> None:
         """Node by node, forward kinematics and the placements of the point joints; then for all nodes
@@ -103,7 +109,7 @@ class Workspace:
         lay = self.layout
         if len(lay.pair_node):
             rotation = self.joint_rot[lay.pair_node, lay.pair_slot]
-            local_force = np.einsum("pji,pj->pi", rotation, z[lay.force_cols])
+            local_force = np.einsum("pji,pj->pi", rotation, self.force)
             wrench = np.einsum("pij,pj->pi", lay.pair_lever, local_force)[lay.wrench_order]
             self.wrenches[lay.wrench_node, lay.wrench_slot] = np.add.reduceat(wrench, lay.wrench_starts)
 
@@ -124,7 +130,7 @@ class Workspace:
     def _rnea_pass(self, z: np.ndarray, write_chunk: Callable[[int, int], None] | None) -> None:
         lay, model, data, fext, wrenches = self.layout, self.model, self.data_dyn, self.fext, self.wrenches
         forces = [fext[joint] for _, joint in lay.force_slots]  # references into fext
-        q, v, a = self.q, z[lay.vel_idx], z[lay.acc_idx]
+        q, v, a = self.q, self.v, self.a
         if not self.fext_holds_last_node:  # a pass stopped midway: clear every wrench, then set node 0's
             for force in forces:
                 force.setZero()

@@ -83,11 +83,16 @@ def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> 
 
 class LinearDifference(Constraint):
     """Rows z[later] - z[earlier] (- h z[rate]) between nodes, with constant diagonal blocks:
-    ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each."""
+    ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each;
+    ``terms`` their values at z (by default gathered from z)."""
 
     @classmethod
     def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         raise NotImplementedError
+
+    def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """z at the columns of :meth:`columns`."""
+        return z[self.later], z[self.earlier], None if self.rate is None else z[self.rate]
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
@@ -99,10 +104,8 @@ class LinearDifference(Constraint):
             add_diagonal(pattern, rows, self.rate, -self.h)
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
-        if self.rate is None:
-            out[self.rows] = z[self.later] - z[self.earlier]
-        else:
-            out[self.rows] = z[self.later] - z[self.earlier] - self.h * z[self.rate]
+        later, earlier, rate = self.terms(ws, z)
+        out[self.rows] = later - earlier if rate is None else later - earlier - self.h * rate
 
 
 def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:

@@ -30,10 +30,11 @@ class Clearance(Constraint):
         self.joint = per_joint_gather(pattern, lay, lay.point_slot[lay.free_point], rows, lay.joint_idx[lay.free_node],
                                       lambda support: support[None, 6:], (1, lay.nv), (0, 6), items=grid)
         self.base = pattern.add(rows, lay.base_idx[lay.free_node])
+        self.row = np.ascontiguousarray(rows[:, 0])
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         lay = self.layout
-        out[self.rows[:, 0]] = ws.point_pos[lay.free_node, lay.free_point, 2]
+        out[self.row] = ws.point_pos[lay.free_node, lay.free_point, 2]
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
         lay = self.layout

@@ -68,7 +68,7 @@ class Dynamics(Constraint):
         the joint's support, with J Pinocchio's world-frame joint Jacobian (data.J), the term is
         J^T [[f]x; [p]x [f]x] J_ang, summed over the joint's points in contact."""
         lay = self.layout
-        force = z[lay.force_cols][lay.wrench_order]
+        force = ws.force[lay.wrench_order]
         point = ws.pair_pos[lay.wrench_order]
         coupling = np.empty((len(force), 6, 3))
         coupling[:, :3] = skew(force)

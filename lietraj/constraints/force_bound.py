@@ -30,12 +30,13 @@ class ForceBound(Constraint):
         super().__init__(layout, rows, pattern)
         self.form, self.limit = layout.problem.force_bound, layout.problem.force_limit
         self.block = pattern.add(rows, layout.force_cols)
+        self.row = np.ascontiguousarray(rows[:, 0])
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
-        out[self.rows[:, 0]] = self.bound(z[self.layout.force_cols])[0]
+        out[self.row] = self.bound(ws.force)[0]
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
-        self.block.write(data, self.bound(z[self.layout.force_cols])[1][:, None, :])
+        self.block.write(data, self.bound(ws.force)[1][:, None, :])
 
     def bound(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rows of the (pairs, 3) forces in the problem's form, and their gradients (pairs, 3)."""

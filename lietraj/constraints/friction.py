@@ -27,4 +27,4 @@ class Friction(Constraint):
         pattern.add(rows, layout.force_cols, None, self.faces)
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
-        out[self.rows] = z[self.layout.force_cols] @ self.faces.T
+        out[self.rows] = ws.force @ self.faces.T

@@ -18,7 +18,8 @@ from .base import Constraint, LinearDifference, interval_rows
 
 
 class EulerStep(LinearDifference):
-    """y_{k+1} - y_k - h w = 0 per interval, ``columns`` giving the columns of y_{k+1}, y_k and w."""
+    """y_{k+1} - y_k - h w = 0 per interval, ``columns`` giving the columns of y_{k+1}, y_k and w, and
+    ``terms`` their values as views of the workspace's node arrays."""
 
     section = "integration"
 
@@ -33,6 +34,9 @@ class VelocityIntegration(EulerStep):
     @classmethod
     def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.vel_idx[1:], layout.vel_idx[:-1], layout.acc_idx[:-1]
+
+    def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return ws.v[1:], ws.v[:-1], ws.a[:-1]
 
 
 class BaseIntegration(Constraint):
@@ -50,13 +54,13 @@ class BaseIntegration(Constraint):
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         lay = self.layout
-        chain = lay.rep.integration_chain(z[lay.base_idx], z[lay.vel_idx[1:, :6]], lay.problem.h)
+        chain = lay.rep.integration_chain(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.h)
         ws.kept[self.name] = chain  # for the Jacobian at this state
         out[self.rows] = chain.residual
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
         lay = self.layout
-        parts = lay.rep.integration_residuals(z[lay.base_idx], z[lay.vel_idx[1:, :6]], lay.problem.h,
+        parts = lay.rep.integration_residuals(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.h,
                                               tangents=ws.tangent, chain=ws.kept.get(self.name))[1:]
         for block, part in zip(self.blocks, parts):
             block.write(data, part)
@@ -68,3 +72,6 @@ class JointIntegration(EulerStep):
     @classmethod
     def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.joint_idx[1:], layout.joint_idx[:-1], layout.vel_idx[1:, 6:]
+
+    def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return ws.s[1:], ws.s[:-1], ws.v[1:, 6:]
