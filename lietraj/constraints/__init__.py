@@ -5,8 +5,10 @@ subclass: its rows, blocks, value and Jacobian fill) and one line in
 :data:`KINDS`; the layout numbers its rows and the tests pick it up from the
 registry. Where a kind's rows go is its ``place`` (see :mod:`lietraj.layout`);
 among kinds of the same place, node and point, the registry's order decides.
-It is also the order of evaluation (the boundaries, alone in their places, sit
-with the integration, where they run warmest after the contact kinds).
+It is also the order of the kinds' entries in the Jacobian's data array, which
+Ipopt's iterations depend on (its products sum the entries in that order):
+moving the boundaries after the contact kinds changes the back-flip's se3
+iterations from 39 to 90 and the handstand's evaluations.
 """
 
 from __future__ import annotations
@@ -23,12 +25,12 @@ from .kinematics import Kinematics
 from .no_slip import NoSlip
 
 KINDS: tuple[type[Constraint], ...] = (
+    Boundaries,
     Dynamics,
     Kinematics,
     Friction,
     ForceBound,
     Clearance,
-    Boundaries,
     VelocityIntegration,
     BaseIntegration,
     JointIntegration,
@@ -36,7 +38,7 @@ KINDS: tuple[type[Constraint], ...] = (
     ForceRate,
 )
 
-#: Every row label's kind, in registry order (``dynamics``, ``kinematics``, ...).
+#: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).
 LABELS: tuple[str, ...] = tuple(label for kind in KINDS for label in kind.label_kinds())
 
 __all__ = ["KINDS", "LABELS", "Constraint"]
