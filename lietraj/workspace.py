@@ -114,8 +114,8 @@ class Workspace:
             self.wrenches[lay.wrench_node, lay.wrench_slot] = np.add.reduceat(wrench, lay.wrench_starts)
 
     def tangents(self, z: np.ndarray) -> None:
-        """The (N+1, 6, nx) base tangent maps at z into ``tangent``."""
-        self.tangent[:] = self.layout.rep.tangent_maps(z[self.layout.base_idx])
+        """The (N+1, 6, nx) base tangent maps at z, as ``tangent``."""
+        self.tangent = self.layout.rep.tangent_maps(z[self.layout.base_idx])
 
     def torques(self, z: np.ndarray) -> None:
         """Inverse dynamics with the contact wrenches at every node into ``tau`` (N+1, nv); needs the state of z."""
