@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 import lietraj
+from lietraj.io import save_result
 from lietraj.representations import REPRESENTATIONS
 from lietraj.tasks import STUDY_TASKS, load_problem
 from lietraj.verify import task_outcome, verify
@@ -33,7 +34,7 @@ def result_of(task: str, representation: str, folder: Path) -> lietraj.Result:
         return result
     result = lietraj.run_task(task, representation)
     folder.mkdir(parents=True, exist_ok=True)
-    result.save(path)
+    save_result(result, path)
     return result
 
 

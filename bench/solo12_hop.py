@@ -24,6 +24,7 @@ import pinocchio as pin
 
 import lietraj
 from lietraj import ContactPoint, Phase
+from lietraj.io import save_result
 from lietraj.robots import robots_directory
 from lietraj.verify import task_outcome
 
@@ -64,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = lietraj.verify(result, robot)
     out.parent.mkdir(parents=True, exist_ok=True)
-    result.save(out)
+    save_result(result, out)
     flight = ~result.in_contact.any(axis=1)
     rise = result.q[flight, 2].max() - result.q[0, 2]
     print(f"{result.message} ({result.iterations} iterations); task done {result.task_done}")

@@ -105,7 +105,8 @@ def _solve(args) -> int:
         options["max_iter"] = args.max_iter
     options.update(parse_ipopt_option(text) for text in args.ipopt)
     check_ipopt_options(options)
-    check_boundaries(load_problem(args.task, args.repr, stock_limits=args.stock_limits))  # also: unknown task, bad file, joint limits
+    formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound)
+    check_boundaries(load_problem(args.task, args.repr, **formulation))  # also: unknown task, bad file, joint limits
     check_output_dir(out)
 
     def progress(it):
@@ -113,7 +114,7 @@ def _solve(args) -> int:
               f"inf_du {it['inf_du']:.2e}  {it['elapsed_s']:7.1f} s", flush=True)
 
     result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
-                      force_bound=args.force_bound, stock_limits=args.stock_limits, **options)
+                      **formulation, **options)
     save_result(result, out / "result.npz")
     record = summary(result)
     with atomic_write(out / "summary.json", "w") as file:
@@ -124,6 +125,8 @@ def _solve(args) -> int:
         replace_into(out / "motion.html", lambda path: write_html(result, path))
         replace_into(out / "plots.png", lambda path: plot_result(result, path))
     print(format_summary(record))
+    if not result.converged:
+        print("most violated constraint rows at the last iterate:\n" + _most_violated(load_problem(args.task, args.repr, **formulation), result.decision))
     print(f"wrote {out}/")
     code, why = solve_exit(result)
     if code:
@@ -158,6 +161,13 @@ def format_verify(report: dict) -> str:
         lines.append(f"  {key:<24} {report.get(key, float('nan')):10.3e}  (threshold {limit:.0e}, not a failure)")
     verdict = "passed" if report.get("passed") else "FAILED: " + ", ".join(report.get("failed", []))
     return "\n".join(lines + [f"verify -> {verdict}"])
+
+
+def _most_violated(problem, z) -> str:
+    """The worst rows of a problem's constraints at z, by kind, node and point."""
+    from .transcription import Transcription, format_violations
+
+    return format_violations(Transcription(problem).most_violated(z))
 
 
 def format_summary(record: dict) -> str:

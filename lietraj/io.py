@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from lietraj.result import Result
+from .result import Result
 
 FORMAT = "lietraj-result"
 FORMAT_VERSION = 1
@@ -239,7 +239,7 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     (1 in contact, 0 not). Joint names are the model's: ``robot``'s, or the study
     robot named ``result.robot``. :func:`load_trajectory` reads it back.
     """
-    from lietraj.robots import robot_of
+    from .robots import robot_of
 
     model = (robot or robot_of(result)).model
     if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:

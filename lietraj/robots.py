@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+#: m/s^2, the one gravity: every robot's model gets (0, 0, -GRAVITY) (Pinocchio's default value), and
+#: weights come from the model (:attr:`Robot.weight`).
 GRAVITY = 9.81
 
 
@@ -70,9 +72,17 @@ class Robot:
     locked_joints: tuple[str, ...] = field(default_factory=tuple)
     joint_limits: dict[str, dict[str, float]] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY]), np.zeros(3))
+
     @property
     def mass(self) -> float:
         return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @property
+    def weight(self) -> float:
+        """m g in newtons, with the model's gravity."""
+        return self.mass * float(np.linalg.norm(self.model.gravity.linear))
 
     @property
     def contact_points(self) -> tuple[str, ...]:
@@ -280,6 +290,46 @@ def go2() -> Robot:
     return custom_robot("go2", urdf, _stance(model, 0.31131, legs), groups, robots.parent.parent, ground_groups=tuple(groups))
 
 
+def tiny() -> Robot:
+    """A small built-in biped for fast tests, from Pinocchio's model-building API (no data files).
+
+    A box base (10 kg) with two legs (hip and knee about y, 0.3 m links) and one arm (shoulder
+    about x, 0.2 m): nq 12, nv 11. Contact groups: each foot (a toe and a heel on the shank, so
+    that two points share a joint) on the ground at the stance pose, and the hand.
+    """
+    model = pin.Model()
+    eye = np.eye(3)
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+    model.appendBodyToJoint(root, pin.Inertia.FromBox(10.0, 0.3, 0.25, 0.1), pin.SE3.Identity())
+    link = pin.Inertia.FromCylinder(1.0, 0.03, 0.3)
+    groups = {}
+    for side, y in (("left", 0.1), ("right", -0.1)):
+        hip = model.addJoint(root, pin.JointModelRY(), pin.SE3(eye, np.array([0.0, y, -0.05])), f"{side}_hip")
+        model.appendBodyToJoint(hip, link, pin.SE3(eye, np.array([0.0, 0.0, -0.15])))
+        knee = model.addJoint(hip, pin.JointModelRY(), pin.SE3(eye, np.array([0.0, 0.0, -0.3])), f"{side}_knee")
+        model.appendBodyToJoint(knee, link, pin.SE3(eye, np.array([0.0, 0.0, -0.15])))
+        model.addFrame(pin.Frame(f"{side}_shank", knee, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        groups[f"{side}_foot"] = [ContactPoint(f"{side}_{end}", f"{side}_shank", (x, 0.0, -0.3)) for end, x in (("toe", 0.06), ("heel", -0.04))]
+    shoulder = model.addJoint(root, pin.JointModelRX(), pin.SE3(eye, np.array([0.15, 0.0, 0.0])), "shoulder")
+    model.appendBodyToJoint(shoulder, pin.Inertia.FromCylinder(0.5, 0.02, 0.2), pin.SE3(eye, np.array([0.0, 0.0, -0.1])))
+    model.addFrame(pin.Frame("arm", shoulder, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    groups["hand"] = [ContactPoint("hand_contact", "arm", (0.0, 0.0, -0.2))]
+    model.lowerPositionLimit = np.concatenate([-np.ones(7), np.full(5, -2.0)])
+    model.upperPositionLimit = np.concatenate([np.ones(7), np.full(5, 2.0)])
+    model.velocityLimit = np.full(model.nv, 20.0)
+    model.effortLimit = np.full(model.nv, 200.0)
+    stance = pin.neutral(model)
+    for side in ("left", "right"):
+        stance[model.joints[model.getJointId(f"{side}_hip")].idx_q] = 0.3
+        stance[model.joints[model.getJointId(f"{side}_knee")].idx_q] = -0.3
+    data = model.createData()
+    pin.forwardKinematics(model, data, stance)
+    stance[2] = 0.3 - data.oMi[model.getJointId("left_knee")].translation[2]  # the soles on z = 0
+    add_contact_points(model, [p for points in groups.values() for p in points])
+    return Robot("tiny", model, stance, {group: tuple(p.name for p in points) for group, points in groups.items()})
+
+
+
 def with_joint_limits(robot: Robot, overrides: Mapping[str, JointLimits | Mapping[str, float]]) -> Robot:
     """A copy of ``robot`` whose joints matching each key (a joint name or an fnmatch pattern such as
     ``"*_ankle_*"``) take that key's limits; later keys win. A key that matches no joint raises
@@ -307,7 +357,7 @@ def with_joint_limits(robot: Robot, overrides: Mapping[str, JointLimits | Mappin
     return dataclasses.replace(robot, model=model, joint_limits=kept)
 
 
-ROBOTS = {"talos": talos, "g1": g1, "go2": go2}
+ROBOTS = {"talos": talos, "g1": g1, "go2": go2, "tiny": tiny}
 
 
 def robot_of(result) -> Robot:
@@ -324,8 +374,8 @@ def robot_of(result) -> Robot:
 
 
 def load_robot(name: str, joint_limits: Mapping[str, JointLimits | Mapping[str, float]] | None = None) -> Robot:
-    """One of the study's robots by name: "talos", "g1" or "go2", with optional limit overrides
-    (:func:`with_joint_limits`)."""
+    """A robot by name: one of the study's, "talos", "g1" or "go2", or the small built-in "tiny"; with
+    optional limit overrides (:func:`with_joint_limits`)."""
     try:
         robot = ROBOTS[name]()
     except KeyError:

@@ -45,8 +45,9 @@ def run_task(
     if sigma < 0:
         raise ValueError(f"sigma must be >= 0, got {sigma}")
     problem = load_problem(task, representation, stock_limits=stock_limits, force_bound=force_bound)
-    warm_start = initial_guess(problem, Transcription(problem), sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
-    result = solve(problem, warm_start, on_iteration=on_iteration, **ipopt_options)
+    transcription = Transcription(problem)
+    warm_start = initial_guess(transcription.layout, sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
+    result = solve(problem, warm_start, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
     result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, stock_limits=stock_limits,
                           quaternion_sign=quaternion_sign)
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)

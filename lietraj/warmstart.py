@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import Problem
-from .transcription import Transcription
+from .layout import Layout
 
 
 #: How a quaternion representation's warm start picks each node's sign (q and -q are the same rotation):
@@ -18,9 +17,9 @@ from .transcription import Transcription
 QUATERNION_SIGNS = ("hemisphere", "continuous")
 
 
-def initial_guess(problem: Problem, transcription: Transcription | None = None, sigma: float = 0.0, seed: int | None = None,
-                  quaternion_sign: str = "hemisphere") -> np.ndarray:
-    """The decision vector (n,) of the warm start, plus N(0, sigma^2) noise drawn from ``seed``.
+def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, quaternion_sign: str = "hemisphere") -> np.ndarray:
+    """The decision vector (n,) of the warm start of ``layout``'s problem, plus N(0, sigma^2) noise drawn
+    from ``seed``. The layout is a transcription's (``Transcription(problem).layout``).
 
     Base: the start pose in the representation's coordinates; over the hint's
     nodes the base is turned about the hint's world axis (coordinates chosen
@@ -31,7 +30,7 @@ def initial_guess(problem: Problem, transcription: Transcription | None = None, 
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
-    t = Transcription(problem) if transcription is None else transcription
+    t, problem = layout, layout.problem
     continuous = not (t.rep.double_cover and quaternion_sign == "hemisphere")
     model, rep = t.model, t.rep
     z = np.zeros(t.n_variables)

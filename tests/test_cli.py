@@ -13,6 +13,7 @@ import lietraj.robots
 import lietraj.run
 import lietraj.tasks
 from lietraj.cli import EXIT_CODES, main
+from lietraj.io import save_result
 
 HOP_TOML = """robot = "go2"
 h = 0.02
@@ -135,7 +136,7 @@ def test_ctrl_c_during_set_up_exits_130_without_traceback(task, tmp_path, monkey
 @pytest.mark.parametrize("form", ["csv", "json"])
 def test_export_then_verify_round_trip(go2_hop, tmp_path, capsys, form):
     saved = tmp_path / "result.npz"
-    go2_hop.save(saved)
+    save_result(go2_hop, saved)
     assert main(["verify", str(saved)]) == 0
     exported = tmp_path / f"trajectory.{form}"
     assert main(["export", str(saved), f"--{form}", str(exported)]) == 0

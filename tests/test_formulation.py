@@ -84,14 +84,14 @@ def test_quaternion_warm_start_sign(name):
     problem = load_problem("backflip", name)
     hint = problem.orientation_hint
     for sign, expect_negative in (("hemisphere", False), ("continuous", True)):
-        z = initial_guess(problem, quaternion_sign=sign)
-        x = z[Transcription(problem).base_idx]
+        layout = Transcription(problem).layout
+        x = initial_guess(layout, quaternion_sign=sign)[layout.base_idx]
         w = x[:, 6]
         assert (np.min(w[hint.first : hint.last + 1]) < -0.9) == expect_negative, sign
         poses = [pin.XYZQUATToSE3(np.r_[row[:3], row[3:] / np.linalg.norm(row[3:])]) for row in x]  # the same rotations either way
         assert np.allclose(poses[hint.last].rotation, pin.XYZQUATToSE3(problem.start_q[:7]).rotation, atol=1e-9)
     with pytest.raises(ValueError, match="quaternion_sign must be one of"):
-        initial_guess(problem, quaternion_sign="north")
+        initial_guess(Transcription(problem).layout, quaternion_sign="north")
 
 
 def _run(task, rep, form, stock, iterations, converged=True):

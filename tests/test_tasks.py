@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from lietraj.representations import REPRESENTATIONS
 from lietraj.run import run_task, summary
 from lietraj.tasks import STUDY_TASKS, available_tasks, load_problem, read_task
 from lietraj.transcription import Transcription
@@ -22,7 +23,7 @@ def test_study_tasks_ship_and_parse():
         spec = read_task(task)
         assert spec.n_nodes == EXPECTED_NODES[task], task
     flip = read_task("backflip")
-    assert flip.robot == "g1" and flip.force_rate == 20.0 and flip.flip_axis == (0.0, 1.0, 0.0)
+    assert flip.robot == "g1" and flip.force_rate == 20.0 and flip.success.flip_axis == (0.0, 1.0, 0.0)
     assert flip.w_q == 1e-9 and flip.w_a == 1e-6 and flip.h == 0.05
 
 
@@ -66,11 +67,11 @@ def test_own_task_file_and_unknown_task(tmp_path):
         load_problem("moonwalk")
 
 
-@pytest.mark.parametrize("representation", ["se3", "quat1", "rpy"])
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
 def test_warm_start_shape_weight_and_hint(representation):
     problem = load_problem("backflip", representation)
-    t = Transcription(problem)
-    z = initial_guess(problem, t)
+    t = Transcription(problem).layout
+    z = initial_guess(t)
     assert z.shape == (t.n_variables,) and np.all(np.isfinite(z))
     k = 5
     forces = np.array([z[i] for i in t.force_idx[k].values()])
@@ -85,10 +86,10 @@ def test_warm_start_shape_weight_and_hint(representation):
 
 def test_seeded_noise_is_reproducible():
     problem = load_problem("sideflip")
-    t = Transcription(problem)
-    clean = initial_guess(problem, t)
-    a, b = initial_guess(problem, t, sigma=0.1, seed=3), initial_guess(problem, t, sigma=0.1, seed=3)
-    c = initial_guess(problem, t, sigma=0.1, seed=4)
+    t = Transcription(problem).layout
+    clean = initial_guess(t)
+    a, b = initial_guess(t, sigma=0.1, seed=3), initial_guess(t, sigma=0.1, seed=3)
+    c = initial_guess(t, sigma=0.1, seed=4)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert abs(np.std(a - clean) - 0.1) < 0.01 and abs(np.mean(a - clean)) < 0.01
 
@@ -156,3 +157,18 @@ def test_sideflip_with_se3_flips_and_holds_at_the_nodes(sideflip):
     beyond_grid = {key for key in TOLERANCES if key.startswith(("rollout", "linear", "angular", "com_", "ballistic"))}
     assert not set(record["verify"]["failed"]) - beyond_grid, record["verify"]["failed"]
     assert record["verify"]["not_checked"] == []
+
+
+def test_solve_command_prints_the_most_violated_rows_when_it_fails(tmp_path, capsys):
+    """`lietraj solve` stopped before convergence names the worst constraint rows by kind, node and point."""
+    from lietraj.cli import main
+
+    task = tmp_path / "stand.toml"
+    task.write_text('robot = "tiny"\nh = 0.05\ntarget_displacement = [0.05, 0, 0]\n[[phases]]\n'
+                    'contacts = ["left_foot", "right_foot"]\nduration = 0.1\n')
+    assert main(["solve", str(task), "--max-iter", "1", "--no-viz", "--quiet", "--out", str(tmp_path / "out")]) == 1
+    printed = capsys.readouterr().out
+    assert "most violated constraint rows" in printed
+    table = printed.split("most violated constraint rows at the last iterate:\n")[1]
+    assert table.splitlines()[0].split()[:4] == ["violation", "kind", "node", "point"]
+    assert len(table.splitlines()) > 2

@@ -61,13 +61,14 @@ def grid(tasks: Iterable[str], representations: Iterable[str], sigmas: Iterable[
 def solve_summary(task: str, representation: str, sigma: float, seed: int, options: dict, keep: Path | None = None) -> dict:
     """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`; with ``keep``, the
     result file goes there too (:func:`result_file`), so that it can be checked again later."""
+    from ..io import save_result
     from ..run import run_task, summary
 
     result = run_task(task, representation, sigma=sigma, seed=seed, **options)
     if keep is not None:
         path = result_file(keep, task, representation, sigma, seed, options)
         path.parent.mkdir(parents=True, exist_ok=True)
-        result.save(path)
+        save_result(result, path)
     return summary(result)
 
 

@@ -1,0 +1,129 @@
+"""What a constraint kind is: its rows, its Jacobian blocks, its value and its Jacobian fill.
+
+A kind (one module of this package, registered in ``KINDS`` of its
+``__init__``) is a :class:`Constraint` subclass, in the spirit of an ifopt
+constraint set or a crocoddyl residual:
+
+* ``layout_rows(layout)`` (a classmethod) declares its row instances, their bounds,
+  labels and places (:class:`~lietraj.layout.Rows`); the layout numbers them.
+* ``__init__(layout, rows, pattern)`` declares its blocks' true sparsity once
+  on the :class:`~lietraj.assembly.SparsePattern`, constant blocks with their
+  values (written once); ``rows`` is (instances, size), its global rows.
+* ``value(ws, z, out)`` writes its rows of the constraint vector at z, and
+  ``jacobian(ws, z, data)`` its non-constant entries, both for all nodes at
+  once, reading the :class:`~lietraj.workspace.Workspace`'s passes (the state,
+  ``tau``, the tangent maps, the point Jacobians), which the transcription has
+  run before. ``jacobian_chunk`` receives the RNEA derivatives a run of nodes
+  at a time (only the dynamics needs them).
+
+``section`` names the part of a callback its time is counted in by the
+profiler (:mod:`lietraj.profile`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..assembly import Gather, SparsePattern
+from ..layout import Layout, Rows
+from ..workspace import Workspace
+
+
+class Constraint:
+    """One kind of constraint rows (see the module docstring)."""
+
+    name: ClassVar[str]
+    #: the label kinds its rows carry (default: its name)
+    labels: ClassVar[tuple[str, ...]] = ()
+    section: ClassVar[str] = "contacts"
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        self.layout = layout
+        self.rows = rows
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        """Its row instances (numbered by the layout into ``rows``)."""
+        raise NotImplementedError
+
+    @classmethod
+    def label_kinds(cls) -> tuple[str, ...]:
+        """The kinds its row labels carry."""
+        return cls.labels or (cls.name,)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        """Write its rows of the constraint vector at z into ``out`` (m,)."""
+        raise NotImplementedError
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        """Write the non-constant entries (none by default: every block constant)."""
+
+    jacobian_chunk: Callable[[Workspace, np.ndarray, int, int], None] | None = None
+
+
+def pair_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> Rows:
+    """``size`` rows per contact pair (node, point in contact), placed with the node's points."""
+    return Rows(layout.pair_node, size, lower, upper, point=layout.pair_point, place="point")
+
+
+def interval_rows(layout: Layout, size: int) -> Rows:
+    """``size`` equality rows per interval k = 0 .. N - 1, placed after node k's points."""
+    return Rows(np.arange(layout.n_nodes - 1), size, 0.0, 0.0, place="interval")
+
+
+def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> Rows:
+    """``size`` rows per point in contact at k and k + 1, placed after interval k's rows."""
+    first = layout.stay_from
+    return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
+
+
+class LinearDifference(Constraint):
+    """Rows z[later] - z[earlier] (- h z[rate]) between nodes, with constant diagonal blocks:
+    ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each;
+    ``terms`` their values at z (by default gathered from z)."""
+
+    @classmethod
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        raise NotImplementedError
+
+    def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """z at the columns of :meth:`columns`."""
+        return z[self.later], z[self.earlier], None if self.rate is None else z[self.rate]
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        self.later, self.earlier, self.rate = self.columns(layout)
+        self.h = layout.problem.h
+        add_diagonal(pattern, rows, self.later, 1.0)
+        add_diagonal(pattern, rows, self.earlier, -1.0)
+        if self.rate is not None:
+            add_diagonal(pattern, rows, self.rate, -self.h)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        later, earlier, rate = self.terms(ws, z)
+        out[self.rows] = later - earlier if rate is None else later - earlier - self.h * rate
+
+
+def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:
+    """A constant block ``scale`` I (diagonal pattern) of each instance's rows against its cols."""
+    size = rows.shape[1]
+    pattern.add(rows, cols, np.eye(size, dtype=bool), scale * np.eye(size))
+
+
+def per_joint_gather(pattern: SparsePattern, layout: Layout, slot_of: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                     mask_of_support: Callable[[np.ndarray], np.ndarray], source_shape: tuple[int, int],
+                     offset: tuple[int, int] = (0, 0), transposed: bool = False, items: np.ndarray | None = None) -> Gather | None:
+    """One block per joint that carries points (its points share its support pattern), over the pairs or
+    free points (``slot_of`` gives each one's joint slot) that it holds; all of them read with one gather
+    from a source (``items`` indexes it; default the pairs or free points themselves). None if empty."""
+    parts = []
+    for slot, support in enumerate(layout.slot_support):
+        chosen = np.flatnonzero(slot_of == slot)
+        if chosen.size:
+            block = pattern.add(rows[chosen], cols[chosen], mask_of_support(support))
+            parts.append(block.gather(chosen if items is None else items[chosen], source_shape, offset, transposed))
+    return Gather.join(parts) if parts else None

@@ -1,0 +1,77 @@
+"""Integration between nodes k and k + 1 (k < N), semi-implicit Euler with step h.
+
+* velocity: v_{k+1} - v_k - h a_k = 0 (nv rows; constant diagonal blocks);
+* base: x_{k+1} (-) (x_k (+) h V_{k+1}) = 0 in the representation's difference (ndiff rows;
+  dense blocks against x_k, the base twist V_{k+1} and x_{k+1}; the value pass keeps the
+  representation's chain for the Jacobian at the same state);
+* joint: s_{k+1} - s_k - h v_{k+1, joints} = 0 (nj rows; constant diagonal blocks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..assembly import SparsePattern
+from ..layout import Layout, Rows
+from ..workspace import Workspace
+from .base import Constraint, LinearDifference, interval_rows
+
+
+class EulerStep(LinearDifference):
+    """y_{k+1} - y_k - h w = 0 per interval, ``columns`` giving the columns of y_{k+1}, y_k and w, and
+    ``terms`` their values as views of the workspace's node arrays."""
+
+    section = "integration"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return interval_rows(layout, cls.columns(layout)[0].shape[1])
+
+
+class VelocityIntegration(EulerStep):
+    name = "velocity_integration"
+
+    @classmethod
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
+        return layout.vel_idx[1:], layout.vel_idx[:-1], layout.acc_idx[:-1]
+
+    def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return ws.v[1:], ws.v[:-1], ws.a[:-1]
+
+
+class BaseIntegration(Constraint):
+    name = "base_integration"
+    section = "integration"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        return interval_rows(layout, layout.rep.ndiff)
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        base, vel = layout.base_idx, layout.vel_idx
+        self.blocks = [pattern.add(rows, cols) for cols in (base[:-1], vel[1:, :6], base[1:])]
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        lay = self.layout
+        chain = lay.rep.integration_chain(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.h)
+        ws.kept[self.name] = chain  # for the Jacobian at this state
+        out[self.rows] = chain.residual
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        lay = self.layout
+        parts = lay.rep.integration_residuals(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.h,
+                                              tangents=ws.tangent, chain=ws.kept.get(self.name))[1:]
+        for block, part in zip(self.blocks, parts):
+            block.write(data, part)
+
+
+class JointIntegration(EulerStep):
+    name = "joint_integration"
+
+    @classmethod
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
+        return layout.joint_idx[1:], layout.joint_idx[:-1], layout.vel_idx[1:, 6:]
+
+    def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return ws.s[1:], ws.s[:-1], ws.v[1:, 6:]
