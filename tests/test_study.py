@@ -248,3 +248,25 @@ def test_real_sweep_through_a_dask_local_cluster(tmp_path):
                       scheduler=cluster.scheduler_address, progress=None)
     assert (stats.finished, stats.failed) == (2, 0)
     _check_real_rows(tmp_path / "study.sqlite")
+
+
+def test_reverify_replaces_each_kept_runs_report(tmp_path, go2_hop):
+    """A run whose result file was kept is checked again with the current verifier; one without is counted."""
+    from lietraj.io import save_result
+    from lietraj.study.reverify import reverify
+    from lietraj.study.sweep import result_file
+    from lietraj.verify import verify
+
+    result = go2_hop
+    kept = result_file(tmp_path / "results", "walk", "se3", 0.0, 0, {})
+    kept.parent.mkdir()
+    save_result(result, kept)
+    with Store(tmp_path / "study.sqlite") as store:
+        store.put(_row("walk", "se3", 0.0, 0, verify={"passed": True, "stale": 1.0}))
+        store.put(_row("walk", "rpy", 0.0, 0))
+    assert reverify(tmp_path) == (1, 1)
+    with Store(tmp_path / "study.sqlite") as store:
+        rows = {r["representation"]: r for r in store.rows()}
+    fresh = verify(result)
+    assert "stale" not in rows["se3"]["verify"] and rows["se3"]["verify"]["failed"] == fresh["failed"]
+    assert rows["se3"]["verify_code_version"] and "verify_code_version" not in rows["rpy"]

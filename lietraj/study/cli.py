@@ -39,6 +39,9 @@ def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentP
     ablation.add_argument("--forms", nargs="+", default=list(FORCE_BOUND_FORMS), choices=list(FORCE_BOUND_FORMS), metavar="FORM",
                           help="force-bound forms (default: %(default)s)")
 
+    again = sub.add_parser("reverify", help="check every stored run again with the current verifier, from its kept result file")
+    again.add_argument("dir", type=Path, help="the study folder (holding study.sqlite and results/)")
+
     report = sub.add_parser("report", help="render table3.md/csv, table4.md and fig3.png from DIR/study.sqlite, no solving")
     report.add_argument("dir", type=Path, help="the study folder (holding study.sqlite)")
     return study
@@ -64,6 +67,8 @@ def run_study_command(args: argparse.Namespace) -> int:
     try:
         if args.study_command == "report":
             return _report(args)
+        if args.study_command == "reverify":
+            return _reverify(args)
         return _sweep(args)
     except (ValueError, FileNotFoundError, RuntimeError) as error:
         print(f"lietraj study: error: {error}", file=sys.stderr)
@@ -111,6 +116,17 @@ def _variant_name(options: dict) -> str:
     if "force_bound" not in options:
         return ""
     return f" (force bound {options['force_bound']}, {'stock' if options['stock_limits'] else 'reference'} limits)"
+
+
+def _reverify(args: argparse.Namespace) -> int:
+    from .report import render
+    from .reverify import reverify
+
+    checked, missing = reverify(args.dir)
+    print(f"verified {checked} runs again" + (f"; {missing} kept no result file" if missing else ""))
+    for path in render(args.dir):
+        print(f"wrote {path}")
+    return 0
 
 
 def _report(args: argparse.Namespace) -> int:

@@ -24,10 +24,11 @@ from .store import Store
 DATABASE = "study.sqlite"
 TABLE3_COLUMNS = (
     "task", "representation", "cost", "iterations", "obj_evals", "jacobian_evals", "success", "converged",
-    "task_done", "flip_angle_rad", "wall_time_s", "time_per_iteration_s", "run_status", "status", "message", "error",
+    "task_done", "flip_angle_rad", "verified", "failed_checks", "drift_position_m", "drift_rotation_rad", "wall_time_s",
+    "time_per_iteration_s", "run_status", "status", "message", "error",
 )
 _HEADERS = ("task", "repr.", "cost", "iter.", "obj. evals", "Jac. evals", "success", "converged", "task done",
-            "flip (deg)", "wall (s)", "s / iter.", "note")
+            "flip (deg)", "verified", "drift (mm)", "wall (s)", "s / iter.", "note")
 
 
 def _order(values, preferred) -> list:
@@ -55,6 +56,10 @@ def table3_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 jacobian_evals=(r["grad_evals"] + r["jac_evals"]) if ok else None,
                 success=bool(ok and r.get("converged") and r.get("task_done")), converged=bool(ok and r.get("converged")),
                 task_done=bool(ok and r.get("task_done")), flip_angle_rad=r.get("flip_angle_rad"),
+                verified=(r.get("verify") or {}).get("passed") if ok else None,
+                failed_checks=" ".join((r.get("verify") or {}).get("failed") or []) if ok else None,
+                drift_position_m=(r.get("verify") or {}).get("drift_position_m") if ok else None,
+                drift_rotation_rad=(r.get("verify") or {}).get("drift_rotation_rad") if ok else None,
                 wall_time_s=r.get("wall_time_s"),
                 time_per_iteration_s=r["wall_time_s"] / iterations if ok and iterations else None,
                 run_status=r.get("run_status"), status=r.get("status"), message=r.get("message"), error=r.get("error"),
@@ -75,7 +80,10 @@ def _note(r: dict) -> str:
     if r["run_status"] != "ok":
         lines = (r["error"] or "").strip().splitlines()
         return f"{r['run_status']}: {lines[-1] if lines else ''}"
-    return "" if r["converged"] else (r["message"] or "")
+    if not r["converged"]:
+        return r["message"] or ""
+    failed = (r.get("failed_checks") or "").split()
+    return f"not verified: {', '.join(failed[:3])}{', ...' if len(failed) > 3 else ''}" if failed else ""
 
 
 def table3_markdown(records: list[dict[str, Any]], source: str = "") -> str:
@@ -84,7 +92,9 @@ def table3_markdown(records: list[dict[str, Any]], source: str = "") -> str:
         "# Table III: the six tasks, each representation, no warm-start noise",
         "",
         f"{len(records)} runs{source}. Success = converged and the task done (for the flips: a full turn; for the handstand: the base upside down). "
-        "Jacobian evaluations = objective-gradient plus constraint-Jacobian calls.",
+        "Jacobian evaluations = objective-gradient plus constraint-Jacobian calls. Verified = every check of "
+        "`lietraj.verify` within its tolerance (docs/verification.md; the failed checks are in table3.csv); drift = the "
+        "largest gap between the representation's own integration of the base and the exact rigid-body motion.",
         "",
         "| " + " | ".join(_HEADERS) + " |",
         "|" + "|".join("---" if i < 2 else "---:" for i in range(len(_HEADERS) - 1)) + "|---|",
@@ -93,7 +103,8 @@ def table3_markdown(records: list[dict[str, Any]], source: str = "") -> str:
         flip = None if r["flip_angle_rad"] is None else math.degrees(r["flip_angle_rad"])
         cells = [r["task"], r["representation"], _fmt(r["cost"], ".4g"), _fmt(r["iterations"]), _fmt(r["obj_evals"]),
                  _fmt(r["jacobian_evals"]), _fmt(r["success"]), _fmt(r["converged"]), _fmt(r["task_done"]),
-                 _fmt(flip, ".0f"), _fmt(r["wall_time_s"], ".1f"), _fmt(r["time_per_iteration_s"], ".2f"),
+                 _fmt(flip, ".0f"), _fmt(r["verified"]), _fmt(None if r["drift_position_m"] is None else 1e3 * r["drift_position_m"], ".1f"),
+                 _fmt(r["wall_time_s"], ".1f"), _fmt(r["time_per_iteration_s"], ".2f"),
                  _note(r).replace("|", "/")]
         lines.append("| " + " | ".join(cells) + " |")
     by_rep: dict[str, list] = defaultdict(list)
