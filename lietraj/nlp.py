@@ -14,6 +14,7 @@ from .problem import Problem
 from .representations.lie import UndefinedPose
 from .result import Result
 from .transcription import Transcription
+from .verify import task_outcome
 from .warmstart import initial_guess
 
 try:
@@ -124,7 +125,9 @@ def solve(
     Ipopt options default to :data:`STUDY_OPTIONS`; keyword arguments override
     them. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
-    status, not an exception; invalid input raises ValueError.
+    status, not an exception; invalid input raises ValueError. ``task_done``,
+    ``flip_angle_rad`` and ``inverted_fraction`` are filled
+    (:func:`lietraj.verify.task_outcome`).
     """
     if transcription is None:
         transcription = Transcription(problem)
@@ -166,7 +169,9 @@ def solve(
         if previous_handler is not None:
             signal.signal(signal.SIGINT, previous_handler)
     wall = time.perf_counter() - started
-    return make_result(transcription, nlp, z, info, wall, options)
+    result = make_result(transcription, nlp, z, info, wall, options)
+    result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
+    return result
 
 
 def _in_main_thread() -> bool:
@@ -225,5 +230,6 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         target_q=problem.target_q.copy(),
         contact_frames=problem.robot.contact_frames(),
         robot_urdf=None if problem.robot.urdf_path is None else str(problem.robot.urdf_path),
+        robot_spec=problem.robot.spec,
         **transcription.trajectory(z),
     )

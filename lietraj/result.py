@@ -31,6 +31,8 @@ class Result:
     contact force's norm, which :func:`lietraj.verify` checks against (None: the study's defaults).
     ``contact_frames`` maps each contact point to [parent frame, [x, y, z] offset in it] and
     ``robot_urdf`` is the robot's URDF path: with them ``lietraj verify`` rebuilds a robot of your own.
+    ``robot_spec`` is the robot's :attr:`~lietraj.robots.Robot.spec` (URDF, package folder, contact
+    points, stance, locked joints), from which ``show``, ``plot``, ``export`` and ``verify`` rebuild it.
 
     ``joint_limits`` holds the robot's limit overrides (:func:`lietraj.robots.with_joint_limits`), so
     that ``load_robot(result.robot, result.joint_limits)`` gives the model it was planned for.
@@ -83,6 +85,7 @@ class Result:
     target_q: np.ndarray | None = None
     contact_frames: dict[str, list] | None = None
     robot_urdf: str | None = None
+    robot_spec: dict[str, Any] | None = None
 
     def worst_diagnostics(self, worse: dict[str, str]) -> dict[str, tuple[float, int]]:
         """Each diagnostic's worst value over the iterations and the first iteration that reached it

@@ -61,6 +61,8 @@ class Robot:
     ``model`` has a free-flyer root (nq = 7 + nj, nv = 6 + nj);
     ``stance_q`` is (nq,) in Pinocchio format; ``contact_groups`` maps a group
     name ("left_foot", ...) to the names of its contact-point frames.
+    ``spec`` holds :func:`custom_robot`'s arguments, JSON-ready, which rebuild the robot
+    (:func:`robot_from_spec`); None for robots built otherwise.
     """
 
     name: str
@@ -71,6 +73,7 @@ class Robot:
     package_dir: Path | None = None
     locked_joints: tuple[str, ...] = field(default_factory=tuple)
     joint_limits: dict[str, dict[str, float]] = field(default_factory=dict)
+    spec: dict | None = None
 
     def __post_init__(self) -> None:
         self.model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY]), np.zeros(3))
@@ -147,16 +150,65 @@ def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
         model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
 
 
+def _point_height(model: pin.Model, data: pin.Data, point: ContactPoint) -> tuple[float, pin.SE3]:
+    """The point's height and its parent frame's placement (``data`` after frame kinematics)."""
+    parent = data.oMf[model.getFrameId(point.parent_frame)]
+    return float((parent * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))).translation[2]), parent
+
+
 def snap_to_ground(model: pin.Model, stance_q: np.ndarray, point: ContactPoint) -> ContactPoint:
     """The point moved along the world vertical so that it lies on z = 0 at ``stance_q``."""
     data = model.createData()
     pin.framesForwardKinematics(model, data, stance_q)
-    parent = data.oMf[model.getFrameId(point.parent_frame)]
-    height = (parent * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))).translation[2]
+    height, parent = _point_height(model, data, point)
     if abs(height) > 1e-3:
         raise ValueError(f"contact point {point.name!r} is {height:.4f} m off the ground at the stance pose")
     offset = np.asarray(point.offset) - parent.rotation.T @ np.array([0.0, 0.0, height])
     return ContactPoint(point.name, point.parent_frame, tuple(float(c) for c in offset))
+
+
+def lower_to_ground(model: pin.Model, stance_q: np.ndarray, points: list[ContactPoint]) -> np.ndarray:
+    """``stance_q`` with the base moved vertically so that the highest and the lowest of ``points`` are
+    as far above as below z = 0 (for one point, or level points: on it)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, stance_q)
+    heights = [_point_height(model, data, point)[0] for point in points]
+    q = np.array(stance_q, dtype=float)
+    q[2] -= 0.5 * (max(heights) + min(heights))
+    return q
+
+
+def urdf_root_joint(urdf_path: str | Path) -> pin.JointModel | None:
+    """The root joint to add to the URDF's model: a free-flyer, or None if the URDF declares its own
+    floating joint (its first joint, a ``floating`` joint from the root link)."""
+    model = pin.buildModelFromUrdf(str(urdf_path))
+    if model.njoints > 1 and model.parents[1] == 0 and model.joints[1].shortname() == "JointModelFreeFlyer":
+        return None
+    return pin.JointModelFreeFlyer()
+
+
+def urdf_model(urdf_path: str | Path) -> pin.Model:
+    """The URDF's model with a free-flyer root (its own floating joint, if it declares one)."""
+    urdf_path = Path(urdf_path)
+    if not urdf_path.is_file():
+        raise FileNotFoundError(f"no URDF at {urdf_path}")
+    root = urdf_root_joint(urdf_path)
+    model = pin.buildModelFromUrdf(str(urdf_path)) if root is None else pin.buildModelFromUrdf(str(urdf_path), root)
+    others = [model.names[j] for j in range(2, model.njoints) if model.parents[j] == 0]
+    if others:
+        raise ValueError(f"{urdf_path}: joints {others} hang from the world beside the floating base")
+    return model
+
+
+def reduced_model(urdf_path: str | Path, locked_joints: tuple[str, ...] = (), name: str = "") -> pin.Model:
+    """:func:`urdf_model` with ``locked_joints`` locked at their neutral position."""
+    model = urdf_model(urdf_path)
+    if not locked_joints:
+        return model
+    unknown = [j for j in locked_joints if not model.existJointName(j)]
+    if unknown:
+        raise ValueError(f"robot {name!r}: no joints named {unknown}")
+    return pin.buildReducedModel(model, [model.getJointId(j) for j in locked_joints], pin.neutral(model))
 
 
 def custom_robot(
@@ -168,25 +220,17 @@ def custom_robot(
     locked_joints: tuple[str, ...] = (),
     ground_groups: tuple[str, ...] = (),
 ) -> Robot:
-    """Bring your own robot: a URDF with a free-flyer root, a stance pose and contact points.
+    """Bring your own robot: a URDF, a stance pose and contact points.
 
-    ``stance_q`` is in Pinocchio format for the reduced model (after locking
-    ``locked_joints`` at neutral). ``contact_groups`` maps a group name to the
-    points it holds. The points of ``ground_groups`` touch the ground at the
-    stance pose: each is moved along the world vertical onto z = 0 (at most
+    The model's root is a free-flyer, added unless the URDF declares its own
+    floating joint. ``stance_q`` is in Pinocchio format for the reduced model
+    (after locking ``locked_joints`` at neutral). ``contact_groups`` maps a group
+    name to the points it holds. The points of ``ground_groups`` touch the ground
+    at the stance pose: each is moved along the world vertical onto z = 0 (at most
     1 mm, else ValueError), so that a motion can start and end exactly at the
     stance pose with its feet on the ground.
     """
-    urdf_path = Path(urdf_path)
-    if not urdf_path.is_file():
-        raise FileNotFoundError(f"no URDF at {urdf_path}")
-    model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
-    if locked_joints:
-        unknown = [j for j in locked_joints if not model.existJointName(j)]
-        if unknown:
-            raise ValueError(f"robot {name!r}: no joints named {unknown}")
-        ids = [model.getJointId(j) for j in locked_joints]
-        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    model = reduced_model(urdf_path, tuple(locked_joints), name)
     all_points = [p for points in contact_groups.values() for p in points]
     unique = {p.name: p for p in all_points}
     stance_q = np.asarray(stance_q, dtype=float)
@@ -198,20 +242,31 @@ def custom_robot(
     on_ground = {p.name for g in ground_groups for p in contact_groups[g]}
     add_contact_points(model, [snap_to_ground(model, stance_q, p) if p.name in on_ground else p for p in unique.values()])
     groups = {group: tuple(p.name for p in points) for group, points in contact_groups.items()}
-    return Robot(name, model, stance_q, groups, urdf_path, Path(package_dir) if package_dir else None, tuple(locked_joints))
+    spec = {"name": name, "urdf_path": str(urdf_path), "stance_q": stance_q.tolist(),
+            "contact_groups": {g: [[p.name, p.parent_frame, list(p.offset)] for p in points] for g, points in contact_groups.items()},
+            "package_dir": None if package_dir is None else str(package_dir),
+            "locked_joints": list(locked_joints), "ground_groups": list(ground_groups)}
+    return Robot(name, model, stance_q, groups, Path(urdf_path), Path(package_dir) if package_dir else None,
+                 tuple(locked_joints), spec=spec)
+
+
+def robot_from_spec(spec: Mapping) -> Robot:
+    """The robot :func:`custom_robot` built with the arguments ``spec`` holds (:attr:`Robot.spec`)."""
+    groups = {g: [ContactPoint(name, parent, tuple(offset)) for name, parent, offset in points]
+              for g, points in spec["contact_groups"].items()}
+    return custom_robot(spec["name"], spec["urdf_path"], np.asarray(spec["stance_q"]), groups, spec["package_dir"],
+                        tuple(spec["locked_joints"]), tuple(spec["ground_groups"]))
 
 
 def robot_from_urdf(urdf_path: str | Path, contact_frames: dict[str, list] | list[str], name: str | None = None) -> Robot:
-    """A robot to verify a trajectory with: a URDF with a free-flyer root and its contact points.
+    """A robot to verify a trajectory with: a URDF (free-flyer root added unless it has its own) and its contact points.
 
     ``contact_frames`` maps a contact point's name to [parent frame, [x, y, z] offset]
     (as :meth:`Robot.contact_frames` gives), or lists frames of the URDF that are
     the contact points themselves (offset zero). The points are taken as given (no snapping).
     """
     urdf_path = Path(urdf_path)
-    if not urdf_path.is_file():
-        raise FileNotFoundError(f"no URDF at {urdf_path}")
-    model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+    model = urdf_model(urdf_path)
     if not isinstance(contact_frames, dict):
         contact_frames = {frame: [frame, [0.0, 0.0, 0.0]] for frame in contact_frames}
     points = [ContactPoint(point, parent, tuple(offset)) for point, (parent, offset) in contact_frames.items()]
@@ -361,16 +416,19 @@ ROBOTS = {"talos": talos, "g1": g1, "go2": go2, "tiny": tiny}
 
 
 def robot_of(result) -> Robot:
-    """The robot of a result or trajectory: the study robot it names, else rebuilt from the URDF and
-    contact frames it keeps (a robot of your own), with the joint-limit overrides it was planned with;
-    ValueError if neither."""
+    """The robot of a result or trajectory: the study robot it names, else rebuilt from the robot spec it
+    keeps (:attr:`Robot.spec`: a robot of your own), else from its URDF and contact frames; with the
+    joint-limit overrides it was planned with; ValueError if none."""
     limits = getattr(result, "joint_limits", None)
     if result.robot in ROBOTS:
         return load_robot(result.robot, limits)
-    if getattr(result, "robot_urdf", None) and getattr(result, "contact_frames", None):
+    if getattr(result, "robot_spec", None):
+        robot = robot_from_spec(result.robot_spec)
+    elif getattr(result, "robot_urdf", None) and getattr(result, "contact_frames", None):
         robot = robot_from_urdf(result.robot_urdf, result.contact_frames, result.robot)
-        return with_joint_limits(robot, limits) if limits else robot
-    raise ValueError(f"robot {result.robot!r} is not a study robot ({', '.join(ROBOTS)}) and the file keeps no URDF; give --robot or --urdf")
+    else:
+        raise ValueError(f"robot {result.robot!r} is not a study robot ({', '.join(ROBOTS)}) and the file keeps no URDF; give --robot or --urdf")
+    return with_joint_limits(robot, limits) if limits else robot
 
 
 def load_robot(name: str, joint_limits: Mapping[str, JointLimits | Mapping[str, float]] | None = None) -> Robot:

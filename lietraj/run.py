@@ -11,7 +11,7 @@ from .representations import get_representation
 from .result import Result
 from .tasks import load_problem
 from .transcription import Transcription
-from .verify import task_outcome, verify
+from .verify import verify
 from .warmstart import initial_guess
 
 SUMMARY_KEYS = (
@@ -50,7 +50,6 @@ def run_task(
     result = solve(problem, warm_start, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
     result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, stock_limits=stock_limits,
                           quaternion_sign=quaternion_sign)
-    result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = verify(result, problem.robot)
     return result
 

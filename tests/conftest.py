@@ -105,13 +105,11 @@ def go2_hop_problem(representation: str = "se3"):
 
 @pytest.fixture(scope="session")
 def go2_hop() -> Result:
-    """That hop solved with se3 (about a second), judged and verified as run_task does."""
+    """That hop solved with se3 (about a second; the solve judges it) and verified as run_task does."""
     import lietraj
-    from lietraj.verify import task_outcome
 
     problem = go2_hop_problem()
     result = lietraj.solve(problem)
     assert result.converged, result.message
-    result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = lietraj.verify(result, problem.robot)
     return result

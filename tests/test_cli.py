@@ -160,7 +160,7 @@ def test_verify_names_the_failed_check(go2_hop, tmp_path, capsys):
 def test_verify_with_a_urdf_and_contact_frames(go2_hop, tmp_path, capsys):
     """Another planner's robot: the URDF, the contact points rebuilt from the frames the file keeps."""
     path = tmp_path / "trajectory.csv"
-    lietraj.io.export_csv(dataclasses.replace(go2_hop, robot="my-dog", robot_urdf=None), path, robot=lietraj.robots.load_robot("go2"))
+    lietraj.io.export_csv(dataclasses.replace(go2_hop, robot="my-dog", robot_urdf=None, robot_spec=None), path, robot=lietraj.robots.load_robot("go2"))
     assert main(["verify", str(path)]) == 2  # not a study robot, and no URDF kept or given
     assert "give --robot or --urdf" in one_line(capsys)
     assert main(["verify", str(path), "--urdf", go2_hop.robot_urdf]) == 0

@@ -22,7 +22,7 @@ from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
 from lietraj.result import Result
-from lietraj.robots import Robot, robot_of
+from lietraj.robots import Robot, robot_of, urdf_root_joint
 
 FPS = 30
 FORCE_COLOR = 0xE8590C
@@ -85,7 +85,7 @@ def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
     model, visual = pin.buildModelsFromUrdf(
         str(robot.urdf_path),
         package_dirs=[str(robot.package_dir)] if robot.package_dir else [],
-        root_joint=pin.JointModelFreeFlyer(),
+        root_joint=urdf_root_joint(robot.urdf_path),
         geometry_types=pin.GeometryType.VISUAL,
     )
     if robot.locked_joints:
