@@ -203,7 +203,7 @@ def _tasks(args) -> int:
     print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  description")
     for name in names:
         spec = read_task(name)
-        print(f"{name:<{width}} {spec.robot:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
+        print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
     return 0
 
 

@@ -153,6 +153,7 @@ def build_problem(
     phases: list[Phase],
     displacement: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0),
     *,
+    rotation: np.ndarray | None = None,
     name: str = "custom",
     w_q: float = 0.0,
     w_a: float = 0.0,
@@ -163,7 +164,9 @@ def build_problem(
     body_clearance: bool = False,
     force_bound: str = "norm",
 ) -> Problem:
-    """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
+    """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
+    and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
+    the target's base orientation is ``rotation`` times the start's; None: not turned).
 
     Each phase of duration d gets round(d / h) intervals; node k < N takes the
     contacts of the phase holding interval k, the last node those of the last phase.
@@ -196,6 +199,11 @@ def build_problem(
     start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
     target = start.copy()
     target[:3] += np.asarray(displacement, dtype=float)
+    if rotation is not None:
+        rotation = np.asarray(rotation, dtype=float)
+        if rotation.shape != (3, 3) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) < 0:
+            raise ValueError(f"target rotation must be a 3 x 3 rotation matrix, got {rotation.tolist()}")
+        target[3:7] = pin.Quaternion(rotation @ pin.Quaternion(start[3:7]).toRotationMatrix()).coeffs()
     check_configuration(robot, start, "start")
     check_configuration(robot, target, "target")
     def phase_span(index: int, what: str) -> tuple[int, int]:

@@ -1,7 +1,11 @@
 """Task files: declarative TOML (``problems/*.toml``) -> :class:`~lietraj.problem.Problem`.
 
-A task file holds ``robot``, ``h`` (s), ``target_displacement`` (m, world x y z),
-``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
+A task file holds ``robot`` (a robot's name, or a ``[robot]`` table for a robot
+of your own: :mod:`lietraj.robot_spec`), ``h`` (s), ``target_displacement`` (m,
+world x y z), at most one of ``target_yaw`` (rad, about the world z),
+``target_rpy`` ([roll, pitch, yaw] rad, R = Rz Ry Rx) and ``target_quaternion``
+([x, y, z, w]) turning the start's base orientation (world frame) into the
+target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
 ``[[phases]]`` with ``contacts`` (group names) and ``duration`` (s), an optional
 ``body_clearance`` (true: every joint origin stays above the ground), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
@@ -17,12 +21,17 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import pinocchio as pin
+
 from .problem import FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes
+from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "joint_limits"}
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "joint_limits",
+             "target_yaw", "target_rpy", "target_quaternion"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
@@ -64,7 +73,7 @@ class TaskSpec:
     name: str
     path: Path
     description: str
-    robot: str
+    robot: str | RobotSpec
     h: float
     target_displacement: tuple[float, float, float]
     w_q: float
@@ -76,6 +85,11 @@ class TaskSpec:
     body_clearance: bool
     force_bound: str
     joint_limits: dict[str, JointLimits] | None = None
+    target_quaternion: tuple[float, float, float, float] | None = None
+
+    @property
+    def robot_name(self) -> str:
+        return self.robot if isinstance(self.robot, str) else self.robot.name
 
     @property
     def n_nodes(self) -> int:
@@ -150,6 +164,27 @@ def read_task(task: str | Path) -> TaskSpec:
     force_bound = raw.get("force_bound", _DEFAULTS["force_bound"])
     if force_bound not in FORCE_BOUND_FORMS:
         fail(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {force_bound!r}")
+    turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
+    if len(turns) > 1:
+        fail(f"give at most one of {', '.join(turns)}")
+    quaternion = None
+    if "target_yaw" in raw:
+        quaternion = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.0, number(raw["target_yaw"], "target_yaw")))
+    elif "target_rpy" in raw:
+        quaternion = pin.Quaternion(pin.rpy.rpyToMatrix(np.array(vector(raw["target_rpy"], "target_rpy"))))
+    elif "target_quaternion" in raw:
+        value = raw["target_quaternion"]
+        if not isinstance(value, list) or len(value) != 4:
+            fail(f"target_quaternion must be a list of 4 numbers [x, y, z, w], got {value!r}")
+        coeffs = np.array([number(v, "target_quaternion") for v in value])
+        if not np.linalg.norm(coeffs) > 1e-6:
+            fail("target_quaternion must not be zero")
+        quaternion = pin.Quaternion(coeffs / np.linalg.norm(coeffs))
+    robot = raw["robot"]
+    if isinstance(robot, dict):
+        robot = read_robot_table(robot, path)
+    elif not isinstance(robot, str):
+        fail(f"robot must be a robot's name or a [robot] table, got {robot!r}")
     joint_limits = raw.get("joint_limits")
     if joint_limits is not None:
         if not isinstance(joint_limits, dict):
@@ -168,7 +203,7 @@ def read_task(task: str | Path) -> TaskSpec:
         name=path.stem,
         path=path,
         description=str(raw.get("description", "")),
-        robot=str(raw["robot"]),
+        robot=robot,
         h=number(raw["h"], "h", positive=True),
         target_displacement=vector(raw["target_displacement"], "target_displacement"),
         w_q=number(raw.get("w_q", _DEFAULTS["w_q"]), "w_q"),
@@ -180,6 +215,7 @@ def read_task(task: str | Path) -> TaskSpec:
         body_clearance=body_clearance,
         force_bound=force_bound,
         joint_limits=joint_limits,
+        target_quaternion=None if quaternion is None else tuple(float(c) for c in quaternion.coeffs()),
     )
 
 
@@ -191,9 +227,12 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
     ``force_bound`` replaces the file's form of the force bound.
     """
     spec = read_task(task)
+    limits = None if stock_limits else spec.joint_limits
     try:
-        robot = load_robot(spec.robot, None if stock_limits else spec.joint_limits)
+        robot = load_robot(spec.robot, limits) if isinstance(spec.robot, str) else build_robot(spec.robot, limits)
     except ValueError as error:
+        if str(spec.path) in str(error):
+            raise
         raise ValueError(f"{spec.path}: robot: {error}") from None
     try:
         return build_problem(
@@ -202,6 +241,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             spec.h,
             list(spec.phases),
             spec.target_displacement,
+            rotation=None if spec.target_quaternion is None else pin.Quaternion(np.array(spec.target_quaternion)).toRotationMatrix(),
             name=spec.name,
             w_q=spec.w_q,
             w_a=spec.w_a,
