@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     check = commands.add_parser("verify", help="verify a trajectory: a result .npz, or the CSV / JSON layout of docs/verification.md")
     check.add_argument("trajectory", type=Path)
     check.add_argument("--robot", default=None, help="a study robot by name (default: the file's robot)")
-    check.add_argument("--urdf", type=Path, default=None, help="a URDF (free-flyer root added) instead of a study robot")
+    check.add_argument("--urdf", type=Path, default=None, help="a URDF (free-flyer root added unless it declares its own floating joint) instead of a study robot")
     check.add_argument("--contact-frames", default=None, metavar="FRAMES",
                        help="with --urdf: comma-separated URDF frames that are the contact points (default: the file's)")
     check.add_argument("--mu", type=float, default=None, help="friction coefficient (default: the file's, else 0.9)")
