@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .robots import ROBOTS, ContactPoint, JointLimits, Robot, custom_robot, lower_to_ground, reduced_model, robots_directory, with_joint_limits
+from .robots import (ROBOTS, ContactPoint, JointLimits, Robot, custom_robot, lower_to_ground, reduced_model, robots_directory,
+                     urdf_model, with_joint_limits)
 
 _KEYS = {"name", "urdf", "package_dir", "locked_joints", "stance", "ground_groups", "contacts"}
 _REQUIRED = ("urdf", "stance", "contacts")
@@ -141,11 +142,13 @@ def build_robot(spec: RobotSpec, joint_limits: Mapping[str, JointLimits] | None 
         raise ValueError(f"{spec.task_path}: robot.{key}: {message}")
 
     try:
-        model = reduced_model(spec.urdf, spec.locked_joints, spec.name)
-    except ValueError as error:
-        fail("locked_joints" if spec.locked_joints and "no joints named" in str(error) else "urdf", str(error))
-    except RuntimeError as error:  # Pinocchio's URDF parser
-        fail("urdf", f"{spec.urdf} is not a readable URDF: {error}")
+        full = urdf_model(spec.urdf)
+    except ValueError as error:  # also Pinocchio's, on a file that is not a URDF
+        fail("urdf", str(error))
+    unknown = [j for j in spec.locked_joints if not full.existJointName(j)]
+    if unknown:
+        fail("locked_joints", f"{spec.urdf.name} has no joints {unknown}")
+    model = reduced_model(full, spec.locked_joints)
     for group, points in spec.contacts.items():
         for i, point in enumerate(points):
             if not model.existFrame(point.parent_frame):
@@ -159,7 +162,7 @@ def build_robot(spec: RobotSpec, joint_limits: Mapping[str, JointLimits] | None 
     else:
         try:
             pin.loadReferenceConfigurations(model, str(spec.srdf), False)
-        except RuntimeError as error:
+        except (RuntimeError, ValueError) as error:  # Pinocchio's, on a file that is not an SRDF
             fail("stance.srdf", f"{spec.srdf} is not a readable SRDF: {error}")
         states = [entry.key() for entry in model.referenceConfigurations]
         if spec.state not in states:

@@ -200,9 +200,8 @@ def urdf_model(urdf_path: str | Path) -> pin.Model:
     return model
 
 
-def reduced_model(urdf_path: str | Path, locked_joints: tuple[str, ...] = (), name: str = "") -> pin.Model:
-    """:func:`urdf_model` with ``locked_joints`` locked at their neutral position."""
-    model = urdf_model(urdf_path)
+def reduced_model(model: pin.Model, locked_joints: tuple[str, ...], name: str = "") -> pin.Model:
+    """``model`` with ``locked_joints`` locked at their neutral position."""
     if not locked_joints:
         return model
     unknown = [j for j in locked_joints if not model.existJointName(j)]
@@ -230,7 +229,7 @@ def custom_robot(
     1 mm, else ValueError), so that a motion can start and end exactly at the
     stance pose with its feet on the ground.
     """
-    model = reduced_model(urdf_path, tuple(locked_joints), name)
+    model = reduced_model(urdf_model(urdf_path), tuple(locked_joints), name)
     all_points = [p for points in contact_groups.values() for p in points]
     unique = {p.name: p for p in all_points}
     stance_q = np.asarray(stance_q, dtype=float)

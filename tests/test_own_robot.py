@@ -131,7 +131,9 @@ def rel_srdf(tmp_path) -> str:
 
 BAD_ROBOTS = {
     "no URDF": (dict(urdf="nowhere/solo12.urdf"), r"robot\.urdf: no file .*nowhere/solo12\.urdf"),
-    "no such frame": (dict(contacts_from="FL_TOE"), r"robot\.contacts\.FL\[0\]\.parent: solo12\.urdf has no frame 'FL_TOE'"),
+    "not a URDF": (dict(urdf="broken.urdf"), r"robot\.urdf: The file .*broken\.urdf does not contain a valid URDF model"),
+    "no such frame": (dict(replace=('parent = "FL_FOOT"', 'parent = "FL_TOE"')), r"robot\.contacts\.FL\[0\]\.parent: solo12\.urdf has no frame 'FL_TOE'"),
+    "frame taken": (dict(replace=('frame = "FL_contact"', 'frame = "FL_FOOT"')), r"robot\.contacts\.FL\[0\]\.frame: solo12\.urdf has a frame 'FL_FOOT' already"),
     "stance off the ground": (dict(stance="lifted"), r"robot\.stance: contact point 'FL_contact' is 0\.0[0-9]+ m off the ground"),
     "bad SRDF state": (dict(stance="state"), r"robot\.stance\.state: solo\.srdf has no state 'sitting' \(states: standing, straight_standing\)"),
     "short stance": (dict(stance="[0.0, 0.0, 0.3]"), r"robot\.stance: has 3 numbers, the model needs 19"),
@@ -147,9 +149,10 @@ def test_bad_robot_table_is_one_line_naming_file_and_key(tmp_path, case, capsys)
     change, message = BAD_ROBOTS[case]
     stance = {"lifted": "[0, 0, 0.3, 0, 0, 0, 1" + ", 0.1, 0.8, -1.6" * 4 + "]",  # the feet 8 cm up
               "state": f'{{ srdf = "{rel_srdf(tmp_path)}", state = "sitting" }}'}.get(change.get("stance"), change.get("stance"))
+    (tmp_path / "broken.urdf").write_text("<robot")
     path = solo_task(tmp_path, robot_lines=change.get("robot_lines", ""), stance=stance, urdf=change.get("urdf"))
-    if "contacts_from" in change:
-        path.write_text(path.read_text().replace('parent = "FL_FOOT"', f'parent = "{change["contacts_from"]}"'))
+    if "replace" in change:
+        path.write_text(path.read_text().replace(*change["replace"]))
     assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "solo-hop.toml: " in err[0], err
