@@ -72,7 +72,7 @@ def read_robot_table(table: Mapping, task_path: Path) -> RobotSpec:
     def file(key: str, value, folder: bool = False) -> Path:
         if not isinstance(value, str) or not value:
             fail(key, f"must be a path, got {value!r}")
-        path = robots_directory().parent / value[len(_PACKAGE):] if value.startswith(_PACKAGE) else task_path.parent / value
+        path = (robots_directory().parent / value[len(_PACKAGE):] if value.startswith(_PACKAGE) else task_path.parent / value).resolve()
         if not (path.is_dir() if folder else path.is_file()):
             fail(key, f"no {'folder' if folder else 'file'} {path}")
         return path

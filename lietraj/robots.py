@@ -61,8 +61,8 @@ class Robot:
     ``model`` has a free-flyer root (nq = 7 + nj, nv = 6 + nj);
     ``stance_q`` is (nq,) in Pinocchio format; ``contact_groups`` maps a group
     name ("left_foot", ...) to the names of its contact-point frames.
-    ``spec`` holds :func:`custom_robot`'s arguments, JSON-ready, which rebuild the robot
-    (:func:`robot_from_spec`); None for robots built otherwise.
+    ``spec`` holds :func:`custom_robot`'s arguments, JSON-ready (absolute paths), which rebuild the
+    robot (:func:`robot_from_spec`); None for robots built otherwise.
     """
 
     name: str
@@ -241,9 +241,9 @@ def custom_robot(
     on_ground = {p.name for g in ground_groups for p in contact_groups[g]}
     add_contact_points(model, [snap_to_ground(model, stance_q, p) if p.name in on_ground else p for p in unique.values()])
     groups = {group: tuple(p.name for p in points) for group, points in contact_groups.items()}
-    spec = {"name": name, "urdf_path": str(urdf_path), "stance_q": stance_q.tolist(),
+    spec = {"name": name, "urdf_path": str(Path(urdf_path).resolve()), "stance_q": stance_q.tolist(),
             "contact_groups": {g: [[p.name, p.parent_frame, list(p.offset)] for p in points] for g, points in contact_groups.items()},
-            "package_dir": None if package_dir is None else str(package_dir),
+            "package_dir": None if package_dir is None else str(Path(package_dir).resolve()),
             "locked_joints": list(locked_joints), "ground_groups": list(ground_groups)}
     return Robot(name, model, stance_q, groups, Path(urdf_path), Path(package_dir) if package_dir else None,
                  tuple(locked_joints), spec=spec)

@@ -94,6 +94,17 @@ def test_own_floating_joint_is_used_not_doubled(tmp_path):
     assert visual_model.nq == 19 and len(visual.geometryObjects) > 0
 
 
+def test_meshes_not_found_name_the_package_folder(tmp_path):
+    from lietraj.viz.player import visual_models
+
+    path = solo_task(tmp_path)
+    path.write_text("\n".join(line for line in path.read_text().splitlines() if not line.startswith("package_dir")))
+    robot = load_problem(path).robot
+    assert robot.package_dir is None
+    with pytest.raises(ValueError, match=r"could not be found.*package folder: None; a task file's \[robot\] sets it with package_dir"):
+        visual_models(robot)
+
+
 def test_locked_joints_and_joint_limits_apply_to_an_own_robot(tmp_path):
     """Locked joints are held at zero (the SRDF's 0.1 rad hip abductions of all four legs: the feet stay level)."""
     path = solo_task(tmp_path, robot_lines=f'locked_joints = {[f"{leg}_HAA" for leg in FEET]}'.replace("'", '"'),

@@ -82,12 +82,15 @@ def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
     """The robot's model and visual geometry, reduced like ``robot.model`` when joints are locked."""
     if robot.urdf_path is None:
         raise ValueError(f"robot {robot.name!r} has no URDF, so no meshes to show")
-    model, visual = pin.buildModelsFromUrdf(
-        str(robot.urdf_path),
-        package_dirs=[str(robot.package_dir)] if robot.package_dir else [],
-        root_joint=urdf_root_joint(robot.urdf_path),
-        geometry_types=pin.GeometryType.VISUAL,
-    )
+    try:
+        model, visual = pin.buildModelsFromUrdf(
+            str(robot.urdf_path),
+            package_dirs=[str(robot.package_dir)] if robot.package_dir else [],
+            root_joint=urdf_root_joint(robot.urdf_path),
+            geometry_types=pin.GeometryType.VISUAL,
+        )
+    except ValueError as error:  # a mesh not found
+        raise ValueError(f"{error} (package folder: {robot.package_dir}; a task file's [robot] sets it with package_dir)") from None
     if robot.locked_joints:
         ids = [model.getJointId(name) for name in robot.locked_joints]
         model, (visual,) = pin.buildReducedModel(model, [visual], ids, pin.neutral(model))
