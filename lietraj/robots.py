@@ -436,5 +436,6 @@ def load_robot(name: str, joint_limits: Mapping[str, JointLimits | Mapping[str, 
     try:
         robot = ROBOTS[name]()
     except KeyError:
-        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}") from None
+        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}; "
+                         "for a robot of your own, a [robot] table in the task file (README)") from None
     return with_joint_limits(robot, joint_limits) if joint_limits else robot
