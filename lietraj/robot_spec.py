@@ -40,6 +40,10 @@ _STANCE_KEYS = {"srdf", "state"}
 _PACKAGE = "package://example-robot-data/"
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 @dataclass(frozen=True)
 class RobotSpec:
     """A parsed ``[robot]`` table: files resolved, the stance a configuration or an SRDF state."""
@@ -106,12 +110,12 @@ def read_robot_table(table: Mapping, task_path: Path) -> RobotSpec:
             key = f"contacts.{group}[{i}]"
             if not isinstance(point, dict):
                 fail(key, "must be a table { frame = .., parent = .., offset = [x, y, z] }")
-            unknown = sorted(set(point) - _POINT_KEYS) + [f"missing {k}" for k in ("frame", "parent") if k not in point]
+            unknown = [f"unknown key {k!r}" for k in sorted(set(point) - _POINT_KEYS)]
+            unknown += [f"missing key {k!r}" for k in ("frame", "parent") if k not in point]
             if unknown:
                 fail(key, f"{', '.join(unknown)} (keys: frame, parent, optional offset)")
             offset = point.get("offset", [0.0, 0.0, 0.0])
-            if (not isinstance(offset, list) or len(offset) != 3
-                    or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in offset)):
+            if not isinstance(offset, list) or len(offset) != 3 or not all(map(_is_number, offset)):
                 fail(f"{key}.offset", f"must be a list of 3 numbers (m, in the parent frame), got {offset!r}")
             groups[group].append(ContactPoint(str(point["frame"]), str(point["parent"]), tuple(float(c) for c in offset)))
     ground = names("ground_groups") if "ground_groups" in table else tuple(groups)
@@ -122,7 +126,7 @@ def read_robot_table(table: Mapping, task_path: Path) -> RobotSpec:
     stance = table["stance"]
     fields = {}
     if isinstance(stance, list):
-        if not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in stance):
+        if not all(map(_is_number, stance)):
             fail("stance", "must be a list of numbers (a configuration in Pinocchio format)")
         fields["stance_q"] = tuple(float(c) for c in stance)
     elif isinstance(stance, dict):
