@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     check = commands.add_parser("verify", help="verify a trajectory: a result .npz, or the CSV / JSON layout of docs/verification.md")
     check.add_argument("trajectory", type=Path)
     check.add_argument("--robot", default=None, help="a study robot by name (default: the file's robot)")
-    check.add_argument("--urdf", type=Path, default=None, help="a URDF (free-flyer root added) instead of a study robot")
+    check.add_argument("--urdf", type=Path, default=None, help="a URDF (free-flyer root added unless it declares its own floating joint) instead of a study robot")
     check.add_argument("--contact-frames", default=None, metavar="FRAMES",
                        help="with --urdf: comma-separated URDF frames that are the contact points (default: the file's)")
     check.add_argument("--mu", type=float, default=None, help="friction coefficient (default: the file's, else 0.9)")
@@ -203,7 +203,7 @@ def _tasks(args) -> int:
     print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  description")
     for name in names:
         spec = read_task(name)
-        print(f"{name:<{width}} {spec.robot:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
+        print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
     return 0
 
 
