@@ -4,6 +4,10 @@
 ``ProcessPoolExecutor`` (or ``distributed.Client(...).get_executor()``), and
 records every run, including those that raise, kill their worker or exceed the
 time limit, so the sweep always goes on.
+
+One file past 300 lines, on purpose: the runner, the two time guards, the
+failure records and the loop that survives a broken pool are one protocol
+(what a worker returns is what the loop stores), read best in one place.
 """
 
 from __future__ import annotations
