@@ -15,8 +15,8 @@ import pinocchio as pin
 
 from .representations import Representation, get_representation
 from .robots import Robot
+from .terrain import FLAT, FRICTION_COEFFICIENT, Terrain
 
-FRICTION_COEFFICIENT = 0.9
 FORCE_LIMIT_IN_WEIGHTS = 1.5
 
 #: The forms of the force bound on each contact force (the same set, |f| <= F, written as different rows):
@@ -88,7 +88,8 @@ class Problem:
     ``force_bound`` is the form of the rows bounding each contact force's norm
     (:data:`FORCE_BOUND_FORMS`).
     ``clearance_points`` are frames that never touch the ground and stay above
-    it at every node; ``inverted_nodes`` (first, last) is where task success asks
+    it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
+    its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
     for the base upside down.
     """
 
@@ -107,7 +108,7 @@ class Problem:
     clearance_points: tuple[str, ...]
     inverted_nodes: tuple[int, int] | None
     force_bound: str
-    mu: float = FRICTION_COEFFICIENT
+    terrain: Terrain = FLAT
 
     def __post_init__(self) -> None:
         if self.force_bound not in FORCE_BOUND_FORMS:
@@ -116,6 +117,11 @@ class Problem:
     @property
     def n_nodes(self) -> int:
         return len(self.schedule)
+
+    @property
+    def mu(self) -> float:
+        """The ground's friction coefficient (blocks may have their own: :meth:`Terrain.friction_at`)."""
+        return self.terrain.friction
 
     @property
     def weight(self) -> float:
@@ -162,6 +168,7 @@ def build_problem(
     success: SuccessSpec = SuccessSpec(),
     body_clearance: bool = False,
     force_bound: str = "norm",
+    terrain: Terrain = FLAT,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m).
 
@@ -170,7 +177,9 @@ def build_problem(
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points. ``force_bound``
-    is the form of the force-bound rows. These keyword defaults are the only ones
+    is the form of the force-bound rows. ``terrain`` is the ground; the contact points
+    in contact at the first and last node must lie on it at the start and target poses
+    (:func:`check_stance`). These keyword defaults are the only ones
     (task files left without a key get them: :mod:`lietraj.tasks`).
     """
     rep = get_representation(representation) if isinstance(representation, str) else representation
@@ -212,8 +221,36 @@ def build_problem(
     flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
     clearance = robot.joint_origin_points() if body_clearance else ()
     inverted = None if success.inverted_phase is None else phase_span(success.inverted_phase, "inverted")
+    for what, q, points in (("start", start, schedule[0]), ("target", target, schedule[-1])):
+        check_stance(robot, terrain, q, points, what)
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
-                   clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound)
+                   clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain)
+
+
+#: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).
+STANCE_TOLERANCE = 1e-4
+
+
+def check_stance(robot: Robot, terrain: Terrain, q: np.ndarray, points: tuple[str, ...], what: str) -> None:
+    """Raise ValueError unless the contact points ``points`` lie on the terrain at q (within
+    :data:`STANCE_TOLERANCE`, and over a height map's grid). On flat ground the robots' stances are
+    snapped onto it already (:func:`lietraj.robots.snap_to_ground`); nothing to check."""
+    if terrain.flat or not points:
+        return
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    positions = np.array([data.oMf[robot.frame_id(p)].translation for p in points])
+    outside = terrain.outside_map(positions[:, :2])
+    if outside.any():
+        name, (x, y) = points[int(np.argmax(outside))], positions[int(np.argmax(outside)), :2]
+        raise ValueError(f"terrain: the {what} stance puts contact point {name} at ({x:.3f}, {y:.3f}), beyond the height map's grid")
+    gap = positions[:, 2] - terrain.height(positions[:, :2])[0]
+    worst = int(np.argmax(np.abs(gap)))
+    if abs(gap[worst]) > STANCE_TOLERANCE:
+        x, y = positions[worst, :2]
+        side = "above" if gap[worst] > 0 else "below"
+        raise ValueError(f"terrain: the {what} stance puts contact point {points[worst]} {abs(gap[worst]):.4f} m {side} "
+                         f"the terrain at ({x:.3f}, {y:.3f}); move the blocks or the target_displacement so that it stands on it")
 
 
 def check_configuration(robot: Robot, q: np.ndarray, what: str) -> None:

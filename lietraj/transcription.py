@@ -113,7 +113,8 @@ class Transcription:
         low[lay.vel_idx[:, 6:]] = -model.velocityLimit[6:]
         high[lay.vel_idx[:, 6:]] = model.velocityLimit[6:]
         low[lay.force_cols[:, 2]] = 0.0
-        low[lay.pos_cols[:, 2]] = high[lay.pos_cols[:, 2]] = 0.0
+        if problem.terrain.flat:  # elsewhere the surface rows hold the contact points on it
+            low[lay.pos_cols[:, 2]] = high[lay.pos_cols[:, 2]] = 0.0
         if problem.force_rate is not None:
             leaving = np.array([k < last and not lay.active[k + 1, j] for k, j in zip(lay.pair_node, lay.pair_point)], dtype=bool)
             cols = lay.force_cols[leaving]

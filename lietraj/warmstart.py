@@ -26,7 +26,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     continuous along the hint, except the quaternion's sign, which follows
     ``quaternion_sign``, :data:`QUATERNION_SIGNS`).
     Contact forces: m g / (points in contact at the node) along z; contact
-    positions: the start pose's contact points on the ground.
+    positions: the start pose's contact points, moved vertically onto the terrain.
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
@@ -53,7 +53,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         for j, index in t.force_idx[k].items():
             z[index] = (0.0, 0.0, problem.weight / n_contacts)
             position = data.oMf[t.frame_ids[j]].translation.copy()
-            position[2] = 0.0
+            position[2] = 0.0 if problem.terrain.flat else problem.terrain.height(position[:2])[0][0]
             z[t.pos_idx[k][j]] = position
     if sigma:
         z += np.random.default_rng(seed).normal(0.0, sigma, size=z.shape)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -9,6 +10,7 @@ import pinocchio as pin
 from fd import jacobian_fd
 
 from lietraj import Phase, build_problem, load_robot
+from lietraj.terrain import Block, HeightMap, Terrain
 from lietraj.transcription import Transcription
 
 #: The small built-in robot (milliseconds) and the three study robots.
@@ -20,19 +22,35 @@ def robot(name):
     return load_robot(name)
 
 
-def small_problem(robot_name: str, representation: str):
-    """Four nodes that hold every constraint kind: all contacts, one group, flight, all contacts; with
-    the whole-body clearance, so the clearance rows hold free contact points and joint origins."""
+#: Terrain for the derivative tests: a smooth height map over [-2, 2]^2 and two blocks with wide edges
+#: (0.4 m) and their own friction, so that random states put contact and free points where the height's
+#: gradient and second derivatives and the friction's gradient are all non-zero.
+_grid = np.linspace(-2.0, 2.0, 17)
+TEST_TERRAIN = Terrain(
+    [Block((0.3, 0.2), (0.6, 0.8), 0.15, friction=0.5), Block((-0.5, -0.4), (0.5, 0.6), -0.1, friction=1.2)],
+    HeightMap(0.1 * np.sin(2.0 * _grid[:, None]) * np.cos(1.5 * _grid[None, :]) + 0.05 * _grid[:, None], (-2.0, -2.0), 0.25),
+    friction=0.8, edge=0.4,
+)
+
+#: The terrains of the transcription tests: flat ground (the flat-ground kinds' rows) and TEST_TERRAIN (the terrain kinds').
+TERRAINS = ("flat", "terrain")
+
+
+def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
+    """Four nodes that hold every constraint kind of the terrain: all contacts, one group, flight, all
+    contacts; with the whole-body clearance, so the clearance rows hold free contact points and joint
+    origins. On TEST_TERRAIN the stance is not checked (the rows' derivatives are the point here)."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
     phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05), Phase((), 0.05)]
-    return build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
-                         body_clearance=True)
+    problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
+                            body_clearance=True)
+    return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
 
 
 @functools.cache
-def small_transcription(robot_name: str, representation: str) -> Transcription:
-    return Transcription(small_problem(robot_name, representation))
+def small_transcription(robot_name: str, representation: str, terrain: str = "flat") -> Transcription:
+    return Transcription(small_problem(robot_name, representation, terrain))
 
 
 def random_pose(rng: np.random.Generator, spread: float) -> pin.SE3:

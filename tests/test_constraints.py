@@ -9,7 +9,7 @@ import functools
 
 import numpy as np
 import pytest
-from cases import fd_jacobian, random_state, rows_of_label, small_problem, small_transcription
+from cases import TERRAINS, fd_jacobian, random_state, rows_of_label, small_problem, small_transcription
 from fd import assert_jacobian_close
 
 from lietraj.constraints import KINDS
@@ -20,9 +20,9 @@ from lietraj.warmstart import initial_guess
 
 
 @functools.cache
-def tiny_jacobians(representation: str):
+def tiny_jacobians(representation: str, terrain: str):
     """(transcription, analytic, finite-difference) Jacobians of the tiny robot's small problem at one state."""
-    t = Transcription(small_problem("tiny", representation))
+    t = Transcription(small_problem("tiny", representation, terrain))
     z = random_state(t, 11, 0.3)
     return t, t.pattern.csr(t.jacobian(z)).toarray(), fd_jacobian(t, z)
 
@@ -30,9 +30,11 @@ def tiny_jacobians(representation: str):
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))
 @pytest.mark.parametrize("kind", KINDS, ids=lambda kind: kind.name)
 def test_each_kind_on_the_tiny_robot(kind, representation):
-    """Each registered kind on the small built-in robot (milliseconds): its rows exist, its Jacobian
-    matches central differences, and differences are zero outside its declared pattern."""
-    t, analytic, numeric = tiny_jacobians(representation)
+    """Each registered kind on the small built-in robot (milliseconds), on the terrain where it has rows
+    (flat ground, or tests/cases.py's height map and blocks): its rows exist, its Jacobian matches central
+    differences, and differences are zero outside its declared pattern."""
+    terrain = next(name for name in TERRAINS if small_transcription("tiny", representation, name).rows_of(kind.label_kinds()[0]))
+    t, analytic, numeric = tiny_jacobians(representation, terrain)
     declared = t.pattern.csr(np.ones(t.pattern.nnz)).toarray() > 0
     for label in kind.label_kinds():
         rows = rows_of_label(t, label)

@@ -1,6 +1,7 @@
 """The transcription's analytic Jacobians against central finite differences, kind by kind (every row
 label of the registry lietraj.constraints.KINDS), for every registered representation on the small
-built-in robot and the three study robots, at random states drawn by hypothesis; the assembled pattern
+built-in robot and the three study robots, on flat ground and on terrain (tests/cases.py: a height map
+and blocks, so that the terrain kinds' rows exist), at random states drawn by hypothesis; the assembled pattern
 (complete, no duplicates, no empty rows); cost gradient; reuse of the kept state; force-bound forms.
 Each kind alone on the small robot: tests/test_constraints.py.
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from cases import ROBOTS, fd_jacobian, random_state, robot, rows_of_label, small_transcription
+from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, robot, rows_of_label, small_transcription
 from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -25,29 +26,40 @@ from lietraj.representations import REPRESENTATIONS
 from lietraj.transcription import Transcription
 
 
+@pytest.mark.parametrize("terrain", TERRAINS)
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))
 @pytest.mark.parametrize("robot_name", ROBOTS)
 @settings(max_examples=3, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.05, 0.3, 1.0]))
-def test_every_constraint_block_matches_finite_differences(robot_name, representation, seed, spread):
+def test_every_constraint_block_matches_finite_differences(robot_name, representation, terrain, seed, spread):
     """Each constraint kind's rows of the assembled sparse Jacobian equal central differences of g."""
-    t = small_transcription(robot_name, representation)
+    t = small_transcription(robot_name, representation, terrain)
     z = random_state(t, seed, spread)
     analytic = t.pattern.csr(t.jacobian(z)).toarray()
     numeric = fd_jacobian(t, z)
-    for label in LABELS:
+    present = {label.kind for label in t.row_labels}
+    for label in present:
         try:
             assert_jacobian_close(analytic[rows_of_label(t, label)], numeric[rows_of_label(t, label)], rtol=1e-6)
         except AssertionError as error:
-            raise AssertionError(f"{label} ({robot_name}, {representation}): {error}") from None
-    assert set(LABELS) == {label.kind for label in t.row_labels}
+            raise AssertionError(f"{label} ({robot_name}, {representation}, {terrain}): {error}") from None
 
 
+def test_every_label_has_rows_on_flat_ground_or_on_terrain():
+    """The two terrains of the derivative tests hold every kind of the registry between them: the terrain
+    kinds replace the flat-ground friction, clearance (and contact-height bound) and nothing else."""
+    kinds = {terrain: {label.kind for label in small_transcription("tiny", "se3", terrain).row_labels} for terrain in TERRAINS}
+    assert kinds["flat"] | kinds["terrain"] == set(LABELS)
+    assert kinds["flat"] - kinds["terrain"] == {"friction", "clearance"}
+    assert kinds["terrain"] - kinds["flat"] == {"surface", "surface_friction", "surface_clearance"}
+
+
+@pytest.mark.parametrize("terrain", TERRAINS)
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))
 @pytest.mark.parametrize("robot_name", ROBOTS)
-def test_pattern_is_complete_unique_and_has_no_empty_row(robot_name, representation):
+def test_pattern_is_complete_unique_and_has_no_empty_row(robot_name, representation, terrain):
     """Finite differences are zero outside the declared pattern; no duplicates; every row has an entry."""
-    t = small_transcription(robot_name, representation)
+    t = small_transcription(robot_name, representation, terrain)
     pattern = t.pattern
     z = random_state(t, 7, 0.3)
     data = t.jacobian(z)

@@ -8,7 +8,8 @@ among kinds of the same place, node and point, the registry's order decides.
 It is also the order of the kinds' entries in the Jacobian's data array, which
 Ipopt's iterations depend on (its products sum the entries in that order):
 moving the boundaries after the contact kinds changes the back-flip's se3
-iterations from 39 to 90 and the handstand's evaluations.
+iterations from 39 to 90 and the handstand's evaluations. New kinds go at the end: the terrain
+kinds have no rows on flat ground, so flat-ground problems keep their rows, entries and order.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from .friction import Friction
 from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
 from .no_slip import NoSlip
+from .terrain import Surface, SurfaceClearance, SurfaceFriction
 
 KINDS: tuple[type[Constraint], ...] = (
     Boundaries,
@@ -36,6 +38,9 @@ KINDS: tuple[type[Constraint], ...] = (
     JointIntegration,
     NoSlip,
     ForceRate,
+    Surface,
+    SurfaceFriction,
+    SurfaceClearance,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).

@@ -65,6 +65,11 @@ class Constraint:
     jacobian_chunk: Callable[[Workspace, np.ndarray, int, int], None] | None = None
 
 
+def no_rows(size: int) -> Rows:
+    """No instances: the rows of a kind that does not apply to the problem."""
+    return Rows(np.zeros(0, dtype=int), size, 0.0, 0.0)
+
+
 def pair_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> Rows:
     """``size`` rows per contact pair (node, point in contact), placed with the node's points."""
     return Rows(layout.pair_node, size, lower, upper, point=layout.pair_point, place="point")

@@ -3,7 +3,8 @@
 The points are the robot's contact points where they are not in contact, and
 the problem's clearance points (e.g. every joint origin) at every node. Blocks:
 the height row of the point's Jacobian over its joint's support (one gather
-per joint), and the base coordinates (dense (1, nx)).
+per joint), and the base coordinates (dense (1, nx)). On flat ground only; other terrain has
+FK_z - h(FK_x, FK_y) >= 0 instead (:mod:`lietraj.constraints.terrain`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, per_joint_gather
+from .base import Constraint, no_rows, per_joint_gather
 
 
 class Clearance(Constraint):
@@ -21,6 +22,8 @@ class Clearance(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
+        if not layout.problem.terrain.flat:
+            return no_rows(1)
         return Rows(layout.free_node, 1, 0.0, np.inf, point=layout.free_point, place="point")
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..layout import Layout, Rows
-from .base import LinearDifference, stay_rows
+from .base import LinearDifference, no_rows, stay_rows
 
 
 class ForceRate(LinearDifference):
@@ -19,7 +19,7 @@ class ForceRate(LinearDifference):
     def layout_rows(cls, layout: Layout) -> Rows:
         rate = layout.problem.force_rate
         if rate is None:
-            return Rows(np.zeros(0, dtype=int), 3, 0.0, 0.0)
+            return no_rows(3)
         return stay_rows(layout, 3, -rate, rate)
 
     @classmethod

@@ -1,6 +1,7 @@
 """Friction: each contact force in the friction pyramid, 4 rows per pair F f >= 0 (constant Jacobian F).
 
-F's rows are the pyramid's faces (+-1, 0, mu) and (0, +-1, mu), mu the problem's.
+F's rows are the pyramid's faces (+-1, 0, mu) and (0, +-1, mu), mu the problem's. On flat ground
+only; other terrain has the surface's pyramid instead (:mod:`lietraj.constraints.terrain`).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, pair_rows
+from .base import Constraint, no_rows, pair_rows
 
 
 class Friction(Constraint):
@@ -18,6 +19,8 @@ class Friction(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
+        if not layout.problem.terrain.flat:
+            return no_rows(4)
         return pair_rows(layout, 4, 0.0, np.inf)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
