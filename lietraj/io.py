@@ -190,7 +190,7 @@ def _check_shapes(path: Path, r: Result) -> None:
 TRAJECTORY_FORMAT = "lietraj-trajectory"
 
 #: Metadata a trajectory file may carry (CSV: ``# key = JSON value`` lines before the header; JSON: keys).
-TRAJECTORY_METADATA = ("robot", "friction_coefficient", "force_limit", "start_q", "target_q", "contact_frames", "robot_urdf")
+TRAJECTORY_METADATA = ("robot", "friction_coefficient", "force_limit", "start_q", "target_q", "contact_frames", "robot_urdf", "terrain")
 
 _TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
 
@@ -288,7 +288,7 @@ def trajectory_result(arrays: dict[str, Any], meta: dict[str, Any], name: str) -
         friction_coefficient=meta.get("friction_coefficient"), force_limit=meta.get("force_limit"),
         start_q=None if meta.get("start_q") is None else np.asarray(meta["start_q"], dtype=float),
         target_q=None if meta.get("target_q") is None else np.asarray(meta["target_q"], dtype=float),
-        contact_frames=meta.get("contact_frames"), robot_urdf=meta.get("robot_urdf"),
+        contact_frames=meta.get("contact_frames"), robot_urdf=meta.get("robot_urdf"), terrain=meta.get("terrain"),
     )
     _check_shapes(Path(name), result)
     return result

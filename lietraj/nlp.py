@@ -225,5 +225,6 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         target_q=problem.target_q.copy(),
         contact_frames=problem.robot.contact_frames(),
         robot_urdf=None if problem.robot.urdf_path is None else str(problem.robot.urdf_path),
+        terrain=None if problem.terrain.flat else problem.terrain.to_dict(),
         **transcription.trajectory(z),
     )

@@ -81,17 +81,19 @@ def parse_ipopt_option(text: str) -> tuple[str, Any]:
 
 
 def check_boundaries(problem: Problem) -> None:
-    """The start and target poses keep every contact point and joint origin above the ground."""
+    """The start and target poses keep every contact point and joint origin above the ground (the terrain)."""
     robot = problem.robot
     model = robot.model
     data = model.createData()
     for what, q in (("start", problem.start_q), ("target", problem.target_q)):
         pin.framesForwardKinematics(model, data, q)
-        heights = {model.names[j]: data.oMi[j].translation[2] for j in range(1, model.njoints)}
-        heights |= {p: data.oMf[robot.frame_id(p)].translation[2] for p in robot.contact_points}
-        name, lowest = min(heights.items(), key=lambda item: item[1])
-        if lowest < -GROUND_TOLERANCE:
-            raise ValueError(f"the {what} pose puts {name} {-lowest:.3f} m below the ground")
+        points = {model.names[j]: data.oMi[j].translation for j in range(1, model.njoints)}
+        points |= {p: data.oMf[robot.frame_id(p)].translation for p in robot.contact_points}
+        positions = np.array(list(points.values()))
+        heights = positions[:, 2] - problem.terrain.height(positions[:, :2])[0]
+        lowest = int(np.argmin(heights))
+        if heights[lowest] < -GROUND_TOLERANCE:
+            raise ValueError(f"the {what} pose puts {list(points)[lowest]} {-heights[lowest]:.3f} m below the ground")
         if not np.all(np.isfinite(q)):
             raise ValueError(f"the {what} pose is not finite")
 

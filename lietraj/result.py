@@ -32,6 +32,9 @@ class Result:
     ``contact_frames`` maps each contact point to [parent frame, [x, y, z] offset in it] and
     ``robot_urdf`` is the robot's URDF path: with them ``lietraj verify`` rebuilds a robot of your own.
 
+    ``terrain`` is the ground's description (:meth:`lietraj.terrain.Terrain.to_dict`; None: flat
+    ground), which the verifier, the player and the plots read with :meth:`Terrain.from_dict`.
+
     ``joint_limits`` holds the robot's limit overrides (:func:`lietraj.robots.with_joint_limits`), so
     that ``load_robot(result.robot, result.joint_limits)`` gives the model it was planned for.
     ``diagnostics`` maps each of the representation's chart diagnostics
@@ -83,6 +86,7 @@ class Result:
     target_q: np.ndarray | None = None
     contact_frames: dict[str, list] | None = None
     robot_urdf: str | None = None
+    terrain: dict[str, Any] | None = None
 
     def worst_diagnostics(self, worse: dict[str, str]) -> dict[str, tuple[float, int]]:
         """Each diagnostic's worst value over the iterations and the first iteration that reached it

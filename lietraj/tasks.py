@@ -6,7 +6,15 @@ A task file holds ``robot``, ``h`` (s), ``target_displacement`` (m, world x y z)
 ``body_clearance`` (true: every joint origin stays above the ground), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
 optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
-``inverted_phase`` (the base upside down over most of that phase).
+``inverted_phase`` (the base upside down over most of that phase), and an
+optional ``[terrain]`` table (:mod:`lietraj.terrain`; flat ground without it):
+``friction`` (the ground's, default 0.9), ``edge`` (m, the width of a block
+edge's smooth band, default 0.02), ``[[terrain.blocks]]`` with ``center`` and
+``size`` (m, x y), ``height`` (m; negative: a pit) and an optional ``friction``,
+and ``[terrain.height_map]`` with ``file`` (a ``.npy`` or ``.csv`` grid, path
+relative to the task file) or inline ``heights`` (rows along x), ``origin``
+(m, x y of heights[0][0]) and ``resolution`` (m). The stances at the first and
+last node must stand on the terrain.
 """
 
 from __future__ import annotations
@@ -14,20 +22,28 @@ from __future__ import annotations
 import importlib.resources
 import inspect
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
 
 from .problem import FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes
 from .robots import JointLimits, load_robot
+from .terrain import EDGE_WIDTH, FLAT, FRICTION_COEFFICIENT, Block, HeightMap, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "joint_limits"}
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "joint_limits", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
 _LIMIT_KEYS = {"effort", "velocity", "lower", "upper"}
+_TERRAIN_KEYS = {"friction", "edge", "blocks", "height_map"}
+_BLOCK_KEYS = {"center", "size", "height", "friction"}
+_MAP_KEYS = {"file", "heights", "origin", "resolution"}
 #: What a task file leaves out: :func:`~lietraj.problem.build_problem`'s keyword defaults, the only ones.
 _DEFAULTS = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.default is not p.empty}
 
@@ -76,6 +92,7 @@ class TaskSpec:
     body_clearance: bool
     force_bound: str
     joint_limits: dict[str, JointLimits] | None = None
+    terrain: Terrain = FLAT
 
     @property
     def n_nodes(self) -> int:
@@ -164,6 +181,11 @@ def read_task(task: str | Path) -> TaskSpec:
             except ValueError as error:
                 fail(f"joint_limits.{joint}: {error}")
         joint_limits = parsed
+    terrain = raw.get("terrain")
+    if terrain is not None:
+        if not isinstance(terrain, dict):
+            fail("terrain must be a table ([terrain])")
+        terrain = _read_terrain(terrain, path, fail, check_keys, number)
     return TaskSpec(
         name=path.stem,
         path=path,
@@ -180,7 +202,70 @@ def read_task(task: str | Path) -> TaskSpec:
         body_clearance=body_clearance,
         force_bound=force_bound,
         joint_limits=joint_limits,
+        terrain=FLAT if terrain is None else terrain,
     )
+
+
+def _read_terrain(table: dict, path: Path, fail: Callable[[str], NoReturn], check_keys: Callable[..., None],
+                  number: Callable[..., float]) -> Terrain:
+    """The ``[terrain]`` table of the task file at ``path`` (keys: the module docstring)."""
+    check_keys(table, _TERRAIN_KEYS, (), "terrain: ")
+
+    def pair(value: Any, key: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            fail(f"{key} must be a list of 2 numbers (x, y), got {value!r}")
+        return number(value[0], key), number(value[1], key)
+
+    def made(key: str, make: Callable[[], Any]) -> Any:
+        try:
+            return make()
+        except ValueError as error:
+            fail(f"{key}: {error}")
+
+    blocks = table.get("blocks", [])
+    if not isinstance(blocks, list):
+        fail("terrain.blocks must be a list of [[terrain.blocks]] tables")
+    parsed = []
+    for i, block in enumerate(blocks):
+        key = f"terrain.blocks[{i}]"
+        check_keys(block, _BLOCK_KEYS, ("center", "size", "height"), f"{key}: ")
+        friction = number(block["friction"], f"{key}.friction", positive=True) if "friction" in block else None
+        center, size = pair(block["center"], f"{key}.center"), pair(block["size"], f"{key}.size")
+        size = tuple(number(extent, f"{key}.size", positive=True) for extent in size)
+        height = number(block["height"], f"{key}.height")
+        parsed.append(made(key, lambda: Block(center, size, height, friction)))
+    height_map = table.get("height_map")
+    if height_map is not None:
+        check_keys(height_map, _MAP_KEYS, ("origin", "resolution"), "terrain.height_map: ")
+        if ("file" in height_map) == ("heights" in height_map):
+            fail("terrain.height_map needs one of file (a .npy or .csv grid) or heights (inline rows)")
+        heights = _map_heights(height_map, path, fail)
+        origin = pair(height_map["origin"], "terrain.height_map.origin")
+        resolution = number(height_map["resolution"], "terrain.height_map.resolution", positive=True)
+        source = f"terrain.height_map.file ({path.parent / str(height_map['file'])})" if "file" in height_map else "terrain.height_map.heights"
+        height_map = made(source, lambda: HeightMap(heights, origin, resolution))
+    friction = number(table.get("friction", FRICTION_COEFFICIENT), "terrain.friction", positive=True)
+    edge = number(table.get("edge", EDGE_WIDTH), "terrain.edge", positive=True)
+    return made("terrain", lambda: Terrain(parsed, height_map, friction, edge))
+
+
+def _map_heights(table: dict, path: Path, fail: Callable[[str], NoReturn]) -> np.ndarray:
+    """The heights of a ``[terrain.height_map]``: inline, or from its file (relative to the task file)."""
+    if "heights" in table:
+        rows = table["heights"]
+        if not (isinstance(rows, list) and rows and all(isinstance(r, list) and len(r) == len(rows[0]) for r in rows)):
+            fail("terrain.height_map.heights must be a list of equally long rows of numbers")
+        try:
+            return np.array(rows, dtype=float)
+        except (TypeError, ValueError):
+            fail("terrain.height_map.heights must hold numbers only")
+    file = path.parent / str(table["file"])
+    if not file.is_file():
+        fail(f"terrain.height_map.file: no file {file}")
+    try:
+        return np.load(file, allow_pickle=False) if file.suffix == ".npy" else np.loadtxt(file, delimiter=",", ndmin=2)
+    except (ValueError, OSError) as error:
+        fail(f"terrain.height_map.file: cannot read {file} as a {file.suffix or 'csv'} grid ({error})")
 
 
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
@@ -210,6 +295,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             success=spec.success,
             body_clearance=spec.body_clearance,
             force_bound=spec.force_bound if force_bound is None else force_bound,
+            terrain=spec.terrain,
         )
     except ValueError as error:
         if "representation" in str(error):

@@ -4,10 +4,11 @@
 residuals, in four groups:
 
 * **at the nodes**: unactuated base wrench, torques (against the effort
-  limits and against the stored torques), friction cone and force bound with
-  the problem's own mu and force limit, contact height, slip and ground
-  penetration of the contact points (from forward kinematics of q), no joint
-  origin below the ground, joint position and velocity limits, and the
+  limits and against the stored torques), friction cone (in the terrain's
+  surface frame) and force bound with the problem's own mu and force limit,
+  contact height, slip and ground penetration of the contact points (from
+  forward kinematics of q, against the result's terrain), no joint origin below
+  the ground, joint position and velocity limits, and the
   transcription's velocity and joint integration;
 * **boundaries**: the start and target configurations reached, v = 0 at both
   ends;
@@ -37,9 +38,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import FORCE_LIMIT_IN_WEIGHTS, FRICTION_COEFFICIENT, Problem
+from .problem import FORCE_LIMIT_IN_WEIGHTS, Problem
 from .result import Result
 from .robots import Robot, robot_of
+from .terrain import FRICTION_COEFFICIENT, Terrain, surface_frame
 
 #: What each physical check's maximum is held to; a larger value fails verification.
 #: Units: N or N m (forces, torques), m, rad, m/s, rad/s. Why each value: docs/verification.md.
@@ -116,6 +118,7 @@ class _Context:
         limit = getattr(result, "force_limit", None)
         self.mu = FRICTION_COEFFICIENT if mu is None else float(mu)
         self.force_limit = FORCE_LIMIT_IN_WEIGHTS * weight if limit is None else float(limit)
+        self.terrain = Terrain.from_dict({**(getattr(result, "terrain", None) or {}), "friction": self.mu})
         self.contact = np.asarray(result.in_contact, dtype=bool)
         self.forces = np.where(self.contact[..., None], result.forces, 0.0)
         changes = [k for k in range(1, self.n) if not np.array_equal(self.contact[k], self.contact[k - 1])]
@@ -173,7 +176,7 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
     effort = model.effortLimit[6:]
     out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
                          "contact_height", "body_below_ground"), 0.0)
-    faces = np.array([[1, 0, -ctx.mu], [-1, 0, -ctx.mu], [0, 1, -ctx.mu], [0, -1, -ctx.mu], [0, 0, -1]], dtype=float)
+    gap = ctx.positions[..., 2] - ctx.terrain.height(ctx.positions[..., :2])[0].reshape(ctx.positions.shape[:2])
     for k in range(ctx.n):
         q, v, a = r.q[k], r.v[k], r.a[k]
         generalized = pin.rnea(model, data, q, v, a)
@@ -185,10 +188,11 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
             force = ctx.forces[k, j]
             jacobian = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
             generalized = generalized - jacobian.T @ force
-            out["friction_excess"] = max(out["friction_excess"], float((faces @ force).max()))
+            out["friction_excess"] = max(out["friction_excess"], float((_outward_faces(ctx.terrain, ctx.positions[k, j]) @ force).max()))
             out["force_bound_excess"] = max(out["force_bound_excess"], float(np.linalg.norm(force)) - ctx.force_limit)
-            out["contact_height"] = max(out["contact_height"], abs(ctx.positions[k, j, 2]))
-        lowest_joint = min(data.oMi[joint].translation[2] for joint in range(1, model.njoints))
+            out["contact_height"] = max(out["contact_height"], abs(gap[k, j]))
+        origins = np.array([data.oMi[joint].translation for joint in range(1, model.njoints)])
+        lowest_joint = float(np.min(origins[:, 2] - ctx.terrain.height(origins[:, :2])[0]))
         out["body_below_ground"] = max(out["body_below_ground"], -lowest_joint)
         out["base_wrench"] = max(out["base_wrench"], float(np.abs(generalized[:6]).max()))
         out["torque_excess"] = max(out["torque_excess"], float((np.abs(generalized[6:]) - effort).max()))
@@ -197,11 +201,19 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
     out["joint_position_excess"] = max(0.0, float(np.max(joints - model.upperPositionLimit[7:])),
                                        float(np.max(model.lowerPositionLimit[7:] - joints)))
     out["joint_velocity_excess"] = max(0.0, float(np.max(np.abs(r.v[:, 6:]) - model.velocityLimit[6:])))
-    out["penetration"] = max(0.0, float(-ctx.positions[..., 2].min()))
+    out["penetration"] = max(0.0, float(-gap.min()))
     out["slip"] = _max_slip(ctx.positions, ctx.contact)
     out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - h * r.a[:-1]).max())
     out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - h * r.v[1:, 6:]).max())
     return out
+
+
+def _outward_faces(terrain: Terrain, point: np.ndarray) -> np.ndarray:
+    """(5, 3): rows whose product with a contact force at ``point`` is its excess outside the friction
+    pyramid of the surface there, -(mu n +- t_i) . f, and its pull on the ground, -n . f."""
+    frame = surface_frame(terrain.height(point[:2])[1])[0][0]
+    mu = terrain.friction_at(point[:2])[0][0]
+    return -np.stack([mu * frame[0] + frame[1], mu * frame[0] - frame[1], mu * frame[0] + frame[2], mu * frame[0] - frame[2], frame[0]])
 
 
 def _max_slip(positions: np.ndarray, in_contact: np.ndarray) -> float:

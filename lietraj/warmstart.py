@@ -26,7 +26,9 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     continuous along the hint, except the quaternion's sign, which follows
     ``quaternion_sign``, :data:`QUATERNION_SIGNS`).
     Contact forces: m g / (points in contact at the node) along z; contact
-    positions: the start pose's contact points, moved vertically onto the terrain.
+    positions: on flat ground the start pose's contact points on the ground; on
+    other terrain (:func:`terrain_contact_positions`) the start stance's, the target
+    stance's or between them, moved vertically onto the surface.
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
@@ -37,6 +39,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     start = pin.XYZQUATToSE3(problem.start_q[:7])
     data = model.createData()
     pin.framesForwardKinematics(model, data, problem.start_q)
+    on_terrain = None if problem.terrain.flat else terrain_contact_positions(layout)
     previous = None
     for k in range(problem.n_nodes):
         pose = start
@@ -52,9 +55,35 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         n_contacts = len(t.force_idx[k])
         for j, index in t.force_idx[k].items():
             z[index] = (0.0, 0.0, problem.weight / n_contacts)
-            position = data.oMf[t.frame_ids[j]].translation.copy()
-            position[2] = 0.0 if problem.terrain.flat else problem.terrain.height(position[:2])[0][0]
+            if on_terrain is None:
+                position = data.oMf[t.frame_ids[j]].translation.copy()
+                position[2] = 0.0
+            else:
+                position = on_terrain[k, j]
             z[t.pos_idx[k][j]] = position
     if sigma:
         z += np.random.default_rng(seed).normal(0.0, sigma, size=z.shape)
     return z
+
+
+def terrain_contact_positions(layout: Layout) -> np.ndarray:
+    """(N+1, P, 3) warm-start contact positions on terrain: each run of nodes a point is in contact at takes
+    the point's place at the start pose if it holds the first node, at the target pose if it holds the last
+    (where the boundaries fix it: a guess at the start's would have to cross a block's edge or a pit to get
+    there), else in between by the run's middle time; then moved vertically onto the surface."""
+    problem, model = layout.problem, layout.model
+    data = model.createData()
+    ends = []
+    for q in (problem.start_q, problem.target_q):
+        pin.framesForwardKinematics(model, data, q)
+        ends.append(np.array([data.oMf[f].translation for f in layout.frame_ids]))
+    last = layout.n_nodes - 1
+    positions = np.zeros((layout.n_nodes, len(layout.points), 3))
+    for j in range(len(layout.points)):
+        padded = np.concatenate([[False], layout.active[:, j], [False]]).astype(int)
+        for first, stop in zip(np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)):
+            share = 0.0 if first == 0 else 1.0 if stop - 1 == last else 0.5 * (first + stop - 1) / last
+            positions[first:stop, j] = (1 - share) * ends[0][j] + share * ends[1][j]
+    flat = positions.reshape(-1, 3)
+    flat[:, 2] = problem.terrain.height(flat[:, :2])[0]
+    return positions

@@ -1,4 +1,4 @@
-"""A 3D player for results: meshcat scenes with the robot's meshes, the ground and contact forces.
+"""A 3D player for results: meshcat scenes with the robot's meshes, the ground (or terrain) and contact forces.
 
 :func:`write_html` writes one self-contained HTML file (meshcat's static export,
 with meshcat's own play/pause/reset buttons and time slider under
@@ -23,10 +23,14 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from lietraj.result import Result
 from lietraj.robots import Robot, robot_of
+from lietraj.terrain import Terrain
 
 FPS = 30
 FORCE_COLOR = 0xE8590C
 GROUND_COLOR = 0xD8DDE2
+#: Terrain drawn beyond the motion's bounding box (m), and its mesh's spacing at most (m).
+TERRAIN_MARGIN = 0.6
+TERRAIN_SPACING = 0.02
 
 # Open the controls on the Animations folder, aim the camera (TARGET, three.js axes) and,
 # once the animation is loaded, pause and seek when the URL ends with #t=SECONDS
@@ -162,8 +166,13 @@ def build_scene(
     centre, size = 0.5 * (low + high), float(max(np.max(high - low), 0.3))
     height = float(max(robot.stance_q[2], 0.2))
     ground = 2 * size + max(60 * height, 30.0)
-    viewer["ground"].set_object(mg.Box([ground, ground, 0.01]), mg.MeshLambertMaterial(color=GROUND_COLOR))
-    viewer["ground"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], -0.0051])).homogeneous)
+    terrain = Terrain.from_dict(result.terrain)
+    if terrain.flat:
+        viewer["ground"].set_object(mg.Box([ground, ground, 0.01]), mg.MeshLambertMaterial(color=GROUND_COLOR))
+        viewer["ground"].set_transform(pin.SE3(np.eye(3), np.array([centre[0], centre[1], -0.0051])).homogeneous)
+    else:
+        viewer["terrain"].set_object(terrain_mesh(terrain, low[:2] - TERRAIN_MARGIN, high[:2] + TERRAIN_MARGIN),
+                                     mg.MeshBasicMaterial(vertexColors=True))
     viewer["/Axes"].set_property("visible", False)
     viewer["/Grid"].set_property("visible", False)
     # Camera: from the right, a little in front and above, looking at the box's centre. meshcat's
@@ -201,6 +210,30 @@ def build_scene(
     return animation, target
 
 
+def terrain_mesh(terrain: Terrain, low: np.ndarray, high: np.ndarray) -> mg.TriangularMeshGeometry:
+    """The terrain's surface over the rectangle low .. high (x, y) as triangles on a grid as fine as its
+    block edges' bands (at most :data:`TERRAIN_SPACING`; float32 and uint32 arrays), shaded by its slope (light from above, ahead and to the
+    left, baked into the vertex colours: no lighting needed) and tinted by its height."""
+    spacing = min(TERRAIN_SPACING, terrain.edge)
+    nx, ny = (int(np.ceil((b - a) / spacing)) + 1 for a, b in zip(low, high))
+    x, y = np.meshgrid(np.linspace(low[0], high[0], nx), np.linspace(low[1], high[1], ny), indexing="ij")
+    xy = np.stack([x.ravel(), y.ravel()], axis=1)
+    height, gradient, _ = terrain.height(xy)
+    normal = np.concatenate([-gradient, np.ones((len(xy), 1))], axis=1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    light = np.array([-0.4, 0.3, 1.0]) / np.linalg.norm([-0.4, 0.3, 1.0])
+    shade = 0.55 + 0.45 * np.clip(normal @ light, 0.0, 1.0)
+    span = max(float(np.ptp(height)), 1e-9)
+    tint = (height - height.min()) / span
+    base = np.array([0xD8, 0xDD, 0xE2]) / 255.0 * (1 - tint[:, None]) + np.array([0xC9, 0xB8, 0x9B]) / 255.0 * tint[:, None]
+    index = np.arange(nx * ny).reshape(nx, ny)
+    corner = index[:-1, :-1].ravel()
+    faces = np.concatenate([np.stack([corner, corner + ny, corner + ny + 1], axis=1),
+                            np.stack([corner, corner + ny + 1, corner + 1], axis=1)])
+    vertices = np.column_stack([xy, height]).astype(np.float32)
+    return mg.TriangularMeshGeometry(vertices, faces.astype(np.uint32), color=(base * shade[:, None]).astype(np.float32))
+
+
 def _start(result: Result, open_browser: bool = False, robot: Robot | None = None) -> tuple[MeshcatVisualizer, Robot]:
     """A visualizer for ``result``'s robot (a study robot by name unless given), with its own meshcat server."""
     robot = robot or robot_of(result)
@@ -226,7 +259,8 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
                robot: Robot | None = None) -> Path:
     """Write one self-contained, offline HTML file playing ``result`` in real time.
 
-    The file holds the robot's meshes, the ground, contact forces as arrows
+    The file holds the robot's meshes, the ground (the result's terrain as a mesh, :func:`terrain_mesh`),
+    contact forces as arrows
     (``force_scale`` metres per body weight) and meshcat's play/pause and time
     slider. It loops; append ``#t=SECONDS`` to its URL to open it paused there.
     Pass ``robot`` for a robot of your own (study robots are found by name).

@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from lietraj.result import Result
 from lietraj.robots import Robot, robot_of
+from lietraj.terrain import Terrain
 
 
 def body_turns(q: np.ndarray) -> np.ndarray:
@@ -48,7 +49,7 @@ def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
 def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, robot: Robot | None = None) -> Path:
     """Write a PNG summary of ``result``.
 
-    Panels, over time: base position; base orientation (:func:`body_turns` and :func:`tilt`); joint
+    Panels, over time: base position (on terrain, with the terrain's height under the base); base orientation (:func:`body_turns` and :func:`tilt`); joint
     torques as a fraction of their effort limits (the ``top_joints`` closest to
     their limit are named); vertical contact force per contact group; and the
     contact schedule per group. Flight phases (no contact) are shaded grey.
@@ -79,6 +80,12 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, ro
     for i, axis in enumerate("xyz"):
         ax_pos.plot(t, result.q[:, i], label=axis)
     ax_pos.set(title="Base position", ylabel="position [m]")
+    terrain = Terrain.from_dict(result.terrain)
+    if not terrain.flat:  # the terrain's profile under the base's path (x, y over time)
+        under = terrain.height(result.q[:, :2])[0]
+        ax_pos.fill_between(t, min(float(under.min()), 0.0) - 0.05, under, color="#c9b89b", alpha=0.6, zorder=1,
+                            label="terrain under the base")
+        ax_pos.set_title("Base position, and the terrain's height under it")
 
     turns = np.degrees(body_turns(result.q))
     for i, axis in enumerate("xyz"):
