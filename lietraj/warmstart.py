@@ -21,14 +21,16 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     """The decision vector (n,) of the warm start of ``layout``'s problem, plus N(0, sigma^2) noise drawn
     from ``seed``. The layout is a transcription's (``Transcription(problem).layout``).
 
-    Base: the start pose in the representation's coordinates; over the hint's
+    Base: the start pose in the representation's coordinates (on terrain that is
+    not flat, moved towards the target by :func:`terrain_shares`); over the hint's
     nodes the base is turned about the hint's world axis (coordinates chosen
     continuous along the hint, except the quaternion's sign, which follows
     ``quaternion_sign``, :data:`QUATERNION_SIGNS`).
     Contact forces: m g / (points in contact at the node) along z; contact
     positions: on flat ground the start pose's contact points on the ground; on
     other terrain (:func:`terrain_contact_positions`) the start stance's, the target
-    stance's or between them, moved vertically onto the surface.
+    stance's or between them, moved vertically onto the surface, with the base moved
+    along with them (so that the kinematics rows of the contact nodes nearly hold).
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
@@ -39,15 +41,19 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     start = pin.XYZQUATToSE3(problem.start_q[:7])
     data = model.createData()
     pin.framesForwardKinematics(model, data, problem.start_q)
-    on_terrain = None if problem.terrain.flat else terrain_contact_positions(layout)
+    on_terrain = base_share = None
+    if not problem.terrain.flat:
+        point_share, base_share = terrain_shares(layout)
+        on_terrain = terrain_contact_positions(layout, point_share)
+        displacement = problem.target_q[:3] - problem.start_q[:3]
     previous = None
     for k in range(problem.n_nodes):
-        pose = start
+        pose = start if base_share is None else pin.SE3(start.rotation, start.translation + base_share[k] * displacement)
         angle = None if problem.orientation_hint is None else problem.orientation_hint.angle_at(k)
         hinted = angle is not None
         if hinted:
             turn = pin.exp3(np.asarray(problem.orientation_hint.axis) * angle)
-            pose = pin.SE3(turn @ start.rotation, start.translation)
+            pose = pin.SE3(turn @ start.rotation, pose.translation)
         x = rep.from_pose(pose, previous=previous if hinted and continuous else None)
         previous = x
         z[t.base_idx[k]] = x
@@ -66,24 +72,37 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     return z
 
 
-def terrain_contact_positions(layout: Layout) -> np.ndarray:
-    """(N+1, P, 3) warm-start contact positions on terrain: each run of nodes a point is in contact at takes
-    the point's place at the start pose if it holds the first node, at the target pose if it holds the last
+def terrain_shares(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """How far along from the start stance to the target stance the warm start on terrain puts each contact
+    point and the base: (N+1, P) per point in contact (0 elsewhere) and (N+1,) for the base.
+
+    Each run of nodes a point is in contact at takes 0 if it holds the first node, 1 if it holds the last
     (where the boundaries fix it: a guess at the start's would have to cross a block's edge or a pit to get
-    there), else in between by the run's middle time; then moved vertically onto the surface."""
+    there), else its middle time over the motion's; the base takes the mean over the points in contact at its
+    node, and in flight the share interpolated in time between the contact nodes around it."""
+    last = layout.n_nodes - 1
+    point_share = np.zeros((layout.n_nodes, len(layout.points)))
+    for j in range(len(layout.points)):
+        padded = np.concatenate([[False], layout.active[:, j], [False]]).astype(int)
+        for first, stop in zip(np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)):
+            point_share[first:stop, j] = 0.0 if first == 0 else 1.0 if stop - 1 == last else 0.5 * (first + stop - 1) / last
+    touching = layout.active.any(axis=1)
+    nodes = np.arange(layout.n_nodes)
+    mean = point_share.sum(axis=1) / np.maximum(layout.active.sum(axis=1), 1)
+    base_share = np.interp(nodes, nodes[touching], mean[touching]) if touching.any() else nodes / max(last, 1)
+    return point_share, base_share
+
+
+def terrain_contact_positions(layout: Layout, point_share: np.ndarray) -> np.ndarray:
+    """(N+1, P, 3) warm-start contact positions on terrain: each point's place at the start and target stances
+    mixed by ``point_share`` (:func:`terrain_shares`), then moved vertically onto the surface."""
     problem, model = layout.problem, layout.model
     data = model.createData()
     ends = []
     for q in (problem.start_q, problem.target_q):
         pin.framesForwardKinematics(model, data, q)
         ends.append(np.array([data.oMf[f].translation for f in layout.frame_ids]))
-    last = layout.n_nodes - 1
-    positions = np.zeros((layout.n_nodes, len(layout.points), 3))
-    for j in range(len(layout.points)):
-        padded = np.concatenate([[False], layout.active[:, j], [False]]).astype(int)
-        for first, stop in zip(np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)):
-            share = 0.0 if first == 0 else 1.0 if stop - 1 == last else 0.5 * (first + stop - 1) / last
-            positions[first:stop, j] = (1 - share) * ends[0][j] + share * ends[1][j]
+    positions = (1 - point_share[..., None]) * ends[0] + point_share[..., None] * ends[1]
     flat = positions.reshape(-1, 3)
     flat[:, 2] = problem.terrain.height(flat[:, :2])[0]
     return positions

@@ -22,7 +22,7 @@ from lietraj.tasks import load_problem, read_task
 from lietraj.terrain import FLAT, Block, HeightMap, Terrain, surface_frame
 from lietraj.transcription import Transcription
 from lietraj.verify import verify
-from lietraj.warmstart import initial_guess
+from lietraj.warmstart import initial_guess, terrain_shares
 
 STAIRS = Terrain([Block((0.5, 0.0), (0.4, 1.0), 0.15, friction=0.6), Block((1.2, 0.0), (1.0, 1.0), 0.3)])
 
@@ -181,7 +181,7 @@ def test_flat_ground_keeps_the_flat_rows_and_bounds(step_up):
 
 def test_warm_start_puts_the_contact_points_on_the_surface(step_up):
     """The start's contact run at the start stance's points, the last run at the target stance's (on the
-    step): the surface rows hold exactly and the kinematics rows at the start node too."""
+    step), the base moved with them: the surface rows hold exactly, and the kinematics rows of both runs."""
     t = Transcription(step_up)
     z = initial_guess(t.layout)
     g = t.constraints(z, np.zeros(t.n_constraints))
@@ -189,8 +189,9 @@ def test_warm_start_puts_the_contact_points_on_the_surface(step_up):
     lay = t.layout
     last = lay.pos_cols[lay.pair_node == lay.n_nodes - 1]
     np.testing.assert_allclose(z[last][:, 2], 0.05, atol=1e-12)
-    first = np.concatenate([np.arange(label.start, label.stop) for label in t.rows_of("kinematics", node=0)])
-    assert np.abs(g[first]).max() < 1e-12
+    kinematics = np.concatenate([np.arange(label.start, label.stop) for label in t.rows_of("kinematics")])
+    assert np.abs(g[kinematics]).max() < 1e-12
+    np.testing.assert_allclose(t.trajectory(z)["q"][-1], step_up.target_q, atol=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -228,3 +229,37 @@ def test_player_draws_the_terrain_and_plots_its_profile(step_result, tmp_path):
     flat = write_html(dataclasses.replace(step_result, terrain=None), tmp_path / "flat.html").read_text(encoding="utf-8")
     assert not any(b"/meshcat/terrain" in c for c in _html_commands(flat))
     assert plot_result(step_result, tmp_path / "plots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+EXAMPLES = ("talos-box-jump", "go2-gap-jump", "g1-stairs")
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_example_tasks_load_on_their_terrain_outside_the_study(name):
+    """The examples in problems/ load by name (their stances on their terrain) and are none of the study's
+    tasks; the warm start moves the base from the start to the target stance."""
+    from lietraj.tasks import STUDY_TASKS
+
+    problem = load_problem(name)
+    assert not problem.terrain.flat and name not in STUDY_TASKS
+    t = Transcription(problem)
+    point_share, base_share = terrain_shares(t.layout)
+    assert base_share[0] == 0.0 and base_share[-1] == 1.0 and np.all(np.diff(base_share) >= -1e-12)
+
+
+def test_the_study_code_version_reads_no_example_task(tmp_path, monkeypatch):
+    """The study's cache key hashes the study's task files only: an example added beside them keeps it."""
+    import shutil
+
+    import lietraj.tasks
+    from lietraj.study.store import code_version
+    from lietraj.tasks import STUDY_TASKS, problems_directory
+
+    for task in STUDY_TASKS:
+        shutil.copy(problems_directory() / f"{task}.toml", tmp_path)
+    monkeypatch.setattr(lietraj.tasks, "problems_directory", lambda: tmp_path)
+    before = code_version.__wrapped__()
+    (tmp_path / "my-example.toml").write_text(GO2_HOP)
+    assert code_version.__wrapped__() == before
+    (tmp_path / "walk.toml").write_text(GO2_HOP)
+    assert code_version.__wrapped__() != before

@@ -34,16 +34,17 @@ _NOT_SOLVER = ("study", "viz", "cli.py")
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
-    """lietraj's version plus a hash of the solver's source files and the task files."""
+    """lietraj's version plus a hash of the solver's source files and the study's task files (the
+    examples beside them in ``problems/``, e.g. on terrain, are not part of the study)."""
     try:
         version = metadata.version("lietraj")
     except metadata.PackageNotFoundError:
         version = "0+unknown"
-    from ..tasks import problems_directory
+    from ..tasks import STUDY_TASKS, problems_directory
 
     package = Path(__file__).resolve().parent.parent
     files = [p for p in sorted(package.rglob("*.py")) if p.relative_to(package).parts[0] not in _NOT_SOLVER]
-    files += sorted(problems_directory().glob("*.toml"))
+    files += [problems_directory() / f"{task}.toml" for task in STUDY_TASKS]
     digest = hashlib.sha256()
     for path in files:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
