@@ -13,18 +13,22 @@ from .result import Result
 from .robots import ContactPoint, Robot, custom_robot, load_robot
 from .run import run_task, summary
 from .tasks import load_problem
+from .terrain import Block, HeightMap, Terrain
 from .verify import verify
 
 __all__ = [
     "REPRESENTATIONS",
     "STUDY_OPTIONS",
+    "Block",
     "ContactPoint",
+    "HeightMap",
     "HintSpec",
     "Phase",
     "Problem",
     "Result",
     "Robot",
     "SuccessSpec",
+    "Terrain",
     "build_problem",
     "custom_robot",
     "get_representation",
