@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from .representations import Representation, get_representation
 from .robots import Robot
-from .terrain import FLAT, FRICTION_COEFFICIENT, Terrain
+from .terrain import FLAT, Terrain
 
 FORCE_LIMIT_IN_WEIGHTS = 1.5
 

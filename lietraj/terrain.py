@@ -64,7 +64,7 @@ class Block:
         return np.stack([c - s / 2, c + s / 2], axis=1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HeightMap:
     """Heights on a grid: ``heights[i, j]`` (m) at (origin_x + i resolution, origin_y + j resolution)."""
 

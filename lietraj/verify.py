@@ -52,7 +52,7 @@ TOLERANCES = {
     "torque_mismatch": 1e-2,  # N m between the stored torques and inverse dynamics
     "friction_excess": 1e-2,  # N outside the friction pyramid (or pulling the ground)
     "force_bound_excess": 1e-2,  # N beyond the force limit
-    "contact_height": 1e-4,  # m off the ground for a point in contact
+    "contact_height": 1e-4,  # m off the ground (the terrain) for a point in contact
     "slip": 1e-4,  # m of horizontal move of a point in contact between two nodes
     "penetration": 1e-4,  # m of a contact point below the ground
     "body_below_ground": 1e-4,  # m of a joint origin below the ground

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from lietraj.cli import main
 from lietraj.io import load_result, save_result
 from lietraj.tasks import load_problem, read_task
-from lietraj.terrain import FLAT, Block, HeightMap, Terrain, surface_frame
+from lietraj.terrain import FLAT, Block, Terrain, surface_frame
 from lietraj.transcription import Transcription
 from lietraj.verify import verify
 from lietraj.warmstart import initial_guess, terrain_shares
