@@ -231,5 +231,6 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         contact_frames=problem.robot.contact_frames(),
         robot_urdf=None if problem.robot.urdf_path is None else str(problem.robot.urdf_path),
         robot_spec=problem.robot.spec,
+        terrain=None if problem.terrain.flat else problem.terrain.to_dict(),
         **transcription.trajectory(z),
     )

@@ -34,6 +34,9 @@ class Result:
     ``robot_spec`` is the robot's :attr:`~lietraj.robots.Robot.spec` (URDF, package folder, contact
     points, stance, locked joints), from which ``show``, ``plot``, ``export`` and ``verify`` rebuild it.
 
+    ``terrain`` is the ground's description (:meth:`lietraj.terrain.Terrain.to_dict`; None: flat
+    ground), which the verifier, the player and the plots read with :meth:`Terrain.from_dict`.
+
     ``joint_limits`` holds the robot's limit overrides (:func:`lietraj.robots.with_joint_limits`), so
     that ``load_robot(result.robot, result.joint_limits)`` gives the model it was planned for.
     ``diagnostics`` maps each of the representation's chart diagnostics
@@ -86,6 +89,7 @@ class Result:
     contact_frames: dict[str, list] | None = None
     robot_urdf: str | None = None
     robot_spec: dict[str, Any] | None = None
+    terrain: dict[str, Any] | None = None
 
     def worst_diagnostics(self, worse: dict[str, str]) -> dict[str, tuple[float, int]]:
         """Each diagnostic's worst value over the iterations and the first iteration that reached it

@@ -167,3 +167,15 @@ def test_verify_with_a_urdf_and_contact_frames(go2_hop, tmp_path, capsys):
     assert main(["verify", str(path), "--urdf", go2_hop.robot_urdf, "--contact-frames", "FL_foot,FR_foot,RL_foot,RR_foot"]) == 2
     assert "no contact frames" in capsys.readouterr().err
     np.testing.assert_equal(go2_hop.contact_names, ("FL_contact", "FR_contact", "RL_contact", "RR_contact"))
+
+
+@pytest.mark.parametrize("form", ["csv", "json"])
+def test_exported_trajectory_keeps_the_joint_limit_overrides(go2_hop, tmp_path, form):
+    """A plan made with overridden limits is verified against them after an export, not against the URDF's."""
+    planned = dataclasses.replace(go2_hop, joint_limits={"*_calf_joint": {"effort": 40.0}})
+    path = tmp_path / f"trajectory.{form}"
+    (lietraj.io.export_csv if form == "csv" else lietraj.io.export_json)(planned, path)
+    loaded = lietraj.io.load_trajectory(path)
+    assert loaded.joint_limits == planned.joint_limits
+    model = lietraj.robots.robot_of(loaded).model
+    assert model.effortLimit[model.joints[model.getJointId("FL_calf_joint")].idx_v] == 40.0
