@@ -4,6 +4,9 @@ The ``.npz`` holds each array field of :class:`~lietraj.result.Result` under
 its own name and a ``metadata`` entry: a JSON string with every other field,
 the file format and version, the versions of lietraj, Pinocchio and Ipopt, and
 the date. Files are read with ``allow_pickle=False``.
+
+Over 300 lines: the result file and the CSV / JSON trajectory layouts of docs/verification.md
+share their field lists and shape checks, and are kept in step here.
 """
 
 from __future__ import annotations

@@ -4,6 +4,10 @@ A :class:`Robot` bundles a Pinocchio model (free-flyer root), its stance
 configuration (Pinocchio format, quaternion x, y, z, w) and named contact
 groups. Each contact point is an extra operational frame added at load time,
 so its world position is ``data.oMf[frame_id].translation``.
+
+Over 300 lines: the study's robots, the built-in tiny one, robots of your own and the limit
+overrides all end in the same :class:`Robot`; the task-file side of your own robot is in
+:mod:`lietraj.robot_spec`.
 """
 
 from __future__ import annotations

@@ -19,6 +19,9 @@ and ``[terrain.height_map]`` with ``file`` (a ``.npy`` or ``.csv`` grid, path
 relative to the task file) or inline ``heights`` (rows along x), ``origin``
 (m, x y of heights[0][0]) and ``resolution`` (m). The stances at the first and
 last node must stand on the terrain.
+
+Over 300 lines: one reader for one file format, so that every key is validated in one place
+and every error names the file and the key the same way.
 """
 
 from __future__ import annotations

@@ -31,6 +31,9 @@ trajectory that way, so that a sound solution agrees with them to O(h^2).
 
 :func:`task_outcome` decides whether the motion did the task (target reached;
 for flips a full turn; for the handstand the base upside down).
+
+Over 300 lines: the checks share one context (model, step, phases, limits, terrain) and one
+verdict, and docs/verification.md follows this file section by section.
 """
 
 from __future__ import annotations

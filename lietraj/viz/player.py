@@ -5,6 +5,9 @@ with meshcat's own play/pause/reset buttons and time slider under
 "Animations"); :func:`show_live` plays the motion in the live meshcat viewer.
 Open the HTML file with ``#t=0.5`` appended to its URL to show it paused at
 0.5 s.
+
+Over 300 lines: the scene (robot meshes, terrain, contact-force arrows) and its animation
+share the frame names and the time grid, so they are built together.
 """
 
 from __future__ import annotations
