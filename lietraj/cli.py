@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from .problem import FORCE_BOUND_FORMS
+from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
 from .representations import REPRESENTATIONS
 
 #: What each exit code of ``lietraj solve`` / ``lietraj verify`` means.
@@ -36,6 +36,9 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
     solve.add_argument("--force-bound", default=None, choices=list(FORCE_BOUND_FORMS),
                        help="form of the force-bound rows (default: the task file's, else norm, the paper's)")
+    solve.add_argument("--dynamics", default=None, choices=list(DYNAMICS_FORMS),
+                       help="node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
+                            "physically consistent across impacts and fast turns) (default: the task file's, else node)")
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
 
@@ -105,7 +108,7 @@ def _solve(args) -> int:
         options["max_iter"] = args.max_iter
     options.update(parse_ipopt_option(text) for text in args.ipopt)
     check_ipopt_options(options)
-    formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound)
+    formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics)
     check_boundaries(load_problem(args.task, args.repr, **formulation))  # also: unknown task, bad file, joint limits
     check_output_dir(out)
 
@@ -144,7 +147,8 @@ def solve_exit(result) -> tuple[int, str]:
         return 3, "the motion does not do the task (target, flip or handstand; see the summary)"
     report = result.verify or {}
     if not report.get("passed"):
-        return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"])
+        hint = "; planned with the paper's node dynamics: try --dynamics average" if result.dynamics == "node" else ""
+        return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"]) + hint
     return 0, ""
 
 

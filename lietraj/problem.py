@@ -28,6 +28,14 @@ FORCE_BOUND_FORMS = ("norm", "scaled", "squared")
 #: from ||f|| by less than 5e-7 N.
 FORCE_NORM_SMOOTHING = 1e-3
 
+#: The node dynamics tau_k = M(q_k) a_k + b(q_k, .) - J^T f_k (b: Coriolis, centrifugal, gravity): ``node``
+#: b(q_k, v_k), the paper's; ``average`` (b(q_k, v_k) + b(q_k, v_{k+1})) / 2, the velocity terms of the two
+#: intervals meeting at node k (b(q_N, v_N) at the last node). With semi-implicit Euler, ``average``
+#: makes the change of centroidal momentum between the intervals' midpoints the impulse of the
+#: forces to second order, also across a velocity jump (an impact, a push-off); ``node`` leaves a
+#: first-order error that fast rotations exploit (docs/verification.md).
+DYNAMICS_FORMS = ("node", "average")
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -86,7 +94,8 @@ class Problem:
     joint posture is the robot's stance; ``force_rate`` (N per node) bounds each
     force component's change between nodes (None: unbounded).
     ``force_bound`` is the form of the rows bounding each contact force's norm
-    (:data:`FORCE_BOUND_FORMS`).
+    (:data:`FORCE_BOUND_FORMS`); ``dynamics`` the velocity terms of the node dynamics
+    (:data:`DYNAMICS_FORMS`).
     ``clearance_points`` are frames that never touch the ground and stay above
     it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
     its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
@@ -109,10 +118,13 @@ class Problem:
     inverted_nodes: tuple[int, int] | None
     force_bound: str
     terrain: Terrain = FLAT
+    dynamics: str = "average"
 
     def __post_init__(self) -> None:
         if self.force_bound not in FORCE_BOUND_FORMS:
             raise ValueError(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {self.force_bound!r}")
+        if self.dynamics not in DYNAMICS_FORMS:
+            raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {self.dynamics!r}")
 
     @property
     def n_nodes(self) -> int:
@@ -169,6 +181,7 @@ def build_problem(
     success: SuccessSpec = SuccessSpec(),
     body_clearance: bool = False,
     force_bound: str = "norm",
+    dynamics: str = "average",
     terrain: Terrain = FLAT,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
@@ -180,7 +193,7 @@ def build_problem(
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points. ``force_bound``
-    is the form of the force-bound rows. ``terrain`` is the ground; the contact points
+    is the form of the force-bound rows, ``dynamics`` the form of the node dynamics. ``terrain`` is the ground; the contact points
     in contact at the first and last node must lie on it at the start and target poses
     (:func:`check_stance`). These keyword defaults are the only ones
     (task files left without a key get them: :mod:`lietraj.tasks`).
@@ -232,7 +245,8 @@ def build_problem(
     for what, q, points in (("start", start, schedule[0]), ("target", target, schedule[-1])):
         check_stance(robot, terrain, q, points, what)
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
-                   clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain)
+                   clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
+                   dynamics=dynamics)
 
 
 #: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).

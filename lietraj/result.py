@@ -28,7 +28,9 @@ class Result:
     * ``start_q``, ``target_q`` (nq,) the problem's boundary configurations (None if unknown).
 
     ``friction_coefficient`` and ``force_limit`` (N) are the problem's mu and bound on each
-    contact force's norm, which :func:`lietraj.verify` checks against (None: the study's defaults).
+    contact force's norm, which :func:`lietraj.verify` checks against (None: the study's defaults);
+    ``dynamics`` the velocity the plan's node dynamics use (:data:`lietraj.problem.DYNAMICS_FORMS`;
+    None: ``node``), in which the verifier reads its node checks.
     ``contact_frames`` maps each contact point to [parent frame, [x, y, z] offset in it] and
     ``robot_urdf`` is the robot's URDF path: with them ``lietraj verify`` rebuilds a robot of your own.
     ``robot_spec`` is the robot's :attr:`~lietraj.robots.Robot.spec` (URDF, package folder, contact
@@ -84,6 +86,7 @@ class Result:
     final_diagnostics: dict[str, float] = field(default_factory=dict)
     friction_coefficient: float | None = None
     force_limit: float | None = None
+    dynamics: str | None = None
     start_q: np.ndarray | None = None
     target_q: np.ndarray | None = None
     contact_frames: dict[str, list] | None = None

@@ -30,6 +30,7 @@ def run_task(
     seed: int | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
     force_bound: str | None = None,
+    dynamics: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
     **ipopt_options: Any,
@@ -38,24 +39,28 @@ def run_task(
 
     ``sigma`` and ``seed`` add N(0, sigma^2) noise to the warm start, the same
     vector for the same seed. The formulation options (kept in ``result.options``):
-    ``force_bound`` replaces the task file's form of the force bound,
+    ``force_bound`` replaces the task file's form of the force bound, ``dynamics`` its
+    velocity in the inverse dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`).
     """
     if sigma < 0:
         raise ValueError(f"sigma must be >= 0, got {sigma}")
-    problem = load_problem(task, representation, stock_limits=stock_limits, force_bound=force_bound)
+    problem = load_problem(task, representation, stock_limits=stock_limits, force_bound=force_bound,
+                           dynamics=dynamics)
     transcription = Transcription(problem)
     warm_start = initial_guess(transcription.layout, sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
     result = solve(problem, warm_start, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
-    result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, stock_limits=stock_limits,
+    result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, dynamics=problem.dynamics,
+                          stock_limits=stock_limits,
                           quaternion_sign=quaternion_sign)
     result.verify = verify(result, problem.robot)
     return result
 
 
-#: The formulation options of :func:`run_task` a summary records, with their defaults.
-FORMULATION_DEFAULTS = {"force_bound": "norm", "stock_limits": False, "quaternion_sign": "hemisphere"}
+#: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
+#: option existed (those runs used it).
+FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits": False, "quaternion_sign": "hemisphere"}
 
 
 def summary(result: Result) -> dict[str, Any]:

@@ -39,14 +39,14 @@ import numpy as np
 import numpy as np
 import pinocchio as pin
 
-from .problem import FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes
+from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .terrain import EDGE_WIDTH, FLAT, FRICTION_COEFFICIENT, Block, HeightMap, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "joint_limits",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "joint_limits",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
@@ -103,6 +103,7 @@ class TaskSpec:
     success: SuccessSpec
     body_clearance: bool
     force_bound: str
+    dynamics: str = _DEFAULTS["dynamics"]
     joint_limits: dict[str, JointLimits] | None = None
     target_quaternion: tuple[float, float, float, float] | None = None
     terrain: Terrain = FLAT
@@ -184,6 +185,9 @@ def read_task(task: str | Path) -> TaskSpec:
     force_bound = raw.get("force_bound", _DEFAULTS["force_bound"])
     if force_bound not in FORCE_BOUND_FORMS:
         fail(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {force_bound!r}")
+    dynamics = raw.get("dynamics", _DEFAULTS["dynamics"])
+    if dynamics not in DYNAMICS_FORMS:
+        fail(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {dynamics!r}")
     turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
     if len(turns) > 1:
         fail(f"give at most one of {', '.join(turns)}")
@@ -239,6 +243,7 @@ def read_task(task: str | Path) -> TaskSpec:
         success=SuccessSpec(flip_axis, inverted_phase),
         body_clearance=body_clearance,
         force_bound=force_bound,
+        dynamics=dynamics,
         joint_limits=joint_limits,
         target_quaternion=None if quaternion is None else tuple(float(c) for c in quaternion.coeffs()),
         terrain=FLAT if terrain is None else terrain,
@@ -308,11 +313,12 @@ def _map_heights(table: dict, path: Path, fail: Callable[[str], NoReturn]) -> np
 
 
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
-                 force_bound: str | None = None) -> Problem:
+                 force_bound: str | None = None, dynamics: str | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
-    ``force_bound`` replaces the file's form of the force bound.
+    ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its velocity
+    in the inverse dynamics.
     """
     spec = read_task(task)
     limits = None if stock_limits else spec.joint_limits
@@ -338,6 +344,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             success=spec.success,
             body_clearance=spec.body_clearance,
             force_bound=spec.force_bound if force_bound is None else force_bound,
+            dynamics=spec.dynamics if dynamics is None else dynamics,
             terrain=spec.terrain,
         )
     except ValueError as error:

@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import FORCE_LIMIT_IN_WEIGHTS, Problem
+from .problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, Problem
 from .result import Result
 from .robots import Robot, robot_of
 from .terrain import FRICTION_COEFFICIENT, Terrain, surface_frame
@@ -121,6 +121,10 @@ class _Context:
         limit = getattr(result, "force_limit", None)
         self.mu = FRICTION_COEFFICIENT if mu is None else float(mu)
         self.force_limit = FORCE_LIMIT_IN_WEIGHTS * weight if limit is None else float(limit)
+        dynamics = getattr(result, "dynamics", None) or "node"
+        if dynamics not in DYNAMICS_FORMS:
+            raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {dynamics!r}")
+        self.dynamics = dynamics
         self.terrain = Terrain.from_dict({**(getattr(result, "terrain", None) or {}), "friction": self.mu})
         self.contact = np.asarray(result.in_contact, dtype=bool)
         self.forces = np.where(self.contact[..., None], result.forces, 0.0)
@@ -183,6 +187,8 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
     for k in range(ctx.n):
         q, v, a = r.q[k], r.v[k], r.a[k]
         generalized = pin.rnea(model, data, q, v, a)
+        if ctx.dynamics == "average" and k < ctx.n - 1:
+            generalized = 0.5 * (generalized + pin.rnea(model, data, q, r.v[k + 1], a))
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         for j, frame in enumerate(ctx.frames):

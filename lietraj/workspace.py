@@ -58,6 +58,8 @@ class Workspace:
         self.dtau_dq = np.zeros((self.chunk, nv, nv))  # the RNEA derivatives of a run of nodes
         self.dtau_dv = np.zeros((self.chunk, nv, nv))
         self.mass = np.zeros((self.chunk, nv, nv))
+        self.average = lay.problem.dynamics == "average"  # two RNEA passes per node but the last (DYNAMICS_FORMS)
+        self.dtau_dv_next = np.zeros((self.chunk, nv, nv)) if self.average else None  # d tau_k / d v_{k+1}
         self.tau = np.zeros((n, nv))
         self.wrenches = np.zeros((n, len(lay.force_slots), 6))  # joint-local contact wrenches of the force joints
         self.fext = pin.StdVec_Force()
@@ -138,11 +140,19 @@ class Workspace:
         for k, updates in enumerate(lay.wrench_updates):  # the node before node 0 is the last one
             for i in updates:
                 forces[i].vector = wrenches[k, i]
+            pair = self.average and k < lay.n_nodes - 1
             if write_chunk is None:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
+                if pair:
+                    self.tau[k] = 0.5 * (self.tau[k] + pin.rnea(model, data, q[k], v[k + 1], a[k], fext))
                 continue
             i = k % self.chunk
             self.dtau_dq[i], self.dtau_dv[i], self.mass[i] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
+            if pair:
+                dq, dv, _ = pin.computeRNEADerivatives(model, data, q[k], v[k + 1], a[k], fext)
+                self.dtau_dq[i] = 0.5 * (self.dtau_dq[i] + dq)
+                self.dtau_dv[i] *= 0.5
+                self.dtau_dv_next[i] = 0.5 * dv
             self.world_jac[k] = data.J
             if i == self.chunk - 1 or k == lay.n_nodes - 1:
                 write_chunk(k - i, i + 1)

@@ -94,16 +94,18 @@ def test_quaternion_warm_start_sign(name):
         initial_guess(Transcription(problem).layout, quaternion_sign="north")
 
 
-def _run(task, rep, form, stock, iterations, converged=True):
-    return dict(task=task, representation=rep, sigma=0.0, seed=0, options_hash=f"{form}{stock}", run_status="ok",
+def _run(task, rep, form, stock, iterations, converged=True, dynamics=None, verified=False):
+    extra = {} if dynamics is None else {"dynamics": dynamics}  # rows from before the option do not say
+    return dict(task=task, representation=rep, sigma=0.0, seed=0, options_hash=f"{form}{stock}{dynamics}", run_status="ok",
                 converged=converged, task_done=converged, iterations=iterations, force_bound=form, stock_limits=stock,
-                grad_evals=1, jac_evals=1, obj_evals=1, wall_time_s=1.0)
+                grad_evals=1, jac_evals=1, obj_evals=1, wall_time_s=1.0, verify={"passed": verified}, **extra)
 
 
 def test_ablation_report_and_the_study_tables_keep_to_the_study_formulation(tmp_path):
     with Store(tmp_path / "study.sqlite") as store:
         for form, stock, its in [("norm", False, 11), ("squared", False, 23), ("norm", True, 10), ("squared", True, 25)]:
             store.put(_run("big-jump", "se3", form, stock, its))
+        store.put(_run("big-jump", "se3", "norm", False, 12, dynamics="average", verified=True))
         store.put(_run("big-jump", "quat2", "norm", False, 14))
         store.put(_run("big-jump", "quat2", "squared", True, 200, converged=False))
     written = {p.name for p in report.render(tmp_path)}
@@ -111,7 +113,7 @@ def test_ablation_report_and_the_study_tables_keep_to_the_study_formulation(tmp_
     table3 = (tmp_path / "table3.md").read_text()
     assert "| big-jump | se3 | – | 11 |" in table3 and "| big-jump | quat2 | – | 14 |" in table3  # the study's formulation only
     text = (tmp_path / "ablation.md").read_text()
-    assert "| big-jump | se3 | 11 ✓ | 23 ✓ | 10 ✓ | 25 ✓ |" in text
-    assert "| big-jump | quat2 | 14 ✓ | – | – | 200 ✗ |" in text
+    assert "| big-jump | se3 | 11 ✓ | 23 ✓ | 10 ✓ | 25 ✓ | 12 ✓ v |" in text
+    assert "| big-jump | quat2 | 14 ✓ | – | – | 200 ✗ | – |" in text
     assert "| big-jump | 10–25 (x2.5) | 14 | 11–14 (x1.3) |" in text
-    assert variant_of({}) == ("norm", False)  # rows that do not say are the study's
+    assert variant_of({}) == ("norm", False, "node")  # rows that do not say are the study's

@@ -247,6 +247,16 @@ def test_example_tasks_load_on_their_terrain_outside_the_study(name):
     assert base_share[0] == 0.0 and base_share[-1] == 1.0 and np.all(np.diff(base_share) >= -1e-12)
 
 
+def test_go2_gap_jump_solves_and_passes_every_check():
+    """The gap example end to end (15 iterations here): converged, done, and verified beyond the grid, the
+    flight over the gap replayed through forward dynamics included (the average dynamics, the default)."""
+    from lietraj.run import run_task
+
+    result = run_task("go2-gap-jump")
+    assert result.dynamics == "average" and result.converged and result.task_done
+    assert result.verify["passed"], result.verify["failed"]
+
+
 def test_the_study_code_version_reads_no_example_task(tmp_path, monkeypatch):
     """The study's cache key hashes the study's task files only: an example added beside them keeps it."""
     import shutil

@@ -11,9 +11,12 @@ Bound: relative error max|A - N| / max(1, max|N|) <= 1e-6 per constraint kind
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pinocchio as pin
 import pytest
-from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, robot, rows_of_label, small_transcription
+from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, robot, rows_of_label, small_problem, small_transcription
 from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -210,3 +213,50 @@ def test_force_bound_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="force_bound must be one of"):
         build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], force_bound="cubic")
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@settings(max_examples=2, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_average_dynamics_match_finite_differences(robot_name, representation, seed):
+    """With dynamics = average, node k's rows are (RNEA(q_k, v_k, a_k) + RNEA(q_k, v_{k+1}, a_k)) / 2 minus
+    the contact forces, and their Jacobian (the v_{k+1} block included) matches central differences."""
+    problem = dataclasses.replace(small_problem(robot_name, representation), dynamics="average")
+    t = Transcription(problem)
+    z = random_state(t, seed, 0.3)
+    rows = rows_of_label(t, "dynamics")
+    analytic = t.pattern.csr(t.jacobian(z)).toarray()[rows]
+    numeric = jacobian_fd(lambda y: t.constraints(y, np.zeros(t.n_constraints))[rows], z, eps=1e-6)
+    assert_jacobian_close(analytic, numeric, rtol=1e-6)
+    flight = problem.n_nodes - 2  # the small problem's flight node: no contact force in its rows
+    assert not problem.schedule[flight]
+    lay, v = t.layout, z[t.layout.vel_idx]
+
+    def rnea(velocity):
+        return pin.rnea(lay.model, lay.model.createData(), t.workspace.q[flight], velocity, z[lay.acc_idx[flight]])
+
+    start = t.rows_of("dynamics", node=flight)[0].start
+    np.testing.assert_allclose(t.constraints(z, np.zeros(t.n_constraints))[start : start + lay.nv],
+                               (rnea(v[flight]) + rnea(v[flight + 1])) / 2, rtol=1e-12, atol=1e-9)
+
+
+def test_average_jacobian_is_the_same_whatever_the_chunk_of_nodes(monkeypatch):
+    """The v_{k+1} block is written a run of nodes at a time too (the last node has none)."""
+    import lietraj.workspace as workspace
+
+    problem = dataclasses.replace(small_problem("go2", "se3"), dynamics="average")
+    z = random_state(Transcription(problem), 6, 0.3)
+    size = 3 * problem.robot.model.nv ** 2 * 8
+    jacobians = []
+    for nodes in (1, 3, problem.n_nodes):
+        monkeypatch.setattr(workspace, "CHUNK_BYTES", nodes * size)
+        jacobians.append(Transcription(problem).jacobian(z).copy())
+    np.testing.assert_array_equal(jacobians[0], jacobians[2])
+    np.testing.assert_array_equal(jacobians[1], jacobians[2])
+
+
+def test_dynamics_form_is_validated():
+    r = robot("go2")
+    with pytest.raises(ValueError, match="dynamics must be one of"):
+        build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], dynamics="rk4")

@@ -143,6 +143,16 @@ def test_problem_mu_and_force_limit_are_the_ones_checked(hop):
     assert "force_bound_excess" in verify(copy(hop, force_limit=10.0), go2())["failed"]
 
 
+def test_node_checks_read_the_plan_in_its_own_dynamics(hop):
+    """The hop is planned with the average dynamics (the default); read as the node form, the same arrays leave a
+    residual base wrench and torque mismatch: the node checks use the form the result names."""
+    assert hop.dynamics == "average"
+    assert {"base_wrench", "torque_mismatch"} <= set(verify(copy(hop, dynamics="node"), go2())["failed"])
+    assert verify(copy(hop, dynamics=None), go2())["base_wrench"] == verify(copy(hop, dynamics="node"), go2())["base_wrench"]
+    with pytest.raises(ValueError, match="dynamics must be one of"):
+        verify(copy(hop, dynamics="rk4"), go2())
+
+
 def test_unknown_target_is_reported_not_checked(hop):
     report = verify(copy(hop, target_q=None), go2())
     assert report["not_checked"] == ["target_position", "target_rotation"] and np.isnan(report["target_position"])

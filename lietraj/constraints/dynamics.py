@@ -6,7 +6,8 @@ map), joints, velocities and accelerations (the kinematic tree's pattern:
 ``computeRNEADerivatives``), and per contact pair its force's columns (over
 its joint's support: -J^T). Pinocchio's derivatives hold each contact wrench
 fixed in its joint's frame; :meth:`Dynamics.rotation_term` adds what turning
-it with the joint contributes.
+it with the joint contributes. With the problem's ``dynamics`` = average
+(:data:`lietraj.problem.DYNAMICS_FORMS`) node k's rows also get a block on v_{k+1}.
 """
 
 from __future__ import annotations
@@ -39,6 +40,9 @@ class Dynamics(Constraint):
         self.acc = pattern.add(rows, lay.acc_idx, tree)
         self.force = per_joint_gather(pattern, lay, lay.pair_slot, rows[lay.pair_node], lay.force_cols,
                                       lambda support: np.repeat(support[:, None], 3, axis=1), (3, nv), transposed=True)
+        self.average = lay.problem.dynamics == "average"
+        if self.average:
+            self.vel_next = pattern.add(rows[:-1], lay.vel_idx[1:], tree)
         self.loaded_base = self.base.entries(lay.loaded_nodes)
         self.loaded_joint = self.joint.entries(lay.loaded_nodes)
         self.force_support = lay.slot_support[lay.force_slot_index].astype(float)  # (force joints, nv)
@@ -52,6 +56,8 @@ class Dynamics(Constraint):
         self.base.write(data, dq[:, :, :6] @ ws.tangent[first : first + count], first)
         self.joint.write(data, dq[:, :, 6:], first)
         self.vel.write(data, ws.dtau_dv[:count], first)
+        if self.average and first < self.layout.n_nodes - 1:
+            self.vel_next.write(data, ws.dtau_dv_next[: min(count, self.layout.n_nodes - 1 - first)], first)
         self.acc.write(data, ws.mass[:count], first)  # computeRNEADerivatives fills all of M (pin 4.1)
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:

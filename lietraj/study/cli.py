@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..problem import FORCE_BOUND_FORMS
+from ..problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
 from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
 
@@ -32,12 +32,16 @@ def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentP
                        help="standard deviations of the warm-start noise (default: %(default)s)")
     noise.add_argument("--seeds", type=int, default=10, metavar="N", help="replicates per sigma, seeds 0..N-1 (default: 10)")
 
-    ablation = sub.add_parser("ablation", help="Table III's se3 and quat2 rows under each force-bound form and joint-limit set (72 runs)",
+    ablation = sub.add_parser("ablation", help="Table III's se3 and quat2 rows under each force-bound form and joint-limit set, "
+                                               "and under the average dynamics (84 runs)",
                               description="Beyond the paper: each task x representation under every form of the force bound "
-                                          "(norm, scaled, squared) with the reference models' joint limits and with example-robot-data's.")
+                                          "(norm, scaled, squared) with the reference models' joint limits and with example-robot-data's, "
+                                          "with the paper's node dynamics; and with the average dynamics under the study's force bound and limits.")
     _sweep_arguments(ablation, STUDY_TASKS, ABLATION_REPRESENTATIONS, Path("runs/ablation"))
     ablation.add_argument("--forms", nargs="+", default=list(FORCE_BOUND_FORMS), choices=list(FORCE_BOUND_FORMS), metavar="FORM",
                           help="force-bound forms (default: %(default)s)")
+    ablation.add_argument("--dynamics", nargs="+", default=list(DYNAMICS_FORMS), choices=list(DYNAMICS_FORMS), metavar="FORM",
+                          help="forms of the node dynamics (default: %(default)s; other than node: with the study's force bound and limits only)")
 
     again = sub.add_parser("reverify", help="check every stored run again with the current verifier, from its kept result file")
     again.add_argument("dir", type=Path, help="the study folder (holding study.sqlite and results/)")
@@ -80,6 +84,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from ..tasks import task_path
     from .report import DATABASE, render
+    from .ablation import ablation_variants
     from .sweep import grid, solve_summary, sweep
 
     for task in args.tasks:
@@ -94,7 +99,8 @@ def _sweep(args: argparse.Namespace) -> int:
         specs, which = grid(args.tasks, args.reps), ("table3",)
     elif args.study_command == "ablation":
         specs, which = grid(args.tasks, args.reps), ("ablation",)
-        variants = [{**options, "force_bound": form, "stock_limits": stock} for stock in (False, True) for form in args.forms]
+        variants = [{**options, "force_bound": form, "stock_limits": stock, "dynamics": dynamics}
+                    for form, stock, dynamics in ablation_variants(args.forms, args.dynamics)]
     else:
         if args.seeds < 1 or any(s <= 0 for s in args.sigmas):
             raise ValueError("--seeds must be at least 1 and every sigma positive")
@@ -115,7 +121,8 @@ def _sweep(args: argparse.Namespace) -> int:
 def _variant_name(options: dict) -> str:
     if "force_bound" not in options:
         return ""
-    return f" (force bound {options['force_bound']}, {'stock' if options['stock_limits'] else 'reference'} limits)"
+    return (f" (force bound {options['force_bound']}, {'stock' if options['stock_limits'] else 'reference'} limits, "
+            f"{options['dynamics']} dynamics)")
 
 
 def _reverify(args: argparse.Namespace) -> int:

@@ -22,7 +22,7 @@ from .sweep import result_file
 def stored_result(folder: Path, row: dict) -> Path | None:
     """The kept result file of a stored run, or None: named with the run's formulation (an ablation run)
     or without it (a Table III or noise run, which keeps the study's)."""
-    options = {key: row[key] for key in ("force_bound", "stock_limits") if key in row}
+    options = {key: row[key] for key in ("force_bound", "stock_limits", "dynamics") if key in row}
     for candidate in (result_file(folder, row["task"], row["representation"], row["sigma"], row["seed"], options),
                       result_file(folder, row["task"], row["representation"], row["sigma"], row["seed"], {})):
         if candidate.is_file():
@@ -35,7 +35,7 @@ def with_problem_facts(result: Result, row: dict) -> Result:
     the file predates them (results written before lietraj kept them)."""
     if result.target_q is None or result.friction_coefficient is None:
         problem = load_problem(row["task"], row["representation"], stock_limits=bool(row.get("stock_limits", False)),
-                               force_bound=row.get("force_bound"))
+                               force_bound=row.get("force_bound"), dynamics=row.get("dynamics"))
         result.start_q, result.target_q = problem.start_q, problem.target_q
         result.friction_coefficient, result.force_limit = problem.mu, problem.force_limit
     return result
