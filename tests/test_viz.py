@@ -91,47 +91,56 @@ def _chromium() -> str | None:
     return None
 
 
-# Hides the robot and the force arrows: the background the robot is checked against.
-_HIDE_ROBOT = """<script>
-var hideTimer = setInterval(function () {
-  if (viewer.animator.actions.length === 0) { return; }
-  clearInterval(hideTimer);
-  viewer.set_property(["meshcat", "robot"], "visible", false);
-  viewer.set_property(["meshcat", "forces"], "visible", false);
-}, 20);
-</script>
-"""
+def _hiding(paths: list[str]) -> str:
+    """A script that hides these meshcat paths once the player has loaded its animation."""
+    calls = "".join(f'  viewer.set_property({path}, "visible", false);\n' for path in paths)
+    return ("<script>\nvar hideTimer = setInterval(function () {\n  if (viewer.animator.actions.length === 0) { return; }\n"
+            f"  clearInterval(hideTimer);\n{calls}}}, 20);\n</script>\n")
 
 
-def test_player_renders_in_headless_chromium(html_path, tmp_path):
+#: The robot and the force arrows: hidden, the background the robot is checked against.
+_ROBOT = ['["meshcat", "robot"]', '["meshcat", "forces"]']
+
+
+def _browser() -> str:
     browser = _chromium()
     if browser is None:
         message = "Chromium not found; install it with: apt-get install chromium"
         if "CI" in os.environ:
             pytest.fail(message + " (required when CI is set)")
         pytest.skip(message)
-    hidden = tmp_path / "hidden.html"
-    page = html_path.read_text(encoding="utf-8")
-    hidden.write_text(page.replace("</body>", _HIDE_ROBOT + "</body>", 1), encoding="utf-8")
-    shots = {"early": (html_path, 0.1), "late": (html_path, 0.7), "background": (hidden, 0.1)}
-    images = {}
-    for name, (page, t) in shots.items():  # one at a time: three browsers at once starve a loaded 2-core machine
-        command = [
-            browser, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
-            "--disable-gpu", "--no-first-run", "--disable-background-networking", "--disable-component-update",
-            "--disable-sync", f"--user-data-dir={tmp_path / ('profile-' + name)}", "--window-size=800,600",
-            "--virtual-time-budget=5000", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
-        ]  # fmt: skip
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        try:
-            _, err = process.communicate(timeout=120)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.communicate()
-            pytest.fail(f"chromium took over 120 s for the {name} screenshot")
-        png = tmp_path / f"{name}.png"
-        assert png.is_file(), f"no {name} screenshot; chromium said:\n{err.decode(errors='replace')[-2000:]}"
-        images[name] = np.asarray(Image.open(png).convert("RGB"), dtype=np.int16)
+    return browser
+
+
+def _screenshot(browser: str, html: Path, t: float, tmp_path: Path, name: str, hide: list[str] = ()) -> np.ndarray:
+    """The player at time t in headless Chromium (800 x 600, software GL), with the paths ``hide`` hidden."""
+    page = html
+    if hide:
+        page = tmp_path / f"{name}.html"
+        page.write_text(html.read_text(encoding="utf-8").replace("</body>", _hiding(hide) + "</body>", 1), encoding="utf-8")
+    command = [
+        browser, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+        "--disable-gpu", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+        "--disable-sync", f"--user-data-dir={tmp_path / ('profile-' + name)}", "--window-size=800,600",
+        "--virtual-time-budget=5000", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
+    ]  # fmt: skip
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        _, err = process.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.communicate()
+        pytest.fail(f"chromium took over 120 s for the {name} screenshot")
+    png = tmp_path / f"{name}.png"
+    assert png.is_file(), f"no {name} screenshot; chromium said:\n{err.decode(errors='replace')[-2000:]}"
+    return np.asarray(Image.open(png).convert("RGB"), dtype=np.int16)
+
+
+def test_player_renders_in_headless_chromium(html_path, tmp_path):
+    browser = _browser()
+    shots = {"early": (0.1, []), "late": (0.7, []), "background": (0.1, _ROBOT)}
+    # one at a time: three browsers at once starve a loaded 2-core machine
+    images = {name: _screenshot(browser, html_path, t, tmp_path, name, hide) for name, (t, hide) in shots.items()}
 
     centre = (slice(150, 450), slice(200, 550))  # left of meshcat's control panel
 
@@ -142,3 +151,20 @@ def test_player_renders_in_headless_chromium(html_path, tmp_path):
     assert changed(images["early"], images["background"]) > 0.03, "the robot is not (fully) drawn in the centre"
     assert changed(images["late"], images["background"]) > 0.03, "the robot is not (fully) drawn in the centre"
     assert changed(images["early"], images["late"]) > 0.01, "the robot does not move between 0.1 s and 0.7 s"
+
+
+def test_terrain_renders_in_headless_chromium(synthetic_result, tmp_path):
+    """A 0.3 m block beside the trotting Go2 is drawn: with the robot hidden, the picture differs from the same
+    terrain with the block at height 0 (flat) where the block stands."""
+    import dataclasses
+
+    from lietraj.terrain import Block, Terrain
+
+    browser = _browser()
+    images = {}
+    for name, height in (("block", 0.3), ("flat", 0.0)):
+        terrain = Terrain([Block((0.9, 0.0), (0.6, 0.8), height)])
+        html = write_html(dataclasses.replace(synthetic_result, terrain=terrain.to_dict()), tmp_path / f"{name}.html")
+        images[name] = _screenshot(browser, html, 0.1, tmp_path, name, _ROBOT)
+    drawn = float((np.abs(images["block"] - images["flat"]).max(axis=2) > 20).mean())
+    assert drawn > 0.02, f"the block changes {drawn:.1%} of the picture"
