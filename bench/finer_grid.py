@@ -1,10 +1,11 @@
 """Is a verification failure the grid's? Solve a study task at its own step and at a finer one, se3,
 the study's settings, and print the verifier's failed checks and the figures beyond the grid.
 
-    python bench/finer_grid.py big-jump backflip [--factor 2]
+    python bench/finer_grid.py big-jump backflip [--factor 2] [--dynamics average] [--set w_a=1e-4 ...]
 
 The finer task is the task file with h divided by --factor (written next to the run's outputs),
-everything else the same (the force-rate bound stays per node).
+everything else the same (the force-rate bound stays per node). ``--dynamics`` replaces the file's
+node dynamics; ``--set KEY=VALUE`` replaces (or adds) a top-level key of the task file, in TOML.
 """
 
 from __future__ import annotations
@@ -14,33 +15,50 @@ import re
 import tempfile
 from pathlib import Path
 
+from lietraj.problem import DYNAMICS_FORMS
 from lietraj.run import run_task
 from lietraj.tasks import task_path
 
-FIGURES = ("linear_momentum", "angular_momentum", "com_acceleration", "ballistic_flight", "rollout_base_position", "rollout_com")
+FIGURES = ("linear_momentum", "angular_momentum", "com_acceleration", "ballistic_flight", "rollout_base_position",
+           "rollout_base_rotation", "rollout_contact_points")
 
 
-def finer_task(task: str, factor: float, folder: Path) -> Path:
-    """The task file with its step h divided by ``factor``."""
-    text = task_path(task).read_text()
+def with_keys(text: str, keys: dict[str, str]) -> str:
+    """A task file's text with these top-level keys set (replaced where present, else added at the top)."""
+    for key, value in keys.items():
+        line = f"{key} = {value}"
+        text, found = re.subn(rf"^{re.escape(key)} = .*$", line, text, count=1, flags=re.M)
+        if not found:
+            text = line + "\n" + text
+    return text
+
+
+def variant_tasks(task: str, factor: float, keys: dict[str, str], folder: Path) -> list[Path]:
+    """The task file with ``keys`` set, at its own step and with h divided by ``factor``."""
+    text = with_keys(task_path(task).read_text(), keys)
     h = float(re.search(r"^h = ([0-9.eE+-]+)", text, re.M).group(1))
-    path = folder / f"{task}-h{h / factor:g}.toml"
-    path.write_text(re.sub(r"^h = .*$", f"h = {h / factor!r}", text, count=1, flags=re.M))
-    return path
+    out = []
+    for step in (h, h / factor):
+        path = folder / f"{task}-h{step:g}.toml"
+        path.write_text(with_keys(text, {"h": repr(step)}))
+        out.append(path)
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("tasks", nargs="+")
     parser.add_argument("--factor", type=float, default=2.0)
+    parser.add_argument("--dynamics", choices=list(DYNAMICS_FORMS), default=None)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a top-level task key, TOML value")
     args = parser.parse_args()
+    keys = dict(item.split("=", 1) for item in args.set)
     print(f"{'task':<22} {'conv.':>5} {'iter.':>5} {'done':>5} {'verified':>8}  " + "  ".join(f"{f:>22}" for f in FIGURES))
     with tempfile.TemporaryDirectory() as folder:
         for task in args.tasks:
-            for path in (task, finer_task(task, args.factor, Path(folder))):
-                r = run_task(path)
-                name = Path(path).stem
-                print(f"{name:<22} {str(r.converged):>5} {r.iterations:>5} {str(r.task_done):>5} {str(r.verify['passed']):>8}  "
+            for path in variant_tasks(task, args.factor, keys, Path(folder)):
+                r = run_task(path, dynamics=args.dynamics)
+                print(f"{path.stem:<22} {str(r.converged):>5} {r.iterations:>5} {str(r.task_done):>5} {str(r.verify['passed']):>8}  "
                       + "  ".join(f"{r.verify[f]:>22.3g}" for f in FIGURES), flush=True)
 
 
