@@ -56,13 +56,18 @@ def _floor_functions(t: Transcription, z: np.ndarray) -> dict[tuple[str, str], A
             placements = data.oMi.tolist()
             _ = [placements[joint].homogeneous for joint in joints]
 
+    # the velocities each node's RNEA passes use: v_k, and v_{k+1} too under the average dynamics
+    velocities = [[v[k]] + ([v[k + 1]] if ws.average and k < lay.n_nodes - 1 else []) for k in range(lay.n_nodes)]
+
     def dynamics_values():
         for k in range(lay.n_nodes):
-            pin.rnea(model, data, q[k], v[k], a[k], fexts[k])
+            for velocity in velocities[k]:
+                pin.rnea(model, data, q[k], velocity, a[k], fexts[k])
 
     def dynamics_derivatives():
         for k in range(lay.n_nodes):
-            pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fexts[k])
+            for velocity in velocities[k]:
+                pin.computeRNEADerivatives(model, data, q[k], velocity, a[k], fexts[k])
             _ = data.J
 
     return {
