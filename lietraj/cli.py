@@ -178,6 +178,8 @@ def format_summary(record: dict) -> str:
     """A human-readable block of a run's summary."""
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
+        f"formulation: {record['dynamics']} dynamics, force bound {record['force_bound']}, "
+        + ("the URDF's joint limits" if record["stock_limits"] else "joint limits with the task file's overrides"),
         f"status {record['status']}: {record['message']}" + ("  [interrupted]" if record["interrupted"] else ""),
         f"converged {record['converged']}, task done {record['task_done']}"
         + ("" if record["flip_angle_rad"] is None else f", flip angle {record['flip_angle_rad']:.3f} rad")
