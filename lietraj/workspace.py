@@ -120,13 +120,16 @@ class Workspace:
         self.tangent = self.layout.rep.tangent_maps(z[self.layout.base_idx])
 
     def torques(self, z: np.ndarray) -> None:
-        """Inverse dynamics with the contact wrenches at every node into ``tau`` (N+1, nv); needs the state of z."""
+        """Inverse dynamics with the contact wrenches at every node into ``tau`` (N+1, nv), in the problem's
+        form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`); needs the state of z."""
         self._rnea_pass(z, None)
 
     def derivatives(self, z: np.ndarray, write_chunk: Callable[[int, int], None]) -> None:
         """The RNEA derivatives at every node, each run of ``chunk`` nodes handed to ``write_chunk(first,
         count)`` from ``dtau_dq``, ``dtau_dv``, ``mass`` (large horizons' would not fit in the cache), and
-        the joint Jacobians ``world_jac`` (the same as computeJointJacobians'); needs the state of z."""
+        the joint Jacobians ``world_jac`` (the same as computeJointJacobians'); needs the state of z.
+        Under the average dynamics each node's are the mean of its two passes' (v_k and v_{k+1}), with
+        d tau_k / d v_{k+1} in ``dtau_dv_next``."""
         self._rnea_pass(z, write_chunk)
 
     def _rnea_pass(self, z: np.ndarray, write_chunk: Callable[[int, int], None] | None) -> None:
