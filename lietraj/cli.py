@@ -202,14 +202,15 @@ def format_summary(record: dict) -> str:
 
 
 def _tasks(args) -> int:
-    from .tasks import available_tasks, read_task
+    from .tasks import STUDY_TASKS, available_tasks, read_task
 
     names = available_tasks()
     width = max(len("task"), *map(len, names))
-    print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  description")
+    print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  {'dynamics':<8}  {'study':<5}  description")
     for name in names:
         spec = read_task(name)
-        print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.description}")
+        print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.dynamics:<8}  "
+              f"{'yes' if name in STUDY_TASKS else '':<5}  {spec.description}")
     return 0
 
 

@@ -179,3 +179,10 @@ def test_exported_trajectory_keeps_the_joint_limit_overrides(go2_hop, tmp_path, 
     assert loaded.joint_limits == planned.joint_limits
     model = lietraj.robots.robot_of(loaded).model
     assert model.effortLimit[model.joints[model.getJointId("FL_calf_joint")].idx_v] == 40.0
+
+
+def test_tasks_lists_the_study_and_the_examples_with_their_dynamics(capsys):
+    assert main(["tasks"]) == 0
+    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()[1:]}
+    assert rows["backflip"][4:6] == ["node", "yes"] and rows["go2-gap-jump"][4] == "average"
+    assert "go2-sideflip-smooth" in rows and rows["go2-sideflip-smooth"][5] != "yes"
