@@ -40,7 +40,7 @@ def run_task(
     ``sigma`` and ``seed`` add N(0, sigma^2) noise to the warm start, the same
     vector for the same seed. The formulation options (kept in ``result.options``):
     ``force_bound`` replaces the task file's form of the force bound, ``dynamics`` its
-    velocity in the inverse dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`),
+    form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`).
     """

@@ -317,8 +317,8 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
-    ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its velocity
-    in the inverse dynamics.
+    ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
+    the node dynamics.
     """
     spec = read_task(task)
     limits = None if stock_limits else spec.joint_limits
