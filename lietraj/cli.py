@@ -29,6 +29,13 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--repr", default="se3", choices=list(REPRESENTATIONS), help="floating-base representation")
     solve.add_argument("--sigma", type=float, default=0.0, help="std. dev. of Gaussian noise added to the warm start")
     solve.add_argument("--seed", type=int, default=0, help="seed of the warm-start noise")
+    solve.add_argument("--h", type=float, default=None, metavar="STEP",
+                       help="node step in s instead of the task file's (the force-rate bound keeps its value per second)")
+    solve.add_argument("--refine", type=int, default=0, metavar="N",
+                       help="solve at the step, then N times at half the step before, each from the solution before it")
+    solve.add_argument("--warm-start", type=Path, default=None, metavar="TRAJECTORY",
+                       help="start from this trajectory (a result .npz, or the CSV / JSON layout) of the same robot and duration, "
+                            "resampled onto the task's nodes: e.g. the solution at a coarser step")
     solve.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit (study: 200)")
     solve.add_argument("--out", type=Path, default=None, help="output folder (default runs/TASK-REPR)")
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
@@ -109,7 +116,17 @@ def _solve(args) -> int:
     options.update(parse_ipopt_option(text) for text in args.ipopt)
     check_ipopt_options(options)
     formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics)
-    check_boundaries(load_problem(args.task, args.repr, **formulation))  # also: unknown task, bad file, joint limits
+    if args.refine < 0:
+        raise ValueError(f"--refine must be at least 0, got {args.refine}")
+    problem = load_problem(args.task, args.repr, h=args.h, **formulation)
+    check_boundaries(problem)  # also: unknown task, bad file, joint limits
+    warm_start = None
+    if args.warm_start is not None:
+        from .io import load_trajectory
+        from .warmstart import check_warm_start
+
+        warm_start = load_trajectory(args.warm_start)
+        check_warm_start(problem, warm_start)
     check_output_dir(out)
 
     def progress(it):
@@ -117,7 +134,7 @@ def _solve(args) -> int:
               f"inf_du {it['inf_du']:.2e}  {it['elapsed_s']:7.1f} s", flush=True)
 
     result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
-                      **formulation, **options)
+                      warm_start=warm_start, h=args.h, refine=args.refine, **formulation, **options)
     save_result(result, out / "result.npz")
     record = summary(result)
     with atomic_write(out / "summary.json", "w") as file:
@@ -129,7 +146,9 @@ def _solve(args) -> int:
         replace_into(out / "plots.png", lambda path: plot_result(result, path))
     print(format_summary(record))
     if not result.converged:
-        print("most violated constraint rows at the last iterate:\n" + _most_violated(load_problem(args.task, args.repr, **formulation), result.decision))
+        step = result.options["refinement"][-1]["h"] if args.refine else args.h
+        final = load_problem(args.task, args.repr, h=step, **formulation)
+        print("most violated constraint rows at the last iterate:\n" + _most_violated(final, result.decision))
     print(f"wrote {out}/")
     code, why = solve_exit(result)
     if code:
@@ -163,6 +182,8 @@ def format_verify(report: dict) -> str:
         lines.append(f"  {key:<24} {value:10.3e}  (tolerance {limit:.0e})  {verdict}")
     for key, limit in DRIFT_THRESHOLD.items():
         lines.append(f"  {key:<24} {report.get(key, float('nan')):10.3e}  (threshold {limit:.0e}, not a failure)")
+    if "rollout_feedback_torque" in report:
+        lines.append(f"  {'rollout_feedback_torque':<24} {report['rollout_feedback_torque']:10.3e}  (N m the flight replay's joint tracking added; a figure)")
     verdict = "passed" if report.get("passed") else "FAILED: " + ", ".join(report.get("failed", []))
     return "\n".join(lines + [f"verify -> {verdict}"])
 
@@ -179,7 +200,11 @@ def format_summary(record: dict) -> str:
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
         f"formulation: {record['dynamics']} dynamics, force bound {record['force_bound']}, "
-        + ("the URDF's joint limits" if record["stock_limits"] else "joint limits with the task file's overrides"),
+        + ("the URDF's joint limits" if record["stock_limits"] else "joint limits with the task file's overrides")
+        + (f"; warm start from {record['warm_start']}" if record.get("warm_start") else ""),
+        *([] if not record.get("refinement") else ["grid refinement: " + " -> ".join(
+            f"h {level['h']:g} s ({level['iterations']} iterations{'' if level['converged'] else ', not converged'})"
+            for level in record["refinement"])]),
         f"status {record['status']}: {record['message']}" + ("  [interrupted]" if record["interrupted"] else ""),
         f"converged {record['converged']}, task done {record['task_done']}"
         + ("" if record["flip_angle_rad"] is None else f", flip angle {record['flip_angle_rad']:.3f} rad")

@@ -160,7 +160,7 @@ class Problem:
 
 
 def phase_nodes(phases: list[Phase], h: float) -> list[int]:
-    """Intervals per phase: round(duration / h), at least one each."""
+    """Intervals per phase: duration / h (a whole number: :func:`build_problem` checks it), at least one each."""
     return [max(1, int(round(phase.duration / h))) for phase in phases]
 
 
@@ -188,7 +188,7 @@ def build_problem(
     and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
     the target's base orientation is ``rotation`` times the start's; None: not turned).
 
-    Each phase of duration d gets round(d / h) intervals; node k < N takes the
+    Each phase of duration d gets d / h intervals (a whole number); node k < N takes the
     contacts of the phase holding interval k, the last node those of the last phase.
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
@@ -206,6 +206,9 @@ def build_problem(
     for i, phase in enumerate(phases):
         if not (np.isfinite(phase.duration) and phase.duration > 0):
             raise ValueError(f"phase {i} has non-positive duration {phase.duration}")
+        steps = phase.duration / h
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            raise ValueError(f"phase {i} lasts {phase.duration:g} s, not a whole number of steps h = {h:g} s")
         unknown = [g for g in phase.contacts if g not in robot.contact_groups]
         if unknown:
             raise ValueError(

@@ -12,7 +12,7 @@ from .result import Result
 from .tasks import load_problem
 from .transcription import Transcription
 from .verify import verify
-from .warmstart import initial_guess
+from .warmstart import guess_from_trajectory, initial_guess, with_noise
 
 SUMMARY_KEYS = (
     "task", "robot", "representation", "status", "message", "converged", "task_done", "interrupted",
@@ -33,6 +33,9 @@ def run_task(
     dynamics: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
+    warm_start: Result | None = None,
+    h: float | None = None,
+    refine: int = 0,
     **ipopt_options: Any,
 ) -> Result:
     """Solve a study task (or task file) and fill ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and ``verify``.
@@ -42,18 +45,42 @@ def run_task(
     ``force_bound`` replaces the task file's form of the force bound, ``dynamics`` its
     form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
-    warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`).
+    warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
+    (:func:`lietraj.tasks.load_problem`).
+
+    ``warm_start``, a trajectory of the same robot and duration (e.g. a solution at a coarser step),
+    replaces the task's warm start, resampled onto the problem's nodes
+    (:func:`lietraj.warmstart.guess_from_trajectory`; its task name is kept in
+    ``result.options["warm_start"]``). ``refine`` > 0 refines the grid: the task is solved at its step,
+    then ``refine`` times again at half the step before, each from the solution before it; the
+    result is the finest solve's (or the first that did not converge), with every level's step,
+    iterations and convergence in ``result.options["refinement"]``.
     """
     if sigma < 0:
         raise ValueError(f"sigma must be >= 0, got {sigma}")
-    problem = load_problem(task, representation, stock_limits=stock_limits, force_bound=force_bound,
-                           dynamics=dynamics)
-    transcription = Transcription(problem)
-    warm_start = initial_guess(transcription.layout, sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
-    result = solve(problem, warm_start, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
+    if refine < 0:
+        raise ValueError(f"refine must be >= 0, got {refine}")
+    formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics)
+    problem = load_problem(task, representation, h=h, **formulation)
+    source, levels = warm_start, []
+    for level in range(refine + 1):
+        if level:
+            problem = load_problem(task, representation, h=problem.h / 2, **formulation)
+        transcription = Transcription(problem)
+        if warm_start is None:
+            guess = initial_guess(transcription.layout, sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
+        else:
+            guess = with_noise(guess_from_trajectory(transcription.layout, warm_start), 0.0 if level else sigma, seed)
+        result = solve(problem, guess, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
+        levels.append({"h": problem.h, "iterations": result.iterations, "converged": result.converged})
+        if not result.converged:
+            break
+        warm_start = result
     result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, dynamics=problem.dynamics,
-                          stock_limits=stock_limits,
-                          quaternion_sign=quaternion_sign)
+                          stock_limits=stock_limits, quaternion_sign=quaternion_sign,
+                          warm_start=None if source is None else source.task)
+    if refine:
+        result.options["refinement"] = levels
     result.verify = verify(result, problem.robot)
     return result
 
@@ -65,7 +92,7 @@ FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits
 
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
-    the formulation options, and the representation's chart diagnostics: at the solution
+    the formulation options, ``warm_start`` (the trajectory it started from, or None), ``refinement`` (the grid's levels, or None), and the representation's chart diagnostics: at the solution
     (``diagnostics``), and the worst over the iterations with the iteration that reached it
     (``diagnostics_worst``: name -> [value, iteration]) and at every iteration (``diagnostics_series``)."""
     out = {key: getattr(result, key) for key in SUMMARY_KEYS}
@@ -73,6 +100,8 @@ def summary(result: Result) -> dict[str, Any]:
     out["seed"] = result.options.get("seed")
     for key, default in FORMULATION_DEFAULTS.items():
         out[key] = result.options.get(key, default)
+    out["warm_start"] = result.options.get("warm_start")
+    out["refinement"] = result.options.get("refinement")
     out["verify"] = dict(result.verify)
     out["diagnostics"] = dict(result.final_diagnostics)
     worse = get_representation(result.representation).diagnostic_worse

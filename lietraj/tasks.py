@@ -313,14 +313,22 @@ def _map_heights(table: dict, path: Path, fail: Callable[[str], NoReturn]) -> np
 
 
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
-                 force_bound: str | None = None, dynamics: str | None = None) -> Problem:
+                 force_bound: str | None = None, dynamics: str | None = None, h: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
-    the node dynamics.
+    the node dynamics. ``h`` replaces the file's step (the phase durations must be multiples of it);
+    the force-rate bound, given per node, is scaled with it, so that the bound per second is the file's.
     """
     spec = read_task(task)
+    force_rate = spec.force_rate
+    if h is None:
+        h = spec.h
+    elif not h > 0:
+        raise ValueError(f"the step h must be > 0, got {h}")
+    elif force_rate is not None:
+        force_rate *= h / spec.h
     limits = None if stock_limits else spec.joint_limits
     try:
         robot = load_robot(spec.robot, limits) if isinstance(spec.robot, str) else build_robot(spec.robot, limits)
@@ -332,14 +340,14 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         return build_problem(
             robot,
             representation,
-            spec.h,
+            h,
             list(spec.phases),
             spec.target_displacement,
             rotation=None if spec.target_quaternion is None else pin.Quaternion(np.array(spec.target_quaternion)).toRotationMatrix(),
             name=spec.name,
             w_q=spec.w_q,
             w_a=spec.w_a,
-            force_rate=spec.force_rate,
+            force_rate=force_rate,
             hint=spec.hint,
             success=spec.success,
             body_clearance=spec.body_clearance,

@@ -15,10 +15,10 @@ residuals, in four groups:
 * **beyond the grid**: centroidal consistency (the momentum from q and v
   against the impulse of gravity and the contact forces; the centre of mass
   from q alone against the motion the forces imply, ballistic in flight) and
-  a rollout (the planned torques and forces replayed through forward
-  dynamics with RK4 at h/10, phase by phase from the planned state at each
-  phase's start; drift of base pose, centre of mass and contact points at the
-  phase's end);
+  a rollout (each flight replayed through forward dynamics with RK4 at h/10
+  from the plan's state at its start, the planned torques with the joints
+  tracked and the base free; drift of base pose, centre of mass and contact
+  points at the flight's end);
 * **the representation's discretisation drift**, reported apart (``drift_*``)
   with its own threshold and never a failure: the gap between the base poses
   of the trajectory and the exact rigid-body integration of its base twists.
@@ -74,7 +74,7 @@ TOLERANCES = {
     "angular_momentum": 0.2,  # rad/s: angular momentum about the CoM beyond the forces' moment, over I_G, per phase
     "com_acceleration": 2.0,  # m/s^2 (0.2 g): CoM acceleration from q alone against gravity and the forces, per node
     "ballistic_flight": 1e-2,  # m: CoM from q alone against the best free-fall parabola of each flight phase
-    # beyond the grid: each flight phase rolled out at h/10 from its first node
+    # beyond the grid: each flight phase rolled out at h/10 from its start, joints tracked, base free
     "rollout_base_position": 2e-2,  # m
     "rollout_base_rotation": 5e-2,  # rad
     "rollout_com": 2e-2,  # m
@@ -91,6 +91,10 @@ TARGET_TOLERANCE = {"position_m": TOLERANCES["target_position"], "rotation_rad":
 #: RK4 steps per node interval in the rollout (h / ROLLOUT_SUBSTEPS each); even, so that the
 #: switches of the centred hold at t_k + h/2 fall on a step.
 ROLLOUT_SUBSTEPS = 10
+
+#: The rollout's joint tracking: the joints' error to the plan decays critically damped at this rate
+#: (rad/s; a 10 Hz position loop). Stable under RK4 at h / ROLLOUT_SUBSTEPS for h up to 0.1 s.
+TRACKING_RATE = 2 * np.pi * 10.0
 
 
 class _Context:
@@ -157,8 +161,9 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
     Keys: every key of :data:`TOLERANCES` (a float, the worst case; NaN where the
     check cannot be made, e.g. no target stored), ``drift_position_m`` and
     ``drift_rotation_rad`` with ``drift_within_threshold`` (:data:`DRIFT_THRESHOLD`),
-    ``failed`` (the keys beyond their tolerance, worst ratio first), ``not_checked`` and
-    ``passed`` (no key failed). ``robot`` defaults to the result's own (:func:`lietraj.robots.robot_of`).
+    ``rollout_feedback_torque`` (N m, the largest joint torque the flight replay's tracking added to
+    the planned torques; a figure, not a check), ``failed`` (the keys beyond their tolerance, worst
+    ratio first), ``not_checked`` and ``passed`` (no key failed). ``robot`` defaults to the result's own (:func:`lietraj.robots.robot_of`).
     """
     ctx = _Context(result, robot or robot_of(result))
     report: dict = {}
@@ -166,11 +171,13 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
     report |= _boundary_checks(ctx)
     report |= _centroidal_checks(ctx)
     report |= _rollout(ctx)
+    feedback = float(report["rollout_feedback_torque"])
     report = {key: float(report[key]) for key in TOLERANCES}
     drift = representation_drift(ctx)
     failed = [key for key in TOLERANCES if not report[key] <= TOLERANCES[key] and not np.isnan(report[key])]
     failed.sort(key=lambda key: -report[key] / TOLERANCES[key])
     report |= drift
+    report["rollout_feedback_torque"] = feedback
     report["drift_within_threshold"] = all(drift[key] <= limit for key, limit in DRIFT_THRESHOLD.items())
     report["failed"] = failed
     report["not_checked"] = [key for key in TOLERANCES if np.isnan(report[key])]
@@ -300,49 +307,76 @@ def _ballistic_misfit(com: np.ndarray, h: float, gravity: np.ndarray) -> float:
 
 
 def _rollout(ctx: _Context) -> dict[str, float]:
-    """Each flight phase replayed through forward dynamics (ABA with the contact forces as external
-    forces, tau and forces in the centred hold), RK4 at h / ROLLOUT_SUBSTEPS from the planned state at
-    the phase's first node to half a step before its last (where the landing forces start), against the
-    plan's own motion there, q_{end-1} (+) h/2 v_end.
+    """Each flight phase replayed through forward dynamics, RK4 at h / ROLLOUT_SUBSTEPS, with the joints
+    tracked and the base free; the base pose, CoM and contact points at the phase's end against the plan's.
+
+    The replay runs over the flight as the centred hold reads it: from the middle of the interval before
+    the phase's first node (q_{first-1} (+) h/2 v_first, velocity v_first) to the middle of the interval
+    before the landing node (q_{end-1} (+) h/2 v_end), where the landing's forces start. Joint torques:
+    the planned ones, node k's over t_k +- h/2, plus a feedback that makes the joints' error to the
+    plan's own joint motion (the centred hold's: acceleration a_k over t_k +- h/2, through the interval
+    middles) decay critically damped at TRACKING_RATE (through the joints' inertia as the floating base
+    sees it, ((M^-1)_jj)^-1). Joint torques move no centre of mass and change no momentum, so the base
+    and CoM still follow from the plan's physics alone, and a plan whose base motion does not follow
+    from its joint motion and forces ends off; the feedback only removes the drift of light links
+    (docs/verification.md, "Beyond the grid: rollout").
 
     Contact phases are not rolled out: replaying prescribed forces on a foot in contact is unstable
     with a time constant shorter than a node step (docs/verification.md)."""
     model, data, r, h = ctx.model, ctx.data, ctx.result, ctx.h
     dt = h / ROLLOUT_SUBSTEPS
     out = dict.fromkeys(("rollout_base_position", "rollout_base_rotation", "rollout_com", "rollout_contact_points"), 0.0)
+    out["rollout_feedback_torque"] = 0.0
     zeros = np.zeros(6)
+    stiffness, damping = TRACKING_RATE**2, 2.0 * TRACKING_RATE
 
-    def acceleration(q, v, node):
+    def middle(k):
+        """The plan's state at the middle of the interval before node k (before the first node: v_0 back)."""
+        if k == 0:
+            return pin.integrate(model, r.q[0], -0.5 * h * r.v[0]), r.v[0]
+        return pin.integrate(model, r.q[k - 1], 0.5 * h * r.v[k]), r.v[k]
+
+    def acceleration(q, v, node, elapsed):
+        """Forward dynamics at ``elapsed`` s into node ``node``'s hold; also the feedback torque's peak."""
+        reference_q, reference_v = references[node]
+        joint_error = reference_q[7:] + elapsed * reference_v[6:] + 0.5 * elapsed**2 * r.a[node, 6:] - q[7:]
+        joint_rate_error = reference_v[6:] + elapsed * r.a[node, 6:] - v[6:]
+        inverse_inertia = pin.computeMinverse(model, data, q)[6:, 6:]
+        feedback = np.linalg.solve(inverse_inertia, stiffness * joint_error + damping * joint_rate_error)
         pin.forwardKinematics(model, data, q)
-        tau = np.concatenate([zeros, r.tau[node]])
-        return pin.aba(model, data, q, v, tau, ctx.fext(q, ctx.forces[node]))
+        tau = np.concatenate([zeros, r.tau[node] + feedback])
+        return pin.aba(model, data, q, v, tau, ctx.fext(q, ctx.forces[node])), float(np.abs(feedback).max(initial=0.0))
 
     for first, end in ctx.phases:
         if ctx.contact[first].any():
             continue
-        q = r.q[first].copy()
-        v = r.v[first] + 0.5 * h * r.a[first]  # the velocity at node time t_first
+        references = {k: middle(k) for k in range(first, end)}
+        q, v = (np.array(x) for x in references[first])
+        peak = 0.0
         with np.errstate(all="ignore"):
-            for step in range((end - first) * ROLLOUT_SUBSTEPS - ROLLOUT_SUBSTEPS // 2):
-                node = first + (step + ROLLOUT_SUBSTEPS // 2) // ROLLOUT_SUBSTEPS  # node k holds over t_k +- h/2
-                a1 = acceleration(q, v, node)
+            for step in range((end - first) * ROLLOUT_SUBSTEPS):
+                node, substep = first + step // ROLLOUT_SUBSTEPS, step % ROLLOUT_SUBSTEPS
+                elapsed = substep * dt
+                a1, f1 = acceleration(q, v, node, elapsed)
                 v2 = v + 0.5 * dt * a1
-                a2 = acceleration(pin.integrate(model, q, 0.5 * dt * v), v2, node)
+                a2, f2 = acceleration(pin.integrate(model, q, 0.5 * dt * v), v2, node, elapsed + 0.5 * dt)
                 v3 = v + 0.5 * dt * a2
-                a3 = acceleration(pin.integrate(model, q, 0.5 * dt * v2), v3, node)
+                a3, f3 = acceleration(pin.integrate(model, q, 0.5 * dt * v2), v3, node, elapsed + 0.5 * dt)
                 v4 = v + dt * a3
-                a4 = acceleration(pin.integrate(model, q, dt * v3), v4, node)
+                a4, f4 = acceleration(pin.integrate(model, q, dt * v3), v4, node, elapsed + dt)
                 q = pin.integrate(model, q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
                 v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+                peak = max(peak, f1, f2, f3, f4)
                 if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                     return dict.fromkeys(out, np.inf)
-        planned = pin.integrate(model, r.q[end - 1], 0.5 * h * r.v[end])
+        planned = middle(end)[0]
         position, rotation = _pose_error(np.concatenate([q[:7], planned[7:]]), planned)
         rolled_points, rolled_com = _points_and_com(ctx, q)
         planned_points, planned_com = _points_and_com(ctx, planned)
         out["rollout_base_position"] = max(out["rollout_base_position"], position)
         out["rollout_base_rotation"] = max(out["rollout_base_rotation"], rotation)
         out["rollout_com"] = max(out["rollout_com"], float(np.linalg.norm(rolled_com - planned_com)))
+        out["rollout_feedback_torque"] = max(out["rollout_feedback_torque"], peak)
         if len(ctx.frames):
             drift = float(np.linalg.norm(rolled_points - planned_points, axis=1).max())
             out["rollout_contact_points"] = max(out["rollout_contact_points"], drift)

@@ -10,6 +10,8 @@ import numpy as np
 import pinocchio as pin
 
 from .layout import Layout
+from .problem import Problem
+from .result import Result
 
 
 #: How a quaternion representation's warm start picks each node's sign (q and -q are the same rotation):
@@ -67,6 +69,11 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
             else:
                 position = on_terrain[k, j]
             z[t.pos_idx[k][j]] = position
+    return with_noise(z, sigma, seed)
+
+
+def with_noise(z: np.ndarray, sigma: float, seed: int | None) -> np.ndarray:
+    """z plus N(0, sigma^2) noise drawn from ``seed`` (the same vector for the same seed), in place."""
     if sigma:
         z += np.random.default_rng(seed).normal(0.0, sigma, size=z.shape)
     return z
@@ -106,3 +113,57 @@ def terrain_contact_positions(layout: Layout, point_share: np.ndarray) -> np.nda
     flat = positions.reshape(-1, 3)
     flat[:, 2] = problem.terrain.height(flat[:, :2])[0]
     return positions
+
+
+def check_warm_start(problem: Problem, trajectory: Result) -> None:
+    """Raise ValueError unless ``trajectory`` can warm-start ``problem``: the same robot size, its contact
+    points, the same duration."""
+    nq = problem.robot.model.nq
+    if trajectory.q.shape[1] != nq:
+        raise ValueError(f"the warm-start trajectory has nq={trajectory.q.shape[1]}; robot {problem.robot.name!r} has nq={nq}")
+    missing = [p for p in problem.points if p not in trajectory.contact_names]
+    if missing:
+        names = ", ".join(trajectory.contact_names) or "none"
+        raise ValueError(f"the warm-start trajectory has no contact point {', '.join(missing)} (it has {names})")
+    duration, lasts = problem.h * (problem.n_nodes - 1), trajectory.times[-1] - trajectory.times[0]
+    if not np.isclose(lasts, duration, atol=1e-6):
+        raise ValueError(f"the warm-start trajectory lasts {lasts:.6g} s; the problem lasts {duration:.6g} s")
+
+
+def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
+    """The decision vector (n,) of ``layout``'s problem taken from a trajectory of the same robot, contact
+    points and duration, resampled onto this problem's nodes: e.g. a solution at a coarser step, to start
+    a finer grid near it (grid refinement), or another representation's solution.
+
+    At each node time: the configuration interpolated on the configuration manifold between the
+    trajectory's two nodes around it and v linearly; a from the differences of those v (so that
+    v_{k+1} = v_k + h a_k holds: between two of the trajectory's nodes that is the earlier node's a) and
+    the contact forces held likewise from the earlier node (from the later one where the earlier has
+    the point off the ground); the contact positions by forward kinematics. The base is written in this
+    problem's representation, each node's coordinates the nearest the previous node's (a flip's turn
+    stays continuous).
+    """
+    problem, model, rep = layout.problem, layout.model, layout.rep
+    check_warm_start(problem, trajectory)
+    times, names = np.asarray(trajectory.times, dtype=float), list(trajectory.contact_names)
+    order = [names.index(p) for p in layout.points]
+    forces, touching = np.asarray(trajectory.forces)[:, order], np.asarray(trajectory.in_contact)[:, order]
+    node_times = times[0] + problem.h * np.arange(problem.n_nodes)
+    earlier = np.clip(np.searchsorted(times, node_times + 1e-9, side="right") - 1, 0, len(times) - 2)
+    share = np.clip((node_times - times[earlier]) / (times[earlier + 1] - times[earlier]), 0.0, 1.0)
+    v = (1 - share)[:, None] * trajectory.v[earlier] + share[:, None] * trajectory.v[earlier + 1]
+    a = np.vstack([np.diff(v, axis=0) / problem.h, trajectory.a[-1:]])
+    data = model.createData()
+    z = np.zeros(layout.n_variables)
+    previous = None
+    for k, (i, u) in enumerate(zip(earlier, share)):
+        q = pin.interpolate(model, trajectory.q[i], trajectory.q[i + 1], u)
+        previous = rep.from_pose(pin.XYZQUATToSE3(q[:7]), previous=previous)
+        z[layout.base_idx[k]] = previous
+        z[layout.joint_idx[k]] = q[7:]
+        z[layout.vel_idx[k]], z[layout.acc_idx[k]] = v[k], a[k]
+        pin.framesForwardKinematics(model, data, q)
+        for j, index in layout.force_idx[k].items():
+            z[index] = forces[i, j] if u < 1.0 and (touching[i, j] or u == 0.0) else forces[i + 1, j]
+            z[layout.pos_idx[k][j]] = data.oMf[layout.frame_ids[j]].translation
+    return z

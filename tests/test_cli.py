@@ -57,12 +57,33 @@ def one_line(capsys) -> str:
      (["--ipopt", "no_such_option=3"], "Ipopt rejects option no_such_option"),
      (["--ipopt", "linear_solver=nope"], "Ipopt rejects option linear_solver = 'nope'"),
      (["--ipopt", "tol=-1"], "Ipopt rejects option tol"),
-     (["--ipopt", "tol"], "an Ipopt option is KEY=VALUE")],
+     (["--ipopt", "tol"], "an Ipopt option is KEY=VALUE"),
+     (["--refine", "-1"], "--refine must be at least 0"), (["--h", "-0.02"], "the step h must be > 0"),
+     (["--h", "0.03"], "phase 0 lasts 0.2 s, not a whole number of steps h = 0.03 s"),
+     (["--warm-start", "missing.npz"], "no trajectory file at missing.npz")],
 )
 def test_bad_options_stop_before_the_solve(task, tmp_path, no_solve, capsys, extra, message):
     assert main(["solve", str(task), "--out", str(tmp_path / "out"), "--quiet", *extra]) == 2
     assert message in one_line(capsys)
     assert not (tmp_path / "out" / "result.npz").exists()
+
+
+def test_warm_start_of_another_duration_stops_before_the_solve(go2_hop, tmp_path, no_solve, capsys):
+    longer = tmp_path / "longer.toml"
+    longer.write_text(HOP_TOML.format(dz=0.0).replace("duration = 0.16", "duration = 0.2"))
+    save_result(go2_hop, tmp_path / "hop.npz")
+    assert main(["solve", str(longer), "--out", str(tmp_path / "out"), "--warm-start", str(tmp_path / "hop.npz")]) == 2
+    assert "the warm-start trajectory lasts 0.56 s; the problem lasts 0.6 s" in one_line(capsys)
+
+
+def test_refined_solve_reports_each_level(task, tmp_path, capsys):
+    """--refine 1 solves the hop at h = 0.02 and again at 0.01 from that solution: the finer grid's
+    result, both levels in the summary."""
+    assert main(["solve", str(task), "--out", str(tmp_path / "out"), "--no-viz", "--quiet", "--refine", "1"]) == 0
+    record = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert [level["h"] for level in record["refinement"]] == [0.02, 0.01] and record["n_nodes"] == 57
+    assert all(level["converged"] for level in record["refinement"])
+    assert "grid refinement: h 0.02 s (" in capsys.readouterr().out
 
 
 def test_unwritable_out_stops_before_the_solve(task, tmp_path, no_solve, capsys):

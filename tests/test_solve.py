@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -135,3 +136,34 @@ def test_own_robot_end_to_end(tmp_path):
     assert lietraj.verify(result, robot)["passed"]
     assert lietraj.verify(result)["passed"]  # the robot rebuilt from the URDF and contact frames the result keeps
     assert plot_result(result, tmp_path / "dog.png").stat().st_size > 10_000
+
+
+def test_warm_start_from_a_coarser_solution(go2_hop):
+    """A solution resampled onto its own grid gives back its decision vector; onto a grid twice as fine it
+    starts far closer to feasible than the task's warm start (the rows off are those of the nodes between the
+    coarse ones), and converges from there."""
+    from conftest import go2_hop_problem
+
+    from lietraj.nlp import constraint_violation
+    from lietraj.warmstart import guess_from_trajectory
+
+    same = guess_from_trajectory(Transcription(go2_hop_problem()).layout, go2_hop)
+    assert np.abs(same - go2_hop.decision).max() < 1e-6
+    feet = tuple(go2().contact_groups)
+    fine = build_problem(go2(), "se3", 0.01, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop")
+    transcription = Transcription(fine)
+    resampled, cold = guess_from_trajectory(transcription.layout, go2_hop), initial_guess(transcription.layout)
+    assert constraint_violation(transcription, resampled) < 0.05 * constraint_violation(transcription, cold)
+    assert lietraj.solve(fine, resampled).converged
+
+
+def test_warm_start_trajectory_must_fit_the_problem(go2_hop):
+    from lietraj.warmstart import guess_from_trajectory
+
+    feet = tuple(go2().contact_groups)
+    longer = build_problem(go2(), "se3", 0.02, [Phase(feet, 0.3), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0))
+    with pytest.raises(ValueError, match="trajectory lasts 0.56 s; the problem lasts 0.66 s"):
+        guess_from_trajectory(Transcription(longer).layout, go2_hop)
+    renamed = dataclasses.replace(go2_hop, contact_names=("a", "b", "c", "d"))
+    with pytest.raises(ValueError, match="has no contact point FL_contact, FR_contact"):
+        guess_from_trajectory(Transcription(longer).layout, renamed)

@@ -97,6 +97,18 @@ def weak_torques(r):
     return r
 
 
+def swing_unanswered(r):
+    """In flight a hip swings out and back while the base keeps its planned motion (torques recomputed, so
+    only the base rows know): the base should have turned the other way."""
+    flight = flight_nodes(r)
+    s = np.linspace(0.0, 1.0, len(flight) + 2)[1:-1]
+    r.q[flight, 7] += 0.6 * np.sin(np.pi * s)  # FL hip abduction
+    r = consistent_velocities(r)
+    model, data = go2().model, go2().model.createData()
+    r.tau[:] = [pin.rnea(model, data, q, v, a)[6:] for q, v, a in zip(r.q, r.v, r.a)]
+    return r
+
+
 def bad_start(r):
     r.start_q[2] += 0.02
     return r
@@ -119,7 +131,8 @@ def spin(r):
     "fabricate, key",
     [(teleport, "com_acceleration"), (over_high, "ballistic_flight"), (pull, "friction_excess"),
      (past_limit, "joint_position_excess"), (miss_target, "target_position"), (slide, "slip"),
-     (fast_joint, "joint_velocity_excess"), (weak_torques, "rollout_contact_points"), (bad_start, "start_position"),
+     (fast_joint, "joint_velocity_excess"), (weak_torques, "torque_mismatch"),
+     (swing_unanswered, "rollout_base_rotation"), (bad_start, "start_position"),
      (still_moving, "end_velocity"), (spin, "angular_momentum")],
 )
 def test_fabricated_trajectory_fails_for_its_own_reason(hop, fabricate, key):
@@ -135,6 +148,18 @@ def test_teleport_and_over_high_hop_are_caught_beyond_the_grid(hop):
     assert {"com_acceleration", "ballistic_flight", "rollout_base_position"} <= set(report["failed"])
     report = verify(over_high(copy(hop)), go2())
     assert {"ballistic_flight", "com_acceleration", "rollout_base_position", "linear_momentum"} <= set(report["failed"])
+
+
+def test_flight_replay_tracks_the_joints_and_leaves_the_base_free(hop):
+    """The replay's joint feedback adds little to a sound plan's torques and makes up halved ones (the legs
+    still move as planned, and the base with them), but cannot turn the base for a swing it did not answer."""
+    sound, weak = verify(hop, go2()), verify(weak_torques(copy(hop)), go2())
+    flight_torque = np.abs(hop.tau[flight_nodes(hop)]).max()
+    assert sound["rollout_feedback_torque"] < 0.1 * flight_torque
+    assert weak["rollout_feedback_torque"] > 0.3 * flight_torque
+    assert weak["rollout_base_rotation"] <= TOLERANCES["rollout_base_rotation"]
+    swung = verify(swing_unanswered(copy(hop)), go2())
+    assert swung["rollout_base_rotation"] > 5 * TOLERANCES["rollout_base_rotation"]
 
 
 def test_problem_mu_and_force_limit_are_the_ones_checked(hop):
