@@ -3,9 +3,10 @@ the study's settings, and print the verifier's failed checks and the figures bey
 
     python bench/finer_grid.py big-jump backflip [--factor 2] [--dynamics average] [--set w_a=1e-4 ...]
 
-The finer task is the task file with h divided by --factor (written next to the run's outputs),
-everything else the same (the force-rate bound stays per node). ``--dynamics`` replaces the file's
-node dynamics; ``--set KEY=VALUE`` replaces (or adds) a top-level key of the task file, in TOML.
+The finer task is the task with h divided by --factor (``run_task(h=...)``, as ``lietraj solve --h``:
+the force-rate bound keeps its value per second; before 2026-12-15 this script kept it per node,
+docs/bench-finer-grid.txt says which rows). ``--dynamics`` replaces the file's node dynamics;
+``--set KEY=VALUE`` replaces (or adds) a top-level key of the task file, in TOML.
 """
 
 from __future__ import annotations
@@ -33,16 +34,14 @@ def with_keys(text: str, keys: dict[str, str]) -> str:
     return text
 
 
-def variant_tasks(task: str, factor: float, keys: dict[str, str], folder: Path) -> list[Path]:
-    """The task file with ``keys`` set, at its own step and with h divided by ``factor``."""
-    text = with_keys(task_path(task).read_text(), keys)
-    h = float(re.search(r"^h = ([0-9.eE+-]+)", text, re.M).group(1))
-    out = []
-    for step in (h, h / factor):
-        path = folder / f"{task}-h{step:g}.toml"
-        path.write_text(with_keys(text, {"h": repr(step)}))
-        out.append(path)
-    return out
+def variant_task(task: str, keys: dict[str, str], folder: Path) -> tuple[Path, float]:
+    """The task file with ``keys`` set (itself if none), and its step."""
+    path = task_path(task)
+    text = with_keys(path.read_text(), keys)
+    if keys:
+        path = folder / f"{task}.toml"
+        path.write_text(text)
+    return path, float(re.search(r"^h = ([0-9.eE+-]+)", text, re.M).group(1))
 
 
 def main() -> None:
@@ -56,9 +55,10 @@ def main() -> None:
     print(f"{'task':<22} {'conv.':>5} {'iter.':>5} {'done':>5} {'verified':>8}  " + "  ".join(f"{f:>22}" for f in FIGURES))
     with tempfile.TemporaryDirectory() as folder:
         for task in args.tasks:
-            for path in variant_tasks(task, args.factor, keys, Path(folder)):
-                r = run_task(path, dynamics=args.dynamics)
-                print(f"{path.stem:<22} {str(r.converged):>5} {r.iterations:>5} {str(r.task_done):>5} {str(r.verify['passed']):>8}  "
+            path, h = variant_task(task, keys, Path(folder))
+            for step in (h, h / args.factor):
+                r = run_task(path, dynamics=args.dynamics, h=step)
+                print(f"{f'{task}-h{step:g}':<22} {str(r.converged):>5} {r.iterations:>5} {str(r.task_done):>5} {str(r.verify['passed']):>8}  "
                       + "  ".join(f"{r.verify[f]:>22.3g}" for f in FIGURES), flush=True)
 
 

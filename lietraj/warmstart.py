@@ -116,12 +116,13 @@ def terrain_contact_positions(layout: Layout, point_share: np.ndarray) -> np.nda
 
 
 def check_warm_start(problem: Problem, trajectory: Result) -> None:
-    """Raise ValueError unless ``trajectory`` can warm-start ``problem``: the same robot size, its contact
-    points, the same duration."""
+    """Raise ValueError unless ``trajectory`` can warm-start ``problem``: the same robot size, the contact
+    points the problem puts in contact, the same duration."""
     nq = problem.robot.model.nq
     if trajectory.q.shape[1] != nq:
         raise ValueError(f"the warm-start trajectory has nq={trajectory.q.shape[1]}; robot {problem.robot.name!r} has nq={nq}")
-    missing = [p for p in problem.points if p not in trajectory.contact_names]
+    touching = problem.in_contact().any(axis=0)
+    missing = [p for p, used in zip(problem.points, touching) if used and p not in trajectory.contact_names]
     if missing:
         names = ", ".join(trajectory.contact_names) or "none"
         raise ValueError(f"the warm-start trajectory has no contact point {', '.join(missing)} (it has {names})")
@@ -146,8 +147,8 @@ def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
     problem, model, rep = layout.problem, layout.model, layout.rep
     check_warm_start(problem, trajectory)
     times, names = np.asarray(trajectory.times, dtype=float), list(trajectory.contact_names)
-    order = [names.index(p) for p in layout.points]
-    forces, touching = np.asarray(trajectory.forces)[:, order], np.asarray(trajectory.in_contact)[:, order]
+    column = {j: names.index(layout.points[j]) for j in np.flatnonzero(layout.active.any(axis=0))}
+    forces, touching = np.asarray(trajectory.forces), np.asarray(trajectory.in_contact)
     node_times = times[0] + problem.h * np.arange(problem.n_nodes)
     earlier = np.clip(np.searchsorted(times, node_times + 1e-9, side="right") - 1, 0, len(times) - 2)
     share = np.clip((node_times - times[earlier]) / (times[earlier + 1] - times[earlier]), 0.0, 1.0)
@@ -164,6 +165,7 @@ def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
         z[layout.vel_idx[k]], z[layout.acc_idx[k]] = v[k], a[k]
         pin.framesForwardKinematics(model, data, q)
         for j, index in layout.force_idx[k].items():
-            z[index] = forces[i, j] if u < 1.0 and (touching[i, j] or u == 0.0) else forces[i + 1, j]
+            c = column[j]
+            z[index] = forces[i, c] if u < 1.0 and (touching[i, c] or u == 0.0) else forces[i + 1, c]
             z[layout.pos_idx[k][j]] = data.oMf[layout.frame_ids[j]].translation
     return z

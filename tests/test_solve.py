@@ -155,6 +155,10 @@ def test_warm_start_from_a_coarser_solution(go2_hop):
     resampled, cold = guess_from_trajectory(transcription.layout, go2_hop), initial_guess(transcription.layout)
     assert constraint_violation(transcription, resampled) < 0.05 * constraint_violation(transcription, cold)
     assert lietraj.solve(fine, resampled).converged
+    cleared = build_problem(go2(), "se3", 0.01, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0),
+                            body_clearance=True)  # more points (joint origins), never in contact: not needed
+    assert len(cleared.points) > len(go2_hop.contact_names)
+    assert np.all(np.isfinite(guess_from_trajectory(Transcription(cleared).layout, go2_hop)))
 
 
 def test_warm_start_trajectory_must_fit_the_problem(go2_hop):
