@@ -7,10 +7,10 @@ re-checks the file (the robot is rebuilt from the URDF path and contact frames t
 
     python bench/solo12_hop.py [--out OUT.npz] [--force-rate N] [--w-q W] [--w-a W] [--max-iter N]
 
-Measured on 2026-12-15 (docs/verification.md): as given, 200 iterations without convergence, the
-base 5.9 m up during the flight, joints at 370 rad/s, rejected on 14 checks; --force-rate 100:
-converged in 15 iterations, rejected (com_acceleration, angular_momentum, rollout_base_position);
---w-a 1e-4: converged in 141 iterations, every check passed.
+Measured on 2026-12-15 (docs/verification.md), with lietraj's default average dynamics: as given,
+converged in 82 iterations, "task done", the base 2.8 m up during the 0.3 s flight, joints at 257
+rad/s, rejected on 9 checks; --force-rate 100: 50 iterations, the base 2.3 m up, rejected on the
+same 9; --w-a 1e-4: 192 iterations, the base 0.13 m up, every check passed.
 """
 
 from __future__ import annotations

@@ -21,14 +21,15 @@ SOLO = robots_directory() / "solo_description"
 FEET = ("FL", "FR", "HL", "HR")
 
 
-def solo_task(tmp_path, robot_lines: str = "", stance: str | None = None, urdf: str | None = None, extra: str = "") -> os.PathLike:
-    """A Solo-12 hop in tmp_path, its [robot] table with paths relative to the task file."""
+def solo_task(tmp_path, robot_lines: str = "", stance: str | None = None, urdf: str | None = None, extra: str = "",
+              h: float = 0.05, durations: tuple[float, float, float] = (0.2, 0.2, 0.2), dx: float = 0.0) -> os.PathLike:
+    """A Solo-12 hop in tmp_path (stance, flight, stance), its [robot] table with paths relative to the task file."""
     rel = lambda path: os.path.relpath(path, tmp_path)
     urdf = urdf or rel(SOLO / "robots/solo12.urdf")
     stance = stance or f'{{ srdf = "{rel(SOLO / "srdf/solo.srdf")}", state = "standing" }}'
     contacts = "\n".join(f'{leg} = [{{ frame = "{leg}_contact", parent = "{leg}_FOOT" }}]' for leg in FEET)
-    text = f"""h = 0.05
-target_displacement = [0.0, 0.0, 0.0]
+    text = f"""h = {h}
+target_displacement = [{dx}, 0.0, 0.0]
 {extra}
 [robot]
 urdf = "{urdf}"
@@ -39,13 +40,13 @@ stance = {stance}
 {contacts}
 [[phases]]
 contacts = {list(FEET)}
-duration = 0.2
+duration = {durations[0]}
 [[phases]]
 contacts = []
-duration = 0.2
+duration = {durations[1]}
 [[phases]]
 contacts = {list(FEET)}
-duration = 0.2
+duration = {durations[2]}
 """.replace("'", '"')
     path = tmp_path / "solo-hop.toml"
     path.write_text(text)
@@ -236,3 +237,20 @@ def test_the_solo12_example_through_the_whole_command_line(tmp_path, capsys):
     for path in (out / "result.npz", tmp_path / "t.csv", tmp_path / "t.json"):
         assert main(["verify", str(path)]) == 0, path
     assert "verify -> passed" in capsys.readouterr().out
+
+
+def test_the_issue_12_hop_with_stock_limits_is_rejected_beyond_the_grid(tmp_path, capsys):
+    """Issue 12's Solo-12 hop (example-robot-data's limits: 1000 rad/s, 1000 N m): Ipopt converges to a
+    0.3 s flight that rises metres, every equation of the transcription met; `lietraj verify` rejects it
+    and names checks that do not rest on those equations."""
+    task = solo_task(tmp_path, h=0.02, durations=(0.5, 0.3, 0.5), dx=0.2)
+    out = tmp_path / "run"
+    assert main(["solve", str(task), "--out", str(out), "--quiet", "--no-viz"]) == 4
+    result = lietraj.load_result(out / "result.npz")
+    assert result.converged and result.task_done
+    assert result.q[:, 2].max() - result.q[0, 2] > 1.0  # a free fall of 0.3 s rises 11 cm
+    capsys.readouterr()
+    assert main(["verify", str(out / "result.npz"), "--json"]) == 4
+    report = json.loads(capsys.readouterr().out)
+    assert {"ballistic_flight", "com_acceleration", "angular_momentum", "rollout_base_position"} <= set(report["failed"])
+    assert not {"base_wrench", "torque_mismatch", "friction_excess", "contact_height", "slip"} & set(report["failed"])

@@ -155,8 +155,16 @@ def test_sideflip_with_se3_flips_and_holds_at_the_nodes(sideflip):
     assert abs(record["flip_angle_rad"]) > 1.8 * np.pi
     assert record["n_nodes"] == 121 and record["iterations"] <= 200
     beyond_grid = {key for key in TOLERANCES if key.startswith(("rollout", "linear", "angular", "com_", "ballistic"))}
-    assert not set(record["verify"]["failed"]) - beyond_grid, record["verify"]["failed"]
+    assert record["verify"]["failed"] and not set(record["verify"]["failed"]) - beyond_grid, record["verify"]["failed"]
     assert record["verify"]["not_checked"] == []
+
+
+def test_sideflip_under_the_average_dynamics_passes_every_check():
+    """The same task with the average node dynamics (lietraj's default): a flip that is physically real,
+    the flight replayed with its feet landing within 5 cm of the plan's spots."""
+    result = run_task("sideflip", "se3", dynamics="average")
+    assert result.converged and result.task_done and abs(result.flip_angle_rad) > 1.8 * np.pi
+    assert result.verify["passed"], result.verify["failed"]
 
 
 def test_solve_command_prints_the_most_violated_rows_when_it_fails(tmp_path, capsys):
