@@ -171,7 +171,8 @@ def fixture_db(tmp_path):
                     for seed in range(4):
                         failed = rep == "rpy" and sigma == 0.1 and seed > 0
                         store.put(_row(task, rep, sigma, seed, converged=not failed, task_done=not failed and seed < 2,
-                                       iterations=200 if failed else 10 + 5 * seed))
+                                       iterations=200 if failed else 10 + 5 * seed,
+                                       verify={"passed": seed != 1, "drift_position_m": 1e-3 * seed}))
         store.put({**RunSpec("walk", "quat1").fields(), "options_hash": "h", "run_status": "error",
                    "error": "Traceback ...\nRuntimeError: boom"})
     return tmp_path
@@ -187,6 +188,8 @@ def test_report_renders_from_the_database_alone(fixture_db):
     assert "| walk | rpy | 100% (4/4) | 25% (1/4) |" in table4  # convergence
     assert "| walk | se3 | 50% (2/4) | 50% (2/4) |" in table4  # task done
     assert "| walk | se3 | 18 [14–21] | 18 [14–21] |" in table4  # iterations: median [p25-p75]
+    assert "| walk | se3 | 25% (1/4) | 25% (1/4) |" in table4  # task done and verified (seed 1 fails a check)
+    assert "| walk | se3 | 1.5 [3.0] | 1.5 [3.0] |" in table4  # drift (mm), median [largest]
     table3 = (fixture_db / "table3.md").read_text()
     assert "| walk | quat1 |" in table3 and "error: RuntimeError: boom" in table3
     with open(fixture_db / "table3.csv") as handle:

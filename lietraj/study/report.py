@@ -145,7 +145,8 @@ def converged_iterations(runs: list[dict]) -> list[int]:
 
 
 def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
-    """Table IV as Markdown: convergence rate, task rate and iterations to convergence per task x repr. x sigma."""
+    """Table IV as Markdown per task x repr. x sigma: convergence rate, task rate, the rate of runs that did
+    the task and passed :func:`lietraj.verify`, iterations to convergence, and the representation's drift."""
     tasks, reps, sigmas, groups = noise_groups(rows)
     n_runs = sum(len(v) for v in groups.values())
     n_failed = sum(not _ok(r) for v in groups.values() for r in v)
@@ -175,6 +176,11 @@ def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
         p25, p50, p75 = np.percentile(its, [25, 50, 75])
         return f"{p50:.0f} [{p25:.0f}–{p75:.0f}]"
 
+    def drift(runs):
+        values = [1e3 * r["verify"]["drift_position_m"] for r in runs
+                  if _ok(r) and r.get("converged") and (r.get("verify") or {}).get("drift_position_m") is not None]
+        return f"{np.median(values):.1f} [{max(values):.1f}]" if values else "–"
+
     lines = [
         "# Table IV: robustness to warm-start noise",
         "",
@@ -184,7 +190,10 @@ def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
     lines += table("Rate of convergence to a feasible point", rate(lambda r: _ok(r) and r.get("converged")))
     lines += table("Rate of doing the task (converged and the task done)",
                    rate(lambda r: _ok(r) and r.get("converged") and r.get("task_done")))
+    lines += table("Rate of doing the task and passing every check of `lietraj.verify` (beyond the paper)",
+                   rate(lambda r: _ok(r) and r.get("converged") and r.get("task_done") and (r.get("verify") or {}).get("passed")))
     lines += table("Iterations to convergence: median [25th–75th percentile], converged runs", iterations)
+    lines += table("Drift of the representation's integration (mm, median [largest]), converged runs (beyond the paper)", drift)
     return "\n".join(lines) + "\n"
 
 
