@@ -92,7 +92,8 @@ FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits
 
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
-    the formulation options, ``warm_start`` (the trajectory it started from, or None), ``refinement`` (the grid's levels, or None), and the representation's chart diagnostics: at the solution
+    the formulation options, ``warm_start`` (the trajectory it started from, or None), ``refinement``
+    (the grid's levels, or None), and the representation's chart diagnostics: at the solution
     (``diagnostics``), and the worst over the iterations with the iteration that reached it
     (``diagnostics_worst``: name -> [value, iteration]) and at every iteration (``diagnostics_series``)."""
     out = {key: getattr(result, key) for key in SUMMARY_KEYS}
