@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
                        help="form of the force-bound rows (default: the task file's, else norm, the paper's)")
     solve.add_argument("--dynamics", default=None, choices=list(DYNAMICS_FORMS),
                        help="node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
-                            "physically consistent across impacts and fast turns) (default: the task file's, else node)")
+                            "physically consistent across impacts and fast turns) (default: the task file's, else average)")
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
 
