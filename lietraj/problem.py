@@ -99,7 +99,8 @@ class Problem:
     ``clearance_points`` are frames that never touch the ground and stay above
     it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
     its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
-    for the base upside down.
+    for the base upside down; at ``upside_down_nodes`` a constraint row holds the base's up axis below
+    the horizon (:mod:`lietraj.constraints.upside_down`).
     """
 
     name: str
@@ -119,6 +120,7 @@ class Problem:
     force_bound: str
     terrain: Terrain = FLAT
     dynamics: str = "average"
+    upside_down_nodes: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if self.force_bound not in FORCE_BOUND_FORMS:
@@ -183,6 +185,7 @@ def build_problem(
     force_bound: str = "norm",
     dynamics: str = "average",
     terrain: Terrain = FLAT,
+    upside_down_phase: int | None = None,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
     and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
@@ -193,7 +196,9 @@ def build_problem(
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points. ``force_bound``
-    is the form of the force-bound rows, ``dynamics`` the form of the node dynamics. ``terrain`` is the ground; the contact points
+    is the form of the force-bound rows, ``dynamics`` the form of the node dynamics. ``upside_down_phase``
+    adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
+    node: what makes a flip a flip for the NLP. ``terrain`` is the ground; the contact points
     in contact at the first and last node must lie on it at the start and target poses
     (:func:`check_stance`). These keyword defaults are the only ones
     (task files left without a key get them: :mod:`lietraj.tasks`).
@@ -245,11 +250,12 @@ def build_problem(
     flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
     clearance = robot.joint_origin_points() if body_clearance else ()
     inverted = None if success.inverted_phase is None else phase_span(success.inverted_phase, "inverted")
+    upside_down = () if upside_down_phase is None else (sum(phase_span(upside_down_phase, "upside-down")) // 2,)
     for what, q, points in (("start", start, schedule[0]), ("target", target, schedule[-1])):
         check_stance(robot, terrain, q, points, what)
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
-                   dynamics=dynamics)
+                   dynamics=dynamics, upside_down_nodes=upside_down)
 
 
 #: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).

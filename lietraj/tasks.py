@@ -10,7 +10,8 @@ target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description`
 ``body_clearance`` (true: every joint origin stays above the ground), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
 optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
-``inverted_phase`` (the base upside down over most of that phase), and an
+``inverted_phase`` (the base upside down over most of that phase), an optional
+``upside_down_phase`` (a constraint: the base upside down at that phase's middle node), and an
 optional ``[terrain]`` table (:mod:`lietraj.terrain`; flat ground without it):
 ``friction`` (the ground's, default 0.9), ``edge`` (m, the width of a block
 edge's smooth band, default 0.02), ``[[terrain.blocks]]`` with ``center`` and
@@ -46,7 +47,7 @@ from .terrain import EDGE_WIDTH, FLAT, FRICTION_COEFFICIENT, Block, HeightMap, T
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "joint_limits",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "upside_down_phase", "joint_limits",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration"}
@@ -104,6 +105,7 @@ class TaskSpec:
     body_clearance: bool
     force_bound: str
     dynamics: str = _DEFAULTS["dynamics"]
+    upside_down_phase: int | None = None
     joint_limits: dict[str, JointLimits] | None = None
     target_quaternion: tuple[float, float, float, float] | None = None
     terrain: Terrain = FLAT
@@ -174,10 +176,10 @@ def read_task(task: str | Path) -> TaskSpec:
     success = raw.get("success", {})
     check_keys(success, _SUCCESS_KEYS, (), "success: ")
     flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
-    inverted_phase = success.get("inverted_phase")
-    if inverted_phase is not None and (isinstance(inverted_phase, bool) or not isinstance(inverted_phase, int)
-                                       or not 0 <= inverted_phase < len(phases)):
-        fail(f"success.inverted_phase must be a phase index (0..{len(phases) - 1}), got {inverted_phase!r}")
+    inverted_phase, upside_down_phase = success.get("inverted_phase"), raw.get("upside_down_phase")
+    for key, index in (("success.inverted_phase", inverted_phase), ("upside_down_phase", upside_down_phase)):
+        if index is not None and (isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(phases)):
+            fail(f"{key} must be a phase index (0..{len(phases) - 1}), got {index!r}")
     body_clearance = raw.get("body_clearance", _DEFAULTS["body_clearance"])
     if not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true or false, got {body_clearance!r}")
@@ -244,6 +246,7 @@ def read_task(task: str | Path) -> TaskSpec:
         body_clearance=body_clearance,
         force_bound=force_bound,
         dynamics=dynamics,
+        upside_down_phase=upside_down_phase,
         joint_limits=joint_limits,
         target_quaternion=None if quaternion is None else tuple(float(c) for c in quaternion.coeffs()),
         terrain=FLAT if terrain is None else terrain,
@@ -354,6 +357,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             force_bound=spec.force_bound if force_bound is None else force_bound,
             dynamics=spec.dynamics if dynamics is None else dynamics,
             terrain=spec.terrain,
+            upside_down_phase=spec.upside_down_phase,
         )
     except ValueError as error:
         if "representation" in str(error):

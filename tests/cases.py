@@ -39,12 +39,12 @@ TERRAINS = ("flat", "terrain")
 def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     """Four nodes that hold every constraint kind of the terrain: all contacts, one group, flight, all
     contacts; with the whole-body clearance, so the clearance rows hold free contact points and joint
-    origins. On TEST_TERRAIN the stance is not checked (the rows' derivatives are the point here)."""
+    origins, and an upside-down row. On TEST_TERRAIN the stance is not checked (the rows' derivatives are the point here)."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
     phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05), Phase((), 0.05)]
     problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
-                            body_clearance=True)
+                            body_clearance=True, upside_down_phase=1)
     return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
 
 

@@ -102,3 +102,17 @@ def test_a_new_kind_is_one_class_and_one_registry_entry():
     assert_jacobian_close(analytic[rows], fd_jacobian(t, z)[rows], rtol=1e-6)
     others = np.setdiff1d(np.arange(t.n_constraints), rows)
     np.testing.assert_array_equal(t.constraints(z, np.zeros(t.n_constraints))[others], plain.constraints(z, np.zeros(plain.n_constraints)))
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+def test_upside_down_row_is_the_base_up_axis_height(representation):
+    """The row is R_zz of the base at the phase's middle node, read from the configuration, bounded above by 0."""
+    import pinocchio as pin
+
+    t = small_transcription("tiny", representation)
+    z = random_state(t, 5, 0.8)
+    (node,) = t.problem.upside_down_nodes
+    rows = rows_of_label(t, "upside_down")
+    q = t.problem.representation.configs(z[t.layout.base_idx[[node]]])[0]
+    assert np.isclose(t.constraints(z, np.zeros(t.n_constraints))[rows][0], pin.XYZQUATToSE3(q).rotation[2, 2])
+    assert t.constraint_upper[rows][0] == 0.0 and t.constraint_lower[rows][0] == -np.inf

@@ -45,6 +45,7 @@ BAD_FILES = {
     "not toml": ("robot = \n", "not valid TOML"),
     "bad clearance": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = "yes"\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance must be true or false"),
     "bad inverted phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n[success]\ninverted_phase = 3\n', "success.inverted_phase must be a phase index"),
+    "bad upside-down phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nupside_down_phase = true\n[[phases]]\ncontacts = []\nduration = 0.1\n', "upside_down_phase must be a phase index"),
 }
 
 

@@ -25,6 +25,7 @@ from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
 from .no_slip import NoSlip
 from .terrain import Surface, SurfaceClearance, SurfaceFriction
+from .upside_down import UpsideDown
 
 KINDS: tuple[type[Constraint], ...] = (
     Boundaries,
@@ -41,6 +42,7 @@ KINDS: tuple[type[Constraint], ...] = (
     Surface,
     SurfaceFriction,
     SurfaceClearance,
+    UpsideDown,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).
