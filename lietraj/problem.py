@@ -8,6 +8,7 @@ k h; ``schedule[k]`` is the tuple of contact-point frames in contact at node k.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -181,7 +182,7 @@ def build_problem(
     start_q: np.ndarray | None = None,
     hint: HintSpec | None = None,
     success: SuccessSpec = SuccessSpec(),
-    body_clearance: bool = False,
+    body_clearance: bool | Sequence[str] = False,
     force_bound: str = "norm",
     dynamics: str = "average",
     terrain: Terrain = FLAT,
@@ -195,7 +196,8 @@ def build_problem(
     contacts of the phase holding interval k, the last node those of the last phase.
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
-    joint origin above the ground, not only the free contact points. ``force_bound``
+    joint origin above the ground, not only the free contact points (a list of joint-name patterns:
+    those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
     is the form of the force-bound rows, ``dynamics`` the form of the node dynamics. ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``terrain`` is the ground; the contact points
@@ -248,7 +250,7 @@ def build_problem(
         axis = np.asarray(hint.axis, dtype=float)
         orientation = OrientationHint(first, last, tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint.angle), hint.ramp)
     flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
-    clearance = robot.joint_origin_points() if body_clearance else ()
+    clearance = () if not body_clearance else robot.joint_origin_points(None if body_clearance is True else body_clearance)
     inverted = None if success.inverted_phase is None else phase_span(success.inverted_phase, "inverted")
     upside_down = () if upside_down_phase is None else (sum(phase_span(upside_down_phase, "upside-down")) // 2,)
     for what, q, points in (("start", start, schedule[0]), ("target", target, schedule[-1])):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import fnmatch
 import importlib.metadata
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -99,14 +99,23 @@ class Robot:
             seen.update(dict.fromkeys(names))
         return tuple(seen)
 
-    def joint_origin_points(self) -> tuple[str, ...]:
-        """Frames at the origin of every joint (base included), named ``<joint>_origin``; added once.
+    def joint_origin_points(self, patterns: Sequence[str] | None = None) -> tuple[str, ...]:
+        """Frames at the origin of every joint (base included), or of the joints whose names match one of
+        ``patterns`` (fnmatch, e.g. ``"*_wrist_*"``), named ``<joint>_origin``; added once.
 
-        These are the points a whole-body ground clearance keeps above the ground.
+        These are the points a ground clearance keeps above the ground. A pattern that matches no joint
+        raises ValueError naming the robot's joints.
         """
+        joints = list(self.model.names)[1:]
+        if patterns is not None:
+            for pattern in patterns:
+                if not fnmatch.filter(joints, pattern):
+                    raise ValueError(f"body_clearance: no joint of robot {self.name!r} matches {pattern!r}; joints: {', '.join(joints)}")
         names = []
         for joint_id in range(1, self.model.njoints):
             joint = self.model.names[joint_id]
+            if patterns is not None and not any(fnmatch.fnmatch(joint, pattern) for pattern in patterns):
+                continue
             name = f"{joint}_origin"
             if not self.model.existFrame(name):
                 parent = self.model.getFrameId(joint) if self.model.existFrame(joint) else 0

@@ -7,7 +7,8 @@ world x y z), at most one of ``target_yaw`` (rad, about the world z),
 ([x, y, z, w]) turning the start's base orientation (world frame) into the
 target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
 ``[[phases]]`` with ``contacts`` (group names) and ``duration`` (s), an optional
-``body_clearance`` (true: every joint origin stays above the ground), an optional
+``body_clearance`` (true: every joint origin stays above the ground; a list of joint-name
+patterns: those joints' origins), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
 optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
 ``inverted_phase`` (the base upside down over most of that phase), an optional
@@ -102,7 +103,7 @@ class TaskSpec:
     phases: tuple[Phase, ...]
     hint: HintSpec | None
     success: SuccessSpec
-    body_clearance: bool
+    body_clearance: bool | tuple[str, ...]
     force_bound: str
     dynamics: str = _DEFAULTS["dynamics"]
     upside_down_phase: int | None = None
@@ -181,8 +182,10 @@ def read_task(task: str | Path) -> TaskSpec:
         if index is not None and (isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(phases)):
             fail(f"{key} must be a phase index (0..{len(phases) - 1}), got {index!r}")
     body_clearance = raw.get("body_clearance", _DEFAULTS["body_clearance"])
-    if not isinstance(body_clearance, bool):
-        fail(f"body_clearance must be true or false, got {body_clearance!r}")
+    if isinstance(body_clearance, list) and body_clearance and all(isinstance(p, str) for p in body_clearance):
+        body_clearance = tuple(body_clearance)
+    elif not isinstance(body_clearance, bool):
+        fail(f"body_clearance must be true, false or a list of joint-name patterns, got {body_clearance!r}")
     force_rate = raw.get("force_rate", _DEFAULTS["force_rate"])
     force_bound = raw.get("force_bound", _DEFAULTS["force_bound"])
     if force_bound not in FORCE_BOUND_FORMS:

@@ -27,6 +27,15 @@ def test_study_tasks_ship_and_parse():
     assert flip.w_q == 1e-9 and flip.w_a == 1e-6 and flip.h == 0.05
 
 
+def test_every_shipped_task_file_builds_its_problem():
+    """Each file in problems/ (the study's six and the examples) parses and builds, robot and rows included."""
+    for task in available_tasks():
+        problem = load_problem(task)
+        assert problem.n_nodes == read_task(task).n_nodes, task
+    fine = load_problem("g1-backflip-fine")
+    assert fine.upside_down_nodes == (96,) and len(fine.clearance_points) == 8 and fine.force_rate == 5.0
+
+
 def test_phase_nodes_round_to_nearest():
     """0.3 / 0.05 is 5.999...: a truncation would give 5 intervals, rounding gives 6."""
     problem = load_problem("big-jump")
@@ -43,7 +52,8 @@ BAD_FILES = {
     "unknown robot": ('robot = "atlas"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "robot: unknown robot 'atlas'"),
     "phase key": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\nspeed = 2\n', "phases\\[0\\]: unknown key 'speed'"),
     "not toml": ("robot = \n", "not valid TOML"),
-    "bad clearance": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = "yes"\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance must be true or false"),
+    "bad clearance": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = "yes"\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance must be true, false or a list of joint-name patterns"),
+    "clearance pattern": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = ["*_wrist_*"]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance: no joint of robot 'go2' matches '\\*_wrist_\\*'; joints: root_joint, FL_hip_joint"),
     "bad inverted phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n[success]\ninverted_phase = 3\n', "success.inverted_phase must be a phase index"),
     "bad upside-down phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nupside_down_phase = true\n[[phases]]\ncontacts = []\nduration = 0.1\n', "upside_down_phase must be a phase index"),
 }
@@ -57,6 +67,15 @@ def test_bad_task_file_names_file_and_key(tmp_path, case):
     with pytest.raises(ValueError, match=message) as error:
         load_problem(path)
     assert "mine.toml" in str(error.value)
+
+
+def test_body_clearance_for_chosen_joints(tmp_path):
+    """A list of joint-name patterns keeps only those joints' origins above the ground."""
+    path = tmp_path / "calves.toml"
+    path.write_text('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = ["*_calf_joint", "FL_thigh_joint"]\n'
+                    '[[phases]]\ncontacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n')
+    assert load_problem(path).clearance_points == ("FL_thigh_joint_origin", "FL_calf_joint_origin", "FR_calf_joint_origin",
+                                                   "RL_calf_joint_origin", "RR_calf_joint_origin")
 
 
 def test_own_task_file_and_unknown_task(tmp_path):
