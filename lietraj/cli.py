@@ -30,9 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--sigma", type=float, default=0.0, help="std. dev. of Gaussian noise added to the warm start")
     solve.add_argument("--seed", type=int, default=0, help="seed of the warm-start noise")
     solve.add_argument("--h", type=float, default=None, metavar="STEP",
-                       help="node step in s instead of the task file's (the force-rate bound keeps its value per second)")
+                       help="node step in s instead of the task file's; a phase's own step scales with it "
+                            "(the force-rate bound keeps its value per second)")
     solve.add_argument("--refine", type=int, default=0, metavar="N",
-                       help="solve at the step, then N times at half the step before, each from the solution before it")
+                       help="solve at the step, then N times at half the steps before (every phase's), each from the solution before it")
     solve.add_argument("--warm-start", type=Path, default=None, metavar="TRAJECTORY",
                        help="start from this trajectory (a result .npz, or the CSV / JSON layout) of the same robot and duration, "
                             "resampled onto the task's nodes: e.g. the solution at a coarser step")

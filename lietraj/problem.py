@@ -2,8 +2,9 @@
 
 A :class:`Problem` is constant; its transcription's layout is
 :mod:`lietraj.layout`, and everything an evaluation writes into lives in the
-transcription's workspace (:mod:`lietraj.workspace`). Node k = 0..N has time
-k h; ``schedule[k]`` is the tuple of contact-point frames in contact at node k.
+transcription's workspace (:mod:`lietraj.workspace`). Interval k (node k to
+k + 1) lasts ``steps[k]``: the step of the phase holding it (a phase's own, else
+the problem's h); ``schedule[k]`` is the tuple of contact-point frames in contact at node k.
 """
 
 from __future__ import annotations
@@ -40,10 +41,12 @@ DYNAMICS_FORMS = ("node", "average")
 
 @dataclass(frozen=True)
 class Phase:
-    """A stretch of the motion with a fixed set of contact groups; ``duration`` in seconds."""
+    """A stretch of the motion with a fixed set of contact groups; ``duration`` in seconds; ``h`` its own
+    step in seconds (None: the problem's), e.g. a fine step in a flight only."""
 
     contacts: tuple[str, ...]
     duration: float
+    h: float | None = None
 
 
 @dataclass(frozen=True)
@@ -90,9 +93,11 @@ class OrientationHint:
 class Problem:
     """One problem: robot, representation, step h (s), contact schedule per node, boundaries, weights.
 
+    ``steps`` (N,) is each interval's step (s): h, or its phase's own step.
+
     Made by :func:`build_problem` (whose keyword defaults are the only ones).
     ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's
-    joint posture is the robot's stance; ``force_rate`` (N per node) bounds each
+    joint posture is the robot's stance; ``force_rate`` (N per node of step h) bounds each
     force component's change between nodes (None: unbounded).
     ``force_bound`` is the form of the rows bounding each contact force's norm
     (:data:`FORCE_BOUND_FORMS`); ``dynamics`` the velocity terms of the node dynamics
@@ -101,7 +106,8 @@ class Problem:
     it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
     its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
     for the base upside down; at ``upside_down_nodes`` a constraint row holds the base's up axis below
-    the horizon (:mod:`lietraj.constraints.upside_down`).
+    the horizon (:mod:`lietraj.constraints.upside_down`); ``flip_plane`` (axis, tilt) holds the base's axis
+    along the flip axis within ``tilt`` (rad) of it at every node.
     """
 
     name: str
@@ -122,8 +128,14 @@ class Problem:
     terrain: Terrain = FLAT
     dynamics: str = "average"
     upside_down_nodes: tuple[int, ...] = ()
+    steps: np.ndarray | None = None
+    flip_plane: tuple[tuple[float, float, float], float] | None = None
 
     def __post_init__(self) -> None:
+        if self.steps is None:
+            self.steps = np.full(len(self.schedule) - 1, self.h)
+        if self.steps.shape != (len(self.schedule) - 1,):
+            raise ValueError(f"steps must hold one step per interval ({len(self.schedule) - 1}), got shape {self.steps.shape}")
         if self.force_bound not in FORCE_BOUND_FORMS:
             raise ValueError(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {self.force_bound!r}")
         if self.dynamics not in DYNAMICS_FORMS:
@@ -149,8 +161,25 @@ class Problem:
         return FORCE_LIMIT_IN_WEIGHTS * self.weight
 
     @property
+    def force_rate_bounds(self) -> np.ndarray | None:
+        """(N,) the force-rate bound over each interval, N: ``force_rate`` (per step h) scaled by the
+        interval's step, so that the bound per second is the same everywhere (None: unbounded)."""
+        return None if self.force_rate is None else self.force_rate * (self.steps / self.h)
+
+    @property
+    def uniform(self) -> bool:
+        """Every interval has the problem's step h."""
+        return bool(np.all(self.steps == self.h))
+
+    @property
     def times(self) -> np.ndarray:
-        return self.h * np.arange(self.n_nodes)
+        """(N+1,) node times, s (k h exactly where every step is h)."""
+        return self.h * np.arange(self.n_nodes) if self.uniform else np.concatenate([[0.0], np.cumsum(self.steps)])
+
+    @property
+    def node_steps(self) -> np.ndarray:
+        """(N+1,) :func:`node_steps` of the problem's steps."""
+        return node_steps(self.steps)
 
     @property
     def points(self) -> tuple[str, ...]:
@@ -162,9 +191,23 @@ class Problem:
         return np.array([[p in active for p in self.points] for active in self.schedule], dtype=bool)
 
 
+def node_steps(steps: np.ndarray) -> np.ndarray:
+    """(N+1,) the time each node's accelerations and forces act over, s, given the N intervals' steps: from
+    the middle of the interval before it to the middle of the one after, (h_{k-1} + h_k) / 2 (the end
+    nodes: their one interval's step; h exactly where the steps are equal). With semi-implicit Euler,
+    v_{k+1} - v_k is this times a_k (v_{k+1}: the velocity over interval k)."""
+    return 0.5 * (np.concatenate([steps[:1], steps]) + np.concatenate([steps, steps[-1:]]))
+
+
 def phase_nodes(phases: list[Phase], h: float) -> list[int]:
-    """Intervals per phase: duration / h (a whole number: :func:`build_problem` checks it), at least one each."""
-    return [max(1, int(round(phase.duration / h))) for phase in phases]
+    """Intervals per phase: duration / its step (its own, else h; a whole number: :func:`build_problem`
+    checks it), at least one each."""
+    return [max(1, int(round(phase.duration / (h if phase.h is None else phase.h)))) for phase in phases]
+
+
+def scale_steps(phases: list[Phase], factor: float) -> list[Phase]:
+    """The phases with their own steps multiplied by ``factor`` (with the problem's h, every step is)."""
+    return [phase if phase.h is None else Phase(phase.contacts, phase.duration, phase.h * factor) for phase in phases]
 
 
 def build_problem(
@@ -187,12 +230,14 @@ def build_problem(
     dynamics: str = "average",
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
+    flip_tilt: float | None = None,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
     and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
     the target's base orientation is ``rotation`` times the start's; None: not turned).
 
-    Each phase of duration d gets d / h intervals (a whole number); node k < N takes the
+    Each phase of duration d gets d / h intervals (a whole number; h: the phase's own step if it has
+    one, else the problem's ``h``); node k < N takes the
     contacts of the phase holding interval k, the last node those of the last phase.
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
@@ -200,7 +245,9 @@ def build_problem(
     those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
     is the form of the force-bound rows, ``dynamics`` the form of the node dynamics. ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
-    node: what makes a flip a flip for the NLP. ``terrain`` is the ground; the contact points
+    node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
+    base's axis along the flip axis within that angle of it at every node: the turn stays about that
+    axis (a pitch flip for a back-flip). ``terrain`` is the ground; the contact points
     in contact at the first and last node must lie on it at the start and target poses
     (:func:`check_stance`). These keyword defaults are the only ones
     (task files left without a key get them: :mod:`lietraj.tasks`).
@@ -213,9 +260,12 @@ def build_problem(
     for i, phase in enumerate(phases):
         if not (np.isfinite(phase.duration) and phase.duration > 0):
             raise ValueError(f"phase {i} has non-positive duration {phase.duration}")
-        steps = phase.duration / h
+        step = h if phase.h is None else phase.h
+        if not (np.isfinite(step) and step > 0):
+            raise ValueError(f"phase {i} has a non-positive step h = {step}")
+        steps = phase.duration / step
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-            raise ValueError(f"phase {i} lasts {phase.duration:g} s, not a whole number of steps h = {h:g} s")
+            raise ValueError(f"phase {i} lasts {phase.duration:g} s, not a whole number of steps h = {step:g} s")
         unknown = [g for g in phase.contacts if g not in robot.contact_groups]
         if unknown:
             raise ValueError(
@@ -224,9 +274,11 @@ def build_problem(
             )
     counts = phase_nodes(phases, h)
     schedule: list[tuple[str, ...]] = []
+    steps: list[float] = []
     for phase, count in zip(phases, counts):
         points = tuple(p for g in phase.contacts for p in robot.contact_groups[g])
         schedule += [points] * count
+        steps += [float(h) if phase.h is None else float(phase.h)] * count
     schedule.append(schedule[-1])
     start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
     target = start.copy()
@@ -252,12 +304,19 @@ def build_problem(
     flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
     clearance = () if not body_clearance else robot.joint_origin_points(None if body_clearance is True else body_clearance)
     inverted = None if success.inverted_phase is None else phase_span(success.inverted_phase, "inverted")
+    plane = None
+    if flip_tilt is not None:
+        if flip is None:
+            raise ValueError("flip_tilt needs a flip axis (success.flip_axis) to hold the turn about")
+        if not 0.0 < flip_tilt < 0.5 * np.pi:
+            raise ValueError(f"flip_tilt must lie strictly between 0 and pi/2 rad, got {flip_tilt}")
+        plane = (tuple(float(a) for a in flip), float(flip_tilt))
     upside_down = () if upside_down_phase is None else (sum(phase_span(upside_down_phase, "upside-down")) // 2,)
     for what, q, points in (("start", start, schedule[0]), ("target", target, schedule[-1])):
         check_stance(robot, terrain, q, points, what)
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
-                   dynamics=dynamics, upside_down_nodes=upside_down)
+                   dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane)
 
 
 #: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).

@@ -6,13 +6,16 @@ world x y z), at most one of ``target_yaw`` (rad, about the world z),
 ``target_rpy`` ([roll, pitch, yaw] rad, R = Rz Ry Rx) and ``target_quaternion``
 ([x, y, z, w]) turning the start's base orientation (world frame) into the
 target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
-``[[phases]]`` with ``contacts`` (group names) and ``duration`` (s), an optional
+``[[phases]]`` with ``contacts`` (group names), ``duration`` (s) and an optional ``h`` (s, the
+phase's own step, e.g. a fine one in a flight; default the task's ``h``), an optional
 ``body_clearance`` (true: every joint origin stays above the ground; a list of joint-name
 patterns: those joints' origins), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
 optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
 ``inverted_phase`` (the base upside down over most of that phase), an optional
-``upside_down_phase`` (a constraint: the base upside down at that phase's middle node), and an
+``upside_down_phase`` (a constraint: the base upside down at that phase's middle node), an optional
+``flip_tilt`` (rad, with ``success.flip_axis``: the base's axis along the flip axis within that angle of
+it at every node, so that the turn stays about that axis), and an
 optional ``[terrain]`` table (:mod:`lietraj.terrain`; flat ground without it):
 ``friction`` (the ground's, default 0.9), ``edge`` (m, the width of a block
 edge's smooth band, default 0.02), ``[[terrain.blocks]]`` with ``center`` and
@@ -38,20 +41,19 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-import numpy as np
 import pinocchio as pin
 
-from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes
+from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes, scale_steps
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .terrain import EDGE_WIDTH, FLAT, FRICTION_COEFFICIENT, Block, HeightMap, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "upside_down_phase", "joint_limits",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "upside_down_phase", "flip_tilt", "joint_limits",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
-_PHASE_KEYS = {"contacts", "duration"}
+_PHASE_KEYS = {"contacts", "duration", "h"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
 _LIMIT_KEYS = {"effort", "velocity", "lower", "upper"}
@@ -107,6 +109,7 @@ class TaskSpec:
     force_bound: str
     dynamics: str = _DEFAULTS["dynamics"]
     upside_down_phase: int | None = None
+    flip_tilt: float | None = None
     joint_limits: dict[str, JointLimits] | None = None
     target_quaternion: tuple[float, float, float, float] | None = None
     terrain: Terrain = FLAT
@@ -121,7 +124,7 @@ class TaskSpec:
 
     @property
     def duration_s(self) -> float:
-        return (self.n_nodes - 1) * self.h
+        return float(sum(phase.duration for phase in self.phases))
 
 
 def read_task(task: str | Path) -> TaskSpec:
@@ -161,10 +164,11 @@ def read_task(task: str | Path) -> TaskSpec:
     if not isinstance(raw["phases"], list) or not raw["phases"]:
         fail("phases must be a non-empty list of [[phases]] tables")
     for i, phase in enumerate(raw["phases"]):
-        check_keys(phase, _PHASE_KEYS, sorted(_PHASE_KEYS), f"phases[{i}]: ")
+        check_keys(phase, _PHASE_KEYS, ("contacts", "duration"), f"phases[{i}]: ")
         if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
             fail(f"phases[{i}].contacts must be a list of contact group names")
-        phases.append(Phase(tuple(phase["contacts"]), number(phase["duration"], f"phases[{i}].duration", positive=True)))
+        step = number(phase["h"], f"phases[{i}].h", positive=True) if "h" in phase else None
+        phases.append(Phase(tuple(phase["contacts"]), number(phase["duration"], f"phases[{i}].duration", positive=True), step))
 
     hint = raw.get("orientation_hint")
     if hint is not None:
@@ -250,6 +254,7 @@ def read_task(task: str | Path) -> TaskSpec:
         force_bound=force_bound,
         dynamics=dynamics,
         upside_down_phase=upside_down_phase,
+        flip_tilt=number(raw["flip_tilt"], "flip_tilt", positive=True) if "flip_tilt" in raw else None,
         joint_limits=joint_limits,
         target_quaternion=None if quaternion is None else tuple(float(c) for c in quaternion.coeffs()),
         terrain=FLAT if terrain is None else terrain,
@@ -324,17 +329,20 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
-    the node dynamics. ``h`` replaces the file's step (the phase durations must be multiples of it);
-    the force-rate bound, given per node, is scaled with it, so that the bound per second is the file's.
+    the node dynamics. ``h`` replaces the file's step and scales the phases' own steps alike (the phase
+    durations must be multiples of them); the force-rate bound, given per node, is scaled with it, so
+    that the bound per second is the file's.
     """
     spec = read_task(task)
-    force_rate = spec.force_rate
+    force_rate, phases = spec.force_rate, list(spec.phases)
     if h is None:
         h = spec.h
     elif not h > 0:
         raise ValueError(f"the step h must be > 0, got {h}")
-    elif force_rate is not None:
-        force_rate *= h / spec.h
+    else:
+        phases = scale_steps(phases, h / spec.h)
+        if force_rate is not None:
+            force_rate *= h / spec.h
     limits = None if stock_limits else spec.joint_limits
     try:
         robot = load_robot(spec.robot, limits) if isinstance(spec.robot, str) else build_robot(spec.robot, limits)
@@ -347,7 +355,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             robot,
             representation,
             h,
-            list(spec.phases),
+            phases,
             spec.target_displacement,
             rotation=None if spec.target_quaternion is None else pin.Quaternion(np.array(spec.target_quaternion)).toRotationMatrix(),
             name=spec.name,
@@ -361,6 +369,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             dynamics=spec.dynamics if dynamics is None else dynamics,
             terrain=spec.terrain,
             upside_down_phase=spec.upside_down_phase,
+            flip_tilt=spec.flip_tilt,
         )
     except ValueError as error:
         if "representation" in str(error):

@@ -46,6 +46,7 @@ class Transcription:
         self.kinds = [kind(layout, layout.rows[kind.name], pattern) for kind in kinds if layout.rows[kind.name].size]
         pattern.freeze()
         self.jacobian_values = pattern.new_data()
+        self.node_weights = (problem.node_steps / problem.h)[:, None]  # the cost's weight of each node
         self.workspace = Workspace(layout)
         self.timer = timer or NO_TIMER
         self._chunk_writers = [kind.jacobian_chunk for kind in self.kinds if kind.jacobian_chunk is not None]
@@ -117,9 +118,9 @@ class Transcription:
             low[lay.pos_cols[:, 2]] = high[lay.pos_cols[:, 2]] = 0.0
         if problem.force_rate is not None:
             leaving = np.array([k < last and not lay.active[k + 1, j] for k, j in zip(lay.pair_node, lay.pair_point)], dtype=bool)
-            cols = lay.force_cols[leaving]
-            low[cols] = np.maximum(low[cols], -problem.force_rate)
-            high[cols] = problem.force_rate
+            cols, rate = lay.force_cols[leaving], problem.force_rate_bounds[lay.pair_node[leaving], None]
+            low[cols] = np.maximum(low[cols], -rate)
+            high[cols] = rate
         for k, q in ((0, problem.start_q), (last, problem.target_q)):
             low[lay.joint_idx[k]] = high[lay.joint_idx[k]] = q[7:]
             low[lay.vel_idx[k]] = high[lay.vel_idx[k]] = 0.0
@@ -127,17 +128,20 @@ class Transcription:
         return low, high
 
     def cost(self, z: np.ndarray) -> float:
-        """sum_k w_q |s_k - s_stance|^2 + w_a |a_joints,k|^2."""
+        """sum_k c_k (w_q |s_k - s_stance|^2 + w_a |a_joints,k|^2), c_k = node k's time over h
+        (:attr:`~lietraj.problem.Problem.node_steps` / h: 1 where every step is h), so that a phase's
+        finer step does not weigh it more."""
         problem, lay = self.problem, self.layout
         posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
-        return float(problem.w_q * np.sum(posture**2) + problem.w_a * np.sum(z[lay.acc_idx[:, 6:]] ** 2))
+        return float(problem.w_q * np.sum(self.node_weights * posture**2)
+                     + problem.w_a * np.sum(self.node_weights * z[lay.acc_idx[:, 6:]] ** 2))
 
     def cost_gradient(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the cost's gradient (n,) at z into ``out``."""
         problem, lay = self.problem, self.layout
         out[:] = 0.0
-        out[lay.joint_idx] = 2.0 * problem.w_q * (z[lay.joint_idx] - problem.robot.stance_q[7:])
-        out[lay.acc_idx[:, 6:]] = 2.0 * problem.w_a * z[lay.acc_idx[:, 6:]]
+        out[lay.joint_idx] = 2.0 * problem.w_q * self.node_weights * (z[lay.joint_idx] - problem.robot.stance_q[7:])
+        out[lay.acc_idx[:, 6:]] = 2.0 * problem.w_a * self.node_weights * z[lay.acc_idx[:, 6:]]
         return out
 
     # ------------------------------------------------------------------ trajectory and inspection

@@ -27,7 +27,10 @@ The transcription's semi-implicit Euler (v_{k+1} = v_k + h a_k, q_{k+1} =
 q_k (+) h v_{k+1}) is leapfrog with v_{k+1} the velocity over [t_k, t_{k+1}]:
 node k's forces and torques act over [t_k - h/2, t_k + h/2], and the velocity
 at node time t_k is (v_k + v_{k+1}) / 2. The checks beyond the grid read the
-trajectory that way, so that a sound solution agrees with them to O(h^2).
+trajectory that way, so that a sound solution agrees with them to O(h^2). Where
+the steps differ (a phase with its own step), interval k lasts h_k = t_{k+1} - t_k,
+node k's forces act from the middle of interval k - 1 to the middle of interval k,
+hbar_k = (h_{k-1} + h_k) / 2, and v_{k+1} = v_k + hbar_k a_k.
 
 :func:`task_outcome` decides whether the motion did the task (target reached;
 for flips a full turn; for the handstand the base upside down).
@@ -41,7 +44,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, Problem
+from .problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, Problem, node_steps
 from .result import Result
 from .robots import Robot, robot_of
 from .terrain import FRICTION_COEFFICIENT, Terrain, surface_frame
@@ -104,14 +107,14 @@ class _Context:
         self.result, self.robot = result, robot
         self.model = model = robot.model
         self.data = model.createData()
-        times = np.asarray(result.times, dtype=float)
+        self.times = times = np.asarray(result.times, dtype=float)
         self.n = len(times)
         if self.n < 2:
             raise ValueError("a trajectory to verify needs at least two nodes")
-        steps = np.diff(times)
-        self.h = float(steps.mean())
-        if not np.allclose(steps, self.h, rtol=1e-6, atol=1e-9):
-            raise ValueError(f"node times must be evenly spaced; steps range {steps.min():.6g} to {steps.max():.6g} s")
+        self.steps = np.diff(times)  # each interval's step: a phase may have its own
+        if not np.all(self.steps > 0):
+            raise ValueError(f"node times must increase; the smallest step is {self.steps.min():.6g} s")
+        self.node_steps = node_steps(self.steps)
         if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
             raise ValueError(f"trajectory has nq={result.q.shape[1]}, nv={result.v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
         for name in ("q", "v", "a", "tau", "forces"):
@@ -186,7 +189,7 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
 
 
 def _node_checks(ctx: _Context) -> dict[str, float]:
-    model, data, r, h = ctx.model, ctx.data, ctx.result, ctx.h
+    model, data, r = ctx.model, ctx.data, ctx.result
     effort = model.effortLimit[6:]
     out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
                          "contact_height", "body_below_ground"), 0.0)
@@ -219,8 +222,8 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
     out["joint_velocity_excess"] = max(0.0, float(np.max(np.abs(r.v[:, 6:]) - model.velocityLimit[6:])))
     out["penetration"] = max(0.0, float(-gap.min()))
     out["slip"] = _max_slip(ctx.positions, ctx.contact)
-    out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - h * r.a[:-1]).max())
-    out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - h * r.v[1:, 6:]).max())
+    out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - ctx.node_steps[:-1, None] * r.a[:-1]).max())
+    out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - ctx.steps[:, None] * r.v[1:, 6:]).max())
     return out
 
 
@@ -263,20 +266,20 @@ def _boundary_checks(ctx: _Context) -> dict[str, float]:
 
 def _centroidal_checks(ctx: _Context) -> dict[str, float]:
     """Centroidal consistency (the half-step reading of v: see the module docstring)."""
-    model, data, r, h, m, n = ctx.model, ctx.data, ctx.result, ctx.h, ctx.mass, ctx.n
+    model, data, r, m, n = ctx.model, ctx.data, ctx.result, ctx.mass, ctx.n
     # the momentum over each interval: A_G at the interval's middle configuration times its velocity v_{k+1};
     # the end nodes' own momentum (zero where v = 0) stands for the intervals outside the motion
     momentum = np.zeros((n + 1, 6))
     momentum[0] = pin.computeCentroidalMomentum(model, data, r.q[0], r.v[0]).vector
     momentum[-1] = pin.computeCentroidalMomentum(model, data, r.q[-1], r.v[-1]).vector
     for k in range(n - 1):
-        middle = pin.integrate(model, r.q[k], 0.5 * h * r.v[k + 1])
+        middle = pin.integrate(model, r.q[k], 0.5 * ctx.steps[k] * r.v[k + 1])
         momentum[k + 1] = pin.computeCentroidalMomentum(model, data, middle, r.v[k + 1]).vector
     # the wrench of gravity and the contact forces at node k, about its CoM, and node k's impulse misfit
     wrench = np.zeros((n, 6))
     wrench[:, :3] = m * ctx.gravity + ctx.forces.sum(axis=1)
     wrench[:, 3:] = np.cross(ctx.positions - ctx.com[:, None, :], ctx.forces).sum(axis=1)
-    residual = momentum[1:] - momentum[:-1] - h * wrench
+    residual = momentum[1:] - momentum[:-1] - ctx.node_steps[:, None] * wrench
     inertia = np.zeros((n, 3, 3))
     for k in range(n):
         pin.ccrba(model, data, r.q[k], r.v[k])
@@ -289,17 +292,18 @@ def _centroidal_checks(ctx: _Context) -> dict[str, float]:
         spin = np.linalg.solve(inertia[nodes], total[:, 3:, None])[..., 0]
         angular = max(angular, float(np.linalg.norm(spin, axis=1).max()))
         if not ctx.contact[first].any() and following - first >= 2:
-            flight = max(flight, _ballistic_misfit(ctx.com[first : following + 1], h, ctx.gravity))
-    # the CoM from q alone: second differences against gravity and the forces
-    second = (ctx.com[2:] - 2 * ctx.com[1:-1] + ctx.com[:-2]) / h**2
+            flight = max(flight, _ballistic_misfit(ctx.com[first : following + 1], ctx.times[first : following + 1], ctx.gravity))
+    # the CoM from q alone: second differences (over unequal steps where they are) against gravity and the forces
+    slopes = np.diff(ctx.com, axis=0) / ctx.steps[:, None]
+    second = np.diff(slopes, axis=0) / ctx.node_steps[1:-1, None]
     acceleration = np.linalg.norm(second - wrench[1:-1, :3] / m, axis=1)
     return {"linear_momentum": linear, "angular_momentum": angular,
             "com_acceleration": float(acceleration.max()) if acceleration.size else 0.0, "ballistic_flight": flight}
 
 
-def _ballistic_misfit(com: np.ndarray, h: float, gravity: np.ndarray) -> float:
-    """Largest distance (m) of the CoM positions of a flight to the best parabola c0 + c1 t + g t^2 / 2."""
-    t = h * np.arange(len(com))
+def _ballistic_misfit(com: np.ndarray, times: np.ndarray, gravity: np.ndarray) -> float:
+    """Largest distance (m) of the CoM positions of a flight (at ``times``) to the best parabola c0 + c1 t + g t^2 / 2."""
+    t = times - times[0]
     free = com - 0.5 * np.outer(t**2, gravity)
     basis = np.stack([np.ones_like(t), t], axis=1)
     coefficients = np.linalg.lstsq(basis, free, rcond=None)[0]
@@ -323,8 +327,7 @@ def _rollout(ctx: _Context) -> dict[str, float]:
 
     Contact phases are not rolled out: replaying prescribed forces on a foot in contact is unstable
     with a time constant shorter than a node step (docs/verification.md)."""
-    model, data, r, h = ctx.model, ctx.data, ctx.result, ctx.h
-    dt = h / ROLLOUT_SUBSTEPS
+    model, data, r, steps = ctx.model, ctx.data, ctx.result, ctx.steps
     out = dict.fromkeys(("rollout_base_position", "rollout_base_rotation", "rollout_com", "rollout_contact_points"), 0.0)
     out["rollout_feedback_torque"] = 0.0
     zeros = np.zeros(6)
@@ -333,8 +336,8 @@ def _rollout(ctx: _Context) -> dict[str, float]:
     def middle(k):
         """The plan's state at the middle of the interval before node k (before the first node: v_0 back)."""
         if k == 0:
-            return pin.integrate(model, r.q[0], -0.5 * h * r.v[0]), r.v[0]
-        return pin.integrate(model, r.q[k - 1], 0.5 * h * r.v[k]), r.v[k]
+            return pin.integrate(model, r.q[0], -0.5 * steps[0] * r.v[0]), r.v[0]
+        return pin.integrate(model, r.q[k - 1], 0.5 * steps[k - 1] * r.v[k]), r.v[k]
 
     def acceleration(q, v, node, elapsed):
         """Forward dynamics at ``elapsed`` s into node ``node``'s hold; also the feedback torque's peak."""
@@ -356,6 +359,7 @@ def _rollout(ctx: _Context) -> dict[str, float]:
         with np.errstate(all="ignore"):
             for step in range((end - first) * ROLLOUT_SUBSTEPS):
                 node, substep = first + step // ROLLOUT_SUBSTEPS, step % ROLLOUT_SUBSTEPS
+                dt = ctx.node_steps[node] / ROLLOUT_SUBSTEPS  # node k's hold: from one interval middle to the next
                 elapsed = substep * dt
                 a1, f1 = acceleration(q, v, node, elapsed)
                 v2 = v + 0.5 * dt * a1
@@ -398,13 +402,13 @@ def representation_drift(ctx: _Context) -> dict[str, float]:
     trajectory's own poses. Zero for se3, quat2 and quat3, whose integration is
     that exponential; a first-order integration (quat1, rpy) leaves a gap.
     """
-    r, h = ctx.result, ctx.h
+    r = ctx.result
     poses = [pin.XYZQUATToSE3(q[:7]) for q in r.q]
     position = rotation = 0.0
     for first, end in ctx.phases:
         exact = poses[first]
         for k in range(first, end):
-            exact = exact * pin.exp6(pin.Motion(h * r.v[k + 1][:6]))
+            exact = exact * pin.exp6(pin.Motion(ctx.steps[k] * r.v[k + 1][:6]))
             gap = exact.inverse() * poses[k + 1]
             position = max(position, float(np.linalg.norm(poses[k + 1].translation - exact.translation)))
             rotation = max(rotation, float(np.linalg.norm(pin.log3(gap.rotation))))

@@ -126,7 +126,7 @@ def check_warm_start(problem: Problem, trajectory: Result) -> None:
     if missing:
         names = ", ".join(trajectory.contact_names) or "none"
         raise ValueError(f"the warm-start trajectory has no contact point {', '.join(missing)} (it has {names})")
-    duration, lasts = problem.h * (problem.n_nodes - 1), trajectory.times[-1] - trajectory.times[0]
+    duration, lasts = problem.times[-1], trajectory.times[-1] - trajectory.times[0]
     if not np.isclose(lasts, duration, atol=1e-6):
         raise ValueError(f"the warm-start trajectory lasts {lasts:.6g} s; the problem lasts {duration:.6g} s")
 
@@ -138,7 +138,7 @@ def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
 
     At each node time: the configuration interpolated on the configuration manifold between the
     trajectory's two nodes around it and v linearly; a from the differences of those v (so that
-    v_{k+1} = v_k + h a_k holds: between two of the trajectory's nodes that is the earlier node's a) and
+    v_{k+1} = v_k + hbar_k a_k holds: between two of the trajectory's nodes that is the earlier node's a) and
     the contact forces held likewise from the earlier node (from the later one where the earlier has
     the point off the ground); the contact positions by forward kinematics. The base is written in this
     problem's representation, each node's coordinates the nearest the previous node's (a flip's turn
@@ -149,11 +149,11 @@ def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
     times, names = np.asarray(trajectory.times, dtype=float), list(trajectory.contact_names)
     column = {j: names.index(layout.points[j]) for j in np.flatnonzero(layout.active.any(axis=0))}
     forces, touching = np.asarray(trajectory.forces), np.asarray(trajectory.in_contact)
-    node_times = times[0] + problem.h * np.arange(problem.n_nodes)
+    node_times = times[0] + problem.times
     earlier = np.clip(np.searchsorted(times, node_times + 1e-9, side="right") - 1, 0, len(times) - 2)
     share = np.clip((node_times - times[earlier]) / (times[earlier + 1] - times[earlier]), 0.0, 1.0)
     v = (1 - share)[:, None] * trajectory.v[earlier] + share[:, None] * trajectory.v[earlier + 1]
-    a = np.vstack([np.diff(v, axis=0) / problem.h, trajectory.a[-1:]])
+    a = np.vstack([np.diff(v, axis=0) / problem.node_steps[:-1, None], trajectory.a[-1:]])
     data = model.createData()
     z = np.zeros(layout.n_variables)
     previous = None

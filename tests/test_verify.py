@@ -209,10 +209,10 @@ def test_first_order_integration_drift_is_a_figure_not_a_failure(synthetic_resul
     assert exact["drift_within_threshold"] and not any(key.startswith("drift") for key in drifted["failed"])
 
 
-def test_uneven_times_and_non_finite_values_are_refused(hop):
+def test_times_that_do_not_increase_and_non_finite_values_are_refused(hop):
     times = hop.times.copy()
-    times[3] += 1e-3
-    with pytest.raises(ValueError, match="evenly spaced"):
+    times[3] = times[2]
+    with pytest.raises(ValueError, match="node times must increase"):
         verify(copy(hop, times=times), go2())
     broken = copy(hop)
     broken.v[4, 7] = np.nan

@@ -25,7 +25,7 @@ from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
 from .no_slip import NoSlip
 from .terrain import Surface, SurfaceClearance, SurfaceFriction
-from .upside_down import UpsideDown
+from .upside_down import FlipPlane, UpsideDown
 
 KINDS: tuple[type[Constraint], ...] = (
     Boundaries,
@@ -43,6 +43,7 @@ KINDS: tuple[type[Constraint], ...] = (
     SurfaceFriction,
     SurfaceClearance,
     UpsideDown,
+    FlipPlane,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).

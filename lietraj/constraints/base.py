@@ -89,11 +89,16 @@ def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> 
 class LinearDifference(Constraint):
     """Rows z[later] - z[earlier] (- h z[rate]) between nodes, with constant diagonal blocks:
     ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each;
-    ``terms`` their values at z (by default gathered from z)."""
+    ``terms`` their values at z (by default gathered from z); ``steps(layout)`` each instance's h."""
 
     @classmethod
     def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         raise NotImplementedError
+
+    @classmethod
+    def steps(cls, layout: Layout) -> np.ndarray:
+        """(instances,) the step h of each instance's rate term (by default its interval's)."""
+        return layout.problem.steps
 
     def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """z at the columns of :meth:`columns`."""
@@ -102,21 +107,22 @@ class LinearDifference(Constraint):
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
         self.later, self.earlier, self.rate = self.columns(layout)
-        self.h = layout.problem.h
         add_diagonal(pattern, rows, self.later, 1.0)
         add_diagonal(pattern, rows, self.earlier, -1.0)
         if self.rate is not None:
-            add_diagonal(pattern, rows, self.rate, -self.h)
+            self.h = self.steps(layout)[:, None]
+            add_diagonal(pattern, rows, self.rate, -self.h[:, 0])
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         later, earlier, rate = self.terms(ws, z)
         out[self.rows] = later - earlier if rate is None else later - earlier - self.h * rate
 
 
-def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:
-    """A constant block ``scale`` I (diagonal pattern) of each instance's rows against its cols."""
+def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float | np.ndarray) -> None:
+    """A constant block ``scale`` I (diagonal pattern) of each instance's rows against its cols (``scale``:
+    one number, or one per instance)."""
     size = rows.shape[1]
-    pattern.add(rows, cols, np.eye(size, dtype=bool), scale * np.eye(size))
+    pattern.add(rows, cols, np.eye(size, dtype=bool), np.multiply.outer(scale, np.eye(size)))
 
 
 def per_joint_gather(pattern: SparsePattern, layout: Layout, slot_of: np.ndarray, rows: np.ndarray, cols: np.ndarray,

@@ -1,5 +1,6 @@
 """Force rate: a point in contact at k and k + 1 changes its force by at most D per component,
--D <= f_{k+1} - f_k <= D (3 rows; only if the problem bounds the rate, ``Problem.force_rate`` = D).
+-D <= f_{k+1} - f_k <= D (3 rows; only if the problem bounds the rate: D is interval k's
+``Problem.force_rate_bounds``).
 
 Where a point leaves contact its last force is bounded by +-D instead (variable bounds).
 """
@@ -17,9 +18,10 @@ class ForceRate(LinearDifference):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        rate = layout.problem.force_rate
-        if rate is None:
+        bounds = layout.problem.force_rate_bounds
+        if bounds is None:
             return no_rows(3)
+        rate = bounds[layout.pair_node[layout.stay_from], None]
         return stay_rows(layout, 3, -rate, rate)
 
     @classmethod

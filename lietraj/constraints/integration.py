@@ -1,10 +1,12 @@
-"""Integration between nodes k and k + 1 (k < N), semi-implicit Euler with step h.
+"""Integration between nodes k and k + 1 (k < N), semi-implicit Euler with interval k's step h_k.
 
-* velocity: v_{k+1} - v_k - h a_k = 0 (nv rows; constant diagonal blocks);
-* base: x_{k+1} (-) (x_k (+) h V_{k+1}) = 0 in the representation's difference (ndiff rows;
+* velocity: v_{k+1} - v_k - hbar_k a_k = 0 (nv rows; constant diagonal blocks), hbar_k = (h_{k-1} + h_k) / 2
+  the time between the middles of the intervals around node k (h_k where the steps are equal;
+  :attr:`~lietraj.problem.Problem.node_steps`);
+* base: x_{k+1} (-) (x_k (+) h_k V_{k+1}) = 0 in the representation's difference (ndiff rows;
   dense blocks against x_k, the base twist V_{k+1} and x_{k+1}; the value pass keeps the
   representation's chain for the Jacobian at the same state);
-* joint: s_{k+1} - s_k - h v_{k+1, joints} = 0 (nj rows; constant diagonal blocks).
+* joint: s_{k+1} - s_k - h_k v_{k+1, joints} = 0 (nj rows; constant diagonal blocks).
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ class VelocityIntegration(EulerStep):
     name = "velocity_integration"
 
     @classmethod
+    def steps(cls, layout: Layout) -> np.ndarray:
+        return layout.problem.node_steps[:-1]
+
+    @classmethod
     def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
         return layout.vel_idx[1:], layout.vel_idx[:-1], layout.acc_idx[:-1]
 
@@ -54,13 +60,13 @@ class BaseIntegration(Constraint):
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         lay = self.layout
-        chain = lay.rep.integration_chain(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.h)
+        chain = lay.rep.integration_chain(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.steps)
         ws.kept[self.name] = chain  # for the Jacobian at this state
         out[self.rows] = chain.residual
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
         lay = self.layout
-        parts = lay.rep.integration_residuals(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.h,
+        parts = lay.rep.integration_residuals(ws.x, z[lay.vel_idx[1:, :6]], lay.problem.steps,
                                               tangents=ws.tangent, chain=ws.kept.get(self.name))[1:]
         for block, part in zip(self.blocks, parts):
             block.write(data, part)

@@ -61,8 +61,9 @@ class Representation(ABC):
         """Coordinates of ``pose``; where several exist, the one nearest ``previous``."""
 
     @abstractmethod
-    def integrate_batch(self, xs: np.ndarray, twists: np.ndarray, h: float, jacobians: bool = True) -> tuple:
-        """(x' (n, nx), dx'/dx (n, nx, nx), dx'/dtwist (n, nx, 6)): each x moved by its body twist for time h.
+    def integrate_batch(self, xs: np.ndarray, twists: np.ndarray, h: float | np.ndarray, jacobians: bool = True) -> tuple:
+        """(x' (n, nx), dx'/dx (n, nx, nx), dx'/dtwist (n, nx, 6)): each x moved by its body twist for time h
+        (one step, or one per row: :func:`step_array`).
 
         With ``jacobians=False`` the Jacobians are None (the value-only path).
         """
@@ -84,11 +85,11 @@ class Representation(ABC):
         """(n, 7) Pinocchio free-flyer configurations: position, quaternion x, y, z, w."""
         return np.array([pin.SE3ToXYZQUAT(pose) for pose in self.poses(xs)])
 
-    def integration_chain(self, xs: np.ndarray, twists: np.ndarray, h: float) -> IntegrationChain:
+    def integration_chain(self, xs: np.ndarray, twists: np.ndarray, h: float | np.ndarray) -> IntegrationChain:
         """The residuals of :meth:`integration_residuals` without Jacobians, with what their Jacobians reuse."""
         return IntegrationChain(self.integration_residuals(xs, twists, h, jacobians=False)[0])
 
-    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, h: float, jacobians: bool = True,
+    def integration_residuals(self, xs: np.ndarray, twists: np.ndarray, h: float | np.ndarray, jacobians: bool = True,
                               tangents: np.ndarray | None = None, chain: IntegrationChain | None = None) -> tuple:
         """Along a chain of nodes xs (n+1, nx) with twists (n, 6): row k is difference(integrate(x_k, V_k h),
         x_k+1); and its Jacobians w.r.t. x_k, V_k, x_k+1 (or None).
@@ -136,8 +137,17 @@ def _first(parts: tuple) -> tuple:
     return tuple(None if p is None else p[0] for p in parts)
 
 
-def _steps(twists: np.ndarray, h: float) -> tuple[np.ndarray, list[pin.SE3]]:
-    steps = np.asarray(twists, dtype=float) * h
+def step_array(h: float | np.ndarray, n: int) -> np.ndarray:
+    """The step of each of n rows as an (n, 1, 1) array (or (1, 1, 1)): ``h`` is one step for all rows
+    or one per row (a problem whose phases have their own steps)."""
+    steps = np.asarray(h, dtype=float).reshape(-1, 1, 1)
+    if len(steps) not in (1, n):
+        raise ValueError(f"{len(steps)} steps for {n} rows")
+    return steps
+
+
+def _steps(twists: np.ndarray, h: float | np.ndarray) -> tuple[np.ndarray, list[pin.SE3]]:
+    steps = np.asarray(twists, dtype=float) * step_array(h, len(twists))[:, 0]
     return steps, [pin.exp6(step) for step in steps]
 
 
@@ -174,7 +184,7 @@ class GroupIntegration:
             return moved, None, None
         chart = self.chart_jacobians(moved)
         inverse_motions = actions([motion.inverse() for motion in motions])
-        return moved, chart @ inverse_motions @ self.tangent_maps(xs), chart @ jexp6(steps) * h
+        return moved, chart @ inverse_motions @ self.tangent_maps(xs), chart @ jexp6(steps) * step_array(h, len(xs))
 
 
 class GroupDifference:
@@ -215,5 +225,5 @@ class GroupDifference:
         jlog = jlog6(relative, residual)
         tangents = self.tangent_maps(xs) if tangents is None else tangents
         d_dx = -jlog @ actions([b.actInv(a) for a, b in zip(poses, poses_next)]) @ tangents[:-1]
-        d_dtwist = -jlog @ actions([r.inverse() for r in relative]) @ jexp6(steps) * h
+        d_dtwist = -jlog @ actions([r.inverse() for r in relative]) @ jexp6(steps) * step_array(h, len(steps))
         return residual, d_dx, d_dtwist, jlog @ tangents[1:]

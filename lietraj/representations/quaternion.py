@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .base import GroupDifference, GroupIntegration, PlainDifference, Representation
+from .base import GroupDifference, GroupIntegration, PlainDifference, Representation, step_array
 from .lie import normalize_quat, quat_matrix, quat_right, quat_tangent, skew
 
 
@@ -103,7 +103,8 @@ class Quat1(PlainQuaternionDifference, QuaternionCoordinates):
         xs, twists = np.asarray(xs, dtype=float), np.asarray(twists, dtype=float)
         unit, d_unit, norm = normalize_quat(xs[:, 3:])
         rotation, tangent = quat_matrix(unit), quat_tangent(unit)
-        lin_step, ang_step = twists[:, :3] * h, twists[:, 3:] * h
+        h = step_array(h, len(xs))
+        lin_step, ang_step = twists[:, :3] * h[:, 0], twists[:, 3:] * h[:, 0]
         moved = np.concatenate([xs[:, :3] + np.einsum("nij,nj->ni", rotation, lin_step),
                                 unit + 0.5 * np.einsum("nij,nj->ni", tangent, ang_step)], axis=1)
         if not jacobians:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .base import PlainDifference, Representation
+from .base import PlainDifference, Representation, step_array
 from .lie import skew
 
 
@@ -97,7 +97,8 @@ class RollPitchYaw(PlainDifference, Representation):
         xs, twists = np.asarray(xs, dtype=float), np.asarray(twists, dtype=float)
         theta = xs[:, 3:]
         rotation, rates = rpy_matrix(theta), euler_rate_matrix(theta)
-        lin_step, omega = twists[:, :3] * h, twists[:, 3:] * h
+        h = step_array(h, len(xs))
+        lin_step, omega = twists[:, :3] * h[:, 0], twists[:, 3:] * h[:, 0]
         moved = np.concatenate([xs[:, :3] + np.einsum("nij,nj->ni", rotation, lin_step),
                                 theta + np.einsum("nij,nj->ni", rates, omega)], axis=1)
         if not jacobians:

@@ -1,0 +1,127 @@
+"""Steps per phase: a phase's own step builds unequal intervals that every step-reading row, the cost, the
+warm start and the verifier take; phases at the task's step build the same NLP bit for bit; flip_tilt."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import lietraj
+from lietraj import Phase, build_problem, load_robot
+from lietraj.problem import SuccessSpec
+from lietraj.result import Result
+from lietraj.tasks import load_problem, read_task
+from lietraj.transcription import Transcription
+from lietraj.warmstart import guess_from_trajectory, initial_guess
+
+
+@functools.cache
+def go2():
+    return load_robot("go2")
+
+
+def hop(flight_step: float | None, representation: str = "se3"):
+    """The Go2 hop of tests/conftest.py (0.2 s stance, 0.16 s flight, 0.2 s stance at h = 0.02), its flight
+    at its own step."""
+    feet = tuple(go2().contact_groups)
+    phases = [Phase(feet, 0.2), Phase((), 0.16, h=flight_step), Phase(feet, 0.2)]
+    return build_problem(go2(), representation, 0.02, phases, (0.1, 0.0, 0.0), name="hop", force_rate=20.0, w_a=1e-4)
+
+
+def test_a_phase_step_makes_its_intervals():
+    problem = hop(0.01)
+    assert problem.n_nodes == 10 + 16 + 10 + 1
+    assert np.array_equal(problem.steps, [0.02] * 10 + [0.01] * 16 + [0.02] * 10)
+    assert np.allclose(problem.times[[10, 26, 36]], [0.2, 0.36, 0.56])
+    assert np.allclose(problem.node_steps[[0, 9, 10, 11, 26, 36]], [0.02, 0.02, 0.015, 0.01, 0.015, 0.02])
+    bounds = problem.force_rate_bounds  # 20 N per 0.02 s step: the same 1000 N/s over every interval
+    assert np.allclose(bounds / problem.steps, 1000.0)
+    with pytest.raises(ValueError, match="not a whole number of steps h = 0.03"):
+        hop(0.03)
+    with pytest.raises(ValueError, match="non-positive step"):
+        hop(-0.01)
+
+
+def test_phases_at_the_task_step_build_the_same_nlp_bit_for_bit():
+    """Each phase given the task's step explicitly: the same rows, Jacobian entries, bounds and cost as without."""
+    plain, explicit = Transcription(hop(None, "quat1")), Transcription(hop(0.02, "quat1"))
+    z = initial_guess(plain.layout, sigma=0.01, seed=3)
+    assert np.array_equal(plain.constraints(z, np.zeros(plain.n_constraints)), explicit.constraints(z, np.zeros(explicit.n_constraints)))
+    assert np.array_equal(plain.jacobian(z), explicit.jacobian(z)) and np.array_equal(plain.pattern.cols, explicit.pattern.cols)
+    assert all(np.array_equal(a, b) for a, b in zip(plain.variable_bounds(), explicit.variable_bounds()))
+    assert np.array_equal(plain.constraint_lower, explicit.constraint_lower)
+    assert plain.cost(z) == explicit.cost(z)
+    assert np.array_equal(plain.problem.times, 0.02 * np.arange(plain.problem.n_nodes))
+
+
+def test_the_cost_weighs_each_node_by_its_time():
+    """A finer flight does not weigh the flight more: the cost of a constant posture error is the same."""
+    coarse, fine = (Transcription(hop(step)) for step in (None, 0.01))
+    costs = []
+    for t in (coarse, fine):
+        z = initial_guess(t.layout)
+        z[t.layout.acc_idx[:, 6:]] = 1.0
+        costs.append(t.cost(z))
+    assert np.isclose(costs[0], costs[1], rtol=1e-12)
+
+
+@functools.cache
+def fine_flight_hop() -> Result:
+    result = lietraj.solve(hop(0.01))
+    assert result.converged, result.message
+    return result
+
+
+def test_a_hop_with_a_finer_flight_verifies_and_the_verifier_reads_its_times():
+    """Solved with a 0.01 s flight, the hop passes every check; read on evenly spaced times (the same
+    arrays, the wrong clock), its integrations and momenta no longer hold."""
+    result = fine_flight_hop()
+    report = lietraj.verify(result, go2())
+    assert report["passed"], report["failed"]
+    even = Result(**{**vars(result), "times": np.linspace(0.0, result.times[-1], len(result.times))})
+    wrong = lietraj.verify(even, go2())
+    assert {"velocity_integration", "joint_integration"} <= set(wrong["failed"])
+
+
+def test_a_finer_grid_starts_from_a_trajectory_on_unequal_steps():
+    """The fine-flight solution resampled onto its own grid is its own decision vector (times, and the
+    accelerations from the centred steps)."""
+    result = fine_flight_hop()
+    t = Transcription(hop(0.01))
+    guess = guess_from_trajectory(t.layout, result)
+    lay = t.layout
+    assert np.allclose(guess[lay.vel_idx], result.v) and np.allclose(guess[lay.acc_idx[:-1]], result.a[:-1], atol=1e-9)
+
+
+def test_task_file_phase_step_and_the_cli_scale(tmp_path):
+    text = (lietraj.tasks.task_path("big-jump").read_text()
+            .replace("contacts = []\nduration = 0.3", "contacts = []\nduration = 0.3\nh = 0.025"))
+    path = tmp_path / "jump.toml"
+    path.write_text(text)
+    assert read_task(path).phases[1].h == 0.025
+    problem = load_problem(path)
+    assert problem.n_nodes == read_task("big-jump").n_nodes + 6 and read_task(path).n_nodes == problem.n_nodes
+    halved = load_problem(path, h=0.025)  # --h scales every phase's step
+    assert set(np.round(halved.steps, 12)) == {0.025, 0.0125}
+    assert np.isclose(halved.times[-1], problem.times[-1])
+    path.write_text(text.replace("h = 0.025", "h = -1"))
+    with pytest.raises(ValueError, match=r"phases\[1\].h must be positive"):
+        read_task(path)
+
+
+def test_flip_tilt_needs_a_flip_axis_and_an_angle_below_a_right_angle():
+    robot = go2()
+    feet = tuple(robot.contact_groups)
+    phases = [Phase(feet, 0.2), Phase((), 0.1), Phase(feet, 0.2)]
+    with pytest.raises(ValueError, match="flip_tilt needs a flip axis"):
+        build_problem(robot, "se3", 0.02, phases, flip_tilt=0.3)
+    with pytest.raises(ValueError, match="strictly between 0 and pi/2"):
+        build_problem(robot, "se3", 0.02, phases, success=SuccessSpec(flip_axis=(1.0, 0.0, 0.0)), flip_tilt=2.0)
+    problem = build_problem(robot, "se3", 0.02, phases, success=SuccessSpec(flip_axis=(2.0, 0.0, 0.0)), flip_tilt=0.3)
+    t = Transcription(problem)
+    rows = t.rows_of("flip_plane")
+    assert len(rows) == problem.n_nodes
+    values = t.constraints(initial_guess(t.layout), np.zeros(t.n_constraints))[[row.start for row in rows]]
+    assert np.allclose(values, 1.0) and np.isclose(t.constraint_lower[rows[0].start], np.cos(0.3))
