@@ -415,15 +415,19 @@ def representation_drift(ctx: _Context) -> dict[str, float]:
     return {"drift_position_m": position, "drift_rotation_rad": rotation}
 
 
-def accumulated_rotation(q: np.ndarray, axis: np.ndarray) -> float:
-    """Sum over nodes of the relative rotation between consecutive bases about a world axis (rad).
-
-    Summing log3(R_{k+1} R_k^T) . axis cannot wrap, so a full flip gives about
-    +-2 pi and a jump that does not turn about 0.
-    """
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+def rotation_sum(q: np.ndarray) -> np.ndarray:
+    """(3,) the sum over nodes of the relative rotation vectors between consecutive bases, log3(R_{k+1} R_k^T),
+    in the world frame (rad): a flip's turn and its axis; the part off the flip axis measures how far
+    the turn strays from it (a twisting flip's is large)."""
     rotations = [pin.XYZQUATToSE3(qk[:7]).rotation for qk in q]
-    return float(sum(pin.log3(r1 @ r0.T) @ axis for r0, r1 in zip(rotations, rotations[1:])))
+    return np.sum([pin.log3(r1 @ r0.T) for r0, r1 in zip(rotations, rotations[1:])], axis=0)
+
+
+def accumulated_rotation(q: np.ndarray, axis: np.ndarray) -> float:
+    """:func:`rotation_sum` about a world axis (rad): summing cannot wrap, so a full flip gives about
+    +-2 pi and a jump that does not turn about 0."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    return float(rotation_sum(q) @ axis)
 
 
 def target_error(result: Result, target_q: np.ndarray) -> tuple[float, float]:
