@@ -2,7 +2,7 @@
 
 * :mod:`.store`: the SQLite results store (one row per finished run);
 * :mod:`.sweep`: runs in worker processes or on a Dask cluster;
-* :mod:`.report`: the tables and the figure from the store alone;
+* :mod:`.report`: the tables and the figure from the store alone (:mod:`.rows`: what they read of a row);
 * :mod:`.cli`: ``lietraj study table | noise | report``.
 """
 

@@ -16,7 +16,7 @@ from typing import Any
 from ..problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
 from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
-from .report import _ok, _order
+from .rows import in_order, ran_ok
 
 #: The study's formulation (the paper's): the norm form with the reference models' limits and the node dynamics.
 STUDY_VARIANT = ("norm", False, "node")
@@ -49,7 +49,7 @@ def latest_by_variant(rows: list[dict[str, Any]]) -> dict[tuple, dict]:
 
 
 def _success(r: dict) -> bool:
-    return bool(_ok(r) and r.get("converged") and r.get("task_done"))
+    return bool(ran_ok(r) and r.get("converged") and r.get("task_done"))
 
 
 def _verified(r: dict) -> bool:
@@ -60,9 +60,9 @@ def ablation_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
     """The ablation table: iterations (and success) of each task x representation under each formulation,
     and per task the spread of se3's iterations over the formulations beside the spread over the representations."""
     runs = latest_by_variant(rows)
-    tasks = _order([k[0] for k in runs], STUDY_TASKS)
-    reps = _order([k[1] for k in runs], list(REPRESENTATIONS))
-    variants = _order([k[2:] for k in runs], ablation_variants(list(FORCE_BOUND_FORMS), list(DYNAMICS_FORMS)))
+    tasks = in_order([k[0] for k in runs], STUDY_TASKS)
+    reps = in_order([k[1] for k in runs], list(REPRESENTATIONS))
+    variants = in_order([k[2:] for k in runs], ablation_variants(list(FORCE_BOUND_FORMS), list(DYNAMICS_FORMS)))
     header = "| task | repr. | " + " | ".join(_label(v) for v in variants) + " |"
     lines = [
         "# Ablation: Table III under each formulation choice",

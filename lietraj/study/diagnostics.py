@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..representations import REPRESENTATIONS, get_representation
-from .report import _ok, _order
+from .rows import in_order, ran_ok
 
 #: Where each figure means the chart is in trouble (crossed when worse than the value):
 #: a rotation within 0.3 rad of the se3 chart's fold at 2 pi; cond(Jexp6) 100, reached at about 1.98 pi;
@@ -41,7 +41,7 @@ WORSE = {name: worse for cls in REPRESENTATIONS.values() for name, worse in cls.
 
 
 def _converged(r: dict) -> bool:
-    return bool(_ok(r) and r.get("converged"))
+    return bool(ran_ok(r) and r.get("converged"))
 
 
 def first_crossing(series: list[float], name: str) -> int | None:
@@ -71,8 +71,8 @@ def diagnostics_markdown(rows: list[dict[str, Any]], tasks: tuple[str, ...], sou
         "| task | repr. | figure | failed runs crossing | first iteration (failed, median) | converged runs crossing | worst (failed, median) | worst (converged, median) |",
         "|---|---|---|---:|---:|---:|---:|---:|",
     ]
-    for task in _order([t for t, _ in groups], list(tasks)):
-        for rep in _order([p for t, p in groups if t == task], ["rpy", "quat1", "quat2", "quat3", "se3"]):
+    for task in in_order([t for t, _ in groups], list(tasks)):
+        for rep in in_order([p for t, p in groups if t == task], ["rpy", "quat1", "quat2", "quat3", "se3"]):
             runs = groups[(task, rep)]
             for name in get_representation(rep).diagnostic_worse:
                 crossings = {}
@@ -102,7 +102,7 @@ def plot_diagnostics(rows: list[dict[str, Any]], task: str, path: str | Path) ->
     import matplotlib.pyplot as plt
 
     runs = [r for r in rows if r["task"] == task and r.get("diagnostics_series")]
-    reps = _order({r["representation"] for r in runs}, ["rpy", "quat1", "quat2", "quat3", "se3"])
+    reps = in_order({r["representation"] for r in runs}, ["rpy", "quat1", "quat2", "quat3", "se3"])
     if not reps:
         return None
     fig, axes = plt.subplots(len(reps), 2, figsize=(11, 2.8 * len(reps)), squeeze=False)

@@ -19,6 +19,9 @@ import numpy as np
 
 from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
+from .ablation import STUDY_VARIANT, ablation_markdown, variant_of
+from .diagnostics import diagnostics_markdown, plot_diagnostics
+from .rows import in_order, ran_ok
 from .store import Store
 
 DATABASE = "study.sqlite"
@@ -31,26 +34,18 @@ _HEADERS = ("task", "repr.", "cost", "iter.", "obj. evals", "Jac. evals", "succe
             "flip (deg)", "verified", "drift (mm)", "wall (s)", "s / iter.", "note")
 
 
-def _order(values, preferred) -> list:
-    return sorted(set(values), key=lambda v: (preferred.index(v) if v in preferred else len(preferred), v))
-
-
-def _ok(row: dict) -> bool:
-    return row.get("run_status") == "ok"
-
-
 def table3_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The Table III record of each sigma = 0 run: the paper's columns plus ours (:data:`TABLE3_COLUMNS`)."""
     runs = {(r["task"], r["representation"]): r for r in rows if r["sigma"] == 0}
-    tasks = _order([t for t, _ in runs], STUDY_TASKS)
-    reps = _order([p for _, p in runs], list(REPRESENTATIONS))
+    tasks = in_order([t for t, _ in runs], STUDY_TASKS)
+    reps = in_order([p for _, p in runs], list(REPRESENTATIONS))
     out = []
     for task in tasks:
         for rep in reps:
             r = runs.get((task, rep))
             if r is None:
                 continue
-            ok, iterations = _ok(r), r.get("iterations")
+            ok, iterations = ran_ok(r), r.get("iterations")
             out.append(dict(
                 task=task, representation=rep, cost=r.get("cost"), iterations=iterations, obj_evals=r.get("obj_evals"),
                 jacobian_evals=(r["grad_evals"] + r["jac_evals"]) if ok else None,
@@ -134,14 +129,14 @@ def noise_groups(rows: list[dict[str, Any]]) -> tuple[list[str], list[str], list
     for r in rows:
         if r["sigma"] > 0:
             groups[(r["task"], r["representation"], r["sigma"])].append(r)
-    tasks = _order([k[0] for k in groups], STUDY_TASKS)
-    reps = _order([k[1] for k in groups], list(REPRESENTATIONS))
+    tasks = in_order([k[0] for k in groups], STUDY_TASKS)
+    reps = in_order([k[1] for k in groups], list(REPRESENTATIONS))
     sigmas = sorted({k[2] for k in groups})
     return tasks, reps, sigmas, groups
 
 
 def converged_iterations(runs: list[dict]) -> list[int]:
-    return [r["iterations"] for r in runs if _ok(r) and r.get("converged")]
+    return [r["iterations"] for r in runs if ran_ok(r) and r.get("converged")]
 
 
 def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
@@ -149,7 +144,7 @@ def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
     the task and passed :func:`lietraj.verify`, iterations to convergence, and the representation's drift."""
     tasks, reps, sigmas, groups = noise_groups(rows)
     n_runs = sum(len(v) for v in groups.values())
-    n_failed = sum(not _ok(r) for v in groups.values() for r in v)
+    n_failed = sum(not ran_ok(r) for v in groups.values() for r in v)
     header = "| task | repr. | " + " | ".join(f"σ = {s:g}" for s in sigmas) + " |"
     rule = "|---|---|" + "---:|" * len(sigmas)
 
@@ -178,7 +173,7 @@ def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
 
     def drift(runs):
         values = [1e3 * r["verify"]["drift_position_m"] for r in runs
-                  if _ok(r) and r.get("converged") and (r.get("verify") or {}).get("drift_position_m") is not None]
+                  if ran_ok(r) and r.get("converged") and (r.get("verify") or {}).get("drift_position_m") is not None]
         return f"{np.median(values):.1f} [{max(values):.1f}]" if values else "–"
 
     lines = [
@@ -187,11 +182,11 @@ def table4_markdown(rows: list[dict[str, Any]], source: str = "") -> str:
         f"{n_runs} runs{source}: zero-mean Gaussian noise of standard deviation σ added to the warm start, "
         f"seeded replicates. {n_failed} runs ended in an error or the time limit; they count as not converged.",
     ]
-    lines += table("Rate of convergence to a feasible point", rate(lambda r: _ok(r) and r.get("converged")))
+    lines += table("Rate of convergence to a feasible point", rate(lambda r: ran_ok(r) and r.get("converged")))
     lines += table("Rate of doing the task (converged and the task done)",
-                   rate(lambda r: _ok(r) and r.get("converged") and r.get("task_done")))
+                   rate(lambda r: ran_ok(r) and r.get("converged") and r.get("task_done")))
     lines += table("Rate of doing the task and passing every check of `lietraj.verify` (beyond the paper)",
-                   rate(lambda r: _ok(r) and r.get("converged") and r.get("task_done") and (r.get("verify") or {}).get("passed")))
+                   rate(lambda r: ran_ok(r) and r.get("converged") and r.get("task_done") and (r.get("verify") or {}).get("passed")))
     lines += table("Iterations to convergence: median [25th–75th percentile], converged runs", iterations)
     lines += table("Drift of the representation's integration (mm, median [largest]), converged runs (beyond the paper)", drift)
     return "\n".join(lines) + "\n"
@@ -270,9 +265,6 @@ def render(out_dir: str | Path, database: str | Path | None = None,
     Table IV / Fig. 3 and the chart diagnostics, no rows with a formulation
     option for the ablation) is skipped.
     """
-    from .ablation import STUDY_VARIANT, ablation_markdown, variant_of
-    from .diagnostics import diagnostics_markdown, plot_diagnostics
-
     out_dir = Path(out_dir)
     database = Path(database) if database else out_dir / DATABASE
     if not database.is_file():
