@@ -3,8 +3,21 @@
     >>> import lietraj
     >>> problem = lietraj.load_problem("big-jump", representation="se3")
     >>> result = lietraj.solve(problem)
+    >>> report = lietraj.verify(result)           # the verifier's report
+    >>> lietraj.verify.TOLERANCES["slip"]         # and its module: tolerances, task_outcome, ...
+    0.0001
+
+``lietraj.verify`` is the module :mod:`lietraj.verify`, callable as its function
+:func:`lietraj.verify.verify`: ``lietraj.verify(result, robot)`` and
+``lietraj.verify.verify(result, robot)`` are the same call, and ``import
+lietraj.verify`` / ``from lietraj import verify`` give the same object.
 """
 
+import types as _types
+from typing import Any as _Any
+
+from . import verify as _verify_module
+from ._version import __version__
 from .io import load_result, save_result
 from .nlp import STUDY_OPTIONS, solve
 from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
@@ -14,9 +27,21 @@ from .robots import ContactPoint, Robot, custom_robot, load_robot
 from .run import run_task, summary
 from .tasks import load_problem
 from .terrain import Block, HeightMap, Terrain
-from .verify import verify
+
+
+class _CallableModule(_types.ModuleType):
+    """A module that is also its function of the same name (the pattern of the Python reference,
+    "Customizing module attribute access")."""
+
+    def __call__(self, *args: _Any, **kwargs: _Any) -> dict[str, float | bool | list]:
+        """``lietraj.verify.verify(*args, **kwargs)``: the verifier's report of a result."""
+        return self.verify(*args, **kwargs)
+
+
+_verify_module.__class__ = _CallableModule
 
 __all__ = [
+    "__version__",
     "REPRESENTATIONS",
     "STUDY_OPTIONS",
     "Block",

@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime
-import importlib.metadata
 import json
 import os
 import zipfile
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ._version import __version__
 from .result import Result
 
 FORMAT = "lietraj-result"
@@ -43,11 +43,7 @@ _REQUIRED = tuple(
 
 
 def versions() -> dict[str, str]:
-    """Versions of lietraj, Pinocchio and Ipopt ("unknown" where they cannot be found)."""
-    try:
-        lietraj_version = importlib.metadata.version("lietraj")
-    except importlib.metadata.PackageNotFoundError:
-        lietraj_version = "unknown"
+    """Versions of lietraj (:data:`lietraj.__version__`), Pinocchio and Ipopt ("unknown" where Ipopt's cannot be found)."""
     try:
         import cyipopt
 
@@ -55,7 +51,7 @@ def versions() -> dict[str, str]:
         ipopt_version = ".".join(map(str, ipopt)) if isinstance(ipopt, tuple) else str(ipopt or "unknown")
     except ImportError:
         ipopt_version = "unknown"
-    return {"lietraj": lietraj_version, "pinocchio": pin.__version__, "ipopt": ipopt_version}
+    return {"lietraj": __version__, "pinocchio": pin.__version__, "ipopt": ipopt_version}
 
 
 def _json_default(value: Any) -> Any:

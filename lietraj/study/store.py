@@ -15,7 +15,6 @@ import json
 import sqlite3
 import time
 from functools import lru_cache
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -36,10 +35,7 @@ _NOT_SOLVER = ("study", "viz", "cli.py")
 def code_version() -> str:
     """lietraj's version plus a hash of the solver's source files and the study's task files (the
     examples beside them in ``problems/``, e.g. on terrain, are not part of the study)."""
-    try:
-        version = metadata.version("lietraj")
-    except metadata.PackageNotFoundError:
-        version = "0+unknown"
+    from .._version import __version__ as version
     from ..tasks import STUDY_TASKS, problems_directory
 
     package = Path(__file__).resolve().parent.parent
