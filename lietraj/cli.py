@@ -1,9 +1,7 @@
-"""The ``lietraj`` command: solve tasks, list them, look at results, verify trajectories, run the study, profile.
+"""The lietraj command: solve tasks, list them, look at results, verify trajectories, run the study, profile.
 
-Exit codes (``lietraj solve`` and ``lietraj verify``; :data:`EXIT_CODES`):
-0 done (converged, task done, verified); 1 the solve did not converge; 2 bad input
-(nothing solved); 3 converged but the task was not done; 4 verification failed;
-130 interrupted (Ctrl-C). The outputs of a solve are written in every case but 2.
+Each command's --help lists its options; 'lietraj solve --help' and 'lietraj verify --help' also list
+their exit codes. --json prints JSON on standard output instead of text, in every command that has it.
 """
 
 from __future__ import annotations
@@ -13,19 +11,66 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from ._version import __version__
 from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
 from .representations import REPRESENTATIONS
 
 #: What each exit code of ``lietraj solve`` / ``lietraj verify`` means.
 EXIT_CODES = {0: "done", 1: "not converged", 2: "bad input", 3: "task not done", 4: "verification failed", 130: "interrupted"}
 
+#: The exit codes of ``lietraj solve`` explained, for its --help; the outputs are written in every case but 2.
+SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not converge", 2: "nothing solved",
+               3: "converged, but the motion does not do the task", 4: "converged and task done, but the verifier failed it",
+               130: "stopped by Ctrl-C; the last iterate is written"}
 
-def main(argv: list[str] | None = None) -> int:
+#: The exit codes of ``lietraj verify`` explained, for its --help.
+VERIFY_EXITS = {0: "every check within its tolerance", 2: "nothing verified (unreadable file, unknown robot)",
+                4: "a check beyond its tolerance", 130: "stopped by Ctrl-C"}
+
+#: export's --csv / --json without a FILE: standard output.
+STDOUT = Path("-")
+
+#: The unit of each figure of the verify table (a check of lietraj.verify.TOLERANCES, the drift, the feedback torque).
+UNITS = {
+    "base_wrench": "N, N m", "torque_excess": "N m", "torque_mismatch": "N m", "friction_excess": "N",
+    "force_bound_excess": "N", "contact_height": "m", "slip": "m", "penetration": "m", "body_below_ground": "m",
+    "joint_position_excess": "rad", "joint_velocity_excess": "rad/s", "velocity_integration": "m/s, rad/s",
+    "joint_integration": "rad", "start_position": "m", "start_rotation": "rad", "target_position": "m",
+    "target_rotation": "rad", "end_velocity": "m/s, rad/s", "linear_momentum": "m/s", "angular_momentum": "rad/s",
+    "com_acceleration": "m/s^2", "ballistic_flight": "m", "rollout_base_position": "m", "rollout_base_rotation": "rad",
+    "rollout_com": "m", "rollout_contact_points": "m", "drift_position_m": "m", "drift_rotation_rad": "rad",
+    "rollout_feedback_torque": "N m",
+}
+
+#: The checks of a flight phase (a node with no point in contact): "n/a" in the verify table of a motion without one.
+FLIGHT_CHECKS = ("ballistic_flight", "rollout_base_position", "rollout_base_rotation", "rollout_com", "rollout_contact_points",
+                 "rollout_feedback_torque")
+
+
+def exit_codes_help(meanings: dict[int, str]) -> str:
+    """The "exit codes:" block of a command's --help (argparse.RawDescriptionHelpFormatter keeps its lines)."""
+    return "exit codes (also the last line of the output):\n" + "\n".join(
+        f"  {code:<4} {EXIT_CODES[code]}: {why}" for code, why in meanings.items())
+
+
+def verdict_line(code: int, why: str) -> str:
+    """The last line of ``lietraj solve`` and ``lietraj verify``: the verdict, why, and the exit code."""
+    return f"verdict: {EXIT_CODES[code]} ({why}), exit {code}"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of the lietraj command and its sub-commands."""
     parser = argparse.ArgumentParser(prog="lietraj", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"lietraj {__version__}", help="print lietraj's version and exit")
     commands = parser.add_subparsers(dest="command", required=True)
 
-    solve = commands.add_parser("solve", help="solve a task and write its outputs")
-    solve.add_argument("task", help="a study task (see `lietraj tasks`) or a .toml task file")
+    solve = commands.add_parser("solve", help="solve a task and write its outputs", epilog=exit_codes_help(SOLVE_EXITS),
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                description="Solve a task, write result.npz, summary.json, motion.html and plots.png "
+                                            "to the output folder, and print the summary and the verifier's report.")
+    solve.add_argument("task", help="a task's name (see: lietraj tasks) or a .toml task file")
     solve.add_argument("--repr", default="se3", choices=list(REPRESENTATIONS), help="floating-base representation")
     solve.add_argument("--sigma", type=float, default=0.0, help="std. dev. of Gaussian noise added to the warm start")
     solve.add_argument("--seed", type=int, default=0, help="seed of the warm-start noise")
@@ -49,41 +94,53 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
 
-    check = commands.add_parser("verify", help="verify a trajectory: a result .npz, or the CSV / JSON layout of docs/verification.md")
-    check.add_argument("trajectory", type=Path)
+    check = commands.add_parser("verify", help="verify a trajectory: a result .npz, or the CSV / JSON layout of docs/verification.md",
+                                epilog=exit_codes_help(VERIFY_EXITS), formatter_class=argparse.RawDescriptionHelpFormatter,
+                                description="Check a trajectory's physics with Pinocchio alone (docs/verification.md) "
+                                            "and print each check's worst value against its tolerance.")
+    check.add_argument("trajectory", type=Path, help="a result .npz, or a trajectory .csv / .json (lietraj export)")
     check.add_argument("--robot", default=None, help="a study robot by name (default: the file's robot)")
     check.add_argument("--urdf", type=Path, default=None, help="a URDF (free-flyer root added unless it declares its own floating joint) instead of a study robot")
     check.add_argument("--contact-frames", default=None, metavar="FRAMES",
                        help="with --urdf: comma-separated URDF frames that are the contact points (default: the file's)")
     check.add_argument("--mu", type=float, default=None, help="friction coefficient (default: the file's, else 0.9)")
     check.add_argument("--force-limit", type=float, default=None, help="bound on each contact force's norm, N (default: the file's, else 1.5 m g)")
-    check.add_argument("--json", action="store_true", help="print the report as JSON")
+    check.add_argument("--json", action="store_true", help="print the report as JSON on standard output instead of the table")
 
-    commands.add_parser("tasks", help="list the study tasks")
+    commands.add_parser("tasks", help="list the tasks: the study's six, then the other examples")
 
     show = commands.add_parser("show", help="open a result in the 3D viewer, or write a self-contained HTML player")
-    show.add_argument("result", type=Path)
-    show.add_argument("--html", type=Path, default=None)
+    show.add_argument("result", type=Path, help="a result .npz (lietraj solve's result.npz)")
+    show.add_argument("--html", type=Path, default=None, metavar="FILE", help="write the player to FILE instead of opening the viewer")
 
     plot = commands.add_parser("plot", help="plot base motion, torques and contact forces of a result")
-    plot.add_argument("result", type=Path)
-    plot.add_argument("--png", type=Path, default=None)
+    plot.add_argument("result", type=Path, help="a result .npz (lietraj solve's result.npz)")
+    plot.add_argument("--png", type=Path, default=None, metavar="FILE", help="the image to write (default: plots.png beside the result)")
 
-    export = commands.add_parser("export", help="export a result's trajectory as CSV")
-    export.add_argument("result", type=Path)
-    export.add_argument("--csv", type=Path, default=None)
-    export.add_argument("--json", type=Path, default=None)
+    export = commands.add_parser("export", help="export a result's trajectory as CSV or JSON (the layout lietraj verify reads)")
+    export.add_argument("result", type=Path, help="a result .npz (lietraj solve's result.npz)")
+    export.add_argument("--csv", nargs="?", type=Path, const=STDOUT, default=None, metavar="FILE",
+                        help="write the trajectory as CSV to FILE; without FILE, print it on standard output")
+    export.add_argument("--json", nargs="?", type=Path, const=STDOUT, default=None, metavar="FILE",
+                        help="write the trajectory as JSON to FILE; without FILE, print it on standard output")
 
     profile = commands.add_parser("profile", help="time each callback against the Pinocchio floor")
-    profile.add_argument("task", help="a study task or a .toml task file")
-    profile.add_argument("--repr", nargs="+", default=list(REPRESENTATIONS), choices=list(REPRESENTATIONS))
+    profile.add_argument("task", help="a task's name (see: lietraj tasks) or a .toml task file")
+    profile.add_argument("--repr", nargs="+", default=list(REPRESENTATIONS), choices=list(REPRESENTATIONS),
+                         help="the representations to time (default: all)")
     profile.add_argument("--repeats", type=int, default=20, help="calls per callback (median and IQR)")
-    profile.add_argument("--json", action="store_true", help="print the records as a JSON list")
+    profile.add_argument("--json", action="store_true", help="print the records as a JSON list on standard output instead of the table")
 
-    from .study import add_study_parser, run_study_command
+    from .study import add_study_parser
 
     add_study_parser(commands)
+    return parser
 
+
+def main(argv: list[str] | None = None) -> int:
+    from .study import run_study_command
+
+    parser = build_parser()
     args = parser.parse_args(argv)
     handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
                 "verify": _verify, "study": run_study_command}
@@ -144,7 +201,7 @@ def _solve(args) -> int:
 
         replace_into(out / "motion.html", lambda path: write_html(result, path))
         replace_into(out / "plots.png", lambda path: plot_result(result, path))
-    print(format_summary(record))
+    print(format_summary(record, flight=has_flight(result.in_contact)))
     if not result.converged:
         step = result.options["refinement"][-1]["h"] if args.refine else args.h
         final = load_problem(args.task, args.repr, h=step, **formulation)
@@ -153,6 +210,7 @@ def _solve(args) -> int:
     code, why = solve_exit(result)
     if code:
         print(f"lietraj: {EXIT_CODES[code]}: {why}", file=sys.stderr)
+    print(verdict_line(code, SOLVE_EXITS[code]))
     return code
 
 
@@ -171,19 +229,36 @@ def solve_exit(result) -> tuple[int, str]:
     return 0, ""
 
 
-def format_verify(report: dict) -> str:
-    """The verifier's report, one line per check: value, tolerance, verdict; the drift after."""
+def has_flight(in_contact) -> bool:
+    """Whether a contact schedule (N+1, P) has a node with no point in contact (a flight phase)."""
+    contact = np.asarray(in_contact, dtype=bool)
+    return bool(contact.size) and not contact.any(axis=1).all()
+
+
+def format_verify(report: dict, flight: bool = True) -> str:
+    """The verifier's report, one line per check: value and unit, tolerance, verdict; the drift after.
+
+    A check that cannot be made (NaN, e.g. no target stored) says "not checked"; without a ``flight``
+    phase the flight checks (:data:`FLIGHT_CHECKS`) do not apply and say "n/a"."""
     from .verify import DRIFT_THRESHOLD, TOLERANCES
+
+    def line(key: str, value: float, rest: str) -> str:
+        shown = f"{'-':>10}" if not flight and key in FLIGHT_CHECKS else f"{value:10.3e}"
+        return f"  {key:<24} {shown} {UNITS.get(key, ''):<10} {rest}"
 
     lines = []
     for key, limit in TOLERANCES.items():
         value = report.get(key, float("nan"))
-        verdict = "not checked" if value != value else ("ok" if value <= limit else "FAILED")
-        lines.append(f"  {key:<24} {value:10.3e}  (tolerance {limit:.0e})  {verdict}")
+        if not flight and key in FLIGHT_CHECKS:
+            verdict = "n/a (no flight phase)"
+        else:
+            verdict = "not checked" if value != value else ("ok" if value <= limit else "FAILED")
+        lines.append(line(key, value, f"tolerance {limit:.0e}  {verdict}"))
     for key, limit in DRIFT_THRESHOLD.items():
-        lines.append(f"  {key:<24} {report.get(key, float('nan')):10.3e}  (threshold {limit:.0e}, not a failure)")
+        lines.append(line(key, report.get(key, float("nan")), f"threshold {limit:.0e}  (a figure, not a failure)"))
     if "rollout_feedback_torque" in report:
-        lines.append(f"  {'rollout_feedback_torque':<24} {report['rollout_feedback_torque']:10.3e}  (N m the flight replay's joint tracking added; a figure)")
+        lines.append(line("rollout_feedback_torque", report["rollout_feedback_torque"],
+                          "added by the flight replay's joint tracking  (a figure)" if flight else "n/a (no flight phase)"))
     verdict = "passed" if report.get("passed") else "FAILED: " + ", ".join(report.get("failed", []))
     return "\n".join(lines + [f"verify -> {verdict}"])
 
@@ -195,8 +270,8 @@ def _most_violated(problem, z) -> str:
     return format_violations(Transcription(problem).most_violated(z))
 
 
-def format_summary(record: dict) -> str:
-    """A human-readable block of a run's summary."""
+def format_summary(record: dict, flight: bool = True) -> str:
+    """A human-readable block of a run's summary (``flight``: whether the motion has a flight phase)."""
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
         f"formulation: {record['dynamics']} dynamics, force bound {record['force_bound']}, "
@@ -216,7 +291,7 @@ def format_summary(record: dict) -> str:
         f"size: {record['n_nodes']} nodes, {record['n_variables']} variables, {record['n_constraints']} constraints, "
         f"{record['jac_nnz']} Jacobian non-zeros",
         "verify:",
-        format_verify(record["verify"]),
+        format_verify(record["verify"], flight),
     ]
     if record.get("diagnostics"):
         worst = record.get("diagnostics_worst", {})
@@ -231,11 +306,15 @@ def _tasks(args) -> int:
 
     names = available_tasks()
     width = max(len("task"), *map(len, names))
-    print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  {'dynamics':<8}  {'study':<5}  description")
-    for name in names:
-        spec = read_task(name)
-        print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.dynamics:<8}  "
-              f"{'yes' if name in STUDY_TASKS else '':<5}  {spec.description}")
+    sections = (("The study's six tasks (the paper's):", [n for n in STUDY_TASKS if n in names]),
+                ("Other examples:", [n for n in names if n not in STUDY_TASKS]))
+    for i, (title, section) in enumerate(sections):
+        print(("\n" if i else "") + title)
+        print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  {'dynamics':<8}  description")
+        for name in section:
+            spec = read_task(name)
+            print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.dynamics:<8}  "
+                  f"{spec.description}")
     return 0
 
 
@@ -263,15 +342,22 @@ def _plot(args) -> int:
 
 
 def _export(args) -> int:
+    import tempfile
+
     from .io import export_csv, export_json, load_result
 
     if args.csv is None and args.json is None:
-        raise ValueError("export needs --csv FILE or --json FILE")
+        raise ValueError("export needs --csv [FILE] or --json [FILE]")
+    if args.csv == args.json == STDOUT:
+        raise ValueError("only one of --csv and --json can print on standard output; give the other a FILE")
     result = load_result(args.result)
     for path, write in ((args.csv, export_csv), (args.json, export_json)):
-        if path is not None:
+        if path == STDOUT:
+            with tempfile.TemporaryDirectory() as folder:
+                print(write(result, Path(folder) / "trajectory").read_text(), end="")
+        elif path is not None:
             write(result, path)
-            print(f"wrote {path}")
+            print(f"wrote {path}", file=sys.stderr if STDOUT in (args.csv, args.json) else sys.stdout)
     return 0
 
 
@@ -295,11 +381,16 @@ def _verify(args) -> int:
         raise ValueError(f"robot {robot.name!r} has no contact frames {missing}")
     overrides = {k: v for k, v in (("friction_coefficient", args.mu), ("force_limit", args.force_limit)) if v is not None}
     report = verify(dataclasses.replace(trajectory, **overrides), robot)
-    print(json.dumps(report, indent=1) if args.json else f"{args.trajectory}: robot {robot.name}\n{format_verify(report)}")
-    if not report["passed"]:
+    code = 0 if report["passed"] else 4
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        print(f"{args.trajectory}: robot {robot.name}\n{format_verify(report, has_flight(trajectory.in_contact))}")
+    if code:
         print(f"lietraj: verification failed: {', '.join(report['failed'])}", file=sys.stderr)
-        return 4
-    return 0
+    if not args.json:
+        print(verdict_line(code, VERIFY_EXITS[0] if code == 0 else "failed " + ", ".join(report["failed"])))
+    return code
 
 
 def _profile(args) -> int:

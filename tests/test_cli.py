@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
 
+import lietraj
 import lietraj.io
 import lietraj.robots
 import lietraj.run
 import lietraj.tasks
-from lietraj.cli import EXIT_CODES, main
+from lietraj.cli import EXIT_CODES, FLIGHT_CHECKS, SOLVE_EXITS, UNITS, VERIFY_EXITS, build_parser, main, verdict_line
 from lietraj.io import save_result
+from lietraj.verify import DRIFT_THRESHOLD, TOLERANCES
 
 HOP_TOML = """robot = "go2"
 h = 0.02
@@ -117,7 +121,10 @@ def test_exit_code_says_why_and_outputs_are_written(go2_hop, task, tmp_path, mon
     out = tmp_path / "out"
     assert main(["solve", str(task), "--out", str(out), "--no-viz", "--quiet"]) == code
     assert (out / "result.npz").is_file() and json.loads((out / "summary.json").read_text())["task"] == "hop"
-    err = capsys.readouterr().err.strip().splitlines()
+    captured = capsys.readouterr()
+    last = captured.out.strip().splitlines()[-1]
+    assert last == verdict_line(code, SOLVE_EXITS[code]) and last.endswith(f", exit {code}")
+    err = captured.err.strip().splitlines()
     if code == 0:
         assert err == []
     else:
@@ -159,6 +166,7 @@ def test_export_then_verify_round_trip(go2_hop, tmp_path, capsys, form):
     saved = tmp_path / "result.npz"
     save_result(go2_hop, saved)
     assert main(["verify", str(saved)]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"verdict: done ({VERIFY_EXITS[0]}), exit 0"
     exported = tmp_path / f"trajectory.{form}"
     assert main(["export", str(saved), f"--{form}", str(exported)]) == 0
     capsys.readouterr()
@@ -176,6 +184,8 @@ def test_verify_names_the_failed_check(go2_hop, tmp_path, capsys):
     assert main(["verify", str(path)]) == 4
     captured = capsys.readouterr()
     assert "friction_excess" in captured.err and "FAILED" in captured.out
+    last = captured.out.strip().splitlines()[-1]
+    assert last.startswith("verdict: verification failed (failed ") and "friction_excess" in last and last.endswith(", exit 4")
 
 
 def test_verify_with_a_urdf_and_contact_frames(go2_hop, tmp_path, capsys):
@@ -202,8 +212,92 @@ def test_exported_trajectory_keeps_the_joint_limit_overrides(go2_hop, tmp_path, 
     assert model.effortLimit[model.joints[model.getJointId("FL_calf_joint")].idx_v] == 40.0
 
 
-def test_tasks_lists_the_study_and_the_examples_with_their_dynamics(capsys):
+def test_tasks_lists_the_study_apart_from_the_examples_with_their_dynamics(capsys):
     assert main(["tasks"]) == 0
-    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()[1:]}
-    assert rows["backflip"][4:6] == ["node", "yes"] and rows["go2-gap-jump"][4] == "average"
-    assert "go2-sideflip-smooth" in rows and rows["go2-sideflip-smooth"][5] != "yes"
+    study, examples = capsys.readouterr().out.strip().split("\n\n")
+    assert study.splitlines()[0] == "The study's six tasks (the paper's):" and examples.splitlines()[0] == "Other examples:"
+    study_rows = {line.split()[0]: line.split() for line in study.splitlines()[2:]}
+    example_rows = {line.split()[0]: line.split() for line in examples.splitlines()[2:]}
+    assert tuple(study_rows) == lietraj.tasks.STUDY_TASKS
+    assert sorted(example_rows) == sorted(set(lietraj.tasks.available_tasks()) - set(lietraj.tasks.STUDY_TASKS))
+    assert study_rows["backflip"][4] == "node" and example_rows["go2-gap-jump"][4] == "average"
+    assert "go2-sideflip-smooth" in example_rows
+
+
+def parsers(parser: argparse.ArgumentParser, name: str = "lietraj"):
+    """(command, parser) of the lietraj command and of every sub-command, depth first."""
+    yield name, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {choice.dest: choice.help for choice in action._choices_actions}
+            for command, sub in action.choices.items():
+                assert helps.get(command), f"{name} {command} has no help line"
+                yield from parsers(sub, f"{name} {command}")
+
+
+def test_help_is_plain_text_with_a_help_for_every_argument():
+    commands = dict(parsers(build_parser()))
+    assert {"lietraj solve", "lietraj verify", "lietraj export", "lietraj study noise"} <= set(commands)
+    for name, parser in commands.items():
+        for action in parser._actions:
+            if not isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+                assert action.help, f"{name}: {action.option_strings or action.dest} has no help"
+        text = parser.format_help()
+        markup = re.findall(r"`|:(?:data|func|mod|class|meth|attr):", text)
+        assert not markup, f"{name} --help has reST markup {markup}"
+
+
+@pytest.mark.parametrize("command, meanings", [("solve", SOLVE_EXITS), ("verify", VERIFY_EXITS)])
+def test_solve_and_verify_help_list_their_exit_codes(command, meanings, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main([command, "--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    for code, why in meanings.items():
+        assert f"  {code:<4} {EXIT_CODES[code]}: {why}" in text
+    assert set(SOLVE_EXITS) == set(EXIT_CODES) and set(VERIFY_EXITS) < set(EXIT_CODES)
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0 and capsys.readouterr().out.strip() == f"lietraj {lietraj.__version__}"
+
+
+def test_json_prints_on_standard_output_in_verify_and_export(go2_hop, tmp_path, capsys):
+    """--json alone prints JSON and nothing else; export's --json FILE (its earlier form) writes the same JSON."""
+    saved = tmp_path / "result.npz"
+    save_result(go2_hop, saved)
+    capsys.readouterr()
+    assert main(["export", str(saved), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert main(["export", str(saved), "--json", str(tmp_path / "t.json"), "--csv"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads((tmp_path / "t.json").read_text()) == printed
+    assert captured.out.startswith("# format = ") and captured.err.strip() == f"wrote {tmp_path / 't.json'}"
+    assert main(["verify", str(saved), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["passed"] is True
+    assert main(["export", str(saved), "--json", "--csv"]) == 2
+    assert "only one of --csv and --json" in one_line(capsys)
+
+
+def table_lines(text: str) -> dict[str, str]:
+    return {line.split()[0]: line for line in text.splitlines() if line.startswith("  ")}
+
+
+def test_verify_table_has_units_and_n_a_where_a_check_does_not_apply(go2_hop, tmp_path, capsys):
+    """Every figure has its unit; a motion without a flight phase shows its flight checks as n/a, not ok."""
+    assert set(TOLERANCES) | set(DRIFT_THRESHOLD) | {"rollout_feedback_torque"} <= set(UNITS)
+    save_result(go2_hop, tmp_path / "hop.npz")
+    assert main(["verify", str(tmp_path / "hop.npz")]) == 0
+    lines = table_lines(capsys.readouterr().out)
+    for key in [*TOLERANCES, *DRIFT_THRESHOLD, "rollout_feedback_torque"]:
+        value, unit = re.match(rf"  {key} +(\S+) (.{{10}})", lines[key]).groups()
+        assert unit.strip() == UNITS[key] and float(value) >= 0
+    assert all(lines[key].endswith("ok") for key in TOLERANCES)
+    grounded = dataclasses.replace(go2_hop, in_contact=np.ones_like(go2_hop.in_contact))  # no node in flight
+    lietraj.io.export_json(grounded, tmp_path / "grounded.json")
+    main(["verify", str(tmp_path / "grounded.json")])
+    lines = table_lines(capsys.readouterr().out)
+    assert all("n/a (no flight phase)" in lines[key] and " ok" not in lines[key] for key in FLIGHT_CHECKS)
+    assert not any("n/a" in lines[key] for key in TOLERANCES if key not in FLIGHT_CHECKS)

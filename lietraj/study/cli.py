@@ -18,7 +18,7 @@ ABLATION_REPRESENTATIONS = ("se3", "quat2")
 
 
 def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Add the ``study`` sub-command (with ``table``, ``noise``, ``report``) to an argparse subparsers object."""
+    """Add the study sub-command (with ``table``, ``noise``, ``report``) to an argparse subparsers object."""
     study = commands.add_parser("study", help="reproduce the study: Table III, Table IV and Fig. 3 (resumable, parallel)",
                                 description="Reproduce the study. Results go to DIR/study.sqlite; a rerun skips finished runs.")
     sub = study.add_subparsers(dest="study_command", required=True)
@@ -59,7 +59,7 @@ def _sweep_arguments(parser: argparse.ArgumentParser, tasks: tuple[str, ...], re
                         help="representations (default: %(default)s)")
     parser.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes (default: one per core)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                        help="run on this Dask distributed cluster instead (needs `pip install lietraj[dask]`)")
+                        help="run on this Dask distributed cluster instead (needs: pip install lietraj[dask])")
     parser.add_argument("--timeout", type=float, default=1800.0, metavar="S", help="time limit per run in seconds (default: 1800)")
     parser.add_argument("--max-iter", type=int, default=None, metavar="N", help="Ipopt iteration limit (study: 200)")
     parser.add_argument("--retry-failed", action="store_true", help="run again the runs stored as error or timeout")
