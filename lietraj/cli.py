@@ -20,8 +20,8 @@ from .representations import REPRESENTATIONS
 #: What each exit code of ``lietraj solve`` / ``lietraj verify`` means.
 EXIT_CODES = {0: "done", 1: "not converged", 2: "bad input", 3: "task not done", 4: "verification failed", 130: "interrupted"}
 
-#: The exit codes of ``lietraj solve`` explained, for its --help; the outputs are written in every case but 2.
-SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not converge", 2: "nothing solved",
+#: The exit codes of ``lietraj solve`` explained, for its --help (the outputs are written in every case but 2).
+SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not converge", 2: "nothing solved, nothing written",
                3: "converged, but the motion does not do the task", 4: "converged and task done, but the verifier failed it",
                130: "stopped by Ctrl-C; the last iterate is written"}
 
@@ -51,7 +51,7 @@ FLIGHT_CHECKS = ("ballistic_flight", "rollout_base_position", "rollout_base_rota
 
 def exit_codes_help(meanings: dict[int, str]) -> str:
     """The "exit codes:" block of a command's --help (argparse.RawDescriptionHelpFormatter keeps its lines)."""
-    return "exit codes (also the last line of the output):\n" + "\n".join(
+    return "exit codes (the last line of the text output says which):\n" + "\n".join(
         f"  {code:<4} {EXIT_CODES[code]}: {why}" for code, why in meanings.items())
 
 
