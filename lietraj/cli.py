@@ -34,15 +34,13 @@ STDOUT = Path("-")
 
 #: The unit of each figure of the verify table (a check of lietraj.verify.TOLERANCES, the drift, the feedback torque).
 UNITS = {
-    "base_wrench": "N, N m", "torque_excess": "N m", "torque_mismatch": "N m", "friction_excess": "N",
-    "force_bound_excess": "N", "contact_height": "m", "slip": "m", "penetration": "m", "body_below_ground": "m",
-    "joint_position_excess": "rad", "joint_velocity_excess": "rad/s", "velocity_integration": "m/s, rad/s",
-    "joint_integration": "rad", "start_position": "m", "start_rotation": "rad", "target_position": "m",
-    "target_rotation": "rad", "end_velocity": "m/s, rad/s", "linear_momentum": "m/s", "angular_momentum": "rad/s",
-    "com_acceleration": "m/s^2", "ballistic_flight": "m", "rollout_base_position": "m", "rollout_base_rotation": "rad",
-    "rollout_com": "m", "rollout_contact_points": "m", "drift_position_m": "m", "drift_rotation_rad": "rad",
-    "rollout_feedback_torque": "N m",
-}
+    "base_wrench": "N, N m", "torque_excess": "N m", "torque_mismatch": "N m", "friction_excess": "N", "force_bound_excess": "N",
+    "contact_height": "m", "slip": "m", "penetration": "m", "body_below_ground": "m", "joint_position_excess": "rad",
+    "joint_velocity_excess": "rad/s", "velocity_integration": "m/s, rad/s", "joint_integration": "rad", "start_position": "m",
+    "start_rotation": "rad", "target_position": "m", "target_rotation": "rad", "end_velocity": "m/s, rad/s",
+    "linear_momentum": "m/s", "angular_momentum": "rad/s", "com_acceleration": "m/s^2", "ballistic_flight": "m",
+    "rollout_base_position": "m", "rollout_base_rotation": "rad", "rollout_com": "m", "rollout_contact_points": "m",
+    "drift_position_m": "m", "drift_rotation_rad": "rad", "rollout_feedback_torque": "N m"}
 
 #: The checks of a flight phase (a node with no point in contact): "n/a" in the verify table of a motion without one.
 FLIGHT_CHECKS = ("ballistic_flight", "rollout_base_position", "rollout_base_rotation", "rollout_com", "rollout_contact_points",
@@ -242,23 +240,19 @@ def format_verify(report: dict, flight: bool = True) -> str:
     phase the flight checks (:data:`FLIGHT_CHECKS`) do not apply and say "n/a"."""
     from .verify import DRIFT_THRESHOLD, TOLERANCES
 
-    def line(key: str, value: float, rest: str) -> str:
-        shown = f"{'-':>10}" if not flight and key in FLIGHT_CHECKS else f"{value:10.3e}"
-        return f"  {key:<24} {shown} {UNITS.get(key, ''):<10} {rest}"
+    def line(key: str, bound: str, verdict: str) -> str:
+        applies = flight or key not in FLIGHT_CHECKS
+        value = f"{report.get(key, float('nan')):10.3e}" if applies else f"{'-':>10}"
+        return f"  {key:<24} {value} {UNITS.get(key, ''):<10} {bound}  {verdict if applies else 'n/a (no flight phase)'}"
 
-    lines = []
-    for key, limit in TOLERANCES.items():
+    def check(key: str, limit: float) -> str:
         value = report.get(key, float("nan"))
-        if not flight and key in FLIGHT_CHECKS:
-            verdict = "n/a (no flight phase)"
-        else:
-            verdict = "not checked" if value != value else ("ok" if value <= limit else "FAILED")
-        lines.append(line(key, value, f"tolerance {limit:.0e}  {verdict}"))
-    for key, limit in DRIFT_THRESHOLD.items():
-        lines.append(line(key, report.get(key, float("nan")), f"threshold {limit:.0e}  (a figure, not a failure)"))
+        return "not checked" if value != value else ("ok" if value <= limit else "FAILED")
+
+    lines = [line(key, f"tolerance {limit:.0e}", check(key, limit)) for key, limit in TOLERANCES.items()]
+    lines += [line(key, f"threshold {limit:.0e}", "(a figure, not a failure)") for key, limit in DRIFT_THRESHOLD.items()]
     if "rollout_feedback_torque" in report:
-        lines.append(line("rollout_feedback_torque", report["rollout_feedback_torque"],
-                          "added by the flight replay's joint tracking  (a figure)" if flight else "n/a (no flight phase)"))
+        lines.append(line("rollout_feedback_torque", "added by the flight replay's joint tracking", "(a figure)"))
     verdict = "passed" if report.get("passed") else "FAILED: " + ", ".join(report.get("failed", []))
     return "\n".join(lines + [f"verify -> {verdict}"])
 
@@ -381,11 +375,8 @@ def _verify(args) -> int:
         raise ValueError(f"robot {robot.name!r} has no contact frames {missing}")
     overrides = {k: v for k, v in (("friction_coefficient", args.mu), ("force_limit", args.force_limit)) if v is not None}
     report = verify(dataclasses.replace(trajectory, **overrides), robot)
-    code = 0 if report["passed"] else 4
-    if args.json:
-        print(json.dumps(report, indent=1))
-    else:
-        print(f"{args.trajectory}: robot {robot.name}\n{format_verify(report, has_flight(trajectory.in_contact))}")
+    code, flight = (0 if report["passed"] else 4), has_flight(trajectory.in_contact)
+    print(json.dumps(report, indent=1) if args.json else f"{args.trajectory}: robot {robot.name}\n{format_verify(report, flight)}")
     if code:
         print(f"lietraj: verification failed: {', '.join(report['failed'])}", file=sys.stderr)
     if not args.json:
