@@ -1,0 +1,205 @@
+"""Run a plan in MuJoCo under a tracking controller, and judge whether it was executed.
+
+The simulation starts from the plan's first configuration with the velocity the plan has at t_0
+((v_0 + v_1) / 2, the verifier's reading), steps MuJoCo at ``dt`` (1 ms: the controller runs at
+every step, 1 kHz) to the plan's end and :data:`SETTLE_S` beyond it, holding the last node, and
+nothing but the controller's joint torques acts on the robot.
+
+Verdict (:data:`EXECUTED`, :data:`FALL`): the plan is *executed* when the robot did not fall, its
+base ends within the final tolerances of the plan's last node at the plan's end, and every planned
+take-off and touch-down happened within the timing tolerance. It *fell* when, at any step, its base
+was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's at that time, or
+tilted from the plan's base by more than ``["tilt_rad"]``, or a body other than the planned contact
+points (a capsule between joints) touched the ground. Torque clipping, joint speeds beyond their
+limits, contact forces and unplanned touches are reported, not judged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from ..result import Result
+from ..robots import ROBOTS, Robot, robot_of
+from ..terrain import Terrain
+from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
+from .model import build_model, to_mujoco, to_pinocchio
+
+#: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
+#: plan's end, and the largest error (s) of a planned take-off or touch-down time.
+EXECUTED = {"final_position_m": 0.10, "final_rotation_rad": 0.20, "contact_timing_s": 0.05}
+#: What "fell" means (module docstring): base height above the ground below this share of the plan's,
+#: or base tilted from the plan's by more than this (rad).
+FALL = {"height_fraction": 0.5, "tilt_rad": 1.0}
+#: s simulated after the plan's end, holding its last node.
+SETTLE_S = 0.5
+#: s: a contact point's losses of contact shorter than this are bounces, not take-offs.
+CHATTER_S = 0.02
+
+Controller = Callable[[float, np.ndarray, np.ndarray, Result], np.ndarray]
+
+
+@dataclass
+class SimulationReport:
+    """What :func:`simulate` measured. ``times`` (S,) every control step's time, ``q`` (S, nq) the
+    simulated configuration after it (Pinocchio format); ``node_position_error`` and
+    ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
+    scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
+    (kind, time) pairs; ``gains`` per joint (kp, kd) when the default controller ran."""
+
+    executed: bool
+    fell: bool
+    failed: list[str]
+    figures: dict[str, float]
+    times: np.ndarray
+    q: np.ndarray
+    node_position_error: np.ndarray
+    node_rotation_error: np.ndarray
+    events: dict[str, dict[str, list[tuple[str, float]]]] = field(default_factory=dict)
+    fall_reason: str | None = None
+    gains: dict[str, tuple[float, float]] | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready: the verdict and the scalar figures."""
+        return {"executed": self.executed, "fell": self.fell, "fall_reason": self.fall_reason, "failed": list(self.failed),
+                **self.figures}
+
+
+def _robot(result: Result) -> Robot:
+    if result.robot in ROBOTS or result.robot_spec or (result.robot_urdf and result.contact_frames):
+        return robot_of(result)
+    raise ValueError(f"robot {result.robot!r} is not a built-in robot and the result keeps no robot spec (URDF, contact points): "
+                     "nothing to simulate")
+
+
+def _base_error(q: np.ndarray, plan_q: np.ndarray) -> tuple[float, float]:
+    """(position error m, rotation error rad) of the base of q against plan_q."""
+    rotation = pin.Quaternion(*q[3:7][[3, 0, 1, 2]]).matrix()
+    reference = pin.Quaternion(*plan_q[3:7][[3, 0, 1, 2]]).matrix()
+    return float(np.linalg.norm(q[:3] - plan_q[:3])), float(np.linalg.norm(pin.log3(reference.T @ rotation)))
+
+
+def _events(signal: np.ndarray, times: np.ndarray, chatter_steps: int = 0) -> list[tuple[str, float]]:
+    """("take-off" | "touch-down", time) of a contact signal's changes; gaps of at most ``chatter_steps`` filled."""
+    signal = signal.copy()
+    if chatter_steps:
+        on = np.flatnonzero(signal)
+        for a, b in zip(on[:-1], on[1:]):
+            if 1 < b - a <= chatter_steps + 1:
+                signal[a:b] = True
+    changes = np.flatnonzero(signal[1:] != signal[:-1]) + 1
+    return [("touch-down" if signal[i] else "take-off", float(times[i])) for i in changes]
+
+
+def simulate(result: Result, robot: Robot | None = None, controller: Controller | None = None, *,
+             frequency_hz: float = PD_FREQUENCY_HZ, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
+             settle_s: float = SETTLE_S) -> SimulationReport:
+    """Run ``result``'s plan in MuJoCo and judge it (module docstring).
+
+    ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
+    ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), by default
+    :class:`TrackingController` with gains scaled to ``frequency_hz`` and ``damping_ratio``.
+    ``dt`` (s) is MuJoCo's step and the control period.
+    """
+    if not (np.isfinite(dt) and 0 < dt <= 1e-3):
+        raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
+    robot = robot or _robot(result)
+    model = robot.model
+    plan_q, plan_v = np.asarray(result.q, dtype=float), np.asarray(result.v, dtype=float)
+    if plan_q.shape[1] != model.nq or plan_v.shape[1] != model.nv or len(plan_q) < 2:
+        raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
+    gains = None
+    if controller is None:
+        controller = TrackingController.scaled(result, model, frequency_hz, damping_ratio)
+        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(controller.kp, controller.kd))}
+    terrain = Terrain.from_dict({**(result.terrain or {}), **({"friction": result.friction_coefficient} if result.friction_coefficient else {})})
+    in_contact = np.asarray(result.in_contact, dtype=bool)
+    touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
+    sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt)
+    m, d = sim.model, mujoco.MjData(sim.model)
+    d.qpos[:], d.qvel[:] = to_mujoco(plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))
+    mujoco.mj_forward(m, d)
+
+    node_times = np.asarray(result.times, dtype=float)
+    t0, h = float(node_times[0]), float(np.mean(np.diff(node_times)))
+    steps = int(round((node_times[-1] - t0 + settle_s) / dt))
+    effort, speed = model.effortLimit[6:], model.velocityLimit[6:]
+    times = t0 + dt * np.arange(1, steps + 1)
+    q_log = np.zeros((steps, model.nq))
+    touching = np.zeros((steps, len(sim.contact_names)), dtype=bool)
+    peak_force = np.zeros(len(sim.contact_names))
+    clipped_steps, clipped_joint = 0, np.zeros(len(effort), dtype=int)
+    speed_excess, fell, reason = 0.0, False, None
+    point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
+    links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
+    wrench = np.zeros(6)
+    nearest = lambda t: min(max(int(round((t - t0) / h)), 0), len(plan_q) - 1)
+
+    for i in range(steps):
+        q, v = to_pinocchio(d.qpos, d.qvel)
+        tau = np.asarray(controller(float(d.time + t0), q, v, result), dtype=float)
+        if tau.shape != effort.shape or not np.all(np.isfinite(tau)):
+            raise ValueError(f"the controller must return {effort.size} finite joint torques, got shape {tau.shape}")
+        over = np.abs(tau) > effort
+        clipped_steps += bool(over.any())
+        clipped_joint += over
+        d.ctrl[:] = np.clip(tau, -effort, effort)
+        mujoco.mj_step(m, d)
+        q, v = to_pinocchio(d.qpos, d.qvel)
+        q_log[i] = q
+        speed_excess = max(speed_excess, float(np.max(np.abs(v[6:]) - speed)))
+        for c in range(d.ncon):
+            pair = (int(d.contact.geom1[c]), int(d.contact.geom2[c]))
+            other = pair[1] if pair[0] in ground else pair[0] if pair[1] in ground else None
+            if other in point_of:
+                touching[i, point_of[other]] = True
+                mujoco.mj_contactForce(m, d, c, wrench)
+                peak_force[point_of[other]] = max(peak_force[point_of[other]], float(np.linalg.norm(wrench[:3])))
+            elif other in links and not fell:
+                fell, reason = True, f"{m.geom(other).name[5:]} link on the ground at {times[i]:.3f} s"
+        if not fell:
+            planned = plan_q[nearest(times[i])]
+            ground_z = terrain.height(np.array([q[:2], planned[:2]]))[0]
+            if q[2] - ground_z[0] < FALL["height_fraction"] * (planned[2] - ground_z[1]):
+                fell, reason = True, f"base {q[2] - ground_z[0]:.3f} m above the ground at {times[i]:.3f} s (plan {planned[2] - ground_z[1]:.3f})"
+            elif _tilt(q, planned) > FALL["tilt_rad"]:
+                fell, reason = True, f"base tilted {_tilt(q, planned):.2f} rad from the plan's at {times[i]:.3f} s"
+        if not np.all(np.isfinite(q)):
+            raise ValueError("the simulation diverged (non-finite state)")
+
+    node_steps = np.clip(np.round((node_times - t0) / dt).astype(int) - 1, 0, steps - 1)
+    errors = np.array([_base_error(q_log[s], plan_q[k]) for k, s in enumerate(node_steps)])
+    events, timing, unplanned = {}, 0.0, 0
+    for p, name in enumerate(sim.contact_names):
+        planned = [(kind, tk - h / 2) for kind, tk in _events(in_contact[:, p], node_times)]  # the force starts or ends
+        simulated = _events(touching[:, p], times, int(round(CHATTER_S / dt)))
+        events[name] = {"planned": planned, "simulated": simulated}
+        for kind, tk in planned:
+            gaps = [abs(ts - tk) for kind_s, ts in simulated if kind_s == kind]
+            timing = max(timing, min(gaps, default=np.inf))
+        unplanned += max(0, len(simulated) - len(planned))
+    final = errors[-1]
+    settled = _base_error(q_log[-1], plan_q[-1])
+    figures = {"final_position_m": float(final[0]), "final_rotation_rad": float(final[1]),
+               "max_position_m": float(errors[:, 0].max()), "max_rotation_rad": float(errors[:, 1].max()),
+               "settled_position_m": settled[0], "settled_rotation_rad": settled[1],
+               "contact_timing_s": float(timing), "unplanned_contact_events": unplanned,
+               "clipped_step_fraction": clipped_steps / steps, "clipped_joints": int(np.count_nonzero(clipped_joint)),
+               "joint_speed_excess": max(0.0, speed_excess),
+               "peak_contact_force_n": float(peak_force.max(initial=0.0)),
+               "plan_peak_contact_force_n": float(np.linalg.norm(result.forces, axis=-1).max(initial=0.0)),
+               "dt_s": dt, "settle_s": settle_s, "steps": steps}
+    failed = (["fell"] if fell else []) + [key for key, limit in EXECUTED.items() if not figures[key] <= limit]
+    return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains)
+
+
+def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
+    """Angle (rad) between the base's z axis and the plan's."""
+    up = pin.Quaternion(*q[3:7][[3, 0, 1, 2]]).matrix()[:, 2]
+    planned = pin.Quaternion(*plan_q[3:7][[3, 0, 1, 2]]).matrix()[:, 2]
+    return float(np.arccos(np.clip(up @ planned, -1.0, 1.0)))
