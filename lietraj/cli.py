@@ -59,6 +59,13 @@ def main(argv: list[str] | None = None) -> int:
     check.add_argument("--force-limit", type=float, default=None, help="bound on each contact force's norm, N (default: the file's, else 1.5 m g)")
     check.add_argument("--json", action="store_true", help="print the report as JSON")
 
+    simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a tracking controller: executed or not (docs/simulation.md)")
+    simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
+    simulate.add_argument("--frequency", type=float, default=None, metavar="HZ", help="bandwidth of the joint PD loops (default 10 Hz)")
+    simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the joint PD loops (default 1)")
+    simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="MuJoCo's step and the control period (default 1 ms)")
+    simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
+
     commands.add_parser("tasks", help="list the study tasks")
 
     show = commands.add_parser("show", help="open a result in the 3D viewer, or write a self-contained HTML player")
@@ -86,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = parser.parse_args(argv)
     handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
-                "verify": _verify, "study": run_study_command}
+                "verify": _verify, "simulate": _simulate, "study": run_study_command}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
@@ -300,6 +307,28 @@ def _verify(args) -> int:
         print(f"lietraj: verification failed: {', '.join(report['failed'])}", file=sys.stderr)
         return 4
     return 0
+
+
+def _simulate(args) -> int:
+    """``lietraj simulate``: a table of the figures, the verdict last; exit 0 executed, 4 not executed, 2 bad input."""
+    from .io import load_trajectory
+    from .sim import EXECUTED, simulate
+    from .sim.control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ
+
+    frequency = PD_FREQUENCY_HZ if args.frequency is None else args.frequency
+    damping = PD_DAMPING_RATIO if args.damping is None else args.damping
+    report = simulate(load_trajectory(args.trajectory), frequency_hz=frequency, damping_ratio=damping, dt=args.dt)
+    if args.json:
+        print(json.dumps(report.summary(), indent=1))
+    else:
+        print(f"{args.trajectory}: MuJoCo at {args.dt * 1e3:g} ms, joint PD at {frequency:g} Hz, damping ratio {damping:g}")
+        for key, value in report.figures.items():
+            limit = f"(limit {EXECUTED[key]:g})" if key in EXECUTED else ""
+            print(f"  {key:<28} {value:12.4g}  {limit}")
+        if report.fell:
+            print(f"  fell: {report.fall_reason}")
+    print("simulate -> executed" if report.executed else "simulate -> NOT executed: " + ", ".join(report.failed))
+    return 0 if report.executed else 4
 
 
 def _profile(args) -> int:

@@ -1,0 +1,202 @@
+"""Simulation in MuJoCo: the model equals Pinocchio's, a standing plan stays put, a hop executes, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import lietraj
+from lietraj import Phase, build_problem, load_robot
+from lietraj.cli import main
+from lietraj.io import save_result
+from lietraj.sim import build_model, simulate
+from lietraj.sim.control import PlanReference
+from lietraj.sim.model import CONTACT_RADIUS, to_mujoco, to_pinocchio
+from lietraj.tasks import load_problem
+from lietraj.terrain import Block, Terrain
+from test_own_robot import solo_task
+
+
+@functools.cache
+def robot(name: str):
+    return load_robot(name)
+
+
+def random_state(model: pin.Model, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    q = pin.randomConfiguration(model, np.r_[-np.ones(7), model.lowerPositionLimit[7:]], np.r_[np.ones(7), model.upperPositionLimit[7:]])
+    return q, rng.normal(size=model.nv)
+
+
+def check_model_equals_pinocchio(rob: lietraj.Robot) -> None:
+    """Tree, masses, inertias, axes, limits and joint order; then M(q), gravity and kinematics at a random state."""
+    model = rob.model
+    sim = build_model(rob)
+    m = sim.model
+    assert [m.joint(i).name for i in range(m.njnt)] == list(model.names[1:])
+    assert [m.body(i).name for i in range(1, m.nbody)] == list(model.names[1:])
+    assert m.nq == model.nq and m.nv == model.nv and m.nu == model.nv - 6
+    for j in range(1, model.njoints):
+        body, inertia = m.body(j), model.inertias[j]
+        assert m.body_parentid[j] == model.parents[j]
+        assert body.mass[0] == pytest.approx(inertia.mass, rel=1e-12)
+        np.testing.assert_allclose(body.ipos, inertia.lever, atol=1e-9)
+        principal = pin.Quaternion(*body.iquat).matrix()
+        np.testing.assert_allclose(principal @ np.diag(body.inertia) @ principal.T, inertia.inertia, atol=1e-9)
+    np.testing.assert_allclose(m.jnt_range[1:], np.stack([model.lowerPositionLimit[7:], model.upperPositionLimit[7:]], axis=1))
+    np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], model.effortLimit[6:])
+    np.testing.assert_array_equal(m.actuator_trnid[:, 0], np.arange(1, m.njnt))
+
+    q, v = random_state(model)
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = to_mujoco(q, v)
+    mujoco.mj_forward(m, d)
+    pin.forwardKinematics(model, pin_data := model.createData(), q, v)
+    for j in range(1, model.njoints):
+        np.testing.assert_allclose(d.xpos[j], pin_data.oMi[j].translation, atol=1e-9)
+        velocity = np.zeros(6)  # MuJoCo: angular then linear, here in the body frame
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, j, velocity, 1)
+        np.testing.assert_allclose(velocity, np.r_[pin_data.v[j].angular, pin_data.v[j].linear], atol=1e-8)
+    # the kinetic energy's metric and gravity, with MuJoCo's base velocity in the world frame: v_mj = T v_pin
+    transform = np.eye(model.nv)
+    transform[:3, :3] = pin.XYZQUATToSE3(q[:7]).rotation
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    np.testing.assert_allclose(transform.T @ full @ transform, pin.crba(model, pin_data, q), atol=1e-8)
+    d.qvel[:] = 0
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(transform.T @ d.qfrc_bias, pin.rnea(model, pin_data, q, np.zeros(model.nv), np.zeros(model.nv)), atol=1e-8)
+    np.testing.assert_allclose(to_pinocchio(*to_mujoco(q, v))[1], v, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1", "go2"])
+def test_model_equals_pinocchio_for_the_study_robots(name):
+    check_model_equals_pinocchio(robot(name))
+
+
+def test_model_equals_pinocchio_for_a_robot_from_a_task_file(tmp_path):
+    check_model_equals_pinocchio(load_problem(solo_task(tmp_path)).robot)
+
+
+def test_contact_spheres_rest_on_their_points():
+    """At the stance, each sphere's lowest point is its contact point, on the ground."""
+    rob = robot("g1")
+    sim = build_model(rob)
+    d = mujoco.MjData(sim.model)
+    d.qpos[:] = to_mujoco(rob.stance_q, np.zeros(rob.model.nv))[0]
+    mujoco.mj_kinematics(sim.model, d)
+    data = rob.model.createData()
+    pin.framesForwardKinematics(rob.model, data, rob.stance_q)
+    feet = [p for p in rob.contact_points if "foot" in p]
+    for name in feet:
+        lowest = d.geom_xpos[sim.contact_geoms[rob.contact_points.index(name)]] - [0, 0, CONTACT_RADIUS]
+        np.testing.assert_allclose(lowest, data.oMf[rob.frame_id(name)].translation, atol=1e-9)
+        assert abs(lowest[2]) < 1e-9
+
+
+def test_blocks_and_pits_become_the_ground_the_plan_had():
+    """A ray from above hits the MuJoCo ground at the terrain's height, away from the blended edges."""
+    terrain = Terrain([Block((1.0, 0.0), (0.6, 1.0), 0.3, friction=0.5), Block((-1.0, 0.5), (0.4, 0.4), -0.5)], friction=0.8)
+    sim = build_model(robot("go2"), terrain)
+    d = mujoco.MjData(sim.model)
+    d.qpos[2] = 100.0  # the robot out of the rays' way
+    mujoco.mj_forward(sim.model, d)
+    rng = np.random.default_rng(1)
+    points = np.vstack([rng.uniform(-2, 2, size=(40, 2)), [[1.0, 0.0], [-1.0, 0.5], [0.0, 0.0]]])
+    geom, checked = np.zeros(1, dtype=np.int32), 0
+    for xy in points:
+        near_edge = any(np.any(np.abs(xy[a] - b.bounds[a]) < 0.03) for b in terrain.blocks for a in range(2))
+        if near_edge:
+            continue
+        distance = mujoco.mj_ray(sim.model, d, np.r_[xy, 5.0], np.array([0, 0, -1.0]), None, 1, -1, geom)
+        assert 5.0 - distance == pytest.approx(terrain.height(xy)[0][0], abs=1e-9)
+        assert sim.model.geom_friction[geom[0], 0] == pytest.approx(terrain.friction_at(xy)[0][0])
+        checked += 1
+    assert checked > 30
+
+
+def test_reference_passes_through_the_nodes(go2_hop):
+    """The centred-hold reference: continuous, and at node times within O(h^2) of the plan's joints."""
+    reference = PlanReference(go2_hop)
+    h = go2_hop.times[1] - go2_hop.times[0]
+    for k, t in enumerate(go2_hop.times[1:-1], start=1):
+        position, rate, tau = reference(t)
+        np.testing.assert_allclose(position, go2_hop.q[k, 7:], atol=h**2 * np.abs(go2_hop.a[k, 6:]).max() / 8 + 1e-12)
+        np.testing.assert_allclose(tau, go2_hop.tau[k])
+        before, after = reference(t + 0.5 * h - 1e-9), reference(t + 0.5 * h + 1e-9)
+        np.testing.assert_allclose(before[0], after[0], atol=1e-6)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-5 * max(1.0, np.abs(go2_hop.a).max()))
+
+
+def standing_plan() -> lietraj.Result:
+    """Go2 stands still for 0.5 s: a zero-displacement problem, so the torques are the plan's gravity compensation."""
+    feet = tuple(robot("go2").contact_groups)
+    result = lietraj.solve(build_problem(robot("go2"), "se3", 0.05, [Phase(feet, 0.5)], (0.0, 0.0, 0.0), name="stand"))
+    assert result.converged, result.message
+    return result
+
+
+def test_a_standing_robot_stays_put():
+    report = simulate(standing_plan(), settle_s=1.0)
+    assert report.executed and not report.fell, report.failed
+    assert report.figures["settled_position_m"] < 5e-3  # the soft contacts' sink
+    assert report.figures["settled_rotation_rad"] < 5e-3
+    assert report.figures["unplanned_contact_events"] == 0 and report.figures["clipped_step_fraction"] == 0.0
+
+
+def test_without_torques_it_falls():
+    """A controller that applies nothing: the robot collapses, and the verdict says so."""
+    plan = standing_plan()
+    zero = lambda t, q, v, plan: np.zeros(q.size - 7)
+    report = simulate(plan, controller=zero)
+    assert report.fell and not report.executed and "fell" in report.failed
+    assert report.gains is None
+
+
+def test_a_small_go2_hop_executes(go2_hop, tmp_path, capsys):
+    path = tmp_path / "hop.npz"
+    save_result(go2_hop, path)
+    assert main(["simulate", str(path)]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1] == "simulate -> executed"
+    report = simulate(go2_hop)
+    assert report.figures["final_position_m"] < 0.05 and report.figures["contact_timing_s"] < 0.02
+    events = report.events["FL_contact"]
+    assert [kind for kind, _ in events["planned"]] == ["take-off", "touch-down"]
+    assert [kind for kind, _ in events["simulated"]] == ["take-off", "touch-down"]
+
+
+def test_a_plan_with_the_wrong_torques_is_not_executed(go2_hop, tmp_path, capsys):
+    """Halved feed-forward torques: the hop does not leave the ground as planned; exit 4."""
+    weak = dataclasses.replace(go2_hop, tau=0.5 * go2_hop.tau)
+    path = tmp_path / "weak.npz"
+    save_result(weak, path)
+    assert main(["simulate", str(path)]) == 4
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("simulate -> NOT executed: ")
+
+
+def one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+@pytest.mark.parametrize("extra, message", [(["--frequency", "0"], "must be positive"), (["--damping", "-1"], "must be positive"),
+                                            (["--dt", "0.01"], "dt must be")])
+def test_bad_gains_are_one_line_and_exit_2(go2_hop, tmp_path, capsys, extra, message):
+    path = tmp_path / "hop.npz"
+    save_result(go2_hop, path)
+    assert main(["simulate", str(path), *extra]) == 2
+    assert message in one_line_error(capsys)
+
+
+def test_a_result_without_a_robot_spec_is_one_line_and_exit_2(go2_hop, tmp_path, capsys):
+    path = tmp_path / "anonymous.npz"
+    save_result(dataclasses.replace(go2_hop, robot="my-dog", robot_urdf=None, robot_spec=None), path)
+    assert main(["simulate", str(path)]) == 2
+    assert "keeps no robot spec" in one_line_error(capsys)
