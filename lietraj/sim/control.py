@@ -48,8 +48,15 @@ class PlanReference:
 
 
 def joint_inertia(model: pin.Model, q: np.ndarray) -> np.ndarray:
-    """(nv - 6,) the diagonal of the joint-space inertia M(q) for the joints (kg m^2 or kg)."""
-    return np.diag(pin.crba(model, model.createData(), q))[6:].copy()
+    """(nv - 6,) each joint's inertia as the free-floating robot sees it, 1 / (M(q)^-1)_jj (kg m^2 or kg).
+
+    Smaller than M_jj (the base gives way): gains scaled by M_jj make an explicit 1 kHz loop unstable
+    where M_jj is over 16 times this (Talos's torso yaw at the stance: 16.8); scaled by this, every
+    joint's loop, taken alone, is stable for 2 zeta (2 pi f) dt < 2, and contacts only add inertia.
+    """
+    inertia = pin.crba(model, model.createData(), q)
+    inertia = np.triu(inertia) + np.triu(inertia, 1).T
+    return 1.0 / np.diag(np.linalg.inv(inertia))[6:]
 
 
 class TrackingController:
@@ -57,8 +64,9 @@ class TrackingController:
     tau = tau_plan + kp (s_plan - s) + kd (ds_plan - ds).
 
     ``kp`` and ``kd`` (nv - 6,) are per joint; :meth:`scaled` makes them kp = m (2 pi f)^2 and
-    kd = 2 zeta m (2 pi f), with m the joint's inertia in the plan's first configuration, so that
-    each joint, taken alone, tracks with bandwidth f and damping ratio zeta.
+    kd = 2 zeta m (2 pi f), with m the joint's inertia in the plan's first configuration as the
+    free-floating robot sees it (:func:`joint_inertia`), so that each joint, taken alone in flight,
+    tracks with bandwidth f and damping ratio zeta (in contact, more slowly).
     """
 
     def __init__(self, plan: Result, kp: np.ndarray, kd: np.ndarray):

@@ -177,7 +177,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     events, timing, unplanned = {}, 0.0, 0
     for p, name in enumerate(sim.contact_names):
         planned = [(kind, tk - h / 2) for kind, tk in _events(in_contact[:, p], node_times)]  # the force starts or ends
-        simulated = _events(touching[:, p], times, int(round(CHATTER_S / dt)))
+        simulated = _events(np.r_[in_contact[0, p], touching[:, p]], np.r_[t0, times], int(round(CHATTER_S / dt)))  # from the plan's start
         events[name] = {"planned": planned, "simulated": simulated}
         for kind, tk in planned:
             gaps = [abs(ts - tk) for kind_s, ts in simulated if kind_s == kind]
