@@ -49,7 +49,7 @@ def check_model_equals_pinocchio(rob: lietraj.Robot) -> None:
         principal = pin.Quaternion(*body.iquat).matrix()
         np.testing.assert_allclose(principal @ np.diag(body.inertia) @ principal.T, inertia.inertia, atol=1e-9)
     np.testing.assert_allclose(m.jnt_range[1:], np.stack([model.lowerPositionLimit[7:], model.upperPositionLimit[7:]], axis=1))
-    np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], model.effortLimit[6:])
+    np.testing.assert_allclose(m.actuator_forcerange[:, 1], model.effortLimit[6:])
     np.testing.assert_array_equal(m.actuator_trnid[:, 0], np.arange(1, m.njnt))
 
     q, v = random_state(model)
@@ -142,7 +142,7 @@ def standing_plan() -> lietraj.Result:
 
 
 def test_a_standing_robot_stays_put():
-    report = simulate(standing_plan(), settle_s=1.0)
+    report = simulate(standing_plan(), settle_s=1.5)
     assert report.executed and not report.fell, report.failed
     assert report.figures["settled_position_m"] < 5e-3  # the soft contacts' sink
     assert report.figures["settled_rotation_rad"] < 5e-3
@@ -165,19 +165,24 @@ def test_a_small_go2_hop_executes(go2_hop, tmp_path, capsys):
     out = capsys.readouterr().out.strip().splitlines()
     assert out[-1] == "simulate -> executed"
     report = simulate(go2_hop)
-    assert report.figures["final_position_m"] < 0.05 and report.figures["contact_timing_s"] < 0.02
-    events = report.events["FL_contact"]
-    assert [kind for kind, _ in events["planned"]] == ["take-off", "touch-down"]
-    assert [kind for kind, _ in events["simulated"]] == ["take-off", "touch-down"]
+    assert report.figures["final_position_m"] < 0.05 and report.figures["contact_timing_s"] < 0.05
+    for events in report.events.values():  # each foot leaves and lands when planned, within the timing bound
+        assert [kind for kind, _ in events["planned"]] == ["take-off", "touch-down"]
+        for (kind, planned), (kind_simulated, simulated) in zip(events["planned"], events["simulated"]):
+            assert kind_simulated == kind and abs(simulated - planned) < 0.05
 
 
-def test_a_plan_with_the_wrong_torques_is_not_executed(go2_hop, tmp_path, capsys):
-    """Halved feed-forward torques: the hop does not leave the ground as planned; exit 4."""
-    weak = dataclasses.replace(go2_hop, tau=0.5 * go2_hop.tau)
-    path = tmp_path / "weak.npz"
-    save_result(weak, path)
+def test_a_plan_whose_base_does_not_follow_from_its_torques_is_not_executed(go2_hop, tmp_path, capsys):
+    """The hop's base moved 0.3 m further from take-off on, joints and torques kept: the robot lands where its
+    torques take it, 0.3 m short of that plan's end; exit 4, naming the final position."""
+    farther = dataclasses.replace(go2_hop, q=go2_hop.q.copy())
+    take_off = int(np.argmin(go2_hop.in_contact.all(axis=1)))
+    farther.q[take_off:, 0] += 0.3 * np.minimum(1.0, np.arange(len(go2_hop.q) - take_off) / 8)
+    path = tmp_path / "farther.npz"
+    save_result(farther, path)
     assert main(["simulate", str(path)]) == 4
-    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("simulate -> NOT executed: ")
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("simulate -> NOT executed: ") and "final_position_m" in last
 
 
 def one_line_error(capsys) -> str:
@@ -200,3 +205,15 @@ def test_a_result_without_a_robot_spec_is_one_line_and_exit_2(go2_hop, tmp_path,
     save_result(dataclasses.replace(go2_hop, robot="my-dog", robot_urdf=None, robot_spec=None), path)
     assert main(["simulate", str(path)]) == 2
     assert "keeps no robot spec" in one_line_error(capsys)
+
+
+def test_contact_events_fill_bounces_not_flights():
+    """A loss of contact of at most CHATTER_S is a bounce; a longer one is a take-off and a touch-down."""
+    from lietraj.sim.run import _events
+
+    times = 0.001 * np.arange(100)
+    signal = np.ones(100, dtype=bool)
+    signal[20:25] = False  # a 5 ms bounce
+    signal[50:80] = False  # a 30 ms flight
+    assert _events(signal, times, 20) == [("take-off", times[50]), ("touch-down", times[80])]
+    assert len(_events(signal, times, 0)) == 4

@@ -7,8 +7,11 @@ there), which passes through the plan's nodes to O(h^2) and is continuous with i
 Past the plan's end the reference holds the last node (its torques, zero velocity).
 
 A controller is any callable ``(t, q, v, plan) -> tau``: time in s, Pinocchio's q (nq,) and v (nv,),
-the plan (a :class:`~lietraj.Result`), and the joint torques (nv - 6,) to apply; the simulation
-clips them at the effort limits and counts the clipping.
+the plan (a :class:`~lietraj.Result`), and the joint torques (nv - 6,) to apply. A controller may
+have a method ``damping_at(t) -> (nv - 6,)``: MuJoCo then adds -damping * (joint velocity) within its
+step, implicitly (stable at gains where a torque computed before the step is not), and the call
+returns the rest. The
+motor force, damping included, is clipped at the effort limit; the simulation counts the clipping.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..result import Result
+from ..robots import Robot
 
 #: Hz, the default bandwidth of the joint PD loops (each joint's error decays at 2 pi times this).
 PD_FREQUENCY_HZ = 10.0
@@ -36,58 +40,82 @@ class PlanReference:
         self.rates, self.accelerations, self.tau = rates, np.asarray(plan.a)[:, 6:], np.asarray(plan.tau)
         self.final = joints[-1]
 
+    def node(self, t: float) -> int:
+        """The node whose hold holds time t (the last one past the plan's end)."""
+        return min(int((max(t - self.t0, 0.0) + 0.5 * self.h) // self.h), self.n - 1)
+
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint positions, velocities, torques), each (nv - 6,), at time t."""
         if t - self.t0 >= (self.n - 1) * self.h:
             return self.final, np.zeros_like(self.final), self.tau[-1]
-        elapsed = max(t - self.t0, 0.0) + 0.5 * self.h
-        k = int(elapsed // self.h)
-        e = elapsed - k * self.h
+        k = self.node(t)
+        e = max(t - self.t0, 0.0) + 0.5 * self.h - k * self.h
         a = self.accelerations[k]
         return self.start[k] + e * self.rates[k] + 0.5 * e**2 * a, self.rates[k] + e * a, self.tau[k]
 
 
-def joint_inertia(model: pin.Model, q: np.ndarray) -> np.ndarray:
-    """(nv - 6,) each joint's inertia as the free-floating robot sees it, 1 / (M(q)^-1)_jj (kg m^2 or kg).
+def joint_inertia(model: pin.Model, q: np.ndarray, contact_jacobian: np.ndarray | None = None) -> np.ndarray:
+    """(nv - 6,) the inertia each joint's torque moves (kg m^2 or kg): 1 / C_jj, with C the inverse
+    inertia of the free-floating robot, M^-1, or with its contact points held (``contact_jacobian``
+    (3P, nv), their stacked Jacobians), M^-1 - M^-1 J^T (J M^-1 J^T)^+ J M^-1.
 
-    Smaller than M_jj (the base gives way): gains scaled by M_jj make an explicit 1 kHz loop unstable
-    where M_jj is over 16 times this (Talos's torso yaw at the stance: 16.8); scaled by this, every
-    joint's loop, taken alone, is stable for 2 zeta (2 pi f) dt < 2, and contacts only add inertia.
+    Why held: a stance ankle moves the whole robot, not only its foot (G1's ankle pitch at the stance:
+    0.70 kg m^2 held, 0.0024 free); gains scaled by the free inertia leave a standing G1 falling, gains
+    scaled by the held one make a leg in flight stiff (a Go2 hop lands bouncing).
     """
     inertia = pin.crba(model, model.createData(), q)
-    inertia = np.triu(inertia) + np.triu(inertia, 1).T
-    return 1.0 / np.diag(np.linalg.inv(inertia))[6:]
+    inverse = np.linalg.inv(np.triu(inertia) + np.triu(inertia, 1).T)
+    if contact_jacobian is not None and len(contact_jacobian):
+        moved = inverse @ contact_jacobian.T
+        inverse = inverse - moved @ np.linalg.pinv(contact_jacobian @ moved) @ moved.T
+    return 1.0 / np.maximum(np.diag(inverse)[6:], 1e-12)
 
 
 class TrackingController:
     """Feed-forward of the plan's torques plus joint PD on the plan's joint motion:
     tau = tau_plan + kp (s_plan - s) + kd (ds_plan - ds).
 
-    ``kp`` and ``kd`` (nv - 6,) are per joint; :meth:`scaled` makes them kp = m (2 pi f)^2 and
-    kd = 2 zeta m (2 pi f), with m the joint's inertia in the plan's first configuration as the
-    free-floating robot sees it (:func:`joint_inertia`), so that each joint, taken alone in flight,
-    tracks with bandwidth f and damping ratio zeta (in contact, more slowly).
+    ``kp`` and ``kd`` are per joint (nv - 6,) or per node and joint (N + 1, nv - 6), node k's over its
+    hold. :meth:`scaled` makes them kp = m (2 pi f)^2 and kd = 2 zeta m (2 pi f), with m the inertia
+    each joint moves at node k with node k's contacts held (:func:`joint_inertia`): each joint, taken
+    alone, tracks with bandwidth f and damping ratio zeta, in stance and in flight alike. The term
+    -kd ds is left to MuJoCo (:meth:`damping_at`, applied implicitly within its step,
+    :func:`lietraj.sim.model.set_damping`): the call returns the rest.
     """
 
     def __init__(self, plan: Result, kp: np.ndarray, kd: np.ndarray):
         self.reference = PlanReference(plan)
-        self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
-        size = self.reference.final.shape
-        if self.kp.shape != size or self.kd.shape != size:
-            raise ValueError(f"gains must have one value per joint ({size[0]}), got {self.kp.shape} and {self.kd.shape}")
+        shape = (self.reference.n, self.reference.final.size)
+        try:
+            self.kp, self.kd = (np.broadcast_to(np.asarray(g, dtype=float), shape) for g in (kp, kd))
+        except ValueError:
+            raise ValueError(f"gains must have one value per joint ({shape[1]}) or per node and joint {shape}, "
+                             f"got {np.shape(kp)} and {np.shape(kd)}") from None
         if not (np.all(np.isfinite(self.kp)) and np.all(self.kp > 0) and np.all(np.isfinite(self.kd)) and np.all(self.kd > 0)):
             raise ValueError("the PD gains must be positive")
 
     @classmethod
-    def scaled(cls, plan: Result, model: pin.Model, frequency_hz: float = PD_FREQUENCY_HZ,
+    def scaled(cls, plan: Result, robot: Robot, frequency_hz: float = PD_FREQUENCY_HZ,
                damping_ratio: float = PD_DAMPING_RATIO) -> TrackingController:
-        """Gains scaled by each joint's inertia at the plan's first configuration (class docstring)."""
+        """Gains scaled by the inertia each joint moves at each node, that node's contacts held (class docstring)."""
         if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
-        inertia = joint_inertia(model, np.asarray(plan.q[0], dtype=float))
+        model, data = robot.model, robot.model.createData()
+        frames = [robot.frame_id(name) for name in plan.contact_names]
+        inertia = np.zeros((len(plan.q), model.nv - 6))
+        for k, (q, touching) in enumerate(zip(np.asarray(plan.q, dtype=float), np.asarray(plan.in_contact, dtype=bool))):
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            held = [pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f, c in zip(frames, touching) if c]
+            inertia[k] = joint_inertia(model, q, np.array(held).reshape(-1, model.nv))
         omega = 2 * np.pi * frequency_hz
         return cls(plan, inertia * omega**2, 2 * damping_ratio * inertia * omega)
 
+    def damping_at(self, t: float) -> np.ndarray:
+        """(nv - 6,) the damping kd MuJoCo applies at time t."""
+        return self.kd[self.reference.node(t)]
+
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, plan: Result) -> np.ndarray:
         position, rate, tau = self.reference(t)
-        return tau + self.kp * (position - q[7:]) + self.kd * (rate - v[6:])
+        k = self.reference.node(t)
+        return tau + self.kp[k] * (position - q[7:]) + self.kd[k] * rate

@@ -3,8 +3,8 @@
 One MuJoCo body per Pinocchio joint (Pinocchio has merged the URDF's fixed links into them), in
 Pinocchio's joint order, so that MuJoCo's dofs are Pinocchio's: the body frame is the joint frame,
 the inertial is Pinocchio's (mass, centre of mass, full inertia about it), the joint axis and
-position limits are Pinocchio's, and each joint gets a motor whose control range is its effort
-limit. The root is a free joint. MuJoCo has no velocity limits: the simulation reports them.
+position limits are Pinocchio's, and each joint gets a motor whose force range is its effort
+limit (the force is the control plus an optional damping term, see :func:`set_damping`). The root is a free joint. MuJoCo has no velocity limits: the simulation reports them.
 
 Collision geometry: each contact point is a sphere of :data:`CONTACT_RADIUS` whose lowest point is
 the contact point when it first touches in the plan; each segment between a joint and a child joint
@@ -119,8 +119,8 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
         motor = spec.add_actuator(name=model.names[j], target=model.names[j], trntype=mujoco.mjtTrn.mjTRN_JOINT)
         motor.set_to_motor()
         if np.isfinite(effort) and effort > 0:
-            motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            motor.ctrlrange = [-effort, effort]
+            motor.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            motor.forcerange = [-effort, effort]
         segment = placement.translation
         if np.linalg.norm(segment) > 1e-3:
             bodies[model.parents[j]].add_geom(name=f"link_{model.names[j]}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -168,6 +168,15 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
             spec.worldbody.add_geom(name=f"ground_box_{x0:g}_{y0:g}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                                     pos=[middle[0], middle[1], (height + floor) / 2], friction=[friction, 0.005, 0.0001],
                                     rgba=[0.7, 0.7, 0.6, 1], **ground)
+
+
+def set_damping(model: mujoco.MjModel, damping: np.ndarray) -> None:
+    """Each motor's force becomes ctrl - damping_j * (joint velocity), clipped at the effort limit, with the
+    damping term integrated implicitly by MuJoCo (``implicitfast``): stable at any gain, where an explicit
+    damping torque of 1 kHz is not (docs/simulation.md)."""
+    model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+    model.actuator_biasprm[:, :3] = 0.0
+    model.actuator_biasprm[:, 2] = -np.asarray(damping, dtype=float)
 
 
 def to_mujoco(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -28,7 +28,7 @@ from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
 from ..terrain import Terrain
 from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
-from .model import build_model, to_mujoco, to_pinocchio
+from .model import build_model, set_damping, to_mujoco, to_pinocchio
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
 #: plan's end, and the largest error (s) of a planned take-off or touch-down time.
@@ -50,7 +50,7 @@ class SimulationReport:
     simulated configuration after it (Pinocchio format); ``node_position_error`` and
     ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
     scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
-    (kind, time) pairs; ``gains`` per joint (kp, kd) when the default controller ran."""
+    (kind, time) pairs; ``gains`` per joint (kp, kd) at the first node when the default controller ran."""
 
     executed: bool
     fell: bool
@@ -115,13 +115,14 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
     gains = None
     if controller is None:
-        controller = TrackingController.scaled(result, model, frequency_hz, damping_ratio)
-        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(controller.kp, controller.kd))}
+        controller = TrackingController.scaled(result, robot, frequency_hz, damping_ratio)
+        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(controller.kp[0], controller.kd[0]))}
     terrain = Terrain.from_dict({**(result.terrain or {}), **({"friction": result.friction_coefficient} if result.friction_coefficient else {})})
     in_contact = np.asarray(result.in_contact, dtype=bool)
     touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
     sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt)
     m, d = sim.model, mujoco.MjData(sim.model)
+    damping_at = getattr(controller, "damping_at", lambda t: np.zeros(model.nv - 6))
     d.qpos[:], d.qvel[:] = to_mujoco(plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))
     mujoco.mj_forward(m, d)
 
@@ -142,13 +143,17 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
 
     for i in range(steps):
         q, v = to_pinocchio(d.qpos, d.qvel)
-        tau = np.asarray(controller(float(d.time + t0), q, v, result), dtype=float)
+        t = float(d.time + t0)
+        tau, damping = (np.asarray(f, dtype=float) for f in (controller(t, q, v, result), damping_at(t)))
         if tau.shape != effort.shape or not np.all(np.isfinite(tau)):
             raise ValueError(f"the controller must return {effort.size} finite joint torques, got shape {tau.shape}")
-        over = np.abs(tau) > effort
+        if damping.shape != effort.shape or not np.all(damping >= 0):
+            raise ValueError(f"a controller's damping must be {effort.size} non-negative numbers, got {damping}")
+        set_damping(m, damping)
+        over = np.abs(tau - damping * v[6:]) > effort  # MuJoCo clips the motor force, damping included
         clipped_steps += bool(over.any())
         clipped_joint += over
-        d.ctrl[:] = np.clip(tau, -effort, effort)
+        d.ctrl[:] = tau
         mujoco.mj_step(m, d)
         q, v = to_pinocchio(d.qpos, d.qvel)
         q_log[i] = q
