@@ -8,9 +8,9 @@ Past the plan's end the reference holds the last node (its torques, zero velocit
 
 A controller is any callable ``(t, q, v, plan) -> tau``: time in s, Pinocchio's q (nq,) and v (nv,),
 the plan (a :class:`~lietraj.Result`), and the joint torques (nv - 6,) to apply. A controller may
-have a method ``damping_at(t) -> (nv - 6,)``: MuJoCo then adds -damping * (joint velocity) within its
-step, implicitly (stable at gains where a torque computed before the step is not), and the call
-returns the rest. The
+have a method ``gains_at(t) -> (kp, kd)``, each (nv - 6,), its joint PD gains: MuJoCo then runs that
+PD in the drives, updating the torque at each of its steps between two control steps (the damping
+implicitly), as a motor drive does between two commands of its controller. The
 motor force, damping included, is clipped at the effort limit; the simulation counts the clipping.
 """
 
@@ -78,9 +78,8 @@ class TrackingController:
     ``kp`` and ``kd`` are per joint (nv - 6,) or per node and joint (N + 1, nv - 6), node k's over its
     hold. :meth:`scaled` makes them kp = m (2 pi f)^2 and kd = 2 zeta m (2 pi f), with m the inertia
     each joint moves at node k with node k's contacts held (:func:`joint_inertia`): each joint, taken
-    alone, tracks with bandwidth f and damping ratio zeta, in stance and in flight alike. The term
-    -kd ds is left to MuJoCo (:meth:`damping_at`, applied implicitly within its step,
-    :func:`lietraj.sim.model.set_damping`): the call returns the rest.
+    alone, tracks with bandwidth f and damping ratio zeta, in stance and in flight alike. The gains are
+    also run in the drives between control steps (:meth:`gains_at`, :func:`lietraj.sim.model.set_gains`).
     """
 
     def __init__(self, plan: Result, kp: np.ndarray, kd: np.ndarray):
@@ -111,11 +110,12 @@ class TrackingController:
         omega = 2 * np.pi * frequency_hz
         return cls(plan, inertia * omega**2, 2 * damping_ratio * inertia * omega)
 
-    def damping_at(self, t: float) -> np.ndarray:
-        """(nv - 6,) the damping kd MuJoCo applies at time t."""
-        return self.kd[self.reference.node(t)]
+    def gains_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd), each (nv - 6,), at time t."""
+        k = self.reference.node(t)
+        return self.kp[k], self.kd[k]
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, plan: Result) -> np.ndarray:
         position, rate, tau = self.reference(t)
-        k = self.reference.node(t)
-        return tau + self.kp[k] * (position - q[7:]) + self.kd[k] * rate
+        kp, kd = self.gains_at(t)
+        return tau + kp * (position - q[7:]) + kd * (rate - v[6:])

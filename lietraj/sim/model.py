@@ -4,7 +4,7 @@ One MuJoCo body per Pinocchio joint (Pinocchio has merged the URDF's fixed links
 Pinocchio's joint order, so that MuJoCo's dofs are Pinocchio's: the body frame is the joint frame,
 the inertial is Pinocchio's (mass, centre of mass, full inertia about it), the joint axis and
 position limits are Pinocchio's, and each joint gets a motor whose force range is its effort
-limit (the force is the control plus an optional damping term, see :func:`set_damping`). The root is a free joint. MuJoCo has no velocity limits: the simulation reports them.
+limit (the force is the control plus an optional PD term, see :func:`set_gains`). The root is a free joint. MuJoCo has no velocity limits: the simulation reports them.
 
 Collision geometry: each contact point is a sphere of :data:`CONTACT_RADIUS` whose lowest point is
 the contact point when it first touches in the plan; each segment between a joint and a child joint
@@ -170,13 +170,15 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
                                     rgba=[0.7, 0.7, 0.6, 1], **ground)
 
 
-def set_damping(model: mujoco.MjModel, damping: np.ndarray) -> None:
-    """Each motor's force becomes ctrl - damping_j * (joint velocity), clipped at the effort limit, with the
-    damping term integrated implicitly by MuJoCo (``implicitfast``): stable at any gain, where an explicit
-    damping torque of 1 kHz is not (docs/simulation.md)."""
+def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
+    """Each motor's force becomes ctrl - kp_j (joint position) - kd_j (joint velocity), clipped at the effort
+    limit: a PD loop in the drive, run at MuJoCo's every step with its damping integrated implicitly
+    (``implicitfast``), stable at gains where a torque held over a 1 ms control period is not
+    (docs/simulation.md)."""
     model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
     model.actuator_biasprm[:, :3] = 0.0
-    model.actuator_biasprm[:, 2] = -np.asarray(damping, dtype=float)
+    model.actuator_biasprm[:, 1] = -np.asarray(kp, dtype=float)
+    model.actuator_biasprm[:, 2] = -np.asarray(kd, dtype=float)
 
 
 def to_mujoco(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

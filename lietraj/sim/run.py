@@ -1,9 +1,9 @@
 """Run a plan in MuJoCo under a tracking controller, and judge whether it was executed.
 
 The simulation starts from the plan's first configuration with the velocity the plan has at t_0
-((v_0 + v_1) / 2, the verifier's reading), steps MuJoCo at ``dt`` (1 ms: the controller runs at
-every step, 1 kHz) to the plan's end and :data:`SETTLE_S` beyond it, holding the last node, and
-nothing but the controller's joint torques acts on the robot.
+((v_0 + v_1) / 2, the verifier's reading) and runs the controller every ``dt`` (1 ms: 1 kHz), MuJoCo
+at :data:`SUBSTEPS` steps in each (the drives' PD loops run at those steps), to the plan's end and
+:data:`SETTLE_S` beyond it, holding the last node. Nothing but the joint torques acts on the robot.
 
 Verdict (:data:`EXECUTED`, :data:`FALL`): the plan is *executed* when the robot did not fall, its
 base ends within the final tolerances of the plan's last node at the plan's end, and every planned
@@ -28,7 +28,7 @@ from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
 from ..terrain import Terrain
 from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
-from .model import build_model, set_damping, to_mujoco, to_pinocchio
+from .model import build_model, set_gains, to_mujoco, to_pinocchio
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
 #: plan's end, and the largest error (s) of a planned take-off or touch-down time.
@@ -36,6 +36,9 @@ EXECUTED = {"final_position_m": 0.10, "final_rotation_rad": 0.20, "contact_timin
 #: What "fell" means (module docstring): base height above the ground below this share of the plan's,
 #: or base tilted from the plan's by more than this (rad).
 FALL = {"height_fraction": 0.5, "tilt_rad": 1.0}
+#: MuJoCo steps per control period: 4, MuJoCo at 0.25 ms under a 1 kHz controller. At 1 ms, a standing
+#: G1's feet chatter and the walk falls where at 0.25 ms neither does (docs/simulation.md).
+SUBSTEPS = 4
 #: s simulated after the plan's end, holding its last node.
 SETTLE_S = 0.5
 #: s: a contact point's losses of contact shorter than this are bounces, not take-offs.
@@ -98,16 +101,18 @@ def _events(signal: np.ndarray, times: np.ndarray, chatter_steps: int = 0) -> li
 
 def simulate(result: Result, robot: Robot | None = None, controller: Controller | None = None, *,
              frequency_hz: float = PD_FREQUENCY_HZ, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
-             settle_s: float = SETTLE_S) -> SimulationReport:
+             substeps: int = SUBSTEPS, settle_s: float = SETTLE_S) -> SimulationReport:
     """Run ``result``'s plan in MuJoCo and judge it (module docstring).
 
     ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
     ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), by default
     :class:`TrackingController` with gains scaled to ``frequency_hz`` and ``damping_ratio``.
-    ``dt`` (s) is MuJoCo's step and the control period.
+    ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
     """
     if not (np.isfinite(dt) and 0 < dt <= 1e-3):
         raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps must be a whole number of at least 1, got {substeps}")
     robot = robot or _robot(result)
     model = robot.model
     plan_q, plan_v = np.asarray(result.q, dtype=float), np.asarray(result.v, dtype=float)
@@ -120,9 +125,10 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     terrain = Terrain.from_dict({**(result.terrain or {}), **({"friction": result.friction_coefficient} if result.friction_coefficient else {})})
     in_contact = np.asarray(result.in_contact, dtype=bool)
     touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
-    sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt)
+    sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt / substeps)
     m, d = sim.model, mujoco.MjData(sim.model)
-    damping_at = getattr(controller, "damping_at", lambda t: np.zeros(model.nv - 6))
+    no_gains = (np.zeros(model.nv - 6), np.zeros(model.nv - 6))
+    gains_at = getattr(controller, "gains_at", lambda t: no_gains)
     d.qpos[:], d.qvel[:] = to_mujoco(plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))
     mujoco.mj_forward(m, d)
 
@@ -144,17 +150,18 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     for i in range(steps):
         q, v = to_pinocchio(d.qpos, d.qvel)
         t = float(d.time + t0)
-        tau, damping = (np.asarray(f, dtype=float) for f in (controller(t, q, v, result), damping_at(t)))
+        tau = np.asarray(controller(t, q, v, result), dtype=float)
+        kp, kd = (np.asarray(g, dtype=float) for g in gains_at(t))
         if tau.shape != effort.shape or not np.all(np.isfinite(tau)):
             raise ValueError(f"the controller must return {effort.size} finite joint torques, got shape {tau.shape}")
-        if damping.shape != effort.shape or not np.all(damping >= 0):
-            raise ValueError(f"a controller's damping must be {effort.size} non-negative numbers, got {damping}")
-        set_damping(m, damping)
-        over = np.abs(tau - damping * v[6:]) > effort  # MuJoCo clips the motor force, damping included
+        if kp.shape != effort.shape or kd.shape != effort.shape or not (np.all(kp >= 0) and np.all(kd >= 0)):
+            raise ValueError(f"a controller's gains must be {effort.size} non-negative numbers each")
+        set_gains(m, kp, kd)
+        over = np.abs(tau) > effort  # MuJoCo clips the motor force, PD included
         clipped_steps += bool(over.any())
         clipped_joint += over
-        d.ctrl[:] = tau
-        mujoco.mj_step(m, d)
+        d.ctrl[:] = tau + kp * q[7:] + kd * v[6:]  # the drive's PD gives tau now and follows the state until the next command
+        mujoco.mj_step(m, d, substeps)
         q, v = to_pinocchio(d.qpos, d.qvel)
         q_log[i] = q
         speed_excess = max(speed_excess, float(np.max(np.abs(v[6:]) - speed)))
@@ -198,7 +205,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
                "joint_speed_excess": max(0.0, speed_excess),
                "peak_contact_force_n": float(peak_force.max(initial=0.0)),
                "plan_peak_contact_force_n": float(np.linalg.norm(result.forces, axis=-1).max(initial=0.0)),
-               "dt_s": dt, "settle_s": settle_s, "steps": steps}
+               "dt_s": dt, "substeps": substeps, "settle_s": settle_s, "steps": steps}
     failed = (["fell"] if fell else []) + [key for key, limit in EXECUTED.items() if not figures[key] <= limit]
     return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains)
 
