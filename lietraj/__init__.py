@@ -5,6 +5,10 @@
     >>> result = lietraj.solve(problem)
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from .io import load_result, save_result
 from .nlp import STUDY_OPTIONS, solve
 from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
@@ -15,6 +19,18 @@ from .run import run_task, summary
 from .tasks import load_problem
 from .terrain import Block, HeightMap, Terrain
 from .verify import verify
+
+if TYPE_CHECKING:
+    from .sim import SimulationReport
+
+
+def simulate(result: Result, *args, **kwargs) -> SimulationReport:
+    """Run a plan in MuJoCo under a tracking controller and judge it: :func:`lietraj.sim.simulate`
+    (imported here on first use, so that ``import lietraj`` does not load MuJoCo)."""
+    from .sim import simulate as run
+
+    return run(result, *args, **kwargs)
+
 
 __all__ = [
     "REPRESENTATIONS",
@@ -37,6 +53,7 @@ __all__ = [
     "load_robot",
     "run_task",
     "save_result",
+    "simulate",
     "solve",
     "summary",
     "verify",

@@ -142,7 +142,7 @@ def standing_plan() -> lietraj.Result:
 
 
 def test_a_standing_robot_stays_put():
-    report = simulate(standing_plan(), settle_s=1.5)
+    report = lietraj.simulate(standing_plan(), settle_s=1.5)
     assert report.executed and not report.fell, report.failed
     assert report.figures["settled_position_m"] < 5e-3  # the soft contacts' sink
     assert report.figures["settled_rotation_rad"] < 5e-3

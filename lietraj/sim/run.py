@@ -99,6 +99,23 @@ def _events(signal: np.ndarray, times: np.ndarray, chatter_steps: int = 0) -> li
     return [("touch-down" if signal[i] else "take-off", float(times[i])) for i in changes]
 
 
+def _contact_events(names: tuple[str, ...], in_contact: np.ndarray, node_times: np.ndarray, touching: np.ndarray,
+                    times: np.ndarray, dt: float) -> tuple[dict, float, int]:
+    """Per point, the planned events (at t_k - h/2, where the plan's force starts or ends) and the simulated
+    ones (from the plan's first contact state on); the largest gap of a planned event to the nearest
+    simulated one of its kind (inf if none), and the count of simulated events beyond the planned."""
+    h = float(node_times[1] - node_times[0])
+    events, timing, unplanned = {}, 0.0, 0
+    for p, name in enumerate(names):
+        planned = [(kind, t - h / 2) for kind, t in _events(in_contact[:, p], node_times)]
+        simulated = _events(np.r_[in_contact[0, p], touching[:, p]], np.r_[node_times[0], times], int(round(CHATTER_S / dt)))
+        events[name] = {"planned": planned, "simulated": simulated}
+        for kind, t in planned:
+            timing = max(timing, min((abs(ts - t) for kind_s, ts in simulated if kind_s == kind), default=np.inf))
+        unplanned += max(0, len(simulated) - len(planned))
+    return events, timing, unplanned
+
+
 def simulate(result: Result, robot: Robot | None = None, controller: Controller | None = None, *,
              frequency_hz: float = PD_FREQUENCY_HZ, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
              substeps: int = SUBSTEPS, settle_s: float = SETTLE_S) -> SimulationReport:
@@ -157,7 +174,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         if kp.shape != effort.shape or kd.shape != effort.shape or not (np.all(kp >= 0) and np.all(kd >= 0)):
             raise ValueError(f"a controller's gains must be {effort.size} non-negative numbers each")
         set_gains(m, kp, kd)
-        over = np.abs(tau) > effort  # MuJoCo clips the motor force, PD included
+        over = np.abs(tau) > effort  # at the control steps; MuJoCo clips the motor force, PD included, at every step
         clipped_steps += bool(over.any())
         clipped_joint += over
         d.ctrl[:] = tau + kp * q[7:] + kd * v[6:]  # the drive's PD gives tau now and follows the state until the next command
@@ -186,15 +203,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
 
     node_steps = np.clip(np.round((node_times - t0) / dt).astype(int) - 1, 0, steps - 1)
     errors = np.array([_base_error(q_log[s], plan_q[k]) for k, s in enumerate(node_steps)])
-    events, timing, unplanned = {}, 0.0, 0
-    for p, name in enumerate(sim.contact_names):
-        planned = [(kind, tk - h / 2) for kind, tk in _events(in_contact[:, p], node_times)]  # the force starts or ends
-        simulated = _events(np.r_[in_contact[0, p], touching[:, p]], np.r_[t0, times], int(round(CHATTER_S / dt)))  # from the plan's start
-        events[name] = {"planned": planned, "simulated": simulated}
-        for kind, tk in planned:
-            gaps = [abs(ts - tk) for kind_s, ts in simulated if kind_s == kind]
-            timing = max(timing, min(gaps, default=np.inf))
-        unplanned += max(0, len(simulated) - len(planned))
+    events, timing, unplanned = _contact_events(sim.contact_names, in_contact, node_times, touching, times, dt)
     final = errors[-1]
     settled = _base_error(q_log[-1], plan_q[-1])
     figures = {"final_position_m": float(final[0]), "final_rotation_rad": float(final[1]),
