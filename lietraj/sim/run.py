@@ -8,9 +8,9 @@ at :data:`SUBSTEPS` steps in each (the drives' PD loops run at those steps), to 
 Verdict (:data:`EXECUTED`, :data:`FALL`): the plan is *executed* when the robot did not fall, its
 base ends within the final tolerances of the plan's last node at the plan's end, and every planned
 take-off and touch-down happened within the timing tolerance. It *fell* when, at any step, its base
-was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's at that time, or
-tilted from the plan's base by more than ``["tilt_rad"]``, or a body other than the planned contact
-points (a capsule between joints) touched the ground. Torque clipping, joint speeds beyond their
+was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's lowest, or tilted
+from the plan's base at that time by more than ``["tilt_rad"]``, or a body other than the planned
+contact points (a capsule between joints) touched the ground. Torque clipping, joint speeds beyond their
 limits, contact forces and unplanned touches are reported, not judged.
 """
 
@@ -33,8 +33,8 @@ from .model import build_model, set_gains, to_mujoco, to_pinocchio
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
 #: plan's end, and the largest error (s) of a planned take-off or touch-down time.
 EXECUTED = {"final_position_m": 0.10, "final_rotation_rad": 0.20, "contact_timing_s": 0.05}
-#: What "fell" means (module docstring): base height above the ground below this share of the plan's,
-#: or base tilted from the plan's by more than this (rad).
+#: What "fell" means (module docstring): base height above the ground below this share of the plan's
+#: lowest, or base tilted from the plan's by more than this (rad).
 FALL = {"height_fraction": 0.5, "tilt_rad": 1.0}
 #: MuJoCo steps per control period: 4, MuJoCo at 0.25 ms under a 1 kHz controller. At 1 ms, a standing
 #: G1's feet chatter and the walk falls where at 0.25 ms neither does (docs/simulation.md).
@@ -163,6 +163,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
     wrench = np.zeros(6)
     nearest = lambda t: min(max(int(round((t - t0) / h)), 0), len(plan_q) - 1)
+    lowest = float(np.min(plan_q[:, 2] - terrain.height(plan_q[:, :2])[0]))  # the plan's base height above the ground
 
     for i in range(steps):
         q, v = to_pinocchio(d.qpos, d.qvel)
@@ -193,9 +194,9 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
                 fell, reason = True, f"{m.geom(other).name[5:]} link on the ground at {times[i]:.3f} s"
         if not fell:
             planned = plan_q[nearest(times[i])]
-            ground_z = terrain.height(np.array([q[:2], planned[:2]]))[0]
-            if q[2] - ground_z[0] < FALL["height_fraction"] * (planned[2] - ground_z[1]):
-                fell, reason = True, f"base {q[2] - ground_z[0]:.3f} m above the ground at {times[i]:.3f} s (plan {planned[2] - ground_z[1]:.3f})"
+            height = q[2] - terrain.height(q[:2])[0][0]
+            if height < FALL["height_fraction"] * lowest:
+                fell, reason = True, f"base {height:.3f} m above the ground at {times[i]:.3f} s (the plan's lowest {lowest:.3f})"
             elif _tilt(q, planned) > FALL["tilt_rad"]:
                 fell, reason = True, f"base tilted {_tilt(q, planned):.2f} rad from the plan's at {times[i]:.3f} s"
         if not np.all(np.isfinite(q)):
