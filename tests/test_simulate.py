@@ -185,6 +185,29 @@ def test_a_plan_whose_base_does_not_follow_from_its_torques_is_not_executed(go2_
     assert last.startswith("simulate -> NOT executed: ") and "final_position_m" in last
 
 
+def test_a_hop_of_a_robot_from_a_task_file_executes(tmp_path, capsys):
+    """Solo-12 through a task file's [robot] table hops 5 cm; the result file alone rebuilds it for MuJoCo."""
+    result = lietraj.solve(load_problem(solo_task(tmp_path, durations=(0.1, 0.1, 0.1), h=0.02, dx=0.05)))
+    assert result.converged, result.message
+    path = save_result(result, tmp_path / "solo.npz")
+    assert main(["simulate", str(path)]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "simulate -> executed"
+
+
+def test_standing_on_a_block_needs_the_block():
+    """Go2 stands on a 0.1 m block: executed on the result's terrain; with the terrain dropped, it lands 0.1 m lower."""
+    go2 = robot("go2")
+    start = go2.stance_q.copy()
+    start[2] += 0.1
+    terrain = Terrain([Block((0.0, 0.0), (1.0, 1.0), 0.1, friction=0.6)])
+    problem = build_problem(go2, "se3", 0.05, [Phase(tuple(go2.contact_groups), 0.3)], name="on-a-block", start_q=start, terrain=terrain)
+    result = lietraj.solve(problem)
+    assert result.converged, result.message
+    assert simulate(result).executed
+    report = simulate(dataclasses.replace(result, terrain=None))
+    assert report.failed == ["final_position_m"] and report.figures["final_position_m"] == pytest.approx(0.1, abs=0.01)
+
+
 def one_line_error(capsys) -> str:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
