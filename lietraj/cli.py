@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
     simulate.add_argument("--frequency", type=float, default=None, metavar="HZ", help="bandwidth of the joint PD loops (default 10 Hz)")
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the joint PD loops (default 1)")
-    simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="MuJoCo's step and the control period (default 1 ms)")
+    simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
     simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
 
     commands.add_parser("tasks", help="list the study tasks")
@@ -321,7 +321,8 @@ def _simulate(args) -> int:
     if args.json:
         print(json.dumps(report.summary(), indent=1))
     else:
-        print(f"{args.trajectory}: MuJoCo at {args.dt * 1e3:g} ms, joint PD at {frequency:g} Hz, damping ratio {damping:g}")
+        print(f"{args.trajectory}: controller every {args.dt * 1e3:g} ms, MuJoCo every {report.figures['dt_s'] / report.figures['substeps'] * 1e3:g} ms, "
+              f"joint PD at {frequency:g} Hz, damping ratio {damping:g}")
         for key, value in report.figures.items():
             limit = f"(limit {EXECUTED[key]:g})" if key in EXECUTED else ""
             print(f"  {key:<28} {value:12.4g}  {limit}")
