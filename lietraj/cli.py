@@ -59,13 +59,6 @@ def main(argv: list[str] | None = None) -> int:
     check.add_argument("--force-limit", type=float, default=None, help="bound on each contact force's norm, N (default: the file's, else 1.5 m g)")
     check.add_argument("--json", action="store_true", help="print the report as JSON")
 
-    simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a tracking controller: executed or not (docs/simulation.md)")
-    simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
-    simulate.add_argument("--frequency", type=float, default=None, metavar="HZ", help="bandwidth of the joint PD loops (default 10 Hz)")
-    simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the joint PD loops (default 1)")
-    simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
-    simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
-
     commands.add_parser("tasks", help="list the study tasks")
 
     show = commands.add_parser("show", help="open a result in the 3D viewer, or write a self-contained HTML player")
@@ -90,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     from .study import add_study_parser, run_study_command
 
     add_study_parser(commands)
+    _add_simulate_parser(commands)
 
     args = parser.parse_args(argv)
     handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
@@ -307,6 +301,16 @@ def _verify(args) -> int:
         print(f"lietraj: verification failed: {', '.join(report['failed'])}", file=sys.stderr)
         return 4
     return 0
+
+
+def _add_simulate_parser(commands) -> None:
+    """The ``simulate`` subcommand's arguments (docs/simulation.md)."""
+    simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a tracking controller: executed or not (docs/simulation.md)")
+    simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
+    simulate.add_argument("--frequency", type=float, default=None, metavar="HZ", help="bandwidth of the joint PD loops (default 10 Hz)")
+    simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the joint PD loops (default 1)")
+    simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
+    simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
 
 
 def _simulate(args) -> int:
