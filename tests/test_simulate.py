@@ -240,3 +240,12 @@ def test_contact_events_fill_bounces_not_flights():
     signal[50:80] = False  # a 30 ms flight
     assert _events(signal, times, 20) == [("take-off", times[50]), ("touch-down", times[80])]
     assert len(_events(signal, times, 0)) == 4
+
+
+def test_a_height_map_is_refused_in_one_line(go2_hop, tmp_path, capsys):
+    """Height maps are not modelled in MuJoCo yet: bad input, not a silently flat world."""
+    hilly = Terrain(height_map=lietraj.HeightMap(np.zeros((5, 5)), (-1.0, -1.0), 0.5)).to_dict()
+    path = tmp_path / "hilly.npz"
+    save_result(dataclasses.replace(go2_hop, terrain=hilly), path)
+    assert main(["simulate", str(path)]) == 2
+    assert "height maps" in one_line_error(capsys)
