@@ -118,6 +118,8 @@ def test_blocks_and_pits_become_the_ground_the_plan_had():
         assert sim.model.geom_friction[geom[0], 0] == pytest.approx(terrain.friction_at(xy)[0][0])
         checked += 1
     assert checked > 30
+    robot_geoms = np.r_[sim.contact_geoms, sim.link_geoms]  # the ground's friction is the one a contact takes
+    assert np.all(sim.model.geom_priority[sim.ground_geoms] > sim.model.geom_priority[robot_geoms].max())
 
 
 def test_reference_passes_through_the_nodes(go2_hop):

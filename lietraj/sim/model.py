@@ -150,7 +150,7 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
         raise ValueError("the simulation does not model height maps (only flat ground and blocks)")
     blocks = terrain.blocks
     floor = min([0.0] + [b.height for b in blocks])
-    ground = dict(contype=0, conaffinity=1, condim=3)
+    ground = dict(contype=0, conaffinity=1, condim=3, priority=1)  # its friction, not the robot's, holds in a contact
     spec.worldbody.add_geom(name="ground_plane", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, floor], size=[0, 0, 1],
                             friction=[terrain.friction, 0.005, 0.0001], rgba=[0.8, 0.8, 0.8, 1], **ground)
     if not blocks:
