@@ -10,8 +10,8 @@ A controller is any callable ``(t, q, v, plan) -> tau``: time in s, Pinocchio's 
 the plan (a :class:`~lietraj.Result`), and the joint torques (nv - 6,) to apply. A controller may
 have a method ``gains_at(t) -> (kp, kd)``, each (nv - 6,), its joint PD gains: MuJoCo then runs that
 PD in the drives, updating the torque at each of its steps between two control steps (the damping
-implicitly), as a motor drive does between two commands of its controller. The
-motor force, damping included, is clipped at the effort limit; the simulation counts the clipping.
+implicitly), as a motor drive does between two commands of its controller. The motor force, PD
+included, is clipped at the effort limit; the simulation counts the clipping.
 """
 
 from __future__ import annotations

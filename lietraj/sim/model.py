@@ -92,7 +92,7 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     spec.option.gravity = np.array(model.gravity.linear)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    robot_geom = dict(contype=1, conaffinity=0, condim=3, friction=[terrain.friction, 0.005, 0.0001])
+    robot_geom = dict(contype=1, conaffinity=0, condim=3)  # touches the ground only; the ground's friction holds
 
     bodies = {0: spec.worldbody}
     for j in range(1, model.njoints):
