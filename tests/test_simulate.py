@@ -135,6 +135,7 @@ def test_reference_passes_through_the_nodes(go2_hop):
         np.testing.assert_allclose(before[1], after[1], atol=1e-5 * max(1.0, np.abs(go2_hop.a).max()))
 
 
+@functools.cache
 def standing_plan() -> lietraj.Result:
     """Go2 stands still for 0.5 s: a zero-displacement problem, so the torques are the plan's gravity compensation."""
     feet = tuple(robot("go2").contact_groups)
