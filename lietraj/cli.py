@@ -314,7 +314,8 @@ def _add_simulate_parser(commands) -> None:
 
 
 def _simulate(args) -> int:
-    """``lietraj simulate``: a table of the figures, the verdict last; exit 0 executed, 4 not executed, 2 bad input."""
+    """``lietraj simulate``: a table of the figures and the verdict last (or the report as JSON); exit 0 executed,
+    4 not executed, 2 bad input."""
     from .io import load_trajectory
     from .sim import EXECUTED, simulate
     from .sim.control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ
@@ -332,7 +333,7 @@ def _simulate(args) -> int:
             print(f"  {key:<28} {value:12.4g}  {limit}")
         if report.fell:
             print(f"  fell: {report.fall_reason}")
-    print("simulate -> executed" if report.executed else "simulate -> NOT executed: " + ", ".join(report.failed))
+        print("simulate -> executed" if report.executed else "simulate -> NOT executed: " + ", ".join(report.failed))
     return 0 if report.executed else 4
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import functools
 
 import mujoco
@@ -252,3 +253,11 @@ def test_a_height_map_is_refused_in_one_line(go2_hop, tmp_path, capsys):
     save_result(dataclasses.replace(go2_hop, terrain=hilly), path)
     assert main(["simulate", str(path)]) == 2
     assert "height maps" in one_line_error(capsys)
+
+
+def test_json_report_states_the_verdict_and_the_gains(go2_hop, tmp_path, capsys):
+    path = save_result(go2_hop, tmp_path / "hop.npz")
+    assert main(["simulate", str(path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["executed"] and report["failed"] == [] and report["dt_s"] == 1e-3
+    assert set(report["gains"]) == set(robot("go2").model.names[2:]) and all(kp > 0 and kd > 0 for kp, kd in report["gains"].values())

@@ -68,9 +68,9 @@ class SimulationReport:
     gains: dict[str, tuple[float, float]] | None = None
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready: the verdict and the scalar figures."""
+        """JSON-ready: the verdict, the scalar figures and the gains (kp, kd per joint, at the first node)."""
         return {"executed": self.executed, "fell": self.fell, "fall_reason": self.fall_reason, "failed": list(self.failed),
-                **self.figures}
+                **self.figures, "gains": self.gains}
 
 
 def _robot(result: Result) -> Robot:
