@@ -13,7 +13,10 @@
 lietraj.verify`` / ``from lietraj import verify`` give the same object.
 """
 
+from __future__ import annotations
+
 import types as _types
+from typing import TYPE_CHECKING
 from typing import Any as _Any
 
 from . import verify as _verify_module
@@ -40,6 +43,18 @@ class _CallableModule(_types.ModuleType):
 
 _verify_module.__class__ = _CallableModule
 
+if TYPE_CHECKING:
+    from .sim import SimulationReport
+
+
+def simulate(result: Result, *args, **kwargs) -> SimulationReport:
+    """Run a plan in MuJoCo under a tracking controller and judge it: :func:`lietraj.sim.simulate`
+    (imported here on first use, so that ``import lietraj`` does not load MuJoCo)."""
+    from .sim import simulate as run
+
+    return run(result, *args, **kwargs)
+
+
 __all__ = [
     "__version__",
     "REPRESENTATIONS",
@@ -62,6 +77,7 @@ __all__ = [
     "load_robot",
     "run_task",
     "save_result",
+    "simulate",
     "solve",
     "summary",
     "verify",

@@ -133,16 +133,20 @@ def build_parser() -> argparse.ArgumentParser:
     from .study import add_study_parser
 
     add_study_parser(commands)
+    from .sim.cli import add_simulate_parser
+
+    add_simulate_parser(commands)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .sim.cli import run_simulate_command
     from .study import run_study_command
 
     parser = build_parser()
     args = parser.parse_args(argv)
     handlers = {"solve": _solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
-                "verify": _verify, "study": run_study_command}
+                "verify": _verify, "simulate": run_simulate_command, "study": run_study_command}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
@@ -383,6 +387,7 @@ def _verify(args) -> int:
     if not args.json:
         print(verdict_line(code, VERIFY_EXITS[0] if code == 0 else "failed " + ", ".join(report["failed"])))
     return code
+
 
 
 def _profile(args) -> int:

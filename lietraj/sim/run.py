@@ -1,0 +1,227 @@
+"""Run a plan in MuJoCo under a tracking controller, and judge whether it was executed.
+
+The simulation starts from the plan's first configuration with the velocity the plan has at t_0
+((v_0 + v_1) / 2, the verifier's reading) and runs the controller every ``dt`` (1 ms: 1 kHz), MuJoCo
+at :data:`SUBSTEPS` steps in each (the drives' PD loops run at those steps), to the plan's end and
+:data:`SETTLE_S` beyond it, holding the last node. Nothing but the joint torques acts on the robot.
+
+Verdict (:data:`EXECUTED`, :data:`FALL`): the plan is *executed* when the robot did not fall, its
+base ends within the final tolerances of the plan's last node at the plan's end, and every planned
+take-off and touch-down happened within the timing tolerance. It *fell* when, at any step, its base
+was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's lowest, or tilted
+from the plan's base at that time by more than ``["tilt_rad"]``, or a body other than the planned
+contact points (a capsule between joints) touched the ground. Torque clipping, joint speeds beyond their
+limits, contact forces and unplanned touches are reported, not judged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from ..result import Result
+from ..robots import ROBOTS, Robot, robot_of
+from ..terrain import Terrain
+from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
+from .model import build_model, set_gains, to_mujoco, to_pinocchio
+
+#: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
+#: plan's end, and the largest error (s) of a planned take-off or touch-down time.
+EXECUTED = {"final_position_m": 0.10, "final_rotation_rad": 0.20, "contact_timing_s": 0.05}
+#: What "fell" means (module docstring): base height above the ground below this share of the plan's
+#: lowest, or base tilted from the plan's by more than this (rad).
+FALL = {"height_fraction": 0.5, "tilt_rad": 1.0}
+#: MuJoCo steps per control period: 4, MuJoCo at 0.25 ms under a 1 kHz controller. At 1 ms, a standing
+#: G1's feet chatter and the walk falls where at 0.25 ms neither does (docs/simulation.md).
+SUBSTEPS = 4
+#: s simulated after the plan's end, holding its last node.
+SETTLE_S = 0.5
+#: s: a contact point's losses of contact shorter than this are bounces, not take-offs.
+CHATTER_S = 0.02
+
+Controller = Callable[[float, np.ndarray, np.ndarray, Result], np.ndarray]
+
+
+@dataclass
+class SimulationReport:
+    """What :func:`simulate` measured. ``times`` (S,) every control step's time, ``q`` (S, nq) the
+    simulated configuration after it (Pinocchio format); ``node_position_error`` and
+    ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
+    scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
+    (kind, time) pairs; ``gains`` per joint (kp, kd) at the first node when the default controller ran."""
+
+    executed: bool
+    fell: bool
+    failed: list[str]
+    figures: dict[str, float]
+    times: np.ndarray
+    q: np.ndarray
+    node_position_error: np.ndarray
+    node_rotation_error: np.ndarray
+    events: dict[str, dict[str, list[tuple[str, float]]]] = field(default_factory=dict)
+    fall_reason: str | None = None
+    gains: dict[str, tuple[float, float]] | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready: the verdict, the scalar figures and the gains (kp, kd per joint, at the first node)."""
+        return {"executed": self.executed, "fell": self.fell, "fall_reason": self.fall_reason, "failed": list(self.failed),
+                **self.figures, "gains": self.gains}
+
+
+def _robot(result: Result) -> Robot:
+    if result.robot in ROBOTS or result.robot_spec or (result.robot_urdf and result.contact_frames):
+        return robot_of(result)
+    raise ValueError(f"robot {result.robot!r} is not a built-in robot and the result keeps no robot spec (URDF, contact points): "
+                     "nothing to simulate")
+
+
+def _base_error(q: np.ndarray, plan_q: np.ndarray) -> tuple[float, float]:
+    """(position error m, rotation error rad) of the base of q against plan_q."""
+    rotation = pin.Quaternion(*q[3:7][[3, 0, 1, 2]]).matrix()
+    reference = pin.Quaternion(*plan_q[3:7][[3, 0, 1, 2]]).matrix()
+    return float(np.linalg.norm(q[:3] - plan_q[:3])), float(np.linalg.norm(pin.log3(reference.T @ rotation)))
+
+
+def _events(signal: np.ndarray, times: np.ndarray, chatter_steps: int = 0) -> list[tuple[str, float]]:
+    """("take-off" | "touch-down", time) of a contact signal's changes; gaps of at most ``chatter_steps`` filled."""
+    signal = signal.copy()
+    if chatter_steps:
+        on = np.flatnonzero(signal)
+        for a, b in zip(on[:-1], on[1:]):
+            if 1 < b - a <= chatter_steps + 1:
+                signal[a:b] = True
+    changes = np.flatnonzero(signal[1:] != signal[:-1]) + 1
+    return [("touch-down" if signal[i] else "take-off", float(times[i])) for i in changes]
+
+
+def _contact_events(names: tuple[str, ...], in_contact: np.ndarray, node_times: np.ndarray, touching: np.ndarray,
+                    times: np.ndarray, dt: float) -> tuple[dict, float, int]:
+    """Per point, the planned events (at t_k - h/2, where the plan's force starts or ends) and the simulated
+    ones (from the plan's first contact state on); the largest gap of a planned event to the nearest
+    simulated one of its kind (inf if none), and the count of simulated events beyond the planned."""
+    h = float(node_times[1] - node_times[0])
+    events, timing, unplanned = {}, 0.0, 0
+    for p, name in enumerate(names):
+        planned = [(kind, t - h / 2) for kind, t in _events(in_contact[:, p], node_times)]
+        simulated = _events(np.r_[in_contact[0, p], touching[:, p]], np.r_[node_times[0], times], int(round(CHATTER_S / dt)))
+        events[name] = {"planned": planned, "simulated": simulated}
+        for kind, t in planned:
+            timing = max(timing, min((abs(ts - t) for kind_s, ts in simulated if kind_s == kind), default=np.inf))
+        unplanned += max(0, len(simulated) - len(planned))
+    return events, timing, unplanned
+
+
+def simulate(result: Result, robot: Robot | None = None, controller: Controller | None = None, *,
+             frequency_hz: float = PD_FREQUENCY_HZ, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
+             substeps: int = SUBSTEPS, settle_s: float = SETTLE_S) -> SimulationReport:
+    """Run ``result``'s plan in MuJoCo and judge it (module docstring).
+
+    ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
+    ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), by default
+    :class:`TrackingController` with gains scaled to ``frequency_hz`` and ``damping_ratio``.
+    ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
+    """
+    if not (np.isfinite(dt) and 0 < dt <= 1e-3):
+        raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps must be a whole number of at least 1, got {substeps}")
+    robot = robot or _robot(result)
+    model = robot.model
+    plan_q, plan_v = np.asarray(result.q, dtype=float), np.asarray(result.v, dtype=float)
+    if plan_q.shape[1] != model.nq or plan_v.shape[1] != model.nv or len(plan_q) < 2:
+        raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
+    gains = None
+    if controller is None:
+        controller = TrackingController.scaled(result, robot, frequency_hz, damping_ratio)
+        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(controller.kp[0], controller.kd[0]))}
+    terrain = Terrain.from_dict({**(result.terrain or {}), **({"friction": result.friction_coefficient} if result.friction_coefficient else {})})
+    in_contact = np.asarray(result.in_contact, dtype=bool)
+    touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
+    sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt / substeps)
+    m, d = sim.model, mujoco.MjData(sim.model)
+    no_gains = (np.zeros(model.nv - 6), np.zeros(model.nv - 6))
+    gains_at = getattr(controller, "gains_at", lambda t: no_gains)
+    d.qpos[:], d.qvel[:] = to_mujoco(plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))
+    mujoco.mj_forward(m, d)
+
+    node_times = np.asarray(result.times, dtype=float)
+    t0, h = float(node_times[0]), float(np.mean(np.diff(node_times)))
+    steps = int(round((node_times[-1] - t0 + settle_s) / dt))
+    effort, speed = model.effortLimit[6:], model.velocityLimit[6:]
+    times = t0 + dt * np.arange(1, steps + 1)
+    q_log = np.zeros((steps, model.nq))
+    touching = np.zeros((steps, len(sim.contact_names)), dtype=bool)
+    peak_force = np.zeros(len(sim.contact_names))
+    clipped_steps, clipped_joint = 0, np.zeros(len(effort), dtype=int)
+    speed_excess, fell, reason = 0.0, False, None
+    point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
+    links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
+    wrench = np.zeros(6)
+    nearest = lambda t: min(max(int(round((t - t0) / h)), 0), len(plan_q) - 1)
+    lowest = float(np.min(plan_q[:, 2] - terrain.height(plan_q[:, :2])[0]))  # the plan's base height above the ground
+
+    for i in range(steps):
+        q, v = to_pinocchio(d.qpos, d.qvel)
+        t = float(d.time + t0)
+        tau = np.asarray(controller(t, q, v, result), dtype=float)
+        kp, kd = (np.asarray(g, dtype=float) for g in gains_at(t))
+        if tau.shape != effort.shape or not np.all(np.isfinite(tau)):
+            raise ValueError(f"the controller must return {effort.size} finite joint torques, got shape {tau.shape}")
+        if kp.shape != effort.shape or kd.shape != effort.shape or not (np.all(kp >= 0) and np.all(kd >= 0)):
+            raise ValueError(f"a controller's gains must be {effort.size} non-negative numbers each")
+        set_gains(m, kp, kd)
+        over = np.abs(tau) > effort  # at the control steps; MuJoCo clips the motor force, PD included, at every step
+        clipped_steps += bool(over.any())
+        clipped_joint += over
+        d.ctrl[:] = tau + kp * q[7:] + kd * v[6:]  # the drive's PD gives tau now and follows the state until the next command
+        mujoco.mj_step(m, d, substeps)
+        q, v = to_pinocchio(d.qpos, d.qvel)
+        q_log[i] = q
+        speed_excess = max(speed_excess, float(np.max(np.abs(v[6:]) - speed)))
+        for c in range(d.ncon):
+            pair = (int(d.contact.geom1[c]), int(d.contact.geom2[c]))
+            other = pair[1] if pair[0] in ground else pair[0] if pair[1] in ground else None
+            if other in point_of:
+                touching[i, point_of[other]] = True
+                mujoco.mj_contactForce(m, d, c, wrench)
+                peak_force[point_of[other]] = max(peak_force[point_of[other]], float(np.linalg.norm(wrench[:3])))
+            elif other in links and not fell:
+                fell, reason = True, f"{m.geom(other).name[5:]} link on the ground at {times[i]:.3f} s"
+        if not fell:
+            planned = plan_q[nearest(times[i])]
+            height = q[2] - terrain.height(q[:2])[0][0]
+            if height < FALL["height_fraction"] * lowest:
+                fell, reason = True, f"base {height:.3f} m above the ground at {times[i]:.3f} s (the plan's lowest {lowest:.3f})"
+            elif _tilt(q, planned) > FALL["tilt_rad"]:
+                fell, reason = True, f"base tilted {_tilt(q, planned):.2f} rad from the plan's at {times[i]:.3f} s"
+        if not np.all(np.isfinite(q)):
+            raise ValueError("the simulation diverged (non-finite state)")
+
+    node_steps = np.clip(np.round((node_times - t0) / dt).astype(int) - 1, 0, steps - 1)
+    errors = np.array([_base_error(q_log[s], plan_q[k]) for k, s in enumerate(node_steps)])
+    events, timing, unplanned = _contact_events(sim.contact_names, in_contact, node_times, touching, times, dt)
+    final = errors[-1]
+    settled = _base_error(q_log[-1], plan_q[-1])
+    figures = {"final_position_m": float(final[0]), "final_rotation_rad": float(final[1]),
+               "max_position_m": float(errors[:, 0].max()), "max_rotation_rad": float(errors[:, 1].max()),
+               "settled_position_m": settled[0], "settled_rotation_rad": settled[1],
+               "contact_timing_s": float(timing), "unplanned_contact_events": unplanned,
+               "clipped_step_fraction": clipped_steps / steps, "clipped_joints": int(np.count_nonzero(clipped_joint)),
+               "joint_speed_excess": max(0.0, speed_excess),
+               "peak_contact_force_n": float(peak_force.max(initial=0.0)),
+               "plan_peak_contact_force_n": float(np.linalg.norm(result.forces, axis=-1).max(initial=0.0)),
+               "dt_s": dt, "substeps": substeps, "settle_s": settle_s, "steps": steps}
+    failed = (["fell"] if fell else []) + [key for key, limit in EXECUTED.items() if not figures[key] <= limit]
+    return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains)
+
+
+def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
+    """Angle (rad) between the base's z axis and the plan's."""
+    up = pin.Quaternion(*q[3:7][[3, 0, 1, 2]]).matrix()[:, 2]
+    planned = pin.Quaternion(*plan_q[3:7][[3, 0, 1, 2]]).matrix()[:, 2]
+    return float(np.arccos(np.clip(up @ planned, -1.0, 1.0)))
