@@ -4,8 +4,9 @@
 
 Solves each task with se3 under each option profile and prints iterations,
 wall time, the share spent in lietraj's callbacks, and the per-iteration split.
-Profiles: "study" (the paper's settings), "fast" (lietraj.nlp.FAST_OPTIONS),
-and single-option variants to see each one's effect.
+Profiles: "study" (the paper's settings), "default" (lietraj.nlp.DEFAULT_OPTIONS),
+"fast" (lietraj.nlp.FAST_OPTIONS), and single-option variants of the study's
+settings to see each one's effect.
 """
 
 from __future__ import annotations
@@ -14,12 +15,13 @@ import argparse
 import platform
 import time
 
-from lietraj.nlp import FAST_OPTIONS
+from lietraj.nlp import DEFAULT_OPTIONS, FAST_OPTIONS, STUDY_OPTIONS
 from lietraj.run import run_task
 from lietraj.tasks import STUDY_TASKS
 
 PROFILES = {
     "study": {},
+    "default": DEFAULT_OPTIONS,
     "fast": FAST_OPTIONS,
     "amf": {"mumps_pivot_order": 2},
     "amd": {"mumps_pivot_order": 0},
@@ -48,7 +50,7 @@ def main() -> None:
           f"{'ours s/it':>9} {'ipopt s/it':>10}")
     for task in args.tasks:
         for name in args.profiles:
-            r = run_task(task, args.repr, **PROFILES[name])
+            r = run_task(task, args.repr, **{**STUDY_OPTIONS, **PROFILES[name]})
             iterations = max(1, r.iterations)
             print(f"{task:<10} {name:<10} {str(r.converged)[0]:>4} {str(r.task_done)[0]:>4} {r.iterations:4d} "
                   f"{r.wall_time_s:7.2f} {r.callback_time_s / r.wall_time_s:8.0%} | "

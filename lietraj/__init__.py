@@ -6,7 +6,7 @@
 """
 
 from .io import load_result, save_result
-from .nlp import STUDY_OPTIONS, solve
+from .nlp import DEFAULT_OPTIONS, STUDY_OPTIONS, solve
 from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
 from .representations import REPRESENTATIONS, get_representation
 from .result import Result
@@ -17,6 +17,7 @@ from .terrain import Block, HeightMap, Terrain
 from .verify import verify
 
 __all__ = [
+    "DEFAULT_OPTIONS",
     "REPRESENTATIONS",
     "STUDY_OPTIONS",
     "Block",

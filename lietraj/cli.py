@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit (study: 200)")
     solve.add_argument("--out", type=Path, default=None, help="output folder (default runs/TASK-REPR)")
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
-    solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of the study's")
+    solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of lietraj's default (DEFAULT_OPTIONS)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
     solve.add_argument("--force-bound", default=None, choices=list(FORCE_BOUND_FORMS),
                        help="form of the force-bound rows (default: the task file's, else norm, the paper's)")

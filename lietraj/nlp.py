@@ -35,11 +35,21 @@ STUDY_OPTIONS: dict[str, Any] = {
     "linear_solver": "mumps",
 }
 
-#: The "fast" profile: the study's settings with MUMPS's AMF ordering fixed. Of the
+#: lietraj's default (every solve but the study's, which passes STUDY_OPTIONS): the study's
+#: settings with the constraint block always regularised and a smaller pivot tolerance
+#: (docs/performance.md, "Cost against the horizon"). A flat foot's four corners, fixed in
+#: height and tied from node to node, make the equality Jacobian lose rank 6 per foot and
+#: stance node. Under the study's settings each of Ipopt's first iterations then factors
+#: twice unregularised (the second time with a pivot tolerance raised towards 0.1) before it
+#: regularises, and MUMPS delays the tiny pivots of the regularised rows to the root of its
+#: tree, whose front grows with the horizon: per iteration, about 40x the cost of 47 nodes
+#: at 369. With these two the factor stays at MUMPS's estimate, linear in N.
+DEFAULT_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "perturb_always_cd": "yes", "mumps_pivtol": 1e-8}
+
+#: The "fast" profile: lietraj's default with MUMPS's AMF ordering fixed. Of the
 #: orderings, history lengths and mu strategies benchmarked (docs/performance.md) it is
-#: the only one never slower than STUDY_OPTIONS, but it is within the noise of it; the
-#: study keeps STUDY_OPTIONS.
-FAST_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "mumps_pivot_order": 2}
+#: the only one never slower than STUDY_OPTIONS, but it is within the noise of it.
+FAST_OPTIONS: dict[str, Any] = {**DEFAULT_OPTIONS, "mumps_pivot_order": 2}
 
 #: Ipopt's return codes that mean a (locally) optimal, feasible point.
 CONVERGED_STATUSES = {0, 1}
@@ -122,7 +132,7 @@ def solve(
 
     ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
 
-    Ipopt options default to :data:`STUDY_OPTIONS`; keyword arguments override
+    Ipopt options default to :data:`DEFAULT_OPTIONS` (the study passes :data:`STUDY_OPTIONS`); keyword arguments override
     them. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
     status, not an exception; invalid input raises ValueError. ``task_done``,
@@ -154,7 +164,7 @@ def solve(
         cu=transcription.constraint_upper,
     )
     nlp.ipopt = ipopt
-    options = {**STUDY_OPTIONS, "print_level": print_level, "sb": "yes", **ipopt_options}
+    options = {**DEFAULT_OPTIONS, "print_level": print_level, "sb": "yes", **ipopt_options}
     for key, value in options.items():
         ipopt.add_option(key, value)
 

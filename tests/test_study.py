@@ -273,3 +273,22 @@ def test_reverify_replaces_each_kept_runs_report(tmp_path, go2_hop):
     fresh = verify(result)
     assert "stale" not in rows["se3"]["verify"] and rows["se3"]["verify"]["failed"] == fresh["failed"]
     assert rows["se3"]["verify_code_version"] and "verify_code_version" not in rows["rpy"]
+
+
+def test_the_study_solves_with_the_papers_settings(monkeypatch):
+    """The study keeps STUDY_OPTIONS although lietraj's default (DEFAULT_OPTIONS) differs from them."""
+    import lietraj.run
+    from lietraj.nlp import DEFAULT_OPTIONS, STUDY_OPTIONS
+    from lietraj.study.sweep import solve_summary
+
+    seen = {}
+
+    def fake_run_task(task, representation, sigma, seed, **options):
+        seen.update(options)
+        raise KeyboardInterrupt  # stop before summary()
+
+    monkeypatch.setattr(lietraj.run, "run_task", fake_run_task)
+    with pytest.raises(KeyboardInterrupt):
+        solve_summary("sideflip", "se3", 0.0, 0, {"max_iter": 3, "dynamics": "node"})
+    assert seen == {**STUDY_OPTIONS, "max_iter": 3, "dynamics": "node"}
+    assert DEFAULT_OPTIONS != STUDY_OPTIONS and DEFAULT_OPTIONS.items() >= STUDY_OPTIONS.items()

@@ -66,9 +66,10 @@ def solve_summary(task: str, representation: str, sigma: float, seed: int, optio
     """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`; with ``keep``, the
     result file goes there too (:func:`result_file`), so that it can be checked again later."""
     from ..io import save_result
+    from ..nlp import STUDY_OPTIONS
     from ..run import run_task, summary
 
-    result = run_task(task, representation, sigma=sigma, seed=seed, **options)
+    result = run_task(task, representation, sigma=sigma, seed=seed, **{**STUDY_OPTIONS, **options})  # the paper's settings
     if keep is not None:
         path = result_file(keep, task, representation, sigma, seed, options)
         path.parent.mkdir(parents=True, exist_ok=True)
