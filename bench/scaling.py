@@ -1,74 +1,87 @@
-"""How the cost grows with the horizon: big-jump (se3) with its stance phases stretched.
+"""How a solve's cost grows with the horizon: the big jump (se3, average dynamics) at a finer step.
 
-    pip install . && python bench/scaling.py [--nodes 50 100 200 400] [--max-iter 15] [--repr se3] [--fast]
+    pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 8] [--study] [--both]
 
-For each horizon, solves for a fixed number of Ipopt iterations (time per
-iteration does not need convergence) and prints the time per Ipopt iteration
-(all of it, and Ipopt's own share) and per Jacobian evaluation (median of 15,
-after the constraints at the same point, as in a solve), then the fitted
-exponent b of time ~ N^b (least squares in log-log). Linear is b = 1.
+For each step h (47, 93, 185, 369 nodes), solves for a fixed number of Ipopt
+iterations (time per iteration does not need convergence) with lietraj's
+default Ipopt options (:data:`lietraj.nlp.DEFAULT_OPTIONS`), or with the study's
+(``--study``: :data:`lietraj.nlp.STUDY_OPTIONS`, the settings before the fix), or
+both in turn (``--both``). Prints the iterations, seconds per iteration (set-up
+included), MUMPS factorisations per iteration, the largest factor (INFO(9)), and
+the share of the wall time of Ipopt's phases from ``print_timing_statistics``:
+initialisation, barrier update (with the adaptive mu's oracle, which makes the
+iteration's first factorisation), search direction, line search, convergence
+check, and our callbacks (function evaluations); then, of the linear solves,
+the back-solves. Last, the cost per iteration against the first row's, and the
+fitted exponent b of time ~ N^b (linear is 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
+import re
+import tempfile
 import time
 
 import numpy as np
 
-from lietraj import Phase, build_problem, load_robot, solve
-from lietraj.nlp import FAST_OPTIONS, STUDY_OPTIONS
-from lietraj.tasks import read_task
+from lietraj import solve
+from lietraj.nlp import DEFAULT_OPTIONS, STUDY_OPTIONS
+from lietraj.tasks import load_problem
 from lietraj.transcription import Transcription
-from lietraj.warmstart import initial_guess
+
+PHASES = {"init": "InitializeIterates", "barrier": "UpdateBarrierParameter", "direction": "ComputeSearchDirection",
+          "line search": "ComputeAcceptableTrialPoint", "conv.": "CheckConvergence", "callbacks": "Function Evaluations",
+          "back-solves": "LinearSystemBackSolve"}
 
 
-def stretched_big_jump(nodes: int, representation: str):
-    """big-jump with the flight as in the study and both stance phases lengthened to give ``nodes`` nodes."""
-    spec = read_task("big-jump")
-    flight = spec.phases[1]
-    flight_intervals = round(flight.duration / spec.h)
-    stance = (nodes - 1 - flight_intervals) / 2 * spec.h
-    phases = [Phase(spec.phases[0].contacts, stance), flight, Phase(spec.phases[2].contacts, stance)]
-    return build_problem(load_robot(spec.robot), representation, spec.h, phases, spec.target_displacement,
-                         name=f"big-jump-N{nodes}", force_rate=spec.force_rate)
+def timed_solve(problem, transcription, options: dict, max_iter: int) -> dict:
+    """Solve for ``max_iter`` iterations; the wall time, iterations and Ipopt's phase times and MUMPS's factor sizes."""
+    log = os.path.join(tempfile.mkdtemp(), "ipopt.txt")
+    result = solve(problem, transcription=transcription, **{**options, "max_iter": max_iter, "output_file": log, "file_print_level": 7,
+                               "print_timing_statistics": "yes"})
+    text = open(log).read()
+    os.remove(log)
+    phases = {}
+    for name, label in PHASES.items():
+        found = re.search(rf"^ ?{label}\.*:.*wall:\s*([\d.]+)\)", text, re.M)
+        phases[name] = float(found.group(1)) if found else float("nan")
+    sizes = [int(x) for x in re.findall(r"INFO\(9\)\) = (\d+)", text)]
+    return dict(iterations=max(1, result.iterations), wall=result.wall_time_s, phases=phases,
+                factorizations=text.count("Calling MUMPS-2"), largest=max(sizes) if sizes else 0)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--nodes", type=int, nargs="+", default=[50, 100, 200, 400])
-    parser.add_argument("--max-iter", type=int, default=15)
-    parser.add_argument("--repr", default="se3")
-    parser.add_argument("--fast", action="store_true", help="use lietraj.nlp.FAST_OPTIONS instead of the study's")
+    parser.add_argument("--h", type=float, nargs="+", default=[0.05, 0.025, 0.0125, 0.00625])
+    parser.add_argument("--max-iter", type=int, default=8)
+    parser.add_argument("--study", action="store_true", help="the study's Ipopt options (before the fix) instead of lietraj's defaults")
+    parser.add_argument("--both", action="store_true", help="the study's options, then lietraj's defaults, at each h")
     args = parser.parse_args()
-    options = FAST_OPTIONS if args.fast else STUDY_OPTIONS
-    print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}, {args.repr}, {args.max_iter} Ipopt iterations each, "
-          f"{'fast' if args.fast else 'study'} options")
-    print(f"{'N':>5} {'vars':>7} {'nnz':>8} | {'s/iter':>7} {'ipopt s/iter':>12} | {'jac ms':>7}")
-    rows = []
-    for nodes in args.nodes:
-        problem = stretched_big_jump(nodes, args.repr)
-        t = Transcription(problem)
-        pattern = t.pattern
-        z = initial_guess(t.layout, sigma=1e-3, seed=0)
-        t.constraints(z, np.zeros(t.n_constraints))  # as in a solve: the Jacobian follows the constraints
-        jac_times = []
-        for _ in range(15):
-            tic = time.perf_counter()
-            t.jacobian(z)
-            jac_times.append(time.perf_counter() - tic)
-        result = solve(problem, transcription=t, **{**options, "max_iter": args.max_iter})
-        iterations = max(1, result.iterations)
-        per_iter = result.wall_time_s / iterations
-        ipopt_per_iter = (result.wall_time_s - result.callback_time_s) / iterations
-        rows.append((problem.n_nodes, per_iter, ipopt_per_iter, float(np.median(jac_times))))
-        print(f"{problem.n_nodes:5d} {t.n_variables:7d} {pattern.nnz:8d} | {per_iter:7.3f} {ipopt_per_iter:12.3f} | "
-              f"{rows[-1][3] * 1e3:7.2f}", flush=True)
-    n = np.log([r[0] for r in rows])
-    for label, column in (("time per iteration", 1), ("Ipopt time per iteration", 2), ("Jacobian evaluation", 3)):
-        slope = np.polyfit(n, np.log([r[column] for r in rows]), 1)[0]
-        print(f"exponent of N, {label}: {slope:.2f}")
+    profiles = [("study", STUDY_OPTIONS), ("default", DEFAULT_OPTIONS)] if args.both else [("study", STUDY_OPTIONS)] if args.study \
+        else [("default", DEFAULT_OPTIONS)]
+    print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}: big-jump se3, average dynamics, "
+          f"{args.max_iter} Ipopt iterations each; shares of the wall time in %")
+    print(f"{'options':>8} {'h':>7} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'fact/it':>7} {'INFO9 M':>7} | "
+          + " ".join(f"{name:>11}" for name in PHASES))
+    rows: dict[str, list[tuple[int, float]]] = {name: [] for name, _ in profiles}
+    for h in args.h:
+        problem = load_problem("big-jump", "se3", h=h, dynamics="average")
+        transcription = Transcription(problem)
+        for name, options in profiles:
+            r = timed_solve(problem, transcription, options, args.max_iter)
+            per_iteration = r["wall"] / r["iterations"]
+            rows[name].append((problem.n_nodes, per_iteration))
+            shares = " ".join(f"{100 * r['phases'][phase] / r['wall']:11.0f}" for phase in PHASES)
+            print(f"{name:>8} {h:7.5f} {problem.n_nodes:4d} {transcription.n_variables:6d} {r['iterations']:4d} "
+                  f"{per_iteration:7.3f} {r['factorizations'] / r['iterations']:7.2f} {r['largest'] / 1e6:7.2f} | {shares}", flush=True)
+    for name, points in rows.items():
+        nodes, cost = np.array(points).T
+        ratios = ", ".join(f"{int(n)}: {c / cost[0]:.1f}x" for n, c in zip(nodes, cost))
+        slope = np.polyfit(np.log(nodes), np.log(cost), 1)[0] if len(points) > 1 else float("nan")
+        print(f"# {name}: s / iteration against N = {int(nodes[0])}: {ratios}; exponent of N {slope:.2f}")
 
 
 if __name__ == "__main__":
