@@ -1,6 +1,6 @@
 """How a solve's cost grows with the horizon: the big jump (se3, average dynamics) at a finer step.
 
-    pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 8] [--study] [--both]
+    pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 5] [--profiles default study pivtol8]
 
 For each step h (47, 93, 185, 369 nodes), solves for a fixed number of Ipopt
 iterations (time per iteration does not need convergence) with lietraj's
@@ -32,6 +32,7 @@ from lietraj.nlp import DEFAULT_OPTIONS, STUDY_OPTIONS
 from lietraj.tasks import load_problem
 from lietraj.transcription import Transcription
 
+PROFILES = {"default": DEFAULT_OPTIONS, "study": STUDY_OPTIONS, "pivtol8": {**DEFAULT_OPTIONS, "mumps_pivtol": 1e-8}}
 PHASES = {"init": "InitializeIterates", "barrier": "UpdateBarrierParameter", "direction": "ComputeSearchDirection",
           "line search": "ComputeAcceptableTrialPoint", "conv.": "CheckConvergence", "callbacks": "Function Evaluations",
           "back-solves": "LinearSystemBackSolve"}
@@ -40,7 +41,7 @@ PHASES = {"init": "InitializeIterates", "barrier": "UpdateBarrierParameter", "di
 def timed_solve(problem, transcription, options: dict, max_iter: int) -> dict:
     """Solve for ``max_iter`` iterations; the wall time, iterations and Ipopt's phase times and MUMPS's factor sizes."""
     log = os.path.join(tempfile.mkdtemp(), "ipopt.txt")
-    result = solve(problem, transcription=transcription, **{**options, "max_iter": max_iter, "output_file": log, "file_print_level": 7,
+    result = solve(problem, transcription=transcription, defaults=options, **{"max_iter": max_iter, "output_file": log, "file_print_level": 7,
                                "print_timing_statistics": "yes"})
     text = open(log).read()
     os.remove(log)
@@ -56,15 +57,13 @@ def timed_solve(problem, transcription, options: dict, max_iter: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--h", type=float, nargs="+", default=[0.05, 0.025, 0.0125, 0.00625])
-    parser.add_argument("--max-iter", type=int, default=8)
-    parser.add_argument("--study", action="store_true", help="the study's Ipopt options (before the fix) instead of lietraj's defaults")
-    parser.add_argument("--both", action="store_true", help="the study's options, then lietraj's defaults, at each h")
+    parser.add_argument("--max-iter", type=int, default=5)
+    parser.add_argument("--profiles", nargs="+", default=["default"], choices=list(PROFILES))
     args = parser.parse_args()
-    profiles = [("study", STUDY_OPTIONS), ("default", DEFAULT_OPTIONS)] if args.both else [("study", STUDY_OPTIONS)] if args.study \
-        else [("default", DEFAULT_OPTIONS)]
+    profiles = [(name, PROFILES[name]) for name in args.profiles]
     print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}: big-jump se3, average dynamics, "
           f"{args.max_iter} Ipopt iterations each; shares of the wall time in %")
-    print(f"{'options':>8} {'h':>7} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'fact/it':>7} {'INFO9 M':>7} | "
+    print(f"{'options':>11} {'h':>7} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'fact/it':>7} {'INFO9 M':>7} | "
           + " ".join(f"{name:>11}" for name in PHASES))
     rows: dict[str, list[tuple[int, float]]] = {name: [] for name, _ in profiles}
     for h in args.h:
@@ -75,7 +74,7 @@ def main() -> None:
             per_iteration = r["wall"] / r["iterations"]
             rows[name].append((problem.n_nodes, per_iteration))
             shares = " ".join(f"{100 * r['phases'][phase] / r['wall']:11.0f}" for phase in PHASES)
-            print(f"{name:>8} {h:7.5f} {problem.n_nodes:4d} {transcription.n_variables:6d} {r['iterations']:4d} "
+            print(f"{name:>11} {h:7.5f} {problem.n_nodes:4d} {transcription.n_variables:6d} {r['iterations']:4d} "
                   f"{per_iteration:7.3f} {r['factorizations'] / r['iterations']:7.2f} {r['largest'] / 1e6:7.2f} | {shares}", flush=True)
     for name, points in rows.items():
         nodes, cost = np.array(points).T

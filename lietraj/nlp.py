@@ -36,15 +36,15 @@ STUDY_OPTIONS: dict[str, Any] = {
 }
 
 #: lietraj's default (every solve but the study's, which passes STUDY_OPTIONS): the study's
-#: settings with the constraint block always regularised and a smaller pivot tolerance
-#: (docs/performance.md, "Cost against the horizon"). A flat foot's four corners, fixed in
-#: height and tied from node to node, make the equality Jacobian lose rank 6 per foot and
-#: stance node. Under the study's settings each of Ipopt's first iterations then factors
-#: twice unregularised (the second time with a pivot tolerance raised towards 0.1) before it
-#: regularises, and MUMPS delays the tiny pivots of the regularised rows to the root of its
-#: tree, whose front grows with the horizon: per iteration, about 40x the cost of 47 nodes
-#: at 369. With these two the factor stays at MUMPS's estimate, linear in N.
-DEFAULT_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "perturb_always_cd": "yes", "mumps_pivtol": 1e-8}
+#: settings with the constraint block always regularised (docs/performance.md, "Cost against
+#: the horizon"). A flat foot's four corners, fixed in height and tied from node to node, make
+#: the equality Jacobian lose rank 6 per foot and stance node. Under the study's settings each
+#: of Ipopt's first iterations then factors twice unregularised (the second time with MUMPS's
+#: pivot tolerance raised, up to 0.1 for the rest of the solve) before it regularises; the
+#: null pivots are delayed to the root of MUMPS's tree, whose front grows with the horizon.
+#: (A pivot tolerance of 1e-8 as well keeps the factor at MUMPS's estimate, but a refined go2
+#: hop then no longer converges.)
+DEFAULT_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "perturb_always_cd": "yes"}
 
 #: The "fast" profile: lietraj's default with MUMPS's AMF ordering fixed. Of the
 #: orderings, history lengths and mu strategies benchmarked (docs/performance.md) it is
@@ -126,13 +126,15 @@ def solve(
     transcription: Transcription | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
     print_level: int = 0,
+    defaults: dict[str, Any] | None = None,
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start`` (default: :func:`initial_guess`).
 
     ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
 
-    Ipopt options default to :data:`DEFAULT_OPTIONS` (the study passes :data:`STUDY_OPTIONS`); keyword arguments override
+    Ipopt options default to ``defaults``, :data:`DEFAULT_OPTIONS` if None (the study passes
+    :data:`STUDY_OPTIONS`); keyword arguments override
     them. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
     status, not an exception; invalid input raises ValueError. ``task_done``,
@@ -164,7 +166,7 @@ def solve(
         cu=transcription.constraint_upper,
     )
     nlp.ipopt = ipopt
-    options = {**DEFAULT_OPTIONS, "print_level": print_level, "sb": "yes", **ipopt_options}
+    options = {**(DEFAULT_OPTIONS if defaults is None else defaults), "print_level": print_level, "sb": "yes", **ipopt_options}
     for key, value in options.items():
         ipopt.add_option(key, value)
 

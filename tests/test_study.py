@@ -290,5 +290,5 @@ def test_the_study_solves_with_the_papers_settings(monkeypatch):
     monkeypatch.setattr(lietraj.run, "run_task", fake_run_task)
     with pytest.raises(KeyboardInterrupt):
         solve_summary("sideflip", "se3", 0.0, 0, {"max_iter": 3, "dynamics": "node"})
-    assert seen == {**STUDY_OPTIONS, "max_iter": 3, "dynamics": "node"}
+    assert seen == {"defaults": STUDY_OPTIONS, "max_iter": 3, "dynamics": "node"}
     assert DEFAULT_OPTIONS != STUDY_OPTIONS and DEFAULT_OPTIONS.items() >= STUDY_OPTIONS.items()
