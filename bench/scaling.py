@@ -3,10 +3,11 @@
     pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 5] [--profiles default study pivtol8]
 
 For each step h (47, 93, 185, 369 nodes), solves for a fixed number of Ipopt
-iterations (time per iteration does not need convergence) with lietraj's
-default Ipopt options (:data:`lietraj.nlp.DEFAULT_OPTIONS`), or with the study's
-(``--study``: :data:`lietraj.nlp.STUDY_OPTIONS`, the settings before the fix), or
-both in turn (``--both``). Prints the iterations, seconds per iteration (set-up
+iterations (time per iteration does not need convergence) under each profile of
+Ipopt options in turn: ``default`` (:data:`lietraj.nlp.DEFAULT_OPTIONS`), ``study``
+(:data:`lietraj.nlp.STUDY_OPTIONS`, the settings before the fix), ``pivtol8`` (the
+default with ``mumps_pivtol`` 1e-8: a factor at MUMPS's estimate, but not the
+default: a refined go2 hop no longer converges with it). Prints the iterations, seconds per iteration (set-up
 included), MUMPS factorisations per iteration, the largest factor (INFO(9)), and
 the share of the wall time of Ipopt's phases from ``print_timing_statistics``:
 initialisation, barrier update (with the adaptive mu's oracle, which makes the
