@@ -22,7 +22,7 @@ from typing import Any as _Any
 from . import verify as _verify_module
 from ._version import __version__
 from .io import load_result, save_result
-from .nlp import STUDY_OPTIONS, solve
+from .nlp import DEFAULT_OPTIONS, STUDY_OPTIONS, solve
 from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
 from .representations import REPRESENTATIONS, get_representation
 from .result import Result
@@ -57,6 +57,7 @@ def simulate(result: Result, *args, **kwargs) -> SimulationReport:
 
 __all__ = [
     "__version__",
+    "DEFAULT_OPTIONS",
     "REPRESENTATIONS",
     "STUDY_OPTIONS",
     "Block",

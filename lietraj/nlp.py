@@ -35,11 +35,21 @@ STUDY_OPTIONS: dict[str, Any] = {
     "linear_solver": "mumps",
 }
 
-#: The "fast" profile: the study's settings with MUMPS's AMF ordering fixed. Of the
+#: lietraj's default (every solve but the study's, which passes STUDY_OPTIONS): the study's
+#: settings with the constraint block always regularised (docs/performance.md, "Cost against
+#: the horizon"). A flat foot's four corners, fixed in height and tied from node to node, make
+#: the equality Jacobian lose rank 6 per foot and stance node. Under the study's settings each
+#: of Ipopt's first iterations then factors twice unregularised (the second time with MUMPS's
+#: pivot tolerance raised, up to 0.1 for the rest of the solve) before it regularises; the
+#: null pivots are delayed to the root of MUMPS's tree, whose front grows with the horizon.
+#: (A pivot tolerance of 1e-8 as well keeps the factor at MUMPS's estimate, but a refined go2
+#: hop then no longer converges.)
+DEFAULT_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "perturb_always_cd": "yes"}
+
+#: The "fast" profile: lietraj's default with MUMPS's AMF ordering fixed. Of the
 #: orderings, history lengths and mu strategies benchmarked (docs/performance.md) it is
-#: the only one never slower than STUDY_OPTIONS, but it is within the noise of it; the
-#: study keeps STUDY_OPTIONS.
-FAST_OPTIONS: dict[str, Any] = {**STUDY_OPTIONS, "mumps_pivot_order": 2}
+#: the only one never slower than STUDY_OPTIONS, but it is within the noise of it.
+FAST_OPTIONS: dict[str, Any] = {**DEFAULT_OPTIONS, "mumps_pivot_order": 2}
 
 #: Ipopt's return codes that mean a (locally) optimal, feasible point.
 CONVERGED_STATUSES = {0, 1}
@@ -116,13 +126,15 @@ def solve(
     transcription: Transcription | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
     print_level: int = 0,
+    defaults: dict[str, Any] | None = None,
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start`` (default: :func:`initial_guess`).
 
     ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
 
-    Ipopt options default to :data:`STUDY_OPTIONS`; keyword arguments override
+    Ipopt options default to ``defaults``, :data:`DEFAULT_OPTIONS` if None (the study passes
+    :data:`STUDY_OPTIONS`); keyword arguments override
     them. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
     status, not an exception; invalid input raises ValueError. ``task_done``,
@@ -154,7 +166,7 @@ def solve(
         cu=transcription.constraint_upper,
     )
     nlp.ipopt = ipopt
-    options = {**STUDY_OPTIONS, "print_level": print_level, "sb": "yes", **ipopt_options}
+    options = {**(DEFAULT_OPTIONS if defaults is None else defaults), "print_level": print_level, "sb": "yes", **ipopt_options}
     for key, value in options.items():
         ipopt.add_option(key, value)
 
