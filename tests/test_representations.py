@@ -271,15 +271,18 @@ def test_difference_jacobians(name, data):
 @FAST
 @given(data=st.data(), twist=twists, h=steps)
 def test_integration_residual(name, data, twist, h):
-    """The residual vanishes at x_next = integrate(x, V, h), to round-off: 1e-12, plus Pinocchio's log3
-    round-off of ~1e-15 / (pi - angle)^2 where the moved pose's rotation angle nears pi (tests/cases.py;
-    se3 coordinates reach 1.9 pi, so a moved pose can); its three Jacobians match finite differences."""
+    """The residual vanishes at x_next = integrate(x, V, h), to round-off: 1e-12, plus for se3 Pinocchio's
+    log3 round-off of ~1e-15 / (pi - angle)^2 where the moved pose's rotation angle nears pi
+    (tests/cases.py; se3 coordinates reach 1.9 pi, so a moved pose can); its three Jacobians match
+    finite differences."""
     rep = get_representation(name)
     x = data.draw(states(name))
     moved = rep.integrate(x, twist, h)[0]
     residual = rep.integration_residual(x, twist, moved, h)[0]
-    angle = np.linalg.norm(pin.log3(rep.pose(moved).rotation))
-    np.testing.assert_allclose(residual, np.zeros(rep.ndiff), atol=1e-12 + 1e-15 / (np.pi - angle) ** 2)
+    near_pi = 0.0
+    if name == "se3":  # its chart is log6: the moved coordinates carry log3's round-off (at most 1e-9 here)
+        near_pi = 1e-15 / max(np.pi - np.linalg.norm(pin.log3(rep.pose(moved).rotation)), 1e-3) ** 2
+    np.testing.assert_allclose(residual, np.zeros(rep.ndiff), atol=1e-12 + near_pi)
     x_next = data.draw(states(name))
     check_residual_jacobians(rep, x, twist, x_next, h)
     check_residual_jacobians(rep, x, twist, moved, h)
