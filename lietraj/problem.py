@@ -31,11 +31,12 @@ FORCE_BOUND_FORMS = ("norm", "scaled", "squared")
 FORCE_NORM_SMOOTHING = 1e-3
 
 #: The node dynamics tau_k = M(q_k) a_k + b(q_k, .) - J^T f_k (b: Coriolis, centrifugal, gravity): ``node``
-#: b(q_k, v_k), the paper's; ``average`` (b(q_k, v_k) + b(q_k, v_{k+1})) / 2, the velocity terms of the two
-#: intervals meeting at node k (b(q_N, v_N) at the last node). With semi-implicit Euler, ``average``
-#: makes the change of centroidal momentum between the intervals' midpoints the impulse of the
-#: forces to second order, also across a velocity jump (an impact, a push-off); ``node`` leaves a
-#: first-order error that fast rotations exploit (docs/verification.md).
+#: b(q_k, v_k), the paper's; ``average`` (h_{k-1} b(q_k, v_k) + h_k b(q_k, v_{k+1})) / (h_{k-1} + h_k), the
+#: velocity terms of the two intervals meeting at node k, each weighed by the half interval it covers
+#: (:func:`average_weights`; b(q_N, v_N) at the last node). With semi-implicit Euler, ``average`` makes
+#: the change of centroidal momentum between the intervals' midpoints the impulse of the forces to
+#: second order, also across a velocity jump (an impact, a push-off) and where the step changes;
+#: ``node`` leaves a first-order error that fast rotations exploit (docs/verification.md).
 DYNAMICS_FORMS = ("node", "average")
 
 
@@ -197,6 +198,13 @@ def node_steps(steps: np.ndarray) -> np.ndarray:
     nodes: their one interval's step; h exactly where the steps are equal). With semi-implicit Euler,
     v_{k+1} - v_k is this times a_k (v_{k+1}: the velocity over interval k)."""
     return 0.5 * (np.concatenate([steps[:1], steps]) + np.concatenate([steps, steps[-1:]]))
+
+
+def average_weights(steps: np.ndarray) -> np.ndarray:
+    """(N,) the weight of b(q_k, v_{k+1}) in node k's ``average`` dynamics (:data:`DYNAMICS_FORMS`),
+    h_k / (h_{k-1} + h_k) with h_{-1} = h_0; b(q_k, v_k) has the rest. Each velocity acts over half its
+    interval on either side of the node; exactly 1/2 where the steps are equal."""
+    return steps / (np.concatenate([steps[:1], steps[:-1]]) + steps)
 
 
 def phase_nodes(phases: list[Phase], h: float) -> list[int]:

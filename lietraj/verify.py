@@ -44,7 +44,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, Problem, node_steps
+from .problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, Problem, average_weights, node_steps
 from .result import Result
 from .robots import Robot, robot_of
 from .terrain import FRICTION_COEFFICIENT, Terrain, surface_frame
@@ -115,6 +115,7 @@ class _Context:
         if not np.all(self.steps > 0):
             raise ValueError(f"node times must increase; the smallest step is {self.steps.min():.6g} s")
         self.node_steps = node_steps(self.steps)
+        self.next_weight = average_weights(self.steps)
         if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
             raise ValueError(f"trajectory has nq={result.q.shape[1]}, nv={result.v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
         for name in ("q", "v", "a", "tau", "forces"):
@@ -198,7 +199,8 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
         q, v, a = r.q[k], r.v[k], r.a[k]
         generalized = pin.rnea(model, data, q, v, a)
         if ctx.dynamics == "average" and k < ctx.n - 1:
-            generalized = 0.5 * (generalized + pin.rnea(model, data, q, r.v[k + 1], a))
+            later = ctx.next_weight[k]
+            generalized = (1.0 - later) * generalized + later * pin.rnea(model, data, q, r.v[k + 1], a)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         for j, frame in enumerate(ctx.frames):

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from .layout import Layout
+from .problem import average_weights
 from .representations.lie import skew
 
 #: Bytes of RNEA derivatives held between the Pinocchio loop and the Jacobian's data (3 nv x nv per node).
@@ -60,6 +61,7 @@ class Workspace:
         self.mass = np.zeros((self.chunk, nv, nv))
         self.average = lay.problem.dynamics == "average"  # two RNEA passes per node but the last (DYNAMICS_FORMS)
         self.dtau_dv_next = np.zeros((self.chunk, nv, nv)) if self.average else None  # d tau_k / d v_{k+1}
+        self.next_weight = average_weights(lay.problem.steps)  # of the v_{k+1} pass under the average dynamics
         self.tau = np.zeros((n, nv))
         self.wrenches = np.zeros((n, len(lay.force_slots), 6))  # joint-local contact wrenches of the force joints
         self.fext = pin.StdVec_Force()
@@ -128,7 +130,8 @@ class Workspace:
         """The RNEA derivatives at every node, each run of ``chunk`` nodes handed to ``write_chunk(first,
         count)`` from ``dtau_dq``, ``dtau_dv``, ``mass`` (large horizons' would not fit in the cache), and
         the joint Jacobians ``world_jac`` (the same as computeJointJacobians'); needs the state of z.
-        Under the average dynamics each node's are the mean of its two passes' (v_k and v_{k+1}), with
+        Under the average dynamics each node's are the weighted mean of its two passes' (v_k and v_{k+1};
+        :func:`~lietraj.problem.average_weights`), with
         d tau_k / d v_{k+1} in ``dtau_dv_next``."""
         self._rnea_pass(z, write_chunk)
 
@@ -144,18 +147,21 @@ class Workspace:
             for i in updates:
                 forces[i].vector = wrenches[k, i]
             pair = self.average and k < lay.n_nodes - 1
+            if pair:
+                later = self.next_weight[k]
+                earlier = 1.0 - later
             if write_chunk is None:
                 self.tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)
                 if pair:
-                    self.tau[k] = 0.5 * (self.tau[k] + pin.rnea(model, data, q[k], v[k + 1], a[k], fext))
+                    self.tau[k] = earlier * self.tau[k] + later * pin.rnea(model, data, q[k], v[k + 1], a[k], fext)
                 continue
             i = k % self.chunk
             self.dtau_dq[i], self.dtau_dv[i], self.mass[i] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
             if pair:
                 dq, dv, _ = pin.computeRNEADerivatives(model, data, q[k], v[k + 1], a[k], fext)
-                self.dtau_dq[i] = 0.5 * (self.dtau_dq[i] + dq)
-                self.dtau_dv[i] *= 0.5
-                self.dtau_dv_next[i] = 0.5 * dv
+                self.dtau_dq[i] = earlier * self.dtau_dq[i] + later * dq
+                self.dtau_dv[i] *= earlier
+                self.dtau_dv_next[i] = later * dv
             self.world_jac[k] = data.J
             if i == self.chunk - 1 or k == lay.n_nodes - 1:
                 write_chunk(k - i, i + 1)

@@ -220,8 +220,9 @@ def test_force_bound_form_is_validated():
 @settings(max_examples=2, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_average_dynamics_match_finite_differences(robot_name, representation, seed):
-    """With dynamics = average, node k's rows are (RNEA(q_k, v_k, a_k) + RNEA(q_k, v_{k+1}, a_k)) / 2 minus
-    the contact forces, and their Jacobian (the v_{k+1} block included) matches central differences."""
+    """With dynamics = average, node k's rows are (h_{k-1} RNEA(q_k, v_k, a_k) + h_k RNEA(q_k, v_{k+1}, a_k))
+    / (h_{k-1} + h_k) minus the contact forces, and their Jacobian (the v_{k+1} block included) matches
+    central differences."""
     problem = dataclasses.replace(small_problem(robot_name, representation), dynamics="average")
     t = Transcription(problem)
     z = random_state(t, seed, 0.3)
@@ -236,9 +237,12 @@ def test_average_dynamics_match_finite_differences(robot_name, representation, s
     def rnea(velocity):
         return pin.rnea(lay.model, lay.model.createData(), t.workspace.q[flight], velocity, z[lay.acc_idx[flight]])
 
+    before, after = problem.steps[flight - 1], problem.steps[flight]
+    assert before != after  # the weights differ from 1/2
     start = t.rows_of("dynamics", node=flight)[0].start
     np.testing.assert_allclose(t.constraints(z, np.zeros(t.n_constraints))[start : start + lay.nv],
-                               (rnea(v[flight]) + rnea(v[flight + 1])) / 2, rtol=1e-12, atol=1e-9)
+                               (before * rnea(v[flight]) + after * rnea(v[flight + 1])) / (before + after),
+                               rtol=1e-12, atol=1e-9)
 
 
 def test_average_jacobian_is_the_same_whatever_the_chunk_of_nodes(monkeypatch):
