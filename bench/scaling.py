@@ -1,6 +1,10 @@
 """How a solve's cost grows with the horizon: the big jump (se3, average dynamics) at a finer step.
 
     pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 5] [--profiles default study pivtol8]
+                                             [--contact-rows independent all]
+
+Under each form of the contact rows in turn (:data:`lietraj.problem.CONTACT_ROW_FORMS`; default
+``independent``, lietraj's; the study's big-jump file pins ``all``, the paper's).
 
 For each step h (47, 93, 185, 369 nodes), solves for a fixed number of Ipopt
 iterations (time per iteration does not need convergence) under each profile of
@@ -20,6 +24,7 @@ fitted exponent b of time ~ N^b (linear is 1).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import re
@@ -30,6 +35,7 @@ import numpy as np
 
 from lietraj import solve
 from lietraj.nlp import DEFAULT_OPTIONS, STUDY_OPTIONS
+from lietraj.problem import CONTACT_ROW_FORMS
 from lietraj.tasks import load_problem
 from lietraj.transcription import Transcription
 
@@ -60,22 +66,23 @@ def main() -> None:
     parser.add_argument("--h", type=float, nargs="+", default=[0.05, 0.025, 0.0125, 0.00625])
     parser.add_argument("--max-iter", type=int, default=5)
     parser.add_argument("--profiles", nargs="+", default=["default"], choices=list(PROFILES))
+    parser.add_argument("--contact-rows", nargs="+", default=["independent"], choices=CONTACT_ROW_FORMS)
     args = parser.parse_args()
-    profiles = [(name, PROFILES[name]) for name in args.profiles]
+    profiles = [(f"{name}/{form}", PROFILES[name], form) for form in args.contact_rows for name in args.profiles]
     print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}: big-jump se3, average dynamics, "
           f"{args.max_iter} Ipopt iterations each; shares of the wall time in %")
-    print(f"{'options':>11} {'h':>7} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'fact/it':>7} {'INFO9 M':>7} | "
+    print(f"{'options/rows':>19} {'h':>7} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'fact/it':>7} {'INFO9 M':>7} | "
           + " ".join(f"{name:>11}" for name in PHASES))
-    rows: dict[str, list[tuple[int, float]]] = {name: [] for name, _ in profiles}
+    rows: dict[str, list[tuple[int, float]]] = {name: [] for name, _, _ in profiles}
     for h in args.h:
-        problem = load_problem("big-jump", "se3", h=h, dynamics="average")
-        transcription = Transcription(problem)
-        for name, options in profiles:
+        for name, options, form in profiles:
+            problem = dataclasses.replace(load_problem("big-jump", "se3", h=h, dynamics="average"), contact_rows=form)
+            transcription = Transcription(problem)
             r = timed_solve(problem, transcription, options, args.max_iter)
             per_iteration = r["wall"] / r["iterations"]
             rows[name].append((problem.n_nodes, per_iteration))
             shares = " ".join(f"{100 * r['phases'][phase] / r['wall']:11.0f}" for phase in PHASES)
-            print(f"{name:>11} {h:7.5f} {problem.n_nodes:4d} {transcription.n_variables:6d} {r['iterations']:4d} "
+            print(f"{name:>19} {h:7.5f} {problem.n_nodes:4d} {transcription.n_variables:6d} {r['iterations']:4d} "
                   f"{per_iteration:7.3f} {r['factorizations'] / r['iterations']:7.2f} {r['largest'] / 1e6:7.2f} | {shares}", flush=True)
     for name, points in rows.items():
         nodes, cost = np.array(points).T

@@ -104,7 +104,9 @@ class Layout:
     ``pair_point``), with ``force_cols`` and ``pos_cols`` (pairs, 3); ``force_idx[k][j]`` and
     ``pos_idx[k][j]`` give the same per node and point. ``free_node``, ``free_point``: the
     (node, point) not in contact; ``stay_from``, ``stay_to``: the pairs of a point in contact
-    at k and k + 1. Rows: ``rows[kind]`` (instances, size) per kind of ``kinds``,
+    at k and k + 1; of those, ``slip_stays`` get no-slip rows and ``turn_stays`` a turn row along
+    ``turn_direction`` (stays, 2), and ``height_implied`` (pairs,) marks the points whose height the
+    others' imply (:meth:`_contact_roles`). Rows: ``rows[kind]`` (instances, size) per kind of ``kinds``,
     ``row_labels`` in row order, ``constraint_lower``, ``constraint_upper`` (m,).
     """
 
@@ -122,6 +124,7 @@ class Layout:
         self.active = problem.in_contact()
         self.tree = tree_pattern(model)
         self._layout_variables()
+        self._contact_roles()
         self._group_wrenches()
         self._layout_rows(kinds)
         for value in vars(self).values():
@@ -166,6 +169,43 @@ class Layout:
         stays = [(self.pair_of[(k, j)], self.pair_of[(k + 1, j)]) for k, j in zip(pair_node, pair_point) if (k + 1, j) in self.pair_of]
         self.stay_from = np.array([a for a, _ in stays], dtype=int)
         self.stay_to = np.array([b for _, b in stays], dtype=int)
+
+    def _contact_roles(self) -> None:
+        """Which contact rows each point in contact gets (:data:`~lietraj.problem.CONTACT_ROW_FORMS`). Under
+        ``independent``, in a group of points on one joint: the first point (A) keeps its no-slip
+        rows; the point farthest from it (B) gets one turn row instead, its move along the horizontal
+        normal to A-B at the start pose; the others follow. A is on the ground with B (2 heights) and,
+        if the points span a plane, with the point farthest from line A-B (3); the rest's heights
+        follow. Under ``all`` every point keeps every row."""
+        problem, stays = self.problem, len(self.stay_from)
+        slip = np.ones(stays, dtype=bool)
+        turn = np.zeros(stays, dtype=bool)
+        direction = np.zeros((stays, 2))
+        implied = np.zeros(len(self.pair_node), dtype=bool)
+        if problem.contact_rows == "independent":
+            model, data = self.model, self.model.createData()
+            pin.framesForwardKinematics(model, data, problem.start_q)
+            stay_point = self.pair_point[self.stay_from]
+            for names in problem.robot.contact_groups.values():
+                group = [self.points.index(name) for name in names]
+                if len(group) < 2 or len(set(self.frame_joint[group])) > 1:
+                    continue
+                offsets = self.frame_offset[group] - self.frame_offset[group[0]]
+                far = int(np.argmax(np.linalg.norm(offsets, axis=1)))
+                across = offsets - np.outer(offsets @ offsets[far], offsets[far]) / (offsets[far] @ offsets[far])
+                third = int(np.argmax(np.linalg.norm(across, axis=1)))
+                held = {0, far} | ({third} if np.linalg.norm(across[third]) > 1e-6 else set())
+                line = np.subtract(*(data.oMf[self.frame_ids[group[i]]].translation[:2] for i in (far, 0)))
+                if np.linalg.norm(line) < 1e-6:  # A above B: no horizontal line to turn about
+                    continue
+                for i, j in enumerate(group):
+                    slip[stay_point == j] = i == 0
+                    turn[stay_point == j] = i == far
+                    direction[stay_point == j] = np.array([-line[1], line[0]]) / np.linalg.norm(line)
+                    implied[self.pair_point == j] = i not in held
+        self.slip_stays, self.turn_stays = np.flatnonzero(slip), np.flatnonzero(turn)
+        self.turn_direction = direction[self.turn_stays]
+        self.height_implied = implied
 
     def _group_wrenches(self) -> None:
         """The joints that carry contact points (their placements and Jacobians give every point's), and

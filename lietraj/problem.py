@@ -39,6 +39,14 @@ FORCE_NORM_SMOOTHING = 1e-3
 #: ``node`` leaves a first-order error that fast rotations exploit (docs/verification.md).
 DYNAMICS_FORMS = ("node", "average")
 
+#: The contact rows of a contact group whose points sit on one rigid body (a flat foot's corners):
+#: ``all`` gives every point its height and no-slip rows (the paper's); ``independent`` keeps only as
+#: many as the body's placement on the ground has, 3 heights (2 for a line of points) and 3 slip
+#: rows (one point's x and y, a second point's move across the line between them), and drops the
+#: rest, which follow from the others and make the equality Jacobian rank-deficient
+#: (docs/performance.md, "Cost against the horizon").
+CONTACT_ROW_FORMS = ("all", "independent")
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -48,6 +56,10 @@ class Phase:
     contacts: tuple[str, ...]
     duration: float
     h: float | None = None
+
+    def step(self, default: float) -> float:
+        """The phase's step: its own, else ``default`` (the problem's)."""
+        return float(default if self.h is None else self.h)
 
 
 @dataclass(frozen=True)
@@ -128,6 +140,7 @@ class Problem:
     force_bound: str
     terrain: Terrain = FLAT
     dynamics: str = "average"
+    contact_rows: str = "independent"
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
@@ -141,6 +154,8 @@ class Problem:
             raise ValueError(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {self.force_bound!r}")
         if self.dynamics not in DYNAMICS_FORMS:
             raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {self.dynamics!r}")
+        if self.contact_rows not in CONTACT_ROW_FORMS:
+            raise ValueError(f"contact_rows must be one of {', '.join(CONTACT_ROW_FORMS)}, got {self.contact_rows!r}")
 
     @property
     def n_nodes(self) -> int:
@@ -210,7 +225,7 @@ def average_weights(steps: np.ndarray) -> np.ndarray:
 def phase_nodes(phases: list[Phase], h: float) -> list[int]:
     """Intervals per phase: duration / its step (its own, else h; a whole number: :func:`build_problem`
     checks it), at least one each."""
-    return [max(1, int(round(phase.duration / (h if phase.h is None else phase.h)))) for phase in phases]
+    return [max(1, int(round(phase.duration / phase.step(h)))) for phase in phases]
 
 
 def scale_steps(phases: list[Phase], factor: float) -> list[Phase]:
@@ -236,6 +251,7 @@ def build_problem(
     body_clearance: bool | Sequence[str] = False,
     force_bound: str = "norm",
     dynamics: str = "average",
+    contact_rows: str = "independent",
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
@@ -251,7 +267,8 @@ def build_problem(
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points (a list of joint-name patterns:
     those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
-    is the form of the force-bound rows, ``dynamics`` the form of the node dynamics. ``upside_down_phase``
+    is the form of the force-bound rows, ``dynamics`` the form of the node dynamics, ``contact_rows``
+    which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`). ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
@@ -268,7 +285,7 @@ def build_problem(
     for i, phase in enumerate(phases):
         if not (np.isfinite(phase.duration) and phase.duration > 0):
             raise ValueError(f"phase {i} has non-positive duration {phase.duration}")
-        step = h if phase.h is None else phase.h
+        step = phase.step(h)
         if not (np.isfinite(step) and step > 0):
             raise ValueError(f"phase {i} has a non-positive step h = {step}")
         steps = phase.duration / step
@@ -286,7 +303,7 @@ def build_problem(
     for phase, count in zip(phases, counts):
         points = tuple(p for g in phase.contacts for p in robot.contact_groups[g])
         schedule += [points] * count
-        steps += [float(h) if phase.h is None else float(phase.h)] * count
+        steps += [phase.step(h)] * count
     schedule.append(schedule[-1])
     start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
     target = start.copy()
@@ -324,7 +341,8 @@ def build_problem(
         check_stance(robot, terrain, q, points, what)
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
-                   dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane)
+                   dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane,
+                   contact_rows=contact_rows)
 
 
 #: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).

@@ -115,7 +115,8 @@ class Transcription:
         high[lay.vel_idx[:, 6:]] = model.velocityLimit[6:]
         low[lay.force_cols[:, 2]] = 0.0
         if problem.terrain.flat:  # elsewhere the surface rows hold the contact points on it
-            low[lay.pos_cols[:, 2]] = high[lay.pos_cols[:, 2]] = 0.0
+            held = lay.pos_cols[~lay.height_implied, 2]  # the others' heights follow (Layout._contact_roles)
+            low[held] = high[held] = 0.0
         if problem.force_rate is not None:
             leaving = np.array([k < last and not lay.active[k + 1, j] for k, j in zip(lay.pair_node, lay.pair_point)], dtype=bool)
             cols, rate = lay.force_cols[leaving], problem.force_rate_bounds[lay.pair_node[leaving], None]

@@ -23,7 +23,7 @@ from .force_rate import ForceRate
 from .friction import Friction
 from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
-from .no_slip import NoSlip
+from .no_slip import NoSlip, NoTurn
 from .terrain import Surface, SurfaceClearance, SurfaceFriction
 from .upside_down import FlipPlane, UpsideDown
 
@@ -44,6 +44,7 @@ KINDS: tuple[type[Constraint], ...] = (
     SurfaceClearance,
     UpsideDown,
     FlipPlane,
+    NoTurn,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).

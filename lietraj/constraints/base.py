@@ -80,9 +80,10 @@ def interval_rows(layout: Layout, size: int) -> Rows:
     return Rows(np.arange(layout.n_nodes - 1), size, 0.0, 0.0, place="interval")
 
 
-def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike) -> Rows:
-    """``size`` rows per point in contact at k and k + 1, placed after interval k's rows."""
-    first = layout.stay_from
+def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike, stays: np.ndarray | None = None) -> Rows:
+    """``size`` rows per point in contact at k and k + 1 (of ``stays``, indices into the layout's
+    stays; default all), placed after interval k's rows."""
+    first = layout.stay_from if stays is None else layout.stay_from[stays]
     return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
 
 

@@ -1,0 +1,69 @@
+"""contact_rows = independent: a flat foot's dependent contact rows dropped, the motion's constraints kept.
+
+The FD tests of ``no_turn`` are the registry's (test_constraints, test_transcription); here: that the
+rows dropped are the dependent ones (the equality Jacobian's dependent rows no longer grow with the
+horizon), the rows a flat foot keeps, and that the study's files keep every row.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from cases import random_state, robot
+
+from lietraj import Phase, build_problem
+from lietraj.tasks import STUDY_TASKS, load_problem
+from lietraj.transcription import Transcription
+
+
+def equality_jacobian(problem, seed: int) -> tuple[np.ndarray, int]:
+    """The dense Jacobian of the equality rows at a random state near the stance, and its row count."""
+    t = Transcription(problem)
+    z = random_state(t, seed, 0.05)
+    equal = t.constraint_lower == t.constraint_upper
+    jacobian = t.pattern.csr(t.jacobian(z)).toarray()[equal]
+    lower, upper = t.variable_bounds()
+    free = lower < upper  # fixed variables are no unknowns of the KKT system
+    return jacobian[:, free], int(equal.sum())
+
+
+def dependent_rows(problem) -> int:
+    """How many of the equality rows depend on the others (rows minus rank)."""
+    jacobian, rows = equality_jacobian(problem, 3)
+    return rows - int(np.linalg.matrix_rank(jacobian))
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "talos"])
+def test_independent_rows_leave_no_dependent_row_per_node(robot_name):
+    """Two feet of four corners standing: under ``all`` each node adds 2 x 6 dependent rows (a rigid
+    foot's placement has 6 freedoms, its corners 12 rows); under ``independent`` none (what is left
+    comes from the fixed start and target, the same for any horizon)."""
+    r = robot(robot_name)
+    feet = ("left_foot", "right_foot")
+    counts = {form: [dependent_rows(build_problem(r, "se3", 0.05, [Phase(feet, duration)], contact_rows=form))
+                     for duration in (0.1, 0.2)] for form in ("all", "independent")}
+    assert counts["all"][1] - counts["all"][0] == 2 * 2 * 6
+    assert counts["independent"][1] == counts["independent"][0]
+    assert counts["independent"][0] < counts["all"][0]
+
+
+def test_independent_rows_per_flat_foot():
+    """A four-corner foot per interval in contact: one point's two slip rows and one turn row; three heights."""
+    r = robot("g1")
+    problem = build_problem(r, "se3", 0.05, [Phase(("left_foot", "right_foot"), 0.1)])
+    t = Transcription(problem)
+    intervals, feet = problem.n_nodes - 1, 2
+    assert len(t.rows_of("no_slip")) == intervals * feet
+    assert len(t.rows_of("no_turn")) == intervals * feet
+    assert t.layout.height_implied.sum() == problem.n_nodes * feet  # one corner of four per foot
+
+
+def test_study_tasks_keep_every_contact_row():
+    for task in STUDY_TASKS:
+        assert load_problem(task).contact_rows == "all"
+
+
+def test_contact_rows_form_is_validated():
+    r = robot("go2")
+    with pytest.raises(ValueError, match="contact_rows must be one of"):
+        build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], contact_rows="some")
