@@ -136,3 +136,14 @@ def test_the_verified_side_flip_passes_every_check_in_one_command():
     assert len(set(np.round(np.diff(result.times), 9))) == 2  # its phases' two steps
     turn = lietraj.verify.rotation_sum(result.q)
     assert turn[0] < np.radians(-330) and np.linalg.norm(turn[1:]) < np.tan(np.radians(20)) * abs(turn[0])
+
+
+def test_the_verified_back_flip_passes_every_check_in_one_command():
+    """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
+    settings (about 100 s): converged, a full turn about the pitch axis, and every check of the verifier."""
+    result = lietraj.run_task("g1-backflip-verified")
+    assert result.converged and result.task_done, result.message
+    assert result.verify["passed"], result.verify["failed"]
+    turn = lietraj.verify.rotation_sum(result.q)
+    off_axis = np.linalg.norm(turn[[0, 2]])
+    assert turn[1] < np.radians(-330) and off_axis < np.tan(np.radians(20)) * abs(turn[1])
