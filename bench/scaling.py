@@ -1,7 +1,7 @@
 """How a solve's cost grows with the horizon: the big jump (se3, average dynamics) at a finer step.
 
-    pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 5] [--profiles default study pivtol8]
-                                             [--contact-rows independent all]
+    pip install . && python bench/scaling.py [--h 0.05 0.025 0.0125 0.00625] [--max-iter 10] [--profiles default study pivtol8]
+                                             [--contact-rows independent all] [--others]
 
 Under each form of the contact rows in turn (:data:`lietraj.problem.CONTACT_ROW_FORMS`; default
 ``independent``, lietraj's; the study's big-jump file pins ``all``, the paper's). ``--others`` then
@@ -14,7 +14,8 @@ Ipopt options in turn: ``default`` (:data:`lietraj.nlp.DEFAULT_OPTIONS`), ``stud
 (:data:`lietraj.nlp.STUDY_OPTIONS`, the settings before the fix), ``pivtol8`` (the
 default with ``mumps_pivtol`` 1e-8: a factor at MUMPS's estimate, but not the
 default: a refined go2 hop no longer converges with it). Prints the iterations, seconds per iteration (set-up
-included), MUMPS factorisations per iteration, the largest factor (INFO(9)), and
+included; then "s/it-in", after Ipopt's initialisation, which factors a system once per solve for the
+least-squares multipliers), MUMPS factorisations per iteration, the largest factor (INFO(9)), and
 the share of the wall time of Ipopt's phases from ``print_timing_statistics``:
 initialisation, barrier update (with the adaptive mu's oracle, which makes the
 iteration's first factorisation), search direction, line search, convergence
@@ -78,7 +79,7 @@ def other_horizons(form: str) -> list[tuple[str, object]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--h", type=float, nargs="+", default=[0.05, 0.025, 0.0125, 0.00625])
-    parser.add_argument("--max-iter", type=int, default=5)
+    parser.add_argument("--max-iter", type=int, default=10)
     parser.add_argument("--profiles", nargs="+", default=["default"], choices=list(PROFILES))
     parser.add_argument("--contact-rows", nargs="+", default=["independent"], choices=CONTACT_ROW_FORMS)
     parser.add_argument("--others", action="store_true", help="also the back-flip at h = 0.0125, the hopscotch, the walk x3")
@@ -86,18 +87,19 @@ def main() -> None:
     profiles = [(f"{name}/{form}", PROFILES[name], form) for form in args.contact_rows for name in args.profiles]
     print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}: big-jump se3, average dynamics, "
           f"{args.max_iter} Ipopt iterations each; shares of the wall time in %")
-    print(f"{'options/rows':>19} {'h or task':>17} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'fact/it':>7} {'INFO9 M':>7} | "
+    print(f"{'options/rows':>19} {'h or task':>17} {'N':>4} {'vars':>6} {'iter':>4} {'s/iter':>7} {'s/it-in':>7} {'fact/it':>7} {'INFO9 M':>7} | "
           + " ".join(f"{name:>11}" for name in PHASES))
     rows: dict[str, list[tuple[int, float]]] = {name: [] for name, _, _ in profiles}
     for h in args.h:
         for name, options, form in profiles:
             problem = dataclasses.replace(load_problem("big-jump", "se3", h=h, dynamics="average"), contact_rows=form)
-            rows[name].append((problem.n_nodes, timed_row(name, f"{h:7.5f}", problem, options, args.max_iter)))
+            rows[name].append((problem.n_nodes, *timed_row(name, f"{h:7.5f}", problem, options, args.max_iter)))
     for name, points in rows.items():
-        nodes, cost = np.array(points).T
-        ratios = ", ".join(f"{int(n)}: {c / cost[0]:.1f}x" for n, c in zip(nodes, cost))
-        slope = np.polyfit(np.log(nodes), np.log(cost), 1)[0] if len(points) > 1 else float("nan")
-        print(f"# {name}: s / iteration against N = {int(nodes[0])}: {ratios}; exponent of N {slope:.2f}")
+        nodes, *costs = np.array(points).T
+        for what, cost in zip(("s / iteration", "s / iteration after Ipopt's initialisation"), costs):
+            ratios = ", ".join(f"{int(n)}: {c / cost[0]:.1f}x" for n, c in zip(nodes, cost))
+            slope = np.polyfit(np.log(nodes), np.log(cost), 1)[0] if len(points) > 1 else float("nan")
+            print(f"# {name}: {what} against N = {int(nodes[0])}: {ratios}; exponent of N {slope:.2f}")
     if args.others:
         print("# the other long horizons (se3, average dynamics)")
         for name, options, form in profiles:
@@ -105,15 +107,18 @@ def main() -> None:
                 timed_row(name, label, problem, options, args.max_iter)
 
 
-def timed_row(name: str, label: str, problem, options: dict, max_iter: int) -> float:
-    """Solve for ``max_iter`` iterations and print the table's row; the seconds per iteration."""
+def timed_row(name: str, label: str, problem, options: dict, max_iter: int) -> tuple[float, float]:
+    """Solve for ``max_iter`` iterations and print the table's row; the seconds per iteration, set-up
+    included and after Ipopt's initialisation (its least-squares multipliers: once per solve)."""
     transcription = Transcription(problem)
     r = timed_solve(problem, transcription, options, max_iter)
     per_iteration = r["wall"] / r["iterations"]
+    after_init = (r["wall"] - r["phases"]["init"]) / r["iterations"]
     shares = " ".join(f"{100 * r['phases'][phase] / r['wall']:11.0f}" for phase in PHASES)
     print(f"{name:>19} {label:>17} {problem.n_nodes:4d} {transcription.n_variables:6d} {r['iterations']:4d} "
-          f"{per_iteration:7.3f} {r['factorizations'] / r['iterations']:7.2f} {r['largest'] / 1e6:7.2f} | {shares}", flush=True)
-    return per_iteration
+          f"{per_iteration:7.3f} {after_init:7.3f} {r['factorizations'] / r['iterations']:7.2f} {r['largest'] / 1e6:7.2f} | {shares}",
+          flush=True)
+    return per_iteration, after_init
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .environment import environment
 from .nlp import Iteration, solve
 from .representations import get_representation
 from .result import Result
@@ -93,7 +94,8 @@ FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
     the formulation options, ``warm_start`` (the trajectory it started from, or None), ``refinement``
-    (the grid's levels, or None), and the representation's chart diagnostics: at the solution
+    (the grid's levels, or None), ``environment`` (this machine's CPU, BLAS and versions:
+    :func:`lietraj.environment.environment`), and the representation's chart diagnostics: at the solution
     (``diagnostics``), and the worst over the iterations with the iteration that reached it
     (``diagnostics_worst``: name -> [value, iteration]) and at every iteration (``diagnostics_series``)."""
     out = {key: getattr(result, key) for key in SUMMARY_KEYS}
@@ -104,6 +106,7 @@ def summary(result: Result) -> dict[str, Any]:
     out["warm_start"] = result.options.get("warm_start")
     out["refinement"] = result.options.get("refinement")
     out["verify"] = dict(result.verify)
+    out["environment"] = environment()
     out["diagnostics"] = dict(result.final_diagnostics)
     worse = get_representation(result.representation).diagnostic_worse
     out["diagnostics_worst"] = {name: list(pair) for name, pair in result.worst_diagnostics(worse).items()}

@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+from lietraj.environment import describe, environment
 from lietraj.study import cli, report
 from lietraj.study.store import Store, code_version, options_hash
 from lietraj.study.sweep import RunSpec, RunTimeout, grid, hard_limit, sweep
@@ -233,7 +234,9 @@ def test_real_sweep_through_the_process_pool(tmp_path):
     _check_real_rows(tmp_path / "study.sqlite")
     assert sweep(specs, tmp_path / "study.sqlite", options=REAL_OPTIONS, workers=2, progress=None).skipped == 2
     assert [p.name for p in report.render(tmp_path)] == ["table3.md", "table3.csv"]
-    assert "| sideflip | se3 |" in (tmp_path / "table3.md").read_text()
+    table = (tmp_path / "table3.md").read_text()
+    assert "| sideflip | se3 |" in table
+    assert f"ran on {describe(environment())} (2 rows)" in table  # each row records where it ran
 
 
 def test_real_run_over_the_time_limit_is_recorded(tmp_path):

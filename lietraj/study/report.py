@@ -11,12 +11,13 @@ from __future__ import annotations
 import csv
 import math
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..environment import describe
 from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
 from .ablation import STUDY_VARIANT, ablation_markdown, variant_of
@@ -250,7 +251,15 @@ def write_noise(rows: list[dict[str, Any]], out_dir: str | Path, source: str = "
 
 def _source(database: Path, rows: list[dict]) -> str:
     versions = sorted({r.get("code_version") or "?" for r in rows})
-    return f" from `{database.name}` (code {', '.join(versions)}), rendered {time.strftime('%Y-%m-%d %H:%M')}"
+    return (f" from `{database.name}` (code {', '.join(versions)}), rendered {time.strftime('%Y-%m-%d %H:%M')}; "
+            f"{environments(rows)}")
+
+
+def environments(rows: list[dict]) -> str:
+    """Where the rows ran: each environment (:func:`lietraj.environment.describe`) with its row count."""
+    counts = Counter(describe(r["environment"]) if r.get("environment") else "not recorded (rows of an older lietraj)"
+                     for r in rows)
+    return "ran on " + "; ".join(f"{where} ({count} rows)" for where, count in counts.most_common())
 
 
 #: The tasks whose chart diagnostics get a figure and a table (the flips, where representations fail).
