@@ -60,6 +60,8 @@ TOLERANCES = {
     "force_bound_excess": 1e-2,  # N beyond the force limit
     "contact_height": 1e-4,  # m off the ground (the terrain) for a point in contact
     "slip": 1e-4,  # m of horizontal move of a point in contact between two nodes
+    "force_off_contact": 1e-2,  # N of a recorded force on a point at a node it is not in contact at
+    "position_mismatch": 1e-4,  # m between a recorded contact-point position and where q puts the point
     "penetration": 1e-4,  # m of a contact point below the ground
     "body_below_ground": 1e-4,  # m of a joint origin below the ground
     "joint_position_excess": 1e-3,  # rad (or m) beyond a joint position limit
@@ -224,6 +226,11 @@ def _node_checks(ctx: _Context) -> dict[str, float]:
     out["joint_velocity_excess"] = max(0.0, float(np.max(np.abs(r.v[:, 6:]) - model.velocityLimit[6:])))
     out["penetration"] = max(0.0, float(-gap.min()))
     out["slip"] = _max_slip(ctx.positions, ctx.contact)
+    off = np.linalg.norm(np.asarray(r.forces, dtype=float), axis=-1)[~ctx.contact]
+    out["force_off_contact"] = float(off.max(initial=0.0))
+    recorded = np.asarray(r.positions, dtype=float)
+    # a trajectory from elsewhere records no positions (lietraj reads them as zeros): nothing to compare
+    out["position_mismatch"] = float(np.linalg.norm(recorded - ctx.positions, axis=-1).max()) if recorded.any() else float("nan")
     out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - ctx.node_steps[:-1, None] * r.a[:-1]).max())
     out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - ctx.steps[:, None] * r.v[1:, 6:]).max())
     return out

@@ -127,13 +127,24 @@ def spin(r):
     return r
 
 
+def phantom_force(r):
+    r.forces[flight_nodes(r)[1], 0] = (0.0, 0.0, 50.0)  # 50 N on a foot in mid-flight, which no row reads
+    return r
+
+
+def moved_position(r):
+    r.positions[2, 0, 0] += 0.02  # a stance point recorded 2 cm from where q puts it
+    return r
+
+
 @pytest.mark.parametrize(
     "fabricate, key",
     [(teleport, "com_acceleration"), (over_high, "ballistic_flight"), (pull, "friction_excess"),
      (past_limit, "joint_position_excess"), (miss_target, "target_position"), (slide, "slip"),
      (fast_joint, "joint_velocity_excess"), (weak_torques, "torque_mismatch"),
      (swing_unanswered, "rollout_base_rotation"), (bad_start, "start_position"),
-     (still_moving, "end_velocity"), (spin, "angular_momentum")],
+     (still_moving, "end_velocity"), (spin, "angular_momentum"), (phantom_force, "force_off_contact"),
+     (moved_position, "position_mismatch")],
 )
 def test_fabricated_trajectory_fails_for_its_own_reason(hop, fabricate, key):
     sound = verify(hop, go2())
@@ -218,3 +229,14 @@ def test_times_that_do_not_increase_and_non_finite_values_are_refused(hop):
     broken.v[4, 7] = np.nan
     with pytest.raises(ValueError, match="v has non-finite entries"):
         verify(broken, go2())
+
+
+def test_a_trajectory_file_records_no_positions_to_compare(hop, tmp_path):
+    """The trajectory layout (a planner's file from elsewhere) carries no contact positions: the check says
+    "not checked" there, and the force check still reads every recorded force."""
+    from lietraj.io import export_json, load_trajectory
+
+    back = load_trajectory(export_json(hop, tmp_path / "hop.json"))
+    report = verify(back, go2())
+    assert np.isnan(report["position_mismatch"]) and "position_mismatch" in report["not_checked"]
+    assert report["force_off_contact"] == 0.0 and report["passed"]

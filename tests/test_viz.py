@@ -14,7 +14,7 @@ import pytest
 from PIL import Image
 
 from lietraj.viz import plot_result, write_html
-from lietraj.viz.plots import body_turns, tilt
+from lietraj.viz.plots import body_turns, tilt, verdict
 
 
 @pytest.fixture(scope="module")
@@ -168,3 +168,15 @@ def test_terrain_renders_in_headless_chromium(synthetic_result, tmp_path):
         images[name] = _screenshot(browser, html, 0.1, tmp_path, name, _ROBOT)
     drawn = float((np.abs(images["block"] - images["flat"]).max(axis=2) > 20).mean())
     assert drawn > 0.02, f"the block changes {drawn:.1%} of the picture"
+
+
+def test_plot_title_gives_the_three_verdicts(go2_hop):
+    """The title says converged, task done and verified, each in words, and names the worst failed checks."""
+    import dataclasses
+
+    assert verdict(go2_hop) == "converged, task done, verified"
+    failed = dataclasses.replace(go2_hop, verify={"passed": False, "failed": ["slip", "a", "b", "c"]})
+    assert verdict(failed) == "converged, task done, verification FAILED: slip, a, b and 1 more"
+    assert verdict(dataclasses.replace(go2_hop, verify={})).endswith("not verified (no verifier report)")
+    assert verdict(dataclasses.replace(go2_hop, converged=False, status=-1)) == "NOT converged (status -1)"
+    assert verdict(dataclasses.replace(go2_hop, task_done=False)).startswith("converged, task NOT done")

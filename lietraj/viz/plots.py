@@ -38,6 +38,20 @@ def tilt(q: np.ndarray) -> np.ndarray:
     return np.array([np.arccos(np.clip(pin.Quaternion(qk[3:7]).normalized().matrix()[2, 2], -1.0, 1.0)) for qk in q])
 
 
+def verdict(result: Result) -> str:
+    """The plan's three verdicts in words: converged, task done, verified (with the worst failed checks)."""
+    if not result.converged:
+        return f"NOT converged (status {result.status})"
+    done = {True: "task done", False: "task NOT done", None: "task not judged"}[result.task_done]
+    if not result.verify:
+        return f"converged, {done}, not verified (no verifier report)"
+    if result.verify.get("passed"):
+        return f"converged, {done}, verified"
+    failed = list(result.verify.get("failed", []))
+    more = f" and {len(failed) - 3} more" if len(failed) > 3 else ""
+    return f"converged, {done}, verification FAILED: {', '.join(failed[:3])}{more}"
+
+
 def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
     """Time intervals where ``mask`` holds, each node covering half-way to its neighbours."""
     edges = np.concatenate([[times[0]], 0.5 * (times[1:] + times[:-1]), [times[-1]]])
@@ -70,10 +84,9 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, ro
         5, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.3, 1.2, 0.2 + 0.12 * len(groups)]}
     )
     ax_pos, ax_rot, ax_tau, ax_force, ax_gait = axes
-    status = "converged" if result.converged else f"NOT converged (status {result.status})"
     fig.suptitle(
-        f"{result.task} · {result.robot} · {result.representation} — {status}, "
-        f"{result.iterations} iterations, {result.wall_time_s:.1f} s",
+        f"{result.task} · {result.robot} · {result.representation} — {result.iterations} iterations, "
+        f"{result.wall_time_s:.1f} s\n{verdict(result)}",
         fontsize=13,
     )
 
