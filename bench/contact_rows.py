@@ -4,7 +4,7 @@
 
 Each task is solved as the study solves it (its file's formulation, the study's Ipopt settings),
 once with ``contact_rows = "all"`` (the paper's, which the study's files pin) and once with
-``independent`` (lietraj's default elsewhere; :data:`lietraj.problem.CONTACT_ROW_FORMS`). The
+``independent`` (:data:`lietraj.problem.CONTACT_ROW_FORMS`). The
 verdict is the verifier's. Compare the iterations; the wall times are this machine's, one run.
 """
 

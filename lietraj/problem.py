@@ -44,7 +44,8 @@ DYNAMICS_FORMS = ("node", "average")
 #: many as the body's placement on the ground has, 3 heights (2 for a line of points) and 3 slip
 #: rows (one point's x and y, a second point's move across the line between them), and drops the
 #: rest, which follow from the others and make the equality Jacobian rank-deficient
-#: (docs/performance.md, "Cost against the horizon").
+#: (docs/performance.md, "Cost against the horizon": an iteration's cost about linear in the horizon, but
+#: more iterations on some tasks, so it is an option, not the default).
 CONTACT_ROW_FORMS = ("all", "independent")
 
 
@@ -140,7 +141,7 @@ class Problem:
     force_bound: str
     terrain: Terrain = FLAT
     dynamics: str = "average"
-    contact_rows: str = "independent"
+    contact_rows: str = "all"
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
@@ -251,7 +252,7 @@ def build_problem(
     body_clearance: bool | Sequence[str] = False,
     force_bound: str = "norm",
     dynamics: str = "average",
-    contact_rows: str = "independent",
+    contact_rows: str = "all",
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,

@@ -50,7 +50,7 @@ def test_independent_rows_leave_no_dependent_row_per_node(robot_name):
 def test_independent_rows_per_flat_foot():
     """A four-corner foot per interval in contact: one point's two slip rows and one turn row; three heights."""
     r = robot("g1")
-    problem = build_problem(r, "se3", 0.05, [Phase(("left_foot", "right_foot"), 0.1)])
+    problem = build_problem(r, "se3", 0.05, [Phase(("left_foot", "right_foot"), 0.1)], contact_rows="independent")
     t = Transcription(problem)
     intervals, feet = problem.n_nodes - 1, 2
     assert len(t.rows_of("no_slip")) == intervals * feet
@@ -58,9 +58,11 @@ def test_independent_rows_per_flat_foot():
     assert t.layout.height_implied.sum() == problem.n_nodes * feet  # one corner of four per foot
 
 
-def test_study_tasks_keep_every_contact_row():
+def test_study_tasks_and_the_default_keep_every_contact_row():
     for task in STUDY_TASKS:
         assert load_problem(task).contact_rows == "all"
+    r = robot("g1")
+    assert build_problem(r, "se3", 0.05, [Phase(("left_foot", "right_foot"), 0.1)]).contact_rows == "all"
 
 
 def test_contact_rows_form_is_validated():
