@@ -172,7 +172,7 @@ def test_export_then_verify_round_trip(go2_hop, tmp_path, capsys, form):
     capsys.readouterr()
     assert main(["verify", str(exported), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["passed"] and report["not_checked"] == []
+    assert report["passed"] and report["not_checked"] == ["position_mismatch"]  # the trajectory layout has no positions
     assert report["target_position"] == pytest.approx(go2_hop.verify["target_position"], abs=1e-12)
 
 
