@@ -27,7 +27,7 @@ def hop(go2_hop):
 
 
 def copy(result, **changes):
-    arrays = {name: np.array(getattr(result, name)) for name in ("q", "v", "a", "tau", "forces", "in_contact", "start_q", "target_q")}
+    arrays = {name: np.array(getattr(result, name)) for name in ("q", "v", "a", "tau", "forces", "positions", "in_contact", "start_q", "target_q")}
     return dataclasses.replace(result, **(arrays | changes))
 
 

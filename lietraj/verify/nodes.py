@@ -1,0 +1,71 @@
+"""The checks at the nodes: the base wrench, torques, friction, force bound, contacts, limits, integration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..terrain import Terrain, surface_frame
+from .context import Context
+
+
+def node_checks(ctx: Context) -> dict[str, float]:
+    model, data, r = ctx.model, ctx.data, ctx.result
+    effort = model.effortLimit[6:]
+    out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
+                         "contact_height", "body_below_ground"), 0.0)
+    gap = ctx.positions[..., 2] - ctx.terrain.height(ctx.positions[..., :2])[0].reshape(ctx.positions.shape[:2])
+    for k in range(ctx.n):
+        q, v, a = r.q[k], r.v[k], r.a[k]
+        generalized = pin.rnea(model, data, q, v, a)
+        if ctx.dynamics == "average" and k < ctx.n - 1:
+            later = ctx.next_weight[k]
+            generalized = (1.0 - later) * generalized + later * pin.rnea(model, data, q, r.v[k + 1], a)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for j, frame in enumerate(ctx.frames):
+            if not ctx.contact[k, j]:
+                continue
+            force = ctx.forces[k, j]
+            jacobian = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+            generalized = generalized - jacobian.T @ force
+            out["friction_excess"] = max(out["friction_excess"], float((_outward_faces(ctx.terrain, ctx.positions[k, j]) @ force).max()))
+            out["force_bound_excess"] = max(out["force_bound_excess"], float(np.linalg.norm(force)) - ctx.force_limit)
+            out["contact_height"] = max(out["contact_height"], abs(gap[k, j]))
+        origins = np.array([data.oMi[joint].translation for joint in range(1, model.njoints)])
+        lowest_joint = float(np.min(origins[:, 2] - ctx.terrain.height(origins[:, :2])[0]))
+        out["body_below_ground"] = max(out["body_below_ground"], -lowest_joint)
+        out["base_wrench"] = max(out["base_wrench"], float(np.abs(generalized[:6]).max()))
+        out["torque_excess"] = max(out["torque_excess"], float((np.abs(generalized[6:]) - effort).max()))
+        out["torque_mismatch"] = max(out["torque_mismatch"], float(np.abs(generalized[6:] - r.tau[k]).max()))
+    joints = r.q[:, 7:]
+    out["joint_position_excess"] = max(0.0, float(np.max(joints - model.upperPositionLimit[7:])),
+                                       float(np.max(model.lowerPositionLimit[7:] - joints)))
+    out["joint_velocity_excess"] = max(0.0, float(np.max(np.abs(r.v[:, 6:]) - model.velocityLimit[6:])))
+    out["penetration"] = max(0.0, float(-gap.min()))
+    out["slip"] = _max_slip(ctx.positions, ctx.contact)
+    off = np.linalg.norm(np.asarray(r.forces, dtype=float), axis=-1)[~ctx.contact]
+    out["force_off_contact"] = float(off.max(initial=0.0))
+    recorded = np.asarray(r.positions, dtype=float)
+    # a trajectory from elsewhere records no positions (lietraj reads them as zeros): nothing to compare
+    out["position_mismatch"] = float(np.linalg.norm(recorded - ctx.positions, axis=-1).max()) if recorded.any() else float("nan")
+    out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - ctx.node_steps[:-1, None] * r.a[:-1]).max())
+    out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - ctx.steps[:, None] * r.v[1:, 6:]).max())
+    return out
+
+
+def _outward_faces(terrain: Terrain, point: np.ndarray) -> np.ndarray:
+    """(5, 3): rows whose product with a contact force at ``point`` is its excess outside the friction
+    pyramid of the surface there, -(mu n +- t_i) . f, and its pull on the ground, -n . f."""
+    frame = surface_frame(terrain.height(point[:2])[1])[0][0]
+    mu = terrain.friction_at(point[:2])[0][0]
+    return -np.stack([mu * frame[0] + frame[1], mu * frame[0] - frame[1], mu * frame[0] + frame[2], mu * frame[0] - frame[2], frame[0]])
+
+
+def _max_slip(positions: np.ndarray, in_contact: np.ndarray) -> float:
+    """Largest horizontal move of a contact point between two nodes it is in contact at."""
+    both = in_contact[1:] & in_contact[:-1]
+    if not both.any():
+        return 0.0
+    step = np.abs(positions[1:, :, :2] - positions[:-1, :, :2])
+    return float(step[both].max())
