@@ -1,4 +1,4 @@
-"""The package's structure: no import circle between lietraj's modules, counting imports inside functions too."""
+"""The package's structure: no import circle between lietraj's modules (counting imports inside functions too), every subpackage installed."""
 
 from __future__ import annotations
 
@@ -77,3 +77,14 @@ def test_no_import_circle():
     assert graph["lietraj.study.report"] >= {"lietraj.study.ablation", "lietraj.study.rows"}  # the graph sees imports
     assert "lietraj.study.report" in graph["lietraj.study.cli"]  # and imports inside functions
     assert circle(graph) is None
+
+
+def test_every_subpackage_is_installed():
+    """pyproject lists its packages by hand: a package folder missing from the list works from the source
+    tree (as the tests run) but not from `pip install .`."""
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {"lietraj." + ".".join(init.parent.relative_to(PACKAGE).parts) if init.parent != PACKAGE else "lietraj"
+               for init in PACKAGE.rglob("__init__.py")}
+    assert folders <= listed, sorted(folders - listed)
