@@ -205,6 +205,7 @@ def constraint_violation(transcription: Transcription, z: np.ndarray) -> float:
 
 def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray, info: dict, wall: float, options: dict) -> Result:
     problem = transcription.problem
+    steps = transcription.steps(z)
     status = int(info["status"])
     message = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
     return Result(
@@ -227,7 +228,8 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         n_variables=transcription.n_variables,
         n_constraints=transcription.n_constraints,
         jac_nnz=nlp.pattern.nnz,
-        times=problem.times,
+        times=problem.times if not len(transcription.layout.duration_idx) else np.concatenate([[0.0], np.cumsum(steps)]),
+        phase_durations=problem.phase_durations(steps).tolist(),
         contact_names=problem.robot.contact_points,
         in_contact=transcription.layout.active[:, : transcription.layout.n_contact_points].copy(),
         decision=np.array(z),

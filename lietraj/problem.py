@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
 from .representations import Representation, get_representation
 from .robots import Robot
 from .terrain import FLAT, Terrain
@@ -47,20 +48,6 @@ DYNAMICS_FORMS = ("node", "average")
 #: (docs/performance.md, "Cost against the horizon": an iteration's cost about linear in the horizon, but
 #: more iterations on some tasks, so it is an option, not the default).
 CONTACT_ROW_FORMS = ("all", "independent")
-
-
-@dataclass(frozen=True)
-class Phase:
-    """A stretch of the motion with a fixed set of contact groups; ``duration`` in seconds; ``h`` its own
-    step in seconds (None: the problem's), e.g. a fine step in a flight only."""
-
-    contacts: tuple[str, ...]
-    duration: float
-    h: float | None = None
-
-    def step(self, default: float) -> float:
-        """The phase's step: its own, else ``default`` (the problem's)."""
-        return float(default if self.h is None else self.h)
 
 
 @dataclass(frozen=True)
@@ -107,7 +94,10 @@ class OrientationHint:
 class Problem:
     """One problem: robot, representation, step h (s), contact schedule per node, boundaries, weights.
 
-    ``steps`` (N,) is each interval's step (s): h, or its phase's own step.
+    ``steps`` (N,) is each interval's step (s): h, or its phase's own step; for a phase whose duration is
+    a decision (``free_durations``), its nominal step (the warm start's), the step at a decision vector
+    being :meth:`steps_at` its durations. ``phase_intervals`` (first, count) places each phase's
+    intervals; ``total_duration`` (lower, upper) s bounds the sum of the phases' durations.
 
     Made by :func:`build_problem` (whose keyword defaults are the only ones).
     ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's
@@ -145,10 +135,15 @@ class Problem:
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
+    phase_intervals: tuple[tuple[int, int], ...] = ()
+    free_durations: tuple[FreeDuration, ...] = ()
+    total_duration: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.steps is None:
             self.steps = np.full(len(self.schedule) - 1, self.h)
+        if not self.phase_intervals:
+            self.phase_intervals = ((0, len(self.schedule) - 1),)
         if self.steps.shape != (len(self.schedule) - 1,):
             raise ValueError(f"steps must hold one step per interval ({len(self.schedule) - 1}), got shape {self.steps.shape}")
         if self.force_bound not in FORCE_BOUND_FORMS:
@@ -198,6 +193,30 @@ class Problem:
         """(N+1,) :func:`node_steps` of the problem's steps."""
         return node_steps(self.steps)
 
+    def steps_at(self, durations: np.ndarray) -> np.ndarray:
+        """(N,) the intervals' steps when the free phases last ``durations`` (one per ``free_durations``)."""
+        steps = self.steps.copy()
+        for free, duration in zip(self.free_durations, durations):
+            steps[free.first : free.first + free.count] = duration / free.count
+        return steps
+
+    @property
+    def nominal_durations(self) -> np.ndarray:
+        """(free phases,) the free phases' durations at the nominal steps (the warm start's)."""
+        return np.array([self.steps[f.first : f.first + f.count].sum() for f in self.free_durations])
+
+    @property
+    def step_sensitivity(self) -> np.ndarray:
+        """(N, free phases) d h_k / d T_c: 1 / count over the free phase's intervals, else 0."""
+        sensitivity = np.zeros((len(self.steps), len(self.free_durations)))
+        for c, free in enumerate(self.free_durations):
+            sensitivity[free.first : free.first + free.count, c] = 1.0 / free.count
+        return sensitivity
+
+    def phase_durations(self, steps: np.ndarray) -> np.ndarray:
+        """(phases,) each phase's duration, s, given the intervals' steps."""
+        return np.array([steps[first : first + count].sum() for first, count in self.phase_intervals])
+
     @property
     def points(self) -> tuple[str, ...]:
         """The robot's contact points, then the clearance points: every point kept above the ground."""
@@ -206,32 +225,6 @@ class Problem:
     def in_contact(self) -> np.ndarray:
         """(N+1, P) bool: point j (:attr:`points` order) in contact at node k."""
         return np.array([[p in active for p in self.points] for active in self.schedule], dtype=bool)
-
-
-def node_steps(steps: np.ndarray) -> np.ndarray:
-    """(N+1,) the time each node's accelerations and forces act over, s, given the N intervals' steps: from
-    the middle of the interval before it to the middle of the one after, (h_{k-1} + h_k) / 2 (the end
-    nodes: their one interval's step; h exactly where the steps are equal). With semi-implicit Euler,
-    v_{k+1} - v_k is this times a_k (v_{k+1}: the velocity over interval k)."""
-    return 0.5 * (np.concatenate([steps[:1], steps]) + np.concatenate([steps, steps[-1:]]))
-
-
-def average_weights(steps: np.ndarray) -> np.ndarray:
-    """(N,) the weight of b(q_k, v_{k+1}) in node k's ``average`` dynamics (:data:`DYNAMICS_FORMS`),
-    h_k / (h_{k-1} + h_k) with h_{-1} = h_0; b(q_k, v_k) has the rest. Each velocity acts over half its
-    interval on either side of the node; exactly 1/2 where the steps are equal."""
-    return steps / (np.concatenate([steps[:1], steps[:-1]]) + steps)
-
-
-def phase_nodes(phases: list[Phase], h: float) -> list[int]:
-    """Intervals per phase: duration / its step (its own, else h; a whole number: :func:`build_problem`
-    checks it), at least one each."""
-    return [max(1, int(round(phase.duration / phase.step(h)))) for phase in phases]
-
-
-def scale_steps(phases: list[Phase], factor: float) -> list[Phase]:
-    """The phases with their own steps multiplied by ``factor`` (with the problem's h, every step is)."""
-    return [phase if phase.h is None else Phase(phase.contacts, phase.duration, phase.h * factor) for phase in phases]
 
 
 def build_problem(
@@ -256,6 +249,7 @@ def build_problem(
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
+    total_duration: tuple[float, float] | None = None,
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
     and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
@@ -273,7 +267,9 @@ def build_problem(
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
-    axis (a pitch flip for a back-flip). ``terrain`` is the ground; the contact points
+    axis (a pitch flip for a back-flip). A phase's duration may be a range (:class:`Phase`): the NLP
+    then chooses it; ``total_duration`` (lower, upper) s bounds the sum of all phases' durations.
+    ``terrain`` is the ground; the contact points
     in contact at the first and last node must lie on it at the start and target poses
     (:func:`check_stance`). These keyword defaults are the only ones
     (task files left without a key get them: :mod:`lietraj.tasks`).
@@ -284,12 +280,11 @@ def build_problem(
     if not phases:
         raise ValueError("a problem needs at least one phase")
     for i, phase in enumerate(phases):
-        if not (np.isfinite(phase.duration) and phase.duration > 0):
-            raise ValueError(f"phase {i} has non-positive duration {phase.duration}")
+        check_duration(phase, i)
         step = phase.step(h)
         if not (np.isfinite(step) and step > 0):
             raise ValueError(f"phase {i} has a non-positive step h = {step}")
-        steps = phase.duration / step
+        steps = phase.duration / step if phase.duration_range is None else 0.0
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
             raise ValueError(f"phase {i} lasts {phase.duration:g} s, not a whole number of steps h = {step:g} s")
         unknown = [g for g in phase.contacts if g not in robot.contact_groups]
@@ -301,11 +296,16 @@ def build_problem(
     counts = phase_nodes(phases, h)
     schedule: list[tuple[str, ...]] = []
     steps: list[float] = []
-    for phase, count in zip(phases, counts):
+    intervals, free = [], []
+    for i, (phase, count) in enumerate(zip(phases, counts)):
         points = tuple(p for g in phase.contacts for p in robot.contact_groups[g])
+        intervals.append((len(steps), count))
+        if phase.duration_range is not None:
+            free.append(FreeDuration(i, len(steps), count, *phase.duration_range))
         schedule += [points] * count
-        steps += [phase.step(h)] * count
+        steps += [phase.step(h) if phase.duration_range is None else phase.nominal_duration / count] * count
     schedule.append(schedule[-1])
+    total = check_total_duration(total_duration, phases)
     start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
     target = start.copy()
     target[:3] += np.asarray(displacement, dtype=float)
@@ -343,7 +343,8 @@ def build_problem(
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
                    dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane,
-                   contact_rows=contact_rows)
+                   contact_rows=contact_rows, phase_intervals=tuple(intervals), free_durations=tuple(free),
+                   total_duration=total)
 
 
 #: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).

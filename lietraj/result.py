@@ -38,6 +38,8 @@ class Result:
 
     ``terrain`` is the ground's description (:meth:`lietraj.terrain.Terrain.to_dict`; None: flat
     ground), which the verifier, the player and the plots read with :meth:`Terrain.from_dict`.
+    ``phase_durations`` (s) are the durations of the problem's phases, those it chose where a phase's
+    duration was a decision (None: not recorded).
 
     ``joint_limits`` holds the robot's limit overrides (:func:`lietraj.robots.with_joint_limits`), so
     that ``load_robot(result.robot, result.joint_limits)`` gives the model it was planned for.
@@ -93,6 +95,7 @@ class Result:
     robot_urdf: str | None = None
     robot_spec: dict[str, Any] | None = None
     terrain: dict[str, Any] | None = None
+    phase_durations: list[float] | None = None
 
     def worst_diagnostics(self, worse: dict[str, str]) -> dict[str, tuple[float, int]]:
         """Each diagnostic's worst value over the iterations and the first iteration that reached it

@@ -37,6 +37,7 @@ def run_task(
     warm_start: Result | None = None,
     h: float | None = None,
     refine: int = 0,
+    free_durations: float | None = None,
     **ipopt_options: Any,
 ) -> Result:
     """Solve a study task (or task file) and fill ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and ``verify``.
@@ -47,7 +48,8 @@ def run_task(
     form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
-    (:func:`lietraj.tasks.load_problem`).
+    (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
+    within that fraction of it.
 
     ``warm_start``, a trajectory of the same robot and duration (e.g. a solution at a coarser step),
     replaces the task's warm start, resampled onto the problem's nodes
@@ -61,7 +63,7 @@ def run_task(
         raise ValueError(f"sigma must be >= 0, got {sigma}")
     if refine < 0:
         raise ValueError(f"refine must be >= 0, got {refine}")
-    formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics)
+    formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, free_durations=free_durations)
     problem = load_problem(task, representation, h=h, **formulation)
     source, levels = warm_start, []
     for level in range(refine + 1):
@@ -78,7 +80,7 @@ def run_task(
             break
         warm_start = result
     result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, dynamics=problem.dynamics,
-                          stock_limits=stock_limits, quaternion_sign=quaternion_sign,
+                          stock_limits=stock_limits, quaternion_sign=quaternion_sign, free_durations=free_durations,
                           warm_start=None if source is None else source.task)
     if refine:
         result.options["refinement"] = levels
@@ -88,13 +90,14 @@ def run_task(
 
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
 #: option existed (those runs used it).
-FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits": False, "quaternion_sign": "hemisphere"}
+FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits": False, "quaternion_sign": "hemisphere",
+                        "free_durations": None}
 
 
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
     the formulation options, ``warm_start`` (the trajectory it started from, or None), ``refinement``
-    (the grid's levels, or None), ``environment`` (this machine's CPU, BLAS and versions:
+    (the grid's levels, or None), ``phase_durations`` (s), ``environment`` (this machine's CPU, BLAS and versions:
     :func:`lietraj.environment.environment`), and the representation's chart diagnostics: at the solution
     (``diagnostics``), and the worst over the iterations with the iteration that reached it
     (``diagnostics_worst``: name -> [value, iteration]) and at every iteration (``diagnostics_series``)."""
@@ -105,6 +108,7 @@ def summary(result: Result) -> dict[str, Any]:
         out[key] = result.options.get(key, default)
     out["warm_start"] = result.options.get("warm_start")
     out["refinement"] = result.options.get("refinement")
+    out["phase_durations"] = result.phase_durations
     out["verify"] = dict(result.verify)
     out["environment"] = environment()
     out["diagnostics"] = dict(result.final_diagnostics)

@@ -6,8 +6,10 @@ world x y z), at most one of ``target_yaw`` (rad, about the world z),
 ``target_rpy`` ([roll, pitch, yaw] rad, R = Rz Ry Rx) and ``target_quaternion``
 ([x, y, z, w]) turning the start's base orientation (world frame) into the
 target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
-``[[phases]]`` with ``contacts`` (group names), ``duration`` (s) and an optional ``h`` (s, the
+``[[phases]]`` with ``contacts`` (group names), ``duration`` (s, or [lower, upper] s: a duration the
+solver chooses) and an optional ``h`` (s, the
 phase's own step, e.g. a fine one in a flight; default the task's ``h``), an optional
+``total_duration`` ([lower, upper] s, the sum of the phases' durations), an optional
 ``body_clearance`` (true: every joint origin stays above the ground; a list of joint-name
 patterns: those joints' origins), an optional
 ``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
@@ -25,8 +27,8 @@ relative to the task file) or inline ``heights`` (rows along x), ``origin``
 (m, x y of heights[0][0]) and ``resolution`` (m). The stances at the first and
 last node must stand on the terrain.
 
-Over 300 lines: one reader for one file format, so that every key is validated in one place
-and every error names the file and the key the same way.
+One reader for one file format, so that every key is validated in one place and every error names
+the file and the key the same way (the ``[terrain]`` table: :mod:`lietraj.task_terrain`).
 """
 
 from __future__ import annotations
@@ -34,32 +36,29 @@ from __future__ import annotations
 import importlib.resources
 import inspect
 import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn
 
 import numpy as np
 
 import pinocchio as pin
 
-from .problem import CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes, scale_steps
+from .phases import Phase, phase_nodes, scale_steps
+from .problem import CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, HintSpec, Problem, SuccessSpec, build_problem
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
-from .terrain import EDGE_WIDTH, FLAT, FRICTION_COEFFICIENT, Block, HeightMap, Terrain
+from .task_terrain import read_terrain_table
+from .terrain import FLAT, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "contact_rows", "upside_down_phase", "flip_tilt", "joint_limits",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "contact_rows", "upside_down_phase", "flip_tilt", "joint_limits", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
 _LIMIT_KEYS = {"effort", "velocity", "lower", "upper"}
-_TERRAIN_KEYS = {"friction", "edge", "blocks", "height_map"}
-_BLOCK_KEYS = {"center", "size", "height", "friction"}
-_MAP_KEYS = {"file", "heights", "origin", "resolution"}
 #: What a task file leaves out: :func:`~lietraj.problem.build_problem`'s keyword defaults, the only ones.
 _DEFAULTS = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.default is not p.empty}
 
@@ -114,6 +113,7 @@ class TaskSpec:
     joint_limits: dict[str, JointLimits] | None = None
     target_quaternion: tuple[float, float, float, float] | None = None
     terrain: Terrain = FLAT
+    total_duration: tuple[float, float] | None = None
 
     @property
     def robot_name(self) -> str:
@@ -125,7 +125,8 @@ class TaskSpec:
 
     @property
     def duration_s(self) -> float:
-        return float(sum(phase.duration for phase in self.phases))
+        """The nominal duration (a free phase's range's middle)."""
+        return float(sum(phase.nominal_duration for phase in self.phases))
 
 
 def read_task(task: str | Path) -> TaskSpec:
@@ -156,6 +157,11 @@ def read_task(task: str | Path) -> TaskSpec:
             fail(f"{key} must be positive, got {value}")
         return float(value)
 
+    def range_of(value, key):
+        if not isinstance(value, list) or len(value) != 2:
+            fail(f"{key} must be a number or a list [lower, upper], got {value!r}")
+        return value
+
     def vector(value, key):
         if not isinstance(value, list) or len(value) != 3:
             fail(f"{key} must be a list of 3 numbers, got {value!r}")
@@ -169,7 +175,17 @@ def read_task(task: str | Path) -> TaskSpec:
         if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
             fail(f"phases[{i}].contacts must be a list of contact group names")
         step = number(phase["h"], f"phases[{i}].h", positive=True) if "h" in phase else None
-        phases.append(Phase(tuple(phase["contacts"]), number(phase["duration"], f"phases[{i}].duration", positive=True), step))
+        duration = phase["duration"]
+        if isinstance(duration, list):
+            duration = tuple(number(d, f"phases[{i}].duration", positive=True) for d in range_of(duration, f"phases[{i}].duration"))
+            if not duration[0] < duration[1]:
+                fail(f"phases[{i}].duration: the range's lower bound must be below its upper, got {list(duration)}")
+        else:
+            duration = number(duration, f"phases[{i}].duration", positive=True)
+        phases.append(Phase(tuple(phase["contacts"]), duration, step))
+    total_duration = None
+    if "total_duration" in raw:
+        total_duration = tuple(number(d, "total_duration") for d in range_of(raw["total_duration"], "total_duration"))
 
     hint = raw.get("orientation_hint")
     if hint is not None:
@@ -240,7 +256,7 @@ def read_task(task: str | Path) -> TaskSpec:
     if terrain is not None:
         if not isinstance(terrain, dict):
             fail("terrain must be a table ([terrain])")
-        terrain = _read_terrain(terrain, path, fail, check_keys, number)
+        terrain = read_terrain_table(terrain, path, fail, check_keys, number)
     return TaskSpec(
         name=path.stem,
         path=path,
@@ -263,83 +279,31 @@ def read_task(task: str | Path) -> TaskSpec:
         joint_limits=joint_limits,
         target_quaternion=None if quaternion is None else tuple(float(c) for c in quaternion.coeffs()),
         terrain=FLAT if terrain is None else terrain,
+        total_duration=total_duration,
     )
 
 
-def _read_terrain(table: dict, path: Path, fail: Callable[[str], NoReturn], check_keys: Callable[..., None],
-                  number: Callable[..., float]) -> Terrain:
-    """The ``[terrain]`` table of the task file at ``path`` (keys: the module docstring)."""
-    check_keys(table, _TERRAIN_KEYS, (), "terrain: ")
-
-    def pair(value: Any, key: str) -> tuple[float, float]:
-        if not isinstance(value, list) or len(value) != 2:
-            fail(f"{key} must be a list of 2 numbers (x, y), got {value!r}")
-        return number(value[0], key), number(value[1], key)
-
-    def made(key: str, make: Callable[[], Any]) -> Any:
-        try:
-            return make()
-        except ValueError as error:
-            fail(f"{key}: {error}")
-
-    blocks = table.get("blocks", [])
-    if not isinstance(blocks, list):
-        fail("terrain.blocks must be a list of [[terrain.blocks]] tables")
-    parsed = []
-    for i, block in enumerate(blocks):
-        key = f"terrain.blocks[{i}]"
-        check_keys(block, _BLOCK_KEYS, ("center", "size", "height"), f"{key}: ")
-        friction = number(block["friction"], f"{key}.friction", positive=True) if "friction" in block else None
-        center, size = pair(block["center"], f"{key}.center"), pair(block["size"], f"{key}.size")
-        size = tuple(number(extent, f"{key}.size", positive=True) for extent in size)
-        height = number(block["height"], f"{key}.height")
-        parsed.append(made(key, lambda: Block(center, size, height, friction)))
-    height_map = table.get("height_map")
-    if height_map is not None:
-        check_keys(height_map, _MAP_KEYS, ("origin", "resolution"), "terrain.height_map: ")
-        if ("file" in height_map) == ("heights" in height_map):
-            fail("terrain.height_map needs one of file (a .npy or .csv grid) or heights (inline rows)")
-        heights = _map_heights(height_map, path, fail)
-        origin = pair(height_map["origin"], "terrain.height_map.origin")
-        resolution = number(height_map["resolution"], "terrain.height_map.resolution", positive=True)
-        source = f"terrain.height_map.file ({path.parent / str(height_map['file'])})" if "file" in height_map else "terrain.height_map.heights"
-        height_map = made(source, lambda: HeightMap(heights, origin, resolution))
-    friction = number(table.get("friction", FRICTION_COEFFICIENT), "terrain.friction", positive=True)
-    edge = number(table.get("edge", EDGE_WIDTH), "terrain.edge", positive=True)
-    return made("terrain", lambda: Terrain(parsed, height_map, friction, edge))
-
-
-def _map_heights(table: dict, path: Path, fail: Callable[[str], NoReturn]) -> np.ndarray:
-    """The heights of a ``[terrain.height_map]``: inline, or from its file (relative to the task file)."""
-    if "heights" in table:
-        rows = table["heights"]
-        if not (isinstance(rows, list) and rows and all(isinstance(r, list) and len(r) == len(rows[0]) for r in rows)):
-            fail("terrain.height_map.heights must be a list of equally long rows of numbers")
-        try:
-            return np.array(rows, dtype=float)
-        except (TypeError, ValueError):
-            fail("terrain.height_map.heights must hold numbers only")
-    file = path.parent / str(table["file"])
-    if not file.is_file():
-        fail(f"terrain.height_map.file: no file {file}")
-    try:
-        return np.load(file, allow_pickle=False) if file.suffix == ".npy" else np.loadtxt(file, delimiter=",", ndmin=2)
-    except (ValueError, OSError) as error:
-        fail(f"terrain.height_map.file: cannot read {file} as a {file.suffix or 'csv'} grid ({error})")
-
-
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
-                 force_bound: str | None = None, dynamics: str | None = None, h: float | None = None) -> Problem:
+                 force_bound: str | None = None, dynamics: str | None = None, h: float | None = None,
+                 free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
     the node dynamics. ``h`` replaces the file's step and scales the phases' own steps alike (the phase
     durations must be multiples of them); the force-rate bound, given per node, is scaled with it, so
-    that the bound per second is the file's.
+    that the bound per second is the file's. ``free_durations`` (a fraction, 0 < f < 1) makes every
+    phase of fixed duration d a decision within d (1 -+ f), at the same node count (the phases with a
+    range keep theirs).
     """
     spec = read_task(task)
     force_rate, phases = spec.force_rate, list(spec.phases)
+    if free_durations is not None:
+        if not 0 < free_durations < 1:
+            raise ValueError(f"free_durations must be a fraction between 0 and 1, got {free_durations}")
+        phases = [phase if phase.duration_range is not None else
+                  Phase(phase.contacts, (phase.duration * (1 - free_durations), phase.duration * (1 + free_durations)), phase.h)
+                  for phase in phases]
     if h is None:
         h = spec.h
     elif not h > 0:
@@ -376,6 +340,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             terrain=spec.terrain,
             upside_down_phase=spec.upside_down_phase,
             flip_tilt=spec.flip_tilt,
+            total_duration=spec.total_duration,
         )
     except ValueError as error:
         if "representation" in str(error):

@@ -27,7 +27,9 @@ import numpy as np
 
 from .assembly import SparsePattern
 from .constraints import KINDS, Constraint
+from .constraints.force_rate import free_intervals, leaving_pairs
 from .layout import Layout, RowLabel
+from .phases import node_steps
 from .problem import Problem
 from .timing import NO_TIMER, NoTimer
 from .workspace import Workspace
@@ -46,7 +48,7 @@ class Transcription:
         self.kinds = [kind(layout, layout.rows[kind.name], pattern) for kind in kinds if layout.rows[kind.name].size]
         pattern.freeze()
         self.jacobian_values = pattern.new_data()
-        self.node_weights = (problem.node_steps / problem.h)[:, None]  # the cost's weight of each node
+        self.node_weights = (problem.node_steps / problem.h)[:, None]  # the cost's weight of each node (nominal steps)
         self.workspace = Workspace(layout)
         self.timer = timer or NO_TIMER
         self._chunk_writers = [kind.jacobian_chunk for kind in self.kinds if kind.jacobian_chunk is not None]
@@ -117,8 +119,8 @@ class Transcription:
         if problem.terrain.flat:  # elsewhere the surface rows hold the contact points on it
             held = lay.pos_cols[~lay.height_implied, 2]  # the others' heights follow (Layout._contact_roles)
             low[held] = high[held] = 0.0
-        if problem.force_rate is not None:
-            leaving = np.array([k < last and not lay.active[k + 1, j] for k, j in zip(lay.pair_node, lay.pair_point)], dtype=bool)
+        if problem.force_rate is not None:  # a fixed step's (the free steps': rows, ForceRatePerSecond)
+            leaving = leaving_pairs(lay) & ~free_intervals(lay)[np.minimum(lay.pair_node, last - 1)]
             cols, rate = lay.force_cols[leaving], problem.force_rate_bounds[lay.pair_node[leaving], None]
             low[cols] = np.maximum(low[cols], -rate)
             high[cols] = rate
@@ -126,13 +128,29 @@ class Transcription:
             low[lay.joint_idx[k]] = high[lay.joint_idx[k]] = q[7:]
             low[lay.vel_idx[k]] = high[lay.vel_idx[k]] = 0.0
         low[lay.acc_idx[last]] = high[lay.acc_idx[last]] = 0.0
+        low[lay.duration_idx] = [free.lower for free in problem.free_durations]
+        high[lay.duration_idx] = [free.upper for free in problem.free_durations]
         return low, high
+
+    def steps(self, z: np.ndarray) -> np.ndarray:
+        """(N,) the intervals' steps at z (the problem's, where no phase's duration is a decision)."""
+        return self.problem.steps_at(z[self.layout.duration_idx]) if len(self.layout.duration_idx) else self.problem.steps
+
+    def _node_costs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N+1, 1) each node's weight c_k at z and (N+1,) its cost before weighing."""
+        problem, lay = self.problem, self.layout
+        weights = (node_steps(self.steps(z)) / problem.h)[:, None] if len(lay.duration_idx) else self.node_weights
+        posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
+        return weights, problem.w_q * np.sum(posture**2, axis=1) + problem.w_a * np.sum(z[lay.acc_idx[:, 6:]] ** 2, axis=1)
 
     def cost(self, z: np.ndarray) -> float:
         """sum_k c_k (w_q |s_k - s_stance|^2 + w_a |a_joints,k|^2), c_k = node k's time over h
         (:attr:`~lietraj.problem.Problem.node_steps` / h: 1 where every step is h), so that a phase's
-        finer step does not weigh it more."""
+        finer step does not weigh it more (and a free phase's nodes weigh what they last)."""
         problem, lay = self.problem, self.layout
+        if len(lay.duration_idx):
+            weights, costs = self._node_costs(z)
+            return float(np.sum(weights[:, 0] * costs))
         posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
         return float(problem.w_q * np.sum(self.node_weights * posture**2)
                      + problem.w_a * np.sum(self.node_weights * z[lay.acc_idx[:, 6:]] ** 2))
@@ -140,9 +158,11 @@ class Transcription:
     def cost_gradient(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the cost's gradient (n,) at z into ``out``."""
         problem, lay = self.problem, self.layout
+        weights, costs = self._node_costs(z)
         out[:] = 0.0
-        out[lay.joint_idx] = 2.0 * problem.w_q * self.node_weights * (z[lay.joint_idx] - problem.robot.stance_q[7:])
-        out[lay.acc_idx[:, 6:]] = 2.0 * problem.w_a * self.node_weights * z[lay.acc_idx[:, 6:]]
+        out[lay.joint_idx] = 2.0 * problem.w_q * weights * (z[lay.joint_idx] - problem.robot.stance_q[7:])
+        out[lay.acc_idx[:, 6:]] = 2.0 * problem.w_a * weights * z[lay.acc_idx[:, 6:]]
+        out[lay.duration_idx] = costs @ node_steps(problem.step_sensitivity) / problem.h
         return out
 
     # ------------------------------------------------------------------ trajectory and inspection

@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from .layout import Layout
+from .phases import node_steps
 from .problem import Problem
 from .result import Result
 
@@ -69,6 +70,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
             else:
                 position = on_terrain[k, j]
             z[t.pos_idx[k][j]] = position
+    z[t.duration_idx] = problem.nominal_durations
     return with_noise(z, sigma, seed)
 
 
@@ -115,9 +117,23 @@ def terrain_contact_positions(layout: Layout, point_share: np.ndarray) -> np.nda
     return positions
 
 
+def warm_start_durations(problem: Problem, trajectory: Result) -> tuple[np.ndarray, np.ndarray]:
+    """The free phases' durations to start from and the node times (N+1,) they give: the trajectory's
+    durations, where it records one per phase of the problem (e.g. a solution on a coarser grid; Ipopt
+    moves a start outside a range into it), else the nominal ones."""
+    recorded = trajectory.phase_durations
+    if not problem.free_durations:
+        return np.zeros(0), problem.times
+    if recorded is None or len(recorded) != len(problem.phase_intervals):
+        durations = problem.nominal_durations
+    else:
+        durations = np.array([recorded[free.phase] for free in problem.free_durations])
+    return durations, np.concatenate([[0.0], np.cumsum(problem.steps_at(durations))])
+
+
 def check_warm_start(problem: Problem, trajectory: Result) -> None:
     """Raise ValueError unless ``trajectory`` can warm-start ``problem``: the same robot size, the contact
-    points the problem puts in contact, the same duration."""
+    points the problem puts in contact, the same duration (at :func:`warm_start_durations`)."""
     nq = problem.robot.model.nq
     if trajectory.q.shape[1] != nq:
         raise ValueError(f"the warm-start trajectory has nq={trajectory.q.shape[1]}; robot {problem.robot.name!r} has nq={nq}")
@@ -126,7 +142,7 @@ def check_warm_start(problem: Problem, trajectory: Result) -> None:
     if missing:
         names = ", ".join(trajectory.contact_names) or "none"
         raise ValueError(f"the warm-start trajectory has no contact point {', '.join(missing)} (it has {names})")
-    duration, lasts = problem.times[-1], trajectory.times[-1] - trajectory.times[0]
+    duration, lasts = warm_start_durations(problem, trajectory)[1][-1], trajectory.times[-1] - trajectory.times[0]
     if not np.isclose(lasts, duration, atol=1e-6):
         raise ValueError(f"the warm-start trajectory lasts {lasts:.6g} s; the problem lasts {duration:.6g} s")
 
@@ -146,16 +162,18 @@ def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
     """
     problem, model, rep = layout.problem, layout.model, layout.rep
     check_warm_start(problem, trajectory)
+    durations, own_times = warm_start_durations(problem, trajectory)
     times, names = np.asarray(trajectory.times, dtype=float), list(trajectory.contact_names)
     column = {j: names.index(layout.points[j]) for j in np.flatnonzero(layout.active.any(axis=0))}
     forces, touching = np.asarray(trajectory.forces), np.asarray(trajectory.in_contact)
-    node_times = times[0] + problem.times
+    node_times = times[0] + own_times
     earlier = np.clip(np.searchsorted(times, node_times + 1e-9, side="right") - 1, 0, len(times) - 2)
     share = np.clip((node_times - times[earlier]) / (times[earlier + 1] - times[earlier]), 0.0, 1.0)
     v = (1 - share)[:, None] * trajectory.v[earlier] + share[:, None] * trajectory.v[earlier + 1]
-    a = np.vstack([np.diff(v, axis=0) / problem.node_steps[:-1, None], trajectory.a[-1:]])
+    a = np.vstack([np.diff(v, axis=0) / node_steps(problem.steps_at(durations))[:-1, None], trajectory.a[-1:]])
     data = model.createData()
     z = np.zeros(layout.n_variables)
+    z[layout.duration_idx] = durations
     previous = None
     for k, (i, u) in enumerate(zip(earlier, share)):
         q = pin.interpolate(model, trajectory.q[i], trajectory.q[i + 1], u)

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from .layout import Layout
-from .problem import average_weights
+from .phases import average_weights, node_steps
 from .representations.lie import skew
 
 #: Bytes of RNEA derivatives held between the Pinocchio loop and the Jacobian's data (3 nv x nv per node).
@@ -61,7 +61,9 @@ class Workspace:
         self.mass = np.zeros((self.chunk, nv, nv))
         self.average = lay.problem.dynamics == "average"  # two RNEA passes per node but the last (DYNAMICS_FORMS)
         self.dtau_dv_next = np.zeros((self.chunk, nv, nv)) if self.average else None  # d tau_k / d v_{k+1}
-        self.next_weight = average_weights(lay.problem.steps)  # of the v_{k+1} pass under the average dynamics
+        self.free = bool(len(lay.duration_idx))  # steps that are decisions: set at each state (configure)
+        self._set_steps(lay.problem.steps)
+        self.pass_change = np.zeros((n, nv)) if self.average and self.free else None  # RNEA(v_{k+1}) - RNEA(v_k)
         self.tau = np.zeros((n, nv))
         self.wrenches = np.zeros((n, len(lay.force_slots), 6))  # joint-local contact wrenches of the force joints
         self.fext = pin.StdVec_Force()
@@ -84,8 +86,15 @@ class Workspace:
         self.x, self.s = z[lay.base_idx], z[lay.joint_idx]
         self.v, self.a = z[lay.vel_idx], z[lay.acc_idx]
         self.force = z[lay.force_cols]
+        if self.free:
+            self._set_steps(lay.problem.steps_at(z[lay.duration_idx]))
         self.q[:, :7] = lay.rep.configs(self.x)
         self.q[:, 7:] = self.s
+
+    def _set_steps(self, steps: np.ndarray) -> None:
+        """The intervals' ``steps`` (N,), the nodes' ``node_steps`` (N+1,) and the average dynamics'
+        ``next_weight`` (N,) (:func:`~lietraj.problem.average_weights`)."""
+        self.steps, self.node_steps, self.next_weight = steps, node_steps(steps), average_weights(steps)
 
     def kinematics(self, z: np.ndarray) -> None:
         """Node by node, forward kinematics and the placements of the point joints; then for all nodes
@@ -132,7 +141,8 @@ class Workspace:
         the joint Jacobians ``world_jac`` (the same as computeJointJacobians'); needs the state of z.
         Under the average dynamics each node's are the weighted mean of its two passes' (v_k and v_{k+1};
         :func:`~lietraj.problem.average_weights`), with
-        d tau_k / d v_{k+1} in ``dtau_dv_next``."""
+        d tau_k / d v_{k+1} in ``dtau_dv_next`` (and, where the steps are decisions, the two passes'
+        difference in ``pass_change``: what a weight's change moves)."""
         self._rnea_pass(z, write_chunk)
 
     def _rnea_pass(self, z: np.ndarray, write_chunk: Callable[[int, int], None] | None) -> None:
@@ -158,7 +168,11 @@ class Workspace:
             i = k % self.chunk
             self.dtau_dq[i], self.dtau_dv[i], self.mass[i] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
             if pair:
+                if self.pass_change is not None:
+                    self.pass_change[k] = -data.tau
                 dq, dv, _ = pin.computeRNEADerivatives(model, data, q[k], v[k + 1], a[k], fext)
+                if self.pass_change is not None:
+                    self.pass_change[k] += data.tau
                 self.dtau_dq[i] = earlier * self.dtau_dq[i] + later * dq
                 self.dtau_dv[i] *= earlier
                 self.dtau_dv_next[i] = later * dv

@@ -40,16 +40,18 @@ TERRAINS = ("flat", "terrain")
 def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     """Five nodes that hold every constraint kind of the terrain: all contacts, one group, flight, all
     contacts; with the whole-body clearance, so the clearance rows hold free contact points and joint
-    origins, an upside-down row and flip-plane rows (about a tilted axis). Its phases have steps of their own (0.05, 2 x 0.025, 0.03 s), so that
-    every row that reads a step reads unequal ones; its feet keep their independent contact rows (``no_turn``
+    origins, an upside-down row and flip-plane rows (about a tilted axis). Its phases have steps of their own (0.05, 2 x 0.025, 0.03 s
+    nominal), so that every row that reads a step reads unequal ones, and the last two phases' durations
+    are decisions (with a total-duration row), so that every row that reads a step has its columns on
+    them, at a phase's edge on two of them; its feet keep their independent contact rows (``no_turn``
     among them). On TEST_TERRAIN the stance is not checked (the rows'
     derivatives are the point here)."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
-    phases = [Phase(groups, 0.05), Phase(groups[:1], 0.05, h=0.025), Phase((), 0.03, h=0.03)]
+    phases = [Phase(groups, 0.05), Phase(groups[:1], (0.04, 0.06), h=0.025), Phase((), (0.02, 0.04), h=0.03)]
     problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
                             body_clearance=True, upside_down_phase=1, success=SuccessSpec(flip_axis=(0.0, 0.6, 0.8)), flip_tilt=0.3,
-                            contact_rows="independent")
+                            contact_rows="independent", total_duration=(0.1, 0.14))
     return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
 
 
@@ -84,6 +86,8 @@ def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
             z[lay.base_idx[k]][3:] *= rng.uniform(0.5, 2.0)
         for index in lay.force_idx[k].values():
             z[index] = rng.normal(scale=100.0, size=3)
+    for index, free in zip(lay.duration_idx, t.problem.free_durations):
+        z[index] = rng.uniform(free.lower, free.upper)
     return z
 
 

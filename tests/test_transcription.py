@@ -237,7 +237,7 @@ def test_average_dynamics_match_finite_differences(robot_name, representation, s
     def rnea(velocity):
         return pin.rnea(lay.model, lay.model.createData(), t.workspace.q[flight], velocity, z[lay.acc_idx[flight]])
 
-    before, after = problem.steps[flight - 1], problem.steps[flight]
+    before, after = t.steps(z)[flight - 1], t.steps(z)[flight]  # at z: the small problem's last durations are decisions
     assert before != after  # the weights differ from 1/2
     start = t.rows_of("dynamics", node=flight)[0].start
     np.testing.assert_allclose(t.constraints(z, np.zeros(t.n_constraints))[start : start + lay.nv],

@@ -19,7 +19,8 @@ from .boundaries import Boundaries
 from .clearance import Clearance
 from .dynamics import Dynamics
 from .force_bound import ForceBound
-from .force_rate import ForceRate
+from .duration import TotalDuration
+from .force_rate import ForceRate, ForceRatePerSecond
 from .friction import Friction
 from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
@@ -45,6 +46,8 @@ KINDS: tuple[type[Constraint], ...] = (
     UpsideDown,
     FlipPlane,
     NoTurn,
+    ForceRatePerSecond,
+    TotalDuration,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).

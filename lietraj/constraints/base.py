@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 
 from ..assembly import Gather, SparsePattern
 from ..layout import Layout, Rows
+from ..phases import node_steps
 from ..workspace import Workspace
 
 
@@ -87,19 +88,39 @@ def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike, sta
     return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
 
 
+class DurationColumns:
+    """The blocks of a kind's rows against the free phase durations (:attr:`Layout.duration_idx`): instance
+    i's rows depend on duration c where ``depends[i, c]``, through one quantity of the instance (a step, a
+    weight); :meth:`write` takes the rows' derivatives by it and its derivatives by the durations."""
+
+    def __init__(self, pattern: SparsePattern, layout: Layout, rows: np.ndarray, depends: np.ndarray):
+        self.instance, self.duration = np.nonzero(depends)
+        self.block = pattern.add(rows[self.instance], layout.duration_idx[self.duration][:, None]) if len(self.instance) else None
+
+    def write(self, data: np.ndarray, row_derivative: np.ndarray, sensitivity: np.ndarray) -> None:
+        """``row_derivative`` (instances, size): d rows / d quantity; ``sensitivity`` (instances, free
+        phases): d quantity / d T_c."""
+        if self.block is not None:
+            scale = sensitivity[self.instance, self.duration]
+            self.block.write(data, (row_derivative[self.instance] * scale[:, None])[:, :, None])
+
+
 class LinearDifference(Constraint):
     """Rows z[later] - z[earlier] (- h z[rate]) between nodes, with constant diagonal blocks:
     ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each;
-    ``terms`` their values at z (by default gathered from z); ``steps(layout)`` each instance's h."""
+    ``terms`` their values at z (by default gathered from z); ``steps(source)`` each instance's h from
+    the intervals' steps and the nodes' (the problem's, or the workspace's at z). Where the steps are
+    decisions the rate block is written at each state, with the columns of the durations."""
 
     @classmethod
     def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         raise NotImplementedError
 
     @classmethod
-    def steps(cls, layout: Layout) -> np.ndarray:
-        """(instances,) the step h of each instance's rate term (by default its interval's)."""
-        return layout.problem.steps
+    def steps(cls, steps: np.ndarray, node_steps: np.ndarray) -> np.ndarray:
+        """(instances, ...) each instance's step h of its rate term from the intervals' ``steps`` and the
+        nodes' ``node_steps`` (by default its interval's)."""
+        return steps
 
     def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """z at the columns of :meth:`columns`."""
@@ -110,13 +131,30 @@ class LinearDifference(Constraint):
         self.later, self.earlier, self.rate = self.columns(layout)
         add_diagonal(pattern, rows, self.later, 1.0)
         add_diagonal(pattern, rows, self.earlier, -1.0)
+        self.free = self.rate is not None and len(layout.duration_idx) > 0
         if self.rate is not None:
-            self.h = self.steps(layout)[:, None]
-            add_diagonal(pattern, rows, self.rate, -self.h[:, 0])
+            problem = layout.problem
+            self.h = self.steps(problem.steps, problem.node_steps)[:, None]
+            if self.free:
+                self.rate_block = pattern.add(rows, self.rate, np.eye(rows.shape[1], dtype=bool))
+                self.sensitivity = self.steps(problem.step_sensitivity, node_steps(problem.step_sensitivity))
+                self.durations = DurationColumns(pattern, layout, rows, self.sensitivity != 0)
+            else:
+                add_diagonal(pattern, rows, self.rate, -self.h[:, 0])
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         later, earlier, rate = self.terms(ws, z)
-        out[self.rows] = later - earlier if rate is None else later - earlier - self.h * rate
+        if rate is None:
+            out[self.rows] = later - earlier
+        else:
+            out[self.rows] = later - earlier - (self.steps(ws.steps, ws.node_steps)[:, None] if self.free else self.h) * rate
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        if not self.free:
+            return
+        h = self.steps(ws.steps, ws.node_steps)
+        self.rate_block.write(data, -np.broadcast_to(h[:, None], self.rate.shape))  # the diagonals' entries
+        self.durations.write(data, -self.terms(ws, z)[2], self.sensitivity)
 
 
 def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float | np.ndarray) -> None:

@@ -7,7 +7,8 @@ map), joints, velocities and accelerations (the kinematic tree's pattern:
 its joint's support: -J^T). Pinocchio's derivatives hold each contact wrench
 fixed in its joint's frame; :meth:`Dynamics.rotation_term` adds what turning
 it with the joint contributes. With the problem's ``dynamics`` = average
-(:data:`lietraj.problem.DYNAMICS_FORMS`) node k's rows also get a block on v_{k+1}.
+(:data:`lietraj.problem.DYNAMICS_FORMS`) node k's rows also get a block on v_{k+1}, and, where a free
+phase duration changes the weights of its two passes (at a phase's edge), a column on it.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ import numpy as np
 
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
+from ..phases import average_weight_sensitivity
 from ..representations.lie import skew
 from ..workspace import Workspace
-from .base import Constraint, per_joint_gather
+from .base import Constraint, DurationColumns, per_joint_gather
 
 
 class Dynamics(Constraint):
@@ -43,6 +45,11 @@ class Dynamics(Constraint):
         self.average = lay.problem.dynamics == "average"
         if self.average:
             self.vel_next = pattern.add(rows[:-1], lay.vel_idx[1:], tree)
+        # the average's weights move with free durations where a node's two intervals' steps do (a phase's edge)
+        sensitivity = lay.problem.step_sensitivity
+        edges = np.zeros((lay.n_nodes, sensitivity.shape[1]), dtype=bool)
+        edges[1:-1] = sensitivity[1:] != sensitivity[:-1]
+        self.durations = DurationColumns(pattern, lay, rows, edges & self.average)
         self.loaded_base = self.base.entries(lay.loaded_nodes)
         self.loaded_joint = self.joint.entries(lay.loaded_nodes)
         self.force_support = lay.slot_support[lay.force_slot_index].astype(float)  # (force joints, nv)
@@ -61,6 +68,9 @@ class Dynamics(Constraint):
         self.acc.write(data, ws.mass[:count], first)  # computeRNEADerivatives fills all of M (pin 4.1)
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        if self.durations.block is not None:  # tau_k moves with its weight w_k by RNEA(v_{k+1}) - RNEA(v_k)
+            weights = average_weight_sensitivity(ws.steps, self.layout.problem.step_sensitivity)
+            self.durations.write(data, ws.pass_change, np.vstack([weights, np.zeros((1, weights.shape[1]))]))
         if not len(self.layout.pair_node):
             return
         term = self.rotation_term(ws, z)

@@ -9,6 +9,7 @@ from pathlib import Path
 from ..problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
 from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
+from .durations import DURATION_TASKS, FREE_FRACTION
 
 DEFAULT_OUT = Path("runs/study")
 NOISE_TASKS = ("walk", "big-jump", "backflip", "sideflip")
@@ -42,6 +43,14 @@ def add_study_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentP
                           help="force-bound forms (default: %(default)s)")
     ablation.add_argument("--dynamics", nargs="+", default=list(DYNAMICS_FORMS), choices=list(DYNAMICS_FORMS), metavar="FORM",
                           help="forms of the node dynamics (default: %(default)s; other than node: with the study's force bound and limits only)")
+
+    durations = sub.add_parser("durations", help="the paper's claim on variable steps: each task with fixed and with free phase durations",
+                               description="Each task x representation with the task file's phase durations fixed and with every "
+                                           "duration a decision within +-F of the file's (the file's formulation otherwise); "
+                                           "writes DIR/durations.md with iterations, success and the verifier's verdict.")
+    _sweep_arguments(durations, DURATION_TASKS, ABLATION_REPRESENTATIONS, Path("runs/durations"))
+    durations.add_argument("--free", type=float, nargs="+", default=[FREE_FRACTION], metavar="F",
+                           help="fractions each phase's duration may move (default: %(default)s)")
 
     again = sub.add_parser("reverify", help="check every stored run again with the current verifier, from its kept result file")
     again.add_argument("dir", type=Path, help="the study folder (holding study.sqlite and results/)")
@@ -101,6 +110,11 @@ def _sweep(args: argparse.Namespace) -> int:
         specs, which = grid(args.tasks, args.reps), ("ablation",)
         variants = [{**options, "force_bound": form, "stock_limits": stock, "dynamics": dynamics}
                     for form, stock, dynamics in ablation_variants(args.forms, args.dynamics)]
+    elif args.study_command == "durations":
+        if any(not 0 < f < 1 for f in args.free):
+            raise ValueError("--free takes fractions between 0 and 1")
+        specs, which = grid(args.tasks, args.reps), ("durations",)
+        variants = [options] + [{**options, "free_durations": f} for f in args.free]
     else:
         if args.seeds < 1 or any(s <= 0 for s in args.sigmas):
             raise ValueError("--seeds must be at least 1 and every sigma positive")
@@ -119,6 +133,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _variant_name(options: dict) -> str:
+    if "free_durations" in options:
+        return f" (durations free within +-{options['free_durations']:.0%})"
     if "force_bound" not in options:
         return ""
     return (f" (force bound {options['force_bound']}, {'stock' if options['stock_limits'] else 'reference'} limits, "

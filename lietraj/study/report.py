@@ -22,6 +22,7 @@ from ..representations import REPRESENTATIONS
 from ..tasks import STUDY_TASKS
 from .ablation import STUDY_VARIANT, ablation_markdown, variant_of
 from .diagnostics import diagnostics_markdown, plot_diagnostics
+from .durations import durations_markdown
 from .rows import in_order, ran_ok
 from .store import Store
 
@@ -267,12 +268,13 @@ DIAGNOSTIC_TASKS = ("backflip", "sideflip")
 
 
 def render(out_dir: str | Path, database: str | Path | None = None,
-           which: tuple[str, ...] = ("table3", "noise", "ablation")) -> list[Path]:
+           which: tuple[str, ...] = ("table3", "noise", "ablation", "durations")) -> list[Path]:
     """Render the reports of ``which`` from the store (default ``out_dir/study.sqlite``); returns the files written.
 
     A report with no rows (no sigma = 0 runs for Table III, no sigma > 0 runs for
     Table IV / Fig. 3 and the chart diagnostics, no rows with a formulation
-    option for the ablation) is skipped.
+    option for the ablation, no free-duration rows for the durations table) is skipped. Rows with free
+    durations are the durations table's only.
     """
     out_dir = Path(out_dir)
     database = Path(database) if database else out_dir / DATABASE
@@ -280,6 +282,7 @@ def render(out_dir: str | Path, database: str | Path | None = None,
         raise FileNotFoundError(f"no results store {database}")
     with Store(database) as store:
         every_row = store.rows(latest=False)
+    every_row, timed = [r for r in every_row if not r.get("free_durations")], [r for r in every_row if r["sigma"] == 0]
     latest = {(r["task"], r["representation"], r["sigma"], r["seed"]): r for r in every_row if variant_of(r) == STUDY_VARIANT}
     rows = list(latest.values())  # the tables are the study's formulation's; other variants are the ablation's
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -301,4 +304,7 @@ def render(out_dir: str | Path, database: str | Path | None = None,
     if "ablation" in which and len({variant_of(r) for r in ablation}) > 1:
         (out_dir / "ablation.md").write_text(ablation_markdown(ablation, _source(database, ablation)))
         written.append(out_dir / "ablation.md")
+    if "durations" in which and any(r.get("free_durations") for r in timed):
+        (out_dir / "durations.md").write_text(durations_markdown(timed, _source(database, timed)))
+        written.append(out_dir / "durations.md")
     return written

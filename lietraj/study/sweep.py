@@ -79,7 +79,7 @@ def solve_summary(task: str, representation: str, sigma: float, seed: int, optio
 
 def result_file(folder: Path, task: str, representation: str, sigma: float, seed: int, options: dict) -> Path:
     """Where a kept run's result goes: one name per run and formulation."""
-    formulation = "-".join(str(options[k]) for k in ("force_bound", "stock_limits", "dynamics") if k in options)
+    formulation = "-".join(str(options[k]) for k in ("force_bound", "stock_limits", "dynamics", "free_durations") if k in options)
     return Path(folder) / f"{task}-{representation}-{sigma:g}-{seed}{'-' + formulation if formulation else ''}.npz"
 
 

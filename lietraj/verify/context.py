@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, average_weights, node_steps
+from ..phases import average_weights, node_steps
+from ..problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS
 from ..result import Result
 from ..robots import Robot
 from ..terrain import FRICTION_COEFFICIENT, Terrain
