@@ -15,6 +15,7 @@ from .representations.lie import UndefinedPose
 from .result import Result
 from .transcription import Transcription
 from .verify import task_outcome
+from .verify import verify as verify_trajectory
 from .warmstart import initial_guess
 
 try:
@@ -127,6 +128,7 @@ def solve(
     on_iteration: Callable[[Iteration], None] | None = None,
     print_level: int = 0,
     defaults: dict[str, Any] | None = None,
+    verify: bool = True,
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start`` (default: :func:`initial_guess`).
@@ -137,9 +139,9 @@ def solve(
     :data:`STUDY_OPTIONS`); keyword arguments override
     them. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
-    status, not an exception; invalid input raises ValueError. ``task_done``,
-    ``flip_angle_rad`` and ``inverted_fraction`` are filled
-    (:func:`lietraj.verify.task_outcome`).
+    status, not an exception; invalid input raises ValueError. The verdicts are filled by
+    :func:`judge`: ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and, unless
+    ``verify`` is False, ``verify`` (the verifier's report).
     """
     if transcription is None:
         transcription = Transcription(problem)
@@ -181,8 +183,15 @@ def solve(
         if previous_handler is not None:
             signal.signal(signal.SIGINT, previous_handler)
     wall = time.perf_counter() - started
-    result = make_result(transcription, nlp, z, info, wall, options)
+    return judge(make_result(transcription, nlp, z, info, wall, options), problem, verify=verify)
+
+
+def judge(result: Result, problem: Problem, *, verify: bool = True) -> Result:
+    """Fill ``result``'s verdicts and return it: ``task_done``, ``flip_angle_rad`` and ``inverted_fraction``
+    (:func:`lietraj.verify.task_outcome`) and, with ``verify``, ``verify`` (:func:`lietraj.verify`)."""
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
+    if verify:
+        result.verify = verify_trajectory(result, problem.robot)
     return result
 
 

@@ -7,12 +7,11 @@ from pathlib import Path
 from typing import Any
 
 from .environment import environment
-from .nlp import Iteration, solve
+from .nlp import Iteration, judge, solve
 from .representations import get_representation
 from .result import Result
 from .tasks import load_problem
 from .transcription import Transcription
-from .verify import verify
 from .warmstart import guess_from_trajectory, initial_guess, with_noise
 
 SUMMARY_KEYS = (
@@ -72,7 +71,7 @@ def run_task(
             guess = initial_guess(transcription.layout, sigma=sigma, seed=seed, quaternion_sign=quaternion_sign)
         else:
             guess = with_noise(guess_from_trajectory(transcription.layout, warm_start), 0.0 if level else sigma, seed)
-        result = solve(problem, guess, transcription=transcription, on_iteration=on_iteration, **ipopt_options)
+        result = solve(problem, guess, transcription=transcription, on_iteration=on_iteration, verify=False, **ipopt_options)
         levels.append({"h": problem.h, "iterations": result.iterations, "converged": result.converged})
         if not result.converged:
             break
@@ -82,8 +81,7 @@ def run_task(
                           warm_start=None if source is None else source.task)
     if refine:
         result.options["refinement"] = levels
-    result.verify = verify(result, problem.robot)
-    return result
+    return judge(result, problem)
 
 
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the

@@ -105,11 +105,10 @@ def go2_hop_problem(representation: str = "se3"):
 
 @pytest.fixture(scope="session")
 def go2_hop() -> Result:
-    """That hop solved with se3 (about a second; the solve judges it) and verified as run_task does."""
+    """That hop solved with se3 (about a second; the solve judges and verifies it, as run_task does)."""
     import lietraj
 
     problem = go2_hop_problem()
     result = lietraj.solve(problem)
     assert result.converged, result.message
-    result.verify = lietraj.verify(result, problem.robot)
     return result

@@ -61,8 +61,9 @@ def test_result_holds_trajectory_and_statistics():
 
 
 def test_ipopt_failure_is_a_result_not_an_exception():
-    result = lietraj.solve(hop("se3"), max_iter=2)
+    result = lietraj.solve(hop("se3"), max_iter=2, verify=False)
     assert not result.converged and result.status == -1 and "Maximum" in result.message
+    assert result.verify == {} and result.task_done is False  # verify=False: judged, not verified
 
 
 def test_bad_input_is_named():
@@ -133,7 +134,7 @@ def test_own_robot_end_to_end(tmp_path):
     problem = build_problem(robot, "se3", 0.02, [Phase(tuple(feet), 0.2), Phase((), 0.1), Phase(tuple(feet), 0.2)], (0.1, 0.0, 0.0))
     result = lietraj.solve(problem)
     assert result.converged and result.robot == "my-dog"
-    assert lietraj.verify(result, robot)["passed"]
+    assert result.verify["passed"] and not result.verify["failed"]  # solve verifies, as run_task does
     assert lietraj.verify(result)["passed"]  # the robot rebuilt from the URDF and contact frames the result keeps
     assert plot_result(result, tmp_path / "dog.png").stat().st_size > 10_000
 

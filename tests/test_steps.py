@@ -78,7 +78,7 @@ def test_a_hop_with_a_finer_flight_verifies_and_the_verifier_reads_its_times():
     """Solved with a 0.01 s flight, the hop passes every check; read on evenly spaced times (the same
     arrays, the wrong clock), its integrations and momenta no longer hold."""
     result = fine_flight_hop()
-    report = lietraj.verify(result, go2())
+    report = result.verify  # solve verified it
     assert report["passed"], report["failed"]
     even = Result(**{**vars(result), "times": np.linspace(0.0, result.times[-1], len(result.times))})
     wrong = lietraj.verify(even, go2())

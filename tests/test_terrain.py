@@ -207,7 +207,7 @@ def test_a_hop_onto_a_step_converges_lands_on_it_and_verifies(step_result, tmp_p
     """Solved with se3: the landing feet on the step's top, the node checks against the terrain within
     their tolerances; the result file keeps the terrain, and against flat ground the feet would float."""
     assert np.allclose(step_result.positions[-1, :, 2], 0.05, atol=1e-6)
-    report = verify(step_result)
+    report = step_result.verify  # solve verified it
     node_checks = ("friction_excess", "contact_height", "penetration", "body_below_ground", "base_wrench")
     assert all(report[key] <= 1e-4 for key in node_checks), {key: report[key] for key in node_checks}
     again = load_result(save_result(step_result, tmp_path / "step.npz"))
