@@ -16,6 +16,7 @@ from lietraj.cli import main
 from lietraj.robots import robot_from_spec, robot_from_urdf, robot_of, robots_directory, urdf_model
 from lietraj.tasks import load_problem, read_task
 from lietraj.verify import task_outcome
+from lietraj.viz.compact import page_commands
 
 SOLO = robots_directory() / "solo_description"
 FEET = ("FL", "FR", "HL", "HR")
@@ -231,7 +232,8 @@ def test_the_solo12_example_through_the_whole_command_line(tmp_path, capsys):
     result = lietraj.load_result(out / "result.npz")
     assert result.robot == "solo12" and result.task_done and np.isclose(yaw_of(result.q[-1]), np.pi / 2, atol=1e-3)
     assert main(["show", str(out / "result.npz"), "--html", str(tmp_path / "motion.html")]) == 0
-    assert (tmp_path / "motion.html").stat().st_size > 1e6  # the meshes, found through the package folder the result keeps
+    commands = page_commands((tmp_path / "motion.html").read_text(encoding="utf-8"))  # the meshes, found through the
+    assert sum(b"/meshcat/robot/visuals/" in c and b"set_object" in c for c in commands) == 17  # result's package folder
     assert main(["plot", str(out / "result.npz"), "--png", str(tmp_path / "plots.png")]) == 0
     assert main(["export", str(out / "result.npz"), "--csv", str(tmp_path / "t.csv"), "--json", str(tmp_path / "t.json")]) == 0
     for path in (out / "result.npz", tmp_path / "t.csv", tmp_path / "t.json"):

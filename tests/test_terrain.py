@@ -5,7 +5,6 @@ TEST_TERRAIN)."""
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import re
 
@@ -22,6 +21,7 @@ from lietraj.tasks import load_problem, read_task
 from lietraj.terrain import FLAT, Block, Terrain, surface_frame
 from lietraj.transcription import Transcription
 from lietraj.verify import verify
+from lietraj.viz.compact import page_commands
 from lietraj.warmstart import initial_guess, terrain_shares
 
 STAIRS = Terrain([Block((0.5, 0.0), (0.4, 1.0), 0.15, friction=0.6), Block((1.2, 0.0), (1.0, 1.0), 0.3)])
@@ -215,19 +215,17 @@ def test_a_hop_onto_a_step_converges_lands_on_it_and_verifies(step_result, tmp_p
     assert verify(dataclasses.replace(step_result, terrain=None))["contact_height"] > 0.049
 
 
-def _html_commands(html: str) -> list[bytes]:
-    return [base64.b64decode(m) for m in re.findall(r'lietrajCommand\("([A-Za-z0-9+/=]*)"\)', html)]
 
 
 def test_player_draws_the_terrain_and_plots_its_profile(step_result, tmp_path):
     from lietraj.viz import plot_result, write_html
 
     html = write_html(step_result, tmp_path / "motion.html").read_text(encoding="utf-8")
-    commands = _html_commands(html)
+    commands = page_commands(html)
     terrain = [c for c in commands if b"/meshcat/terrain" in c]
     assert terrain and b"BufferGeometry" in terrain[0] and not any(b"/meshcat/ground" in c for c in commands)
     flat = write_html(dataclasses.replace(step_result, terrain=None), tmp_path / "flat.html").read_text(encoding="utf-8")
-    assert not any(b"/meshcat/terrain" in c for c in _html_commands(flat))
+    assert not any(b"/meshcat/terrain" in c for c in page_commands(flat))
     assert plot_result(step_result, tmp_path / "plots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

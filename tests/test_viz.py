@@ -13,7 +13,14 @@ import pinocchio as pin
 import pytest
 from PIL import Image
 
+import umsgpack
+
+from lietraj import load_problem, load_robot
+from lietraj.io import trajectory_result
+from lietraj.result import Result
 from lietraj.viz import plot_result, write_html
+from lietraj.viz.compact import page_commands
+from lietraj.viz.player import visual_models
 from lietraj.viz.plots import body_turns, tilt, verdict
 
 
@@ -70,9 +77,55 @@ def test_html_is_self_contained(html_path):
     assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
     assert not re.search(r"<link[^>]*\bhref\s*=\s*[\"']?(https?:)?//", html, re.IGNORECASE)
     assert "MeshCat.Viewer" in html and "viewer.animator.seek" in html
-    assert html.count('lietrajCommand("') > 17  # 17 Go2 visuals + ground, arrows, camera, animation
     assert 'fetch("' not in html
     assert "synthetic_trot" in html  # the title
+    commands = [umsgpack.unpackb(c) for c in page_commands(html)]
+    visuals = [c for c in commands if c["type"] == "set_object" and c["path"].startswith("/meshcat/robot/visuals/")]
+    assert len(visuals) == 17 and sum(c["type"] == "set_animation" for c in commands) == 1  # Go2's 17 visuals
+
+
+def random_motion(task: str) -> Result:
+    """A study task's nodes, robot and contacts, with every joint at random within its limits at every node,
+    the base turning a full turn and moving 1 m (its page is as large as a plan's: docs/guide/cli.md)."""
+    problem = load_problem(task)
+    model, n = problem.robot.model, problem.n_nodes
+    rng = np.random.default_rng(0)
+    q = np.tile(problem.start_q, (n, 1))
+    q[:, 7:] = rng.uniform(np.maximum(model.lowerPositionLimit[7:], -np.pi), np.minimum(model.upperPositionLimit[7:], np.pi), (n, model.nq - 7))
+    q[:, 0] += np.linspace(0.0, 1.0, n)
+    q[:, 3:7] = [pin.Quaternion(pin.rpy.rpyToMatrix(0.0, angle, 0.0)).coeffs() for angle in np.linspace(0.0, 2 * np.pi, n)]
+    zeros = np.zeros((n, model.nv))
+    in_contact = problem.in_contact()[:, : len(problem.robot.contact_points)]
+    forces = rng.normal(0.0, 100.0, in_contact.shape + (3,)) * in_contact[..., None]
+    arrays = dict(times=problem.times, q=q, v=zeros, a=zeros, tau=zeros[:, 6:], forces=forces, in_contact=in_contact)
+    return trajectory_result(arrays, {"robot": problem.robot.name, "contact_names": problem.robot.contact_points}, task)
+
+
+@pytest.mark.parametrize("task", ["walk", "backflip", "sideflip"])  # each study robot's longest study task
+def test_a_study_tasks_player_is_at_most_5_mb(task, tmp_path):
+    """The meshes clustered and shared, the scene gzipped: at most 5 MB (it was 16-21 MB), still holding every visual."""
+    result = random_motion(task)
+    html = write_html(result, tmp_path / "motion.html")
+    assert html.stat().st_size <= 5_000_000, f"{html.stat().st_size / 1e6:.2f} MB"
+    commands = [umsgpack.unpackb(c) for c in page_commands(html.read_text(encoding="utf-8"))]
+    drawn = {c["path"].rsplit("/", 1)[1] for c in commands if c["type"] == "set_object" and "/visuals/" in c["path"]}
+    assert drawn == {g.name for g in visual_models(load_robot(result.robot))[1].geometryObjects}
+
+
+def test_clustering_keeps_a_mesh_within_half_a_cell():
+    """A sphere tessellated every 1.3 mm, on a 4 mm grid: fewer triangles, every vertex within half a cell's
+    diagonal of the sphere, and no triangle with two corners in one cell."""
+    from lietraj.viz.compact import cluster
+
+    theta, phi = np.meshgrid(np.linspace(0.0, np.pi, 120), np.linspace(0.0, 2 * np.pi, 240), indexing="ij")
+    points = 0.05 * np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
+    a, b, c, d = points[:-1, :-1], points[1:, :-1], points[1:, 1:], points[:-1, 1:]
+    triangles = np.concatenate([np.stack([a, b, c], axis=-2), np.stack([a, c, d], axis=-2)]).reshape(-1, 3, 3)
+    vertices, faces = cluster(triangles, 0.004)
+    radius = np.linalg.norm(vertices * 0.004, axis=1)
+    assert len(faces) < 0.2 * len(triangles) and vertices.dtype == np.int16
+    assert np.abs(radius - 0.05).max() <= 0.5 * np.sqrt(3) * 0.004
+    assert np.all((faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0]))
 
 
 def test_write_html_closes_the_viewer_server(synthetic_result, tmp_path):
@@ -151,6 +204,17 @@ def test_player_renders_in_headless_chromium(html_path, tmp_path):
     assert changed(images["early"], images["background"]) > 0.03, "the robot is not (fully) drawn in the centre"
     assert changed(images["late"], images["background"]) > 0.03, "the robot is not (fully) drawn in the centre"
     assert changed(images["early"], images["late"]) > 0.01, "the robot does not move between 0.1 s and 0.7 s"
+
+
+def test_clustered_meshes_render_in_headless_chromium(tmp_path):
+    """The G1 (STL meshes, drawn from the 1 mm grid) standing still: the robot changes the centre of the picture."""
+    still = random_motion("backflip")
+    still.q[:] = load_problem("backflip").start_q
+    html = write_html(still, tmp_path / "g1.html")
+    browser = _browser()
+    robot, background = (_screenshot(browser, html, 0.1, tmp_path, name, hide) for name, hide in (("g1", []), ("empty", _ROBOT)))
+    drawn = float((np.abs(robot - background)[150:450, 200:550].max(axis=2) > 20).mean())
+    assert drawn > 0.08, f"the G1 changes {drawn:.1%} of the centre"
 
 
 def test_terrain_renders_in_headless_chromium(synthetic_result, tmp_path):

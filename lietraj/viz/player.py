@@ -2,12 +2,9 @@
 
 :func:`write_html` writes one self-contained HTML file (meshcat's static export,
 with meshcat's own play/pause/reset buttons and time slider under
-"Animations"); :func:`show_live` plays the motion in the live meshcat viewer.
-Open the HTML file with ``#t=0.5`` appended to its URL to show it paused at
-0.5 s.
-
-Over 300 lines: the scene (robot meshes, terrain, contact-force arrows) and its animation
-share the frame names and the time grid, so they are built together.
+"Animations", made light by :mod:`lietraj.viz.compact`); :func:`show_live` plays
+the motion in the live meshcat viewer. Open the HTML file with ``#t=0.5``
+appended to its URL to show it paused at 0.5 s.
 """
 
 from __future__ import annotations
@@ -15,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-import re
 from pathlib import Path
 
 import meshcat.geometry as mg
@@ -27,6 +23,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from lietraj.result import Result
 from lietraj.robots import Robot, robot_of, urdf_root_joint
 from lietraj.terrain import Terrain
+from lietraj.viz.compact import GridMeshVisualizer, compact_page
 
 FPS = 30
 FORCE_COLOR = 0xE8590C
@@ -59,30 +56,6 @@ _PAGE_SCRIPT = """
 })();
 </script>
 """
-
-
-# meshcat's static export replays each scene command through an asynchronous fetch of a
-# data: URL, so commands finish in no set order and a screenshot may catch meshes
-# missing. Replaying them synchronously, in order, makes the page deterministic.
-_ASYNC_COMMAND = re.compile(
-    r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
-    r"\.then\(res => res\.arrayBuffer\(\)\)\s*"
-    r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);"
-)
-_SYNC_HELPER = """
-function lietrajCommand(base64) {
-  var text = atob(base64), bytes = new Uint8Array(text.length);
-  for (var i = 0; i < text.length; i++) { bytes[i] = text.charCodeAt(i); }
-  try { viewer.handle_command_bytearray(bytes); } catch (e) { console.error(e); }
-}
-"""
-
-
-def _synchronous_commands(html: str) -> str:
-    """Replay the scene commands in order while the page loads (unchanged if meshcat's format differs)."""
-    html, count = _ASYNC_COMMAND.subn(lambda m: f'lietrajCommand("{m.group(1)}");', html)
-    start = "var viewer = new MeshCat.Viewer("
-    return html.replace(start, _SYNC_HELPER + start, 1) if count else html
 
 
 def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
@@ -202,11 +175,14 @@ def build_scene(
             node.set_transform(pin.SE3(np.eye(3), np.array([0.0, offset, 0.0])).homogeneous)
 
     metres_per_newton = force_scale / robot.weight
+    visuals = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in viz.visual_model.geometryObjects]
+    for name, g in zip(visuals, viz.visual_model.geometryObjects):  # a mesh's scale is fixed: not animated
+        viewer[name].set_property("scale", [float(s) for s in g.meshScale])
     animation = Animation(default_framerate=fps)
     for i, ti in enumerate(times):
         with animation.at_frame(viewer, (ti - times[0]) * fps) as frame:
-            for g, placement in zip(viz.visual_model.geometryObjects, placements[i]):
-                _scaled(frame[viz.getViewerNodeName(g, pin.GeometryType.VISUAL)], placement, g.meshScale)
+            for name, placement in zip(visuals, placements[i]):
+                frame[name].set_transform(placement)
             for j, name in enumerate(result.contact_names):
                 pose, tip, length = _arrow_poses(positions[i, j], forces[i, j], metres_per_newton)
                 shown = 1.0 if length > 1e-3 else 1e-6
@@ -246,7 +222,7 @@ def _start(result: Result, open_browser: bool = False, robot: Robot | None = Non
     model, visual = visual_models(robot)
     if result.q.shape[1] != model.nq:
         raise ValueError(f"result has nq={result.q.shape[1]} but robot {result.robot!r} has nq={model.nq}")
-    viz = MeshcatVisualizer(model, None, visual)
+    viz = GridMeshVisualizer(model, None, visual)
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
         viz.initViewer(open=open_browser)
     return viz, robot
@@ -268,7 +244,7 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
     The file holds the robot's meshes, the ground (the result's terrain as a mesh, :func:`terrain_mesh`),
     contact forces as arrows
     (``force_scale`` metres per body weight) and meshcat's play/pause and time
-    slider. It loops; append ``#t=SECONDS`` to its URL to open it paused there.
+    slider, packed by :func:`lietraj.viz.compact.compact_page` (2-3.2 MB for the study's tasks). It loops; append ``#t=SECONDS`` to its URL to open it paused there.
     Pass ``robot`` for a robot of your own (study robots are found by name).
     """
     viz, robot = _start(result, robot=robot)
@@ -280,7 +256,7 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
         _close(viz)
     title = f"{result.task} · {result.robot} · {result.representation} · lietraj"
     html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
-    html = _synchronous_commands(html)
+    html = compact_page(html)
     html = html.replace("</body>", _PAGE_SCRIPT.replace("TARGET", ", ".join(f"{x:.4f}" for x in target)) + "</body>", 1)
     path = Path(path)
     path.write_text(html, encoding="utf-8")
