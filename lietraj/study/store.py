@@ -28,7 +28,7 @@ VALUE_COLUMNS = tuple(k for k in SUMMARY_KEYS if k not in KEY_COLUMNS) + (
 #: Ipopt options that do not change a run's outcome when it finishes within them (not hashed).
 UNHASHED_OPTIONS = ("max_wall_time", "print_level")
 #: Parts of the package that take no part in a solve; editing them keeps old rows valid.
-_NOT_SOLVER = ("study", "viz", "cli.py")
+_NOT_SOLVER = ("study", "viz", "cli.py", "solve_cli.py", "verdicts.py")
 
 
 @lru_cache(maxsize=1)

@@ -1,0 +1,124 @@
+"""``lietraj solve``: its arguments, the solve with its outputs, and its exit code."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
+from .representations import REPRESENTATIONS
+from .verdicts import EXIT_CODES, SOLVE_EXITS, exit_codes_help, format_summary, has_flight, verdict_line
+
+
+def add_solve_parser(commands: argparse._SubParsersAction) -> None:
+    """Add ``solve`` and its arguments to the lietraj command's sub-commands."""
+    solve = commands.add_parser("solve", help="solve a task and write its outputs", epilog=exit_codes_help(SOLVE_EXITS),
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                description="Solve a task, write result.npz, summary.json, motion.html and plots.png "
+                                            "to the output folder, and print the summary and the verifier's report.")
+    solve.add_argument("task", help="a task's name (see: lietraj tasks) or a .toml task file")
+    solve.add_argument("--repr", default="se3", choices=list(REPRESENTATIONS), help="floating-base representation")
+    solve.add_argument("--sigma", type=float, default=0.0, help="std. dev. of Gaussian noise added to the warm start")
+    solve.add_argument("--seed", type=int, default=0, help="seed of the warm-start noise")
+    solve.add_argument("--h", type=float, default=None, metavar="STEP",
+                       help="node step in s instead of the task file's; a phase's own step scales with it "
+                            "(the force-rate bound keeps its value per second)")
+    solve.add_argument("--refine", type=int, default=0, metavar="N",
+                       help="solve at the step, then N times at half the steps before (every phase's), each from the solution before it")
+    solve.add_argument("--warm-start", type=Path, default=None, metavar="TRAJECTORY",
+                       help="start from this trajectory (a result .npz, or the CSV / JSON layout) of the same robot and duration, "
+                            "resampled onto the task's nodes: e.g. the solution at a coarser step")
+    solve.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit (study: 200)")
+    solve.add_argument("--out", type=Path, default=None, help="output folder (default runs/TASK-REPR)")
+    solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
+    solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of lietraj's default (DEFAULT_OPTIONS)")
+    solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
+    solve.add_argument("--force-bound", default=None, choices=list(FORCE_BOUND_FORMS),
+                       help="form of the force-bound rows (default: the task file's, else norm, the paper's)")
+    solve.add_argument("--dynamics", default=None, choices=list(DYNAMICS_FORMS),
+                       help="node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
+                            "physically consistent across impacts and fast turns) (default: the task file's, else average)")
+    solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
+    solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
+
+
+def run_solve(args: argparse.Namespace) -> int:
+    """Run ``lietraj solve``: solve, write the outputs, print the summary and the verdict; the exit code."""
+    from .io import atomic_write, save_result
+    from .nlp import FAST_OPTIONS
+    from .preflight import check_boundaries, check_ipopt_options, check_output_dir, parse_ipopt_option, replace_into
+    from .run import run_task, summary
+    from .tasks import load_problem
+
+    out = args.out or Path("runs") / f"{Path(args.task).stem}-{args.repr}"
+    options = dict(FAST_OPTIONS) if args.fast else {}
+    if args.max_iter is not None:
+        if args.max_iter < 1:
+            raise ValueError(f"--max-iter must be at least 1, got {args.max_iter}")
+        options["max_iter"] = args.max_iter
+    options.update(parse_ipopt_option(text) for text in args.ipopt)
+    check_ipopt_options(options)
+    formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics)
+    if args.refine < 0:
+        raise ValueError(f"--refine must be at least 0, got {args.refine}")
+    problem = load_problem(args.task, args.repr, h=args.h, **formulation)
+    check_boundaries(problem)  # also: unknown task, bad file, joint limits
+    warm_start = None
+    if args.warm_start is not None:
+        from .io import load_trajectory
+        from .warmstart import check_warm_start
+
+        warm_start = load_trajectory(args.warm_start)
+        check_warm_start(problem, warm_start)
+    check_output_dir(out)
+
+    def progress(it):
+        print(f"iter {it['iteration']:4d}  objective {it['objective']: .6e}  inf_pr {it['inf_pr']:.2e}  "
+              f"inf_du {it['inf_du']:.2e}  {it['elapsed_s']:7.1f} s", flush=True)
+
+    result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
+                      warm_start=warm_start, h=args.h, refine=args.refine, **formulation, **options)
+    save_result(result, out / "result.npz")
+    record = summary(result)
+    with atomic_write(out / "summary.json", "w") as file:
+        file.write(json.dumps(record, indent=2) + "\n")
+    if not args.no_viz:
+        from .viz import plot_result, write_html
+
+        replace_into(out / "motion.html", lambda path: write_html(result, path))
+        replace_into(out / "plots.png", lambda path: plot_result(result, path))
+    print(format_summary(record, flight=has_flight(result.in_contact)))
+    if not result.converged:
+        step = result.options["refinement"][-1]["h"] if args.refine else args.h
+        final = load_problem(args.task, args.repr, h=step, **formulation)
+        print("most violated constraint rows at the last iterate:\n" + _most_violated(final, result.decision))
+    print(f"wrote {out}/")
+    code, why = solve_exit(result)
+    if code:
+        print(f"lietraj: {EXIT_CODES[code]}: {why}", file=sys.stderr)
+    print(verdict_line(code, SOLVE_EXITS[code]))
+    return code
+
+
+def solve_exit(result) -> tuple[int, str]:
+    """(exit code, why) of a finished solve: the first of interrupted, not converged, task not done, not verified."""
+    if result.interrupted:
+        return 130, f"stopped by Ctrl-C after {result.iterations} iterations; the last iterate is written"
+    if not result.converged:
+        return 1, f"Ipopt status {result.status}: {result.message} (constraint violation {result.constraint_violation:.2e})"
+    if not result.task_done:
+        return 3, "the motion does not do the task (target, flip or handstand; see the summary)"
+    report = result.verify or {}
+    if not report.get("passed"):
+        hint = "; planned with the paper's node dynamics: try --dynamics average" if result.dynamics == "node" else ""
+        return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"]) + hint
+    return 0, ""
+
+
+def _most_violated(problem, z) -> str:
+    """The worst rows of a problem's constraints at z, by kind, node and point."""
+    from .transcription import Transcription, format_violations
+
+    return format_violations(Transcription(problem).most_violated(z))
