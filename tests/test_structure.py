@@ -1,4 +1,5 @@
-"""The package's structure: no import circle between lietraj's modules (counting imports inside functions too), every subpackage installed."""
+"""The package's structure: no import circle between lietraj's modules (counting imports inside functions too), every
+subpackage installed, no module over 400 lines."""
 
 from __future__ import annotations
 
@@ -88,3 +89,13 @@ def test_every_subpackage_is_installed():
     folders = {"lietraj." + ".".join(init.parent.relative_to(PACKAGE).parts) if init.parent != PACKAGE else "lietraj"
                for init in PACKAGE.rglob("__init__.py")}
     assert folders <= listed, sorted(folders - listed)
+
+
+#: The longest a module of lietraj may be, in lines.
+MAX_LINES = 400
+
+
+def test_no_module_is_over_400_lines():
+    lengths = {str(path.relative_to(PACKAGE)): len(path.read_text().splitlines()) for path in PACKAGE.rglob("*.py")}
+    assert len(lengths) > 50 and max(lengths.values()) > 100  # every module is counted
+    assert {name: n for name, n in lengths.items() if n > MAX_LINES} == {}

@@ -1,0 +1,109 @@
+"""Pinocchio models from URDF files, and contact points as frames on them (no :class:`~lietraj.robots.Robot` yet).
+
+Finding example-robot-data's URDFs, the free-flyer root, locking joints, adding a contact point as an
+operational frame, and placing points and stances on the ground: what :mod:`lietraj.robots` builds its
+robots from.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+
+@dataclass(frozen=True)
+class ContactPoint:
+    """A point rigidly attached to a body: ``name`` is the frame added to the model."""
+
+    name: str
+    parent_frame: str
+    offset: tuple[float, float, float]
+
+
+def robots_directory() -> Path:
+    """example-robot-data's ``robots/`` folder, found from the installed distribution."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as error:
+        raise RuntimeError("example-robot-data is not installed: pip install example-robot-data") from error
+    for file in dist.files or ():
+        parts = Path(str(file)).parts
+        if "example-robot-data" in parts and "robots" in parts:
+            i = parts.index("robots")
+            return Path(dist.locate_file(Path(*parts[: i + 1])))
+    raise RuntimeError("example-robot-data is installed but ships no robots/ folder")
+
+
+def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
+    """Add each point as an OP_FRAME on its parent frame's joint, offset in the parent frame."""
+    for point in points:
+        if not model.existFrame(point.parent_frame):
+            raise ValueError(f"contact point {point.name!r}: the model has no frame {point.parent_frame!r}")
+        parent_id = model.getFrameId(point.parent_frame)
+        parent = model.frames[parent_id]
+        placement = parent.placement * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))
+        model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
+
+
+def _point_height(model: pin.Model, data: pin.Data, point: ContactPoint) -> tuple[float, pin.SE3]:
+    """The point's height and its parent frame's placement (``data`` after frame kinematics)."""
+    parent = data.oMf[model.getFrameId(point.parent_frame)]
+    return float((parent * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))).translation[2]), parent
+
+
+def snap_to_ground(model: pin.Model, stance_q: np.ndarray, point: ContactPoint) -> ContactPoint:
+    """The point moved along the world vertical so that it lies on z = 0 at ``stance_q``."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, stance_q)
+    height, parent = _point_height(model, data, point)
+    if abs(height) > 1e-3:
+        raise ValueError(f"contact point {point.name!r} is {height:.4f} m off the ground at the stance pose")
+    offset = np.asarray(point.offset) - parent.rotation.T @ np.array([0.0, 0.0, height])
+    return ContactPoint(point.name, point.parent_frame, tuple(float(c) for c in offset))
+
+
+def lower_to_ground(model: pin.Model, stance_q: np.ndarray, points: list[ContactPoint]) -> np.ndarray:
+    """``stance_q`` with the base moved vertically so that the highest and the lowest of ``points`` are
+    as far above as below z = 0 (for one point, or level points: on it)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, stance_q)
+    heights = [_point_height(model, data, point)[0] for point in points]
+    q = np.array(stance_q, dtype=float)
+    q[2] -= 0.5 * (max(heights) + min(heights))
+    return q
+
+
+def urdf_root_joint(urdf_path: str | Path) -> pin.JointModel | None:
+    """The root joint to add to the URDF's model: a free-flyer, or None if the URDF declares its own
+    floating joint (its first joint, a ``floating`` joint from the root link)."""
+    model = pin.buildModelFromUrdf(str(urdf_path))
+    if model.njoints > 1 and model.parents[1] == 0 and model.joints[1].shortname() == "JointModelFreeFlyer":
+        return None
+    return pin.JointModelFreeFlyer()
+
+
+def urdf_model(urdf_path: str | Path) -> pin.Model:
+    """The URDF's model with a free-flyer root (its own floating joint, if it declares one)."""
+    urdf_path = Path(urdf_path)
+    if not urdf_path.is_file():
+        raise FileNotFoundError(f"no URDF at {urdf_path}")
+    root = urdf_root_joint(urdf_path)
+    model = pin.buildModelFromUrdf(str(urdf_path)) if root is None else pin.buildModelFromUrdf(str(urdf_path), root)
+    others = [model.names[j] for j in range(2, model.njoints) if model.parents[j] == 0]
+    if others:
+        raise ValueError(f"{urdf_path}: joints {others} hang from the world beside the floating base")
+    return model
+
+
+def reduced_model(model: pin.Model, locked_joints: tuple[str, ...], name: str = "") -> pin.Model:
+    """``model`` with ``locked_joints`` locked at their neutral position."""
+    if not locked_joints:
+        return model
+    unknown = [j for j in locked_joints if not model.existJointName(j)]
+    if unknown:
+        raise ValueError(f"robot {name!r}: no joints named {unknown}")
+    return pin.buildReducedModel(model, [model.getJointId(j) for j in locked_joints], pin.neutral(model))
