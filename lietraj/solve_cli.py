@@ -41,6 +41,8 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
                        help="node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
                             "physically consistent across impacts and fast turns) (default: the task file's, else average)")
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
+    solve.add_argument("--free-durations", type=float, default=None, metavar="F",
+                       help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
 
 
@@ -60,7 +62,8 @@ def run_solve(args: argparse.Namespace) -> int:
         options["max_iter"] = args.max_iter
     options.update(parse_ipopt_option(text) for text in args.ipopt)
     check_ipopt_options(options)
-    formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics)
+    formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics,
+                       free_durations=args.free_durations)
     if args.refine < 0:
         raise ValueError(f"--refine must be at least 0, got {args.refine}")
     problem = load_problem(args.task, args.repr, h=args.h, **formulation)

@@ -92,6 +92,9 @@ def format_summary(record: dict, flight: bool = True) -> str:
         f"wall time {record['wall_time_s']:.2f} s ({record['callback_time_s']:.2f} s in lietraj's callbacks)",
         f"size: {record['n_nodes']} nodes, {record['n_variables']} variables, {record['n_constraints']} constraints, "
         f"{record['jac_nnz']} Jacobian non-zeros",
+        *([] if not record.get("phase_durations") else ["phase durations: " + ", ".join(
+            f"{d:.4g}" for d in record["phase_durations"]) + f" s (total {sum(record['phase_durations']):.4g} s)"
+            + (f"; each free within +-{record['free_durations']:.0%}" if record.get("free_durations") else "")]),
         "verify:",
         format_verify(record["verify"], flight),
     ]
