@@ -90,3 +90,21 @@ def test_every_accepted_key_is_in_the_reference(where):
     for key, cells in sections[heading].items():
         assert len(cells) == 6, f"{heading} {key}: a row has 6 cells (key, type, unit, default, example, what it adds)"
         assert all(cells[i] for i in (1, 3, 4, 5)), f"{heading} {key}: type, default, example and what it adds are all given"
+
+
+def test_every_python_keyword_is_in_the_names_table():
+    """docs/guide/python-api.md's "One concept, its names" lists every parameter of the three problem functions."""
+    import inspect
+
+    from lietraj import build_problem
+    from lietraj.run import run_task
+    from lietraj.tasks import load_problem
+
+    text = (ROOT / "docs" / "guide" / "python-api.md").read_text()
+    table = text[text.index("## One concept, its names"):]
+    python_cells = [row.split("|")[3] for row in table.splitlines() if row.startswith("| ") and row.count("|") >= 5]
+    named = set(re.findall(r"`(\w+)", " ".join(python_cells)))
+    skip = {"task", "ipopt_options"}  # the task file itself (a column of its own); Ipopt options: "keyword arguments"
+    for function in (build_problem, load_problem, run_task):
+        missing = [p for p in inspect.signature(function).parameters if p not in named | skip]
+        assert not missing, f"{function.__name__}: {missing} missing from the names table"
