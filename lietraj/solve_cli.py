@@ -43,6 +43,9 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--free-durations", type=float, default=None, metavar="F",
                        help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
+    solve.add_argument("--simulate", action="store_true",
+                       help="then run the plan in MuJoCo (lietraj simulate's defaults): its figures go into summary.json, "
+                            "its plot to sim.png; exit 5 if it is not executed")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
 
 
@@ -68,6 +71,10 @@ def run_solve(args: argparse.Namespace) -> int:
         raise ValueError(f"--refine must be at least 0, got {args.refine}")
     problem = load_problem(args.task, args.repr, h=args.h, **formulation)
     check_boundaries(problem)  # also: unknown task, bad file, joint limits
+    if args.simulate:
+        from .sim.model import check_terrain
+
+        check_terrain(problem.terrain)
     warm_start = None
     if args.warm_start is not None:
         from .io import load_trajectory
@@ -85,6 +92,11 @@ def run_solve(args: argparse.Namespace) -> int:
                       warm_start=warm_start, h=args.h, refine=args.refine, **formulation, **options)
     save_result(result, out / "result.npz")
     record = summary(result)
+    report = None
+    if args.simulate and not result.interrupted:
+        from .sim.cli import simulation_summary
+
+        report, record["simulation"] = simulation_summary(result)
     with atomic_write(out / "summary.json", "w") as file:
         file.write(json.dumps(record, indent=2) + "\n")
     if not args.no_viz:
@@ -92,21 +104,31 @@ def run_solve(args: argparse.Namespace) -> int:
 
         replace_into(out / "motion.html", lambda path: write_html(result, path))
         replace_into(out / "plots.png", lambda path: plot_result(result, path))
+        if report is not None:
+            from .viz.plots import plot_simulation
+
+            replace_into(out / "sim.png", lambda path: plot_simulation(result, report, path))
     print(format_summary(record, flight=has_flight(result.in_contact)))
+    if "simulation" in record:
+        from .sim.cli import format_report
+
+        print("simulation (MuJoCo, lietraj simulate's defaults):\n"
+              + (format_report(report) if report else f"simulate -> NOT executed: {record['simulation']['error']}"))
     if not result.converged:
         step = result.options["refinement"][-1]["h"] if args.refine else args.h
         final = load_problem(args.task, args.repr, h=step, **formulation)
         print("most violated constraint rows at the last iterate:\n" + _most_violated(final, result.decision))
     print(f"wrote {out}/")
-    code, why = solve_exit(result)
+    code, why = solve_exit(result, record.get("simulation"))
     if code:
         print(f"lietraj: {EXIT_CODES[code]}: {why}", file=sys.stderr)
     print(verdict_line(code, SOLVE_EXITS[code]))
     return code
 
 
-def solve_exit(result) -> tuple[int, str]:
-    """(exit code, why) of a finished solve: the first of interrupted, not converged, task not done, not verified."""
+def solve_exit(result, simulation: dict | None = None) -> tuple[int, str]:
+    """(exit code, why) of a finished solve: the first of interrupted, not converged, task not done, not verified,
+    and (with a ``simulation`` summary, :func:`lietraj.sim.cli.simulation_summary`) not executed."""
     if result.interrupted:
         return 130, f"stopped by Ctrl-C after {result.iterations} iterations; the last iterate is written"
     if not result.converged:
@@ -117,6 +139,10 @@ def solve_exit(result) -> tuple[int, str]:
     if not report.get("passed"):
         hint = "; planned with the paper's node dynamics: try --dynamics average" if result.dynamics == "node" else ""
         return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"]) + hint
+    if simulation is not None and not simulation["executed"]:
+        why = simulation.get("error") or ", ".join(simulation["failed"])
+        fell = f" ({simulation['fall_reason']})" if simulation.get("fall_reason") else ""
+        return 5, f"in MuJoCo: {why}{fell}"
     return 0, ""
 
 

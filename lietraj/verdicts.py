@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 #: What each exit code of ``lietraj solve`` / ``lietraj verify`` means.
-EXIT_CODES = {0: "done", 1: "not converged", 2: "bad input", 3: "task not done", 4: "verification failed", 130: "interrupted"}
+EXIT_CODES = {0: "done", 1: "not converged", 2: "bad input", 3: "task not done", 4: "verification failed", 5: "not executed",
+              130: "interrupted"}
 
 #: The exit codes of ``lietraj solve`` explained, for its --help (the outputs are written in every case but 2).
 SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not converge", 2: "nothing solved, nothing written",
                3: "converged, but the motion does not do the task", 4: "converged and task done, but the verifier failed it",
+               5: "converged, task done and verified, but not executed in MuJoCo (--simulate)",
                130: "stopped by Ctrl-C; the last iterate is written"}
 
 #: The exit codes of ``lietraj verify`` explained, for its --help.

@@ -165,9 +165,10 @@ def test_without_torques_it_falls():
 def test_a_small_go2_hop_executes(go2_hop, tmp_path, capsys):
     path = tmp_path / "hop.npz"
     save_result(go2_hop, path)
-    assert main(["simulate", str(path)]) == 0
+    assert main(["simulate", str(path), "--png", str(tmp_path / "sim.png")]) == 0
     out = capsys.readouterr().out.strip().splitlines()
     assert out[-1] == "simulate -> executed"
+    assert (tmp_path / "sim.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = simulate(go2_hop)
     assert report.figures["final_position_m"] < 0.05 and report.figures["contact_timing_s"] < 0.05
     for events in report.events.values():  # each foot leaves and lands when planned, within the timing bound
@@ -179,11 +180,8 @@ def test_a_small_go2_hop_executes(go2_hop, tmp_path, capsys):
 def test_a_plan_whose_base_does_not_follow_from_its_torques_is_not_executed(go2_hop, tmp_path, capsys):
     """The hop's base moved 0.3 m further from take-off on, joints and torques kept: the robot lands where its
     torques take it, 0.3 m short of that plan's end; exit 4, naming the final position."""
-    farther = dataclasses.replace(go2_hop, q=go2_hop.q.copy())
-    take_off = int(np.argmin(go2_hop.in_contact.all(axis=1)))
-    farther.q[take_off:, 0] += 0.3 * np.minimum(1.0, np.arange(len(go2_hop.q) - take_off) / 8)
     path = tmp_path / "farther.npz"
-    save_result(farther, path)
+    save_result(_farther(go2_hop), path)
     assert main(["simulate", str(path)]) == 4
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("simulate -> NOT executed: ") and "final_position_m" in last
@@ -261,3 +259,69 @@ def test_json_report_states_the_verdict_and_the_gains(go2_hop, tmp_path, capsys)
     report = json.loads(capsys.readouterr().out)
     assert report["executed"] and report["failed"] == [] and report["dt_s"] == 1e-3
     assert set(report["gains"]) == set(robot("go2").model.names[2:]) and all(kp > 0 and kd > 0 for kp, kd in report["gains"].values())
+
+
+# ---------------------------------------------------------------- lietraj solve --simulate
+
+def test_solve_simulate_puts_the_figures_into_the_summary(tmp_path, capsys):
+    """A real solve of the Solo-12 hop from a task file, then its simulation: executed, exit 0, the figures in summary.json."""
+    task = solo_task(tmp_path, durations=(0.1, 0.1, 0.1), h=0.02, dx=0.05)
+    out = tmp_path / "out"
+    assert main(["solve", str(task), "--simulate", "--out", str(out), "--quiet", "--no-viz"]) == 0
+    printed = capsys.readouterr().out
+    assert "simulate -> executed" in printed and printed.strip().splitlines()[-1].endswith("exit 0")
+    simulation = json.loads((out / "summary.json").read_text())["simulation"]
+    assert simulation["executed"] and not simulation["fell"] and simulation["failed"] == []
+    assert simulation["final_position_m"] < 0.1 and simulation["contact_timing_s"] < 0.05
+    assert {"final_rotation_rad", "clipped_step_fraction", "unplanned_contact_events", "gains"} <= set(simulation)
+    assert not (out / "sim.png").exists()  # --no-viz
+
+
+def _farther(hop: lietraj.Result) -> lietraj.Result:
+    """The hop with its base moved 0.3 m further from take-off on, joints and torques kept (not executed)."""
+    farther = dataclasses.replace(hop, q=hop.q.copy())
+    take_off = int(np.argmin(hop.in_contact.all(axis=1)))
+    farther.q[take_off:, 0] += 0.3 * np.minimum(1.0, np.arange(len(hop.q) - take_off) / 8)
+    return farther
+
+
+@pytest.mark.parametrize("verified, code", [(True, 5), (False, 4)])
+def test_solve_simulate_not_executed_exits_5_after_the_verifier(go2_hop, tmp_path, monkeypatch, capsys, verified, code):
+    """Not executed is 5, behind not verified (4): the first failing stage names the exit; the figures are written either way."""
+    import lietraj.run
+    from lietraj.cli import EXIT_CODES, SOLVE_EXITS, verdict_line
+
+    plan = _farther(go2_hop)
+    if not verified:
+        plan = dataclasses.replace(plan, verify={"passed": False, "failed": ["ballistic_flight"]})
+    monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: plan)
+    out = tmp_path / "out"
+    assert main(["solve", str(solo_task(tmp_path)), "--simulate", "--out", str(out), "--quiet"]) == code
+    captured = capsys.readouterr()
+    assert captured.out.strip().splitlines()[-1] == verdict_line(code, SOLVE_EXITS[code])
+    assert captured.err.strip().startswith(f"lietraj: {EXIT_CODES[code]}: ") and len(captured.err.strip().splitlines()) == 1
+    simulation = json.loads((out / "summary.json").read_text())["simulation"]
+    assert not simulation["executed"] and "final_position_m" in simulation["failed"]
+    assert (out / "sim.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    if code == 5:
+        assert "in MuJoCo: " in captured.err and "final_position_m" in captured.err
+
+
+def test_a_simulation_that_stops_is_not_executed(go2_hop):
+    from lietraj.solve_cli import solve_exit
+
+    assert solve_exit(go2_hop, {"executed": False, "error": "the simulation diverged (non-finite state)"}) == (
+        5, "in MuJoCo: the simulation diverged (non-finite state)")
+    assert solve_exit(go2_hop, {"executed": True}) == (0, "")
+
+
+def test_solve_simulate_refuses_a_height_map_before_the_solve(tmp_path, monkeypatch, capsys):
+    import lietraj.run
+
+    monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: pytest.fail("the solve must not start"))
+    flat_map = "[" + ", ".join(["[0.0, 0.0, 0.0, 0.0]"] * 4) + "]"
+    hilly = f"[terrain]\n[terrain.height_map]\nheights = {flat_map}\norigin = [-2.0, -2.0]\nresolution = 1.5\n"
+    task = solo_task(tmp_path, extra=hilly)
+    assert main(["solve", str(task), "--simulate", "--out", str(tmp_path / "out")]) == 2
+    assert "height maps" in one_line_error(capsys)
+    assert not (tmp_path / "out").exists()

@@ -1,9 +1,16 @@
-"""The ``lietraj simulate`` subcommand: its arguments and its run (MuJoCo is loaded only when it runs)."""
+"""The ``lietraj simulate`` subcommand, and the simulation ``lietraj solve --simulate`` and the study's sweeps run
+(MuJoCo is loaded only when a simulation runs)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..result import Result
+    from .run import SimulationReport
+
 
 def add_simulate_parser(commands) -> None:
     """The ``simulate`` subcommand's arguments (docs/simulation.md)."""
@@ -13,28 +20,52 @@ def add_simulate_parser(commands) -> None:
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the joint PD loops (default 1)")
     simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
     simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
+    simulate.add_argument("--png", type=Path, default=None, metavar="FILE", help="also plot the simulated base beside the plan's into FILE")
+
+
+def format_report(report: SimulationReport) -> str:
+    """The report's figures, one a line with their limits, the fall if any, and the verdict last."""
+    from .run import EXECUTED
+
+    lines = [f"  {key:<28} {value:12.4g}  {f'(limit {EXECUTED[key]:g})' if key in EXECUTED else ''}"
+             for key, value in report.figures.items()]
+    lines += [f"  fell: {report.fall_reason}"] if report.fell else []
+    return "\n".join(lines + ["simulate -> executed" if report.executed else "simulate -> NOT executed: " + ", ".join(report.failed)])
 
 
 def run_simulate_command(args) -> int:
     """``lietraj simulate``: a table of the figures and the verdict last (or the report as JSON); exit 0 executed,
     4 not executed, 2 bad input."""
     from ..io import load_trajectory
-    from . import EXECUTED, simulate
+    from . import simulate
     from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ
 
     frequency = PD_FREQUENCY_HZ if args.frequency is None else args.frequency
     damping = PD_DAMPING_RATIO if args.damping is None else args.damping
-    report = simulate(load_trajectory(args.trajectory), frequency_hz=frequency, damping_ratio=damping, dt=args.dt)
+    result = load_trajectory(args.trajectory)
+    report = simulate(result, frequency_hz=frequency, damping_ratio=damping, dt=args.dt)
+    if args.png:
+        from ..viz.plots import plot_simulation
+
+        plot_simulation(result, report, args.png)
+        if not args.json:  # the JSON alone on standard output
+            print(f"wrote {args.png}")
     if args.json:
         print(json.dumps(report.summary(), indent=1))
     else:
         print(f"{args.trajectory}: controller every {args.dt * 1e3:g} ms, MuJoCo every {report.figures['dt_s'] / report.figures['substeps'] * 1e3:g} ms, "
               f"joint PD at {frequency:g} Hz, damping ratio {damping:g}")
-        for key, value in report.figures.items():
-            limit = f"(limit {EXECUTED[key]:g})" if key in EXECUTED else ""
-            print(f"  {key:<28} {value:12.4g}  {limit}")
-        if report.fell:
-            print(f"  fell: {report.fall_reason}")
-        print("simulate -> executed" if report.executed else "simulate -> NOT executed: " + ", ".join(report.failed))
+        print(format_report(report))
     return 0 if report.executed else 4
 
+
+def simulation_summary(result: Result) -> tuple[SimulationReport | None, dict[str, Any]]:
+    """``lietraj simulate``'s defaults run on ``result``: (the report, :meth:`SimulationReport.summary`), or
+    (None, ``{"executed": False, "error": why}``) when the simulation stops with an error (it diverged)."""
+    from . import simulate
+
+    try:
+        report = simulate(result)
+    except ValueError as error:
+        return None, {"executed": False, "error": str(error)}
+    return report, report.summary()

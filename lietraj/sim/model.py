@@ -143,11 +143,16 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     return SimModel(compiled, contact_names, contact_geoms, ids("link_"), ids("ground"))
 
 
+def check_terrain(terrain: Terrain) -> None:
+    """Raise ValueError for a terrain the simulation cannot build (a height map)."""
+    if terrain.height_map is not None:
+        raise ValueError("the simulation does not model height maps (only flat ground and blocks)")
+
+
 def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
     """A plane at the lowest ground height, and boxes up to the ground's height on every cell of the grid
     the blocks' edges draw (each cell: the block's height and friction over it, else z = 0 and the ground's)."""
-    if terrain.height_map is not None:
-        raise ValueError("the simulation does not model height maps (only flat ground and blocks)")
+    check_terrain(terrain)
     blocks = terrain.blocks
     floor = min([0.0] + [b.height for b in blocks])
     ground = dict(contype=0, conaffinity=1, condim=3, priority=1)  # its friction, not the robot's, holds in a contact

@@ -1,4 +1,5 @@
-"""A one-page summary plot of a result: base motion, torques against limits, contact forces.
+"""A one-page summary plot of a result: base motion, torques against limits, contact forces; and the
+simulated base beside the planned one (:func:`plot_simulation`).
 
 Drawn on a bare :class:`matplotlib.figure.Figure` (Agg), so no GUI backend or pyplot state is involved.
 """
@@ -7,6 +8,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 import numpy as np
@@ -16,6 +18,9 @@ import pinocchio as pin
 from lietraj.result import Result
 from lietraj.robots import Robot, robot_of
 from lietraj.terrain import Terrain
+
+if TYPE_CHECKING:
+    from lietraj.sim import SimulationReport
 
 
 def body_turns(q: np.ndarray) -> np.ndarray:
@@ -144,6 +149,49 @@ def plot_result(result: Result, path: str | os.PathLike, top_joints: int = 6, ro
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax_gait.set_xlim(t[0], t[-1])
 
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=100)
+    return path
+
+
+def plot_simulation(result: Result, report: SimulationReport, path: str | os.PathLike) -> Path:
+    """Write a PNG of the simulated base beside the planned one (:func:`lietraj.simulate`'s ``report``).
+
+    Panels, over time: base position (plan dashed, simulation solid); rotation accumulated about the body
+    axes (:func:`body_turns`, so a flip's pitch reads as its turn); the base's position and rotation error to
+    the plan at the node times, against the "executed" limits. Flight phases are shaded grey, the plan's end
+    is a vertical line (the simulation holds its last node after it).
+    """
+    from lietraj.sim import EXECUTED
+
+    t_plan, t_sim = result.times, np.r_[result.times[0], report.times]
+    q_sim = np.vstack([result.q[:1], report.q])  # the simulation starts at the plan's first configuration
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig = Figure(figsize=(10, 9))
+    ax_pos, ax_rot, ax_err = fig.subplots(3, 1, sharex=True)
+    verdict_text = "executed" if report.executed else "NOT executed: " + ", ".join(report.failed)
+    fig.suptitle(f"{result.task} · {result.robot} — plan (dashed) and MuJoCo (solid)\n{verdict_text}"
+                 + (f"\nfell: {report.fall_reason}" if report.fell else ""), fontsize=12)
+    for ax, title, ylabel, plan, sim in (
+            (ax_pos, "Base position", "position [m]", result.q[:, :3], q_sim[:, :3]),
+            (ax_rot, "Base rotation accumulated about the body axes", "angle [deg]",
+             np.degrees(body_turns(result.q)), np.degrees(body_turns(q_sim)))):
+        for i, axis in enumerate("xyz"):
+            ax.plot(t_plan, plan[:, i], color=colours[i], ls="--", lw=1.2)
+            ax.plot(t_sim, sim[:, i], color=colours[i], lw=1.4, label=axis)
+        ax.set(title=title, ylabel=ylabel)
+    ax_err.plot(t_plan, report.node_position_error, color=colours[0], label="position [m]")
+    ax_err.plot(t_plan, report.node_rotation_error, color=colours[1], label="rotation [rad]")
+    ax_err.axhline(EXECUTED["final_position_m"], color=colours[0], ls=":", lw=1, label="limits at the end")
+    ax_err.axhline(EXECUTED["final_rotation_rad"], color=colours[1], ls=":", lw=1)
+    ax_err.set(title="Base error to the plan at the node times", ylabel="error", xlabel="time [s]")
+    for ax in (ax_pos, ax_rot, ax_err):
+        for a, b in _spans(t_plan, ~result.in_contact.any(axis=1)):
+            ax.axvspan(a, b, color="0.85", zorder=0)
+        ax.axvline(t_plan[-1], color="0.4", lw=1)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=100)
