@@ -198,6 +198,60 @@ def test_report_renders_from_the_database_alone(fixture_db):
     assert len(rows) == 5 and rows[0]["jacobian_evals"] == "22" and {"success", "wall_time_s"} <= set(rows[0])
 
 
+def test_report_gets_an_executed_column_only_from_simulated_rows(fixture_db):
+    """An old store renders as before (no "executed"); rows with a simulation get the column, "–" where a row has none."""
+    report.render(fixture_db, which=("table3",))
+    before = (fixture_db / "table3.md").read_text()
+    assert "executed" not in before.lower()
+    with open(fixture_db / "table3.csv") as handle:
+        assert tuple(next(csv.reader(handle))) == report.TABLE3_COLUMNS
+    figures = {"final_position_m": 0.02, "final_rotation_rad": 0.01, "fell": False}
+    with Store(fixture_db / "study.sqlite") as store:
+        store.put(_row("walk", "se3", 0.0, 0, finished_at="2099-01-01T00:00:00", simulation={"executed": True, **figures}))
+        store.put(_row("backflip", "se3", 0.0, 0, finished_at="2099-01-01T00:00:00", flip_angle_rad=6.3,
+                       simulation={"executed": False, **figures, "fell": True}))
+    report.render(fixture_db, which=("table3",))
+    table3 = (fixture_db / "table3.md").read_text()
+    assert "| verified | executed | drift (mm) |" in table3
+    rows = {line.split(" | ")[0][2:] + " " + line.split(" | ")[1]: line.split(" | ") for line in table3.splitlines()
+            if line.startswith("| walk") or line.startswith("| backflip")}
+    assert rows["walk se3"][11] == "yes" and rows["backflip se3"][11] == "no" and rows["walk rpy"][11] == "–"
+    with open(fixture_db / "table3.csv") as handle:
+        records = {(r["task"], r["representation"]): r for r in csv.DictReader(handle)}
+    assert records["backflip", "se3"]["executed"] == "False" and records["backflip", "se3"]["sim_fell"] == "True"
+    assert records["walk", "se3"]["sim_final_position_m"] == "0.02" and records["walk", "rpy"]["executed"] == ""
+
+
+def test_study_simulate_runs_the_simulation_per_run(tmp_path, monkeypatch, go2_hop):
+    """--simulate reaches each run (hashed: rows of their own), is not an Ipopt option, and its figures go into the row."""
+    import importlib
+
+    import lietraj.run
+    import lietraj.sim.cli
+
+    sweep_module = importlib.import_module("lietraj.study.sweep")  # the package's name "sweep" is the function
+
+    seen = {}
+
+    def fake_run_task(task, representation, **options):
+        seen.update(options)
+        return go2_hop
+
+    monkeypatch.setattr(lietraj.run, "run_task", fake_run_task)
+    monkeypatch.setattr(lietraj.sim.cli, "simulation_summary", lambda result: (None, {"executed": result is go2_hop}))
+    record = sweep_module.solve_summary("walk", "se3", 0.0, 0, {"max_iter": 3, "simulate": True})
+    assert record["simulation"] == {"executed": True} and "simulate" not in seen
+    assert "simulation" not in sweep_module.solve_summary("walk", "se3", 0.0, 0, {"max_iter": 3})
+    assert options_hash({"simulate": True}) != options_hash({})
+
+    asked = []
+    monkeypatch.setattr(sweep_module, "sweep", lambda specs, database, options, **kwargs: asked.append(options) or
+                        sweep_module.SweepStats(total=len(specs), skipped=len(specs)))
+    monkeypatch.setattr(report, "render", lambda *args, **kwargs: [])
+    assert cli.main(["study", "table", "--simulate", "--out", str(tmp_path), "--tasks", "walk", "--reps", "se3"]) == 0
+    assert asked == [{"simulate": True}]
+
+
 def test_report_cli(fixture_db, capsys):
     assert cli.main(["study", "report", str(fixture_db)]) == 0
     assert "table4.md" in capsys.readouterr().out

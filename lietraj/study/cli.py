@@ -71,6 +71,9 @@ def _sweep_arguments(parser: argparse.ArgumentParser, tasks: tuple[str, ...], re
                         help="run on this Dask distributed cluster instead (needs: pip install lietraj[dask])")
     parser.add_argument("--timeout", type=float, default=1800.0, metavar="S", help="time limit per run in seconds (default: 1800)")
     parser.add_argument("--max-iter", type=int, default=None, metavar="N", help="Ipopt iteration limit (study: 200)")
+    parser.add_argument("--simulate", action="store_true",
+                        help="also run each plan in MuJoCo (lietraj simulate's defaults) and store its figures with the run "
+                             "(runs of their own: a store's runs without them are solved again)")
     parser.add_argument("--retry-failed", action="store_true", help="run again the runs stored as error or timeout")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
 
@@ -119,6 +122,8 @@ def _sweep(args: argparse.Namespace) -> int:
         if args.seeds < 1 or any(s <= 0 for s in args.sigmas):
             raise ValueError("--seeds must be at least 1 and every sigma positive")
         specs, which = grid(args.tasks, args.reps, args.sigmas, args.seeds), ("noise",)
+    if args.simulate:
+        variants = [{**variant, "simulate": True} for variant in variants]
     runner = functools.partial(solve_summary, keep=args.out / "results")
     for variant in variants:
         stats = sweep(specs, args.out / DATABASE, options=variant, timeout_s=args.timeout, workers=args.workers, runner=runner,

@@ -32,6 +32,8 @@ TABLE3_COLUMNS = (
     "task_done", "flip_angle_rad", "verified", "failed_checks", "drift_position_m", "drift_rotation_rad", "wall_time_s",
     "time_per_iteration_s", "run_status", "status", "message", "error",
 )
+#: Table III's columns from the MuJoCo simulation, for stores whose rows carry one (``lietraj study table --simulate``).
+SIMULATION_COLUMNS = ("executed", "sim_fell", "sim_final_position_m", "sim_final_rotation_rad")
 _HEADERS = ("task", "repr.", "cost", "iter.", "obj. evals", "Jac. evals", "success", "converged", "task done",
             "flip (deg)", "verified", "drift (mm)", "wall (s)", "s / iter.", "note")
 
@@ -60,8 +62,17 @@ def table3_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 wall_time_s=r.get("wall_time_s"),
                 time_per_iteration_s=r["wall_time_s"] / iterations if ok and iterations else None,
                 run_status=r.get("run_status"), status=r.get("status"), message=r.get("message"), error=r.get("error"),
+                **_simulation_cells(r.get("simulation") if ok else None),
             ))
     return out
+
+
+def _simulation_cells(simulation: dict | None) -> dict[str, Any]:
+    """:data:`SIMULATION_COLUMNS` of a run's simulation summary; none for a row without one."""
+    if simulation is None:
+        return {}
+    return dict(executed=simulation["executed"], sim_fell=simulation.get("fell"),
+                sim_final_position_m=simulation.get("final_position_m"), sim_final_rotation_rad=simulation.get("final_rotation_rad"))
 
 
 def _fmt(value: Any, spec: str = "") -> str:
@@ -84,23 +95,28 @@ def _note(r: dict) -> str:
 
 
 def table3_markdown(records: list[dict[str, Any]], source: str = "") -> str:
-    """Table III as Markdown, with a success count per representation."""
+    """Table III as Markdown, with a success count per representation; an "executed" column after "verified"
+    when some row carries a simulation."""
+    simulated = any("executed" in r for r in records)
+    headers = _HEADERS[:11] + ("executed",) + _HEADERS[11:] if simulated else _HEADERS
     lines = [
         "# Table III: the six tasks, each representation, no warm-start noise",
         "",
         f"{len(records)} runs{source}. Success = converged and the task done (for the flips: a full turn; for the handstand: the base upside down). "
         "Jacobian evaluations = objective-gradient plus constraint-Jacobian calls. Verified = every check of "
         "`lietraj.verify` within its tolerance (docs/verification.md; the failed checks are in table3.csv); drift = the "
-        "largest gap between the representation's own integration of the base and the exact rigid-body motion.",
+        "largest gap between the representation's own integration of the base and the exact rigid-body motion."
+        + (" Executed = run in MuJoCo under the tracking controller, the verdict of `lietraj simulate` "
+           "(docs/simulation.md; its final errors are in table3.csv); – where the run was not simulated." if simulated else ""),
         "",
-        "| " + " | ".join(_HEADERS) + " |",
-        "|" + "|".join("---" if i < 2 else "---:" for i in range(len(_HEADERS) - 1)) + "|---|",
+        "| " + " | ".join(headers) + " |",
+        "|" + "|".join("---" if i < 2 else "---:" for i in range(len(headers) - 1)) + "|---|",
     ]
     for r in records:
         flip = None if r["flip_angle_rad"] is None else math.degrees(r["flip_angle_rad"])
         cells = [r["task"], r["representation"], _fmt(r["cost"], ".4g"), _fmt(r["iterations"]), _fmt(r["obj_evals"]),
                  _fmt(r["jacobian_evals"]), _fmt(r["success"]), _fmt(r["converged"]), _fmt(r["task_done"]),
-                 _fmt(flip, ".0f"), _fmt(r["verified"]), _fmt(None if r["drift_position_m"] is None else 1e3 * r["drift_position_m"], ".1f"),
+                 _fmt(flip, ".0f"), _fmt(r["verified"]), *([_fmt(r.get("executed"))] if simulated else []), _fmt(None if r["drift_position_m"] is None else 1e3 * r["drift_position_m"], ".1f"),
                  _fmt(r["wall_time_s"], ".1f"), _fmt(r["time_per_iteration_s"], ".2f"),
                  _note(r).replace("|", "/")]
         lines.append("| " + " | ".join(cells) + " |")
@@ -119,7 +135,8 @@ def write_table3(rows: list[dict[str, Any]], out_dir: str | Path, source: str = 
     records = table3_rows(rows)
     (out_dir / "table3.md").write_text(table3_markdown(records, source))
     with open(out_dir / "table3.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=TABLE3_COLUMNS)
+        simulated = SIMULATION_COLUMNS if any("executed" in r for r in records) else ()
+        writer = csv.DictWriter(handle, fieldnames=TABLE3_COLUMNS + simulated, restval="")
         writer.writeheader()
         writer.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in records)
     return [out_dir / "table3.md", out_dir / "table3.csv"]

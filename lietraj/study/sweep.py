@@ -64,17 +64,26 @@ def grid(tasks: Iterable[str], representations: Iterable[str], sigmas: Iterable[
 
 def solve_summary(task: str, representation: str, sigma: float, seed: int, options: dict, keep: Path | None = None) -> dict:
     """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`; with ``keep``, the
-    result file goes there too (:func:`result_file`), so that it can be checked again later."""
+    result file goes there too (:func:`result_file`), so that it can be checked again later. With
+    ``options["simulate"]`` (hashed with the options, so such runs are rows of their own), the plan is run in
+    MuJoCo too and the summary gets its figures as ``"simulation"`` (:func:`lietraj.sim.cli.simulation_summary`)."""
     from ..io import save_result
     from ..nlp import STUDY_OPTIONS
     from ..run import run_task, summary
 
+    options = dict(options)
+    simulate = options.pop("simulate", False)
     result = run_task(task, representation, sigma=sigma, seed=seed, defaults=STUDY_OPTIONS, **options)  # the paper's settings
     if keep is not None:
         path = result_file(keep, task, representation, sigma, seed, options)
         path.parent.mkdir(parents=True, exist_ok=True)
         save_result(result, path)
-    return summary(result)
+    record = summary(result)
+    if simulate and not result.interrupted:
+        from ..sim.cli import simulation_summary
+
+        record["simulation"] = simulation_summary(result)[1]
+    return record
 
 
 def result_file(folder: Path, task: str, representation: str, sigma: float, seed: int, options: dict) -> Path:
