@@ -392,6 +392,8 @@ def combos():
         ("  all but the warm start", dict(nodes=True, robot="reference"), dict(liftoff_rows=True, base_bounds=True)),
         ("  all but the lift-off rows", dict(nodes=True, robot="reference"), dict(base_bounds=True, target_last=True, positions_zero=True)),
         ("  all but the base bounds", dict(nodes=True, robot="reference"), dict(liftoff_rows=True, target_last=True, positions_zero=True)),
+        ("node counts + lift-off rows only", dict(nodes=True), dict(liftoff_rows=True)),
+        ("node counts + lift-off rows + reference URDF", dict(nodes=True, robot="reference"), dict(liftoff_rows=True)),
     ]
 
 
