@@ -48,6 +48,12 @@ DYNAMICS_FORMS = ("node", "average")
 #: more iterations on some tasks, so it is an option, not the default).
 CONTACT_ROW_FORMS = ("all", "independent")
 
+#: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, SPEC.md's (each
+#: point's position where the start stance puts it on the ground, its force m g / n along the world's z);
+#: ``frame``, the paper's reference code's (every position at the world's origin, each force m g / n along
+#: its contact frame's own z axis at the node's warm-start pose).
+WARM_START_CONTACTS = ("stance", "frame")
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -142,6 +148,7 @@ class Problem:
     terrain: Terrain = FLAT
     dynamics: str = "average"
     contact_rows: str = "all"
+    warm_start_contacts: str = "stance"
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
@@ -157,6 +164,8 @@ class Problem:
             raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {self.dynamics!r}")
         if self.contact_rows not in CONTACT_ROW_FORMS:
             raise ValueError(f"contact_rows must be one of {', '.join(CONTACT_ROW_FORMS)}, got {self.contact_rows!r}")
+        if self.warm_start_contacts not in WARM_START_CONTACTS:
+            raise ValueError(f"warm_start_contacts must be one of {', '.join(WARM_START_CONTACTS)}, got {self.warm_start_contacts!r}")
 
     @property
     def n_nodes(self) -> int:
@@ -253,6 +262,7 @@ def build_problem(
     force_bound: str = "norm",
     dynamics: str = "average",
     contact_rows: str = "all",
+    warm_start_contacts: str = "stance",
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
@@ -269,7 +279,8 @@ def build_problem(
     joint origin above the ground, not only the free contact points (a list of joint-name patterns:
     those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
     is the form of the force-bound rows, ``dynamics`` the form of the node dynamics, ``contact_rows``
-    which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`). ``upside_down_phase``
+    which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`), ``warm_start_contacts`` the
+    warm start's contact positions and forces (:data:`WARM_START_CONTACTS`; no row). ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
@@ -343,7 +354,7 @@ def build_problem(
     return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
                    dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane,
-                   contact_rows=contact_rows)
+                   contact_rows=contact_rows, warm_start_contacts=warm_start_contacts)
 
 
 #: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).

@@ -43,14 +43,14 @@ import numpy as np
 
 import pinocchio as pin
 
-from .problem import CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes, scale_steps
+from .problem import CONTACT_ROW_FORMS, DYNAMICS_FORMS, WARM_START_CONTACTS, FORCE_BOUND_FORMS, HintSpec, Phase, Problem, SuccessSpec, build_problem, phase_nodes, scale_steps
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .terrain import EDGE_WIDTH, FLAT, FRICTION_COEFFICIENT, Block, HeightMap, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "contact_rows", "upside_down_phase", "flip_tilt", "joint_limits",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "contact_rows", "warm_start_contacts", "upside_down_phase", "flip_tilt", "joint_limits",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -109,6 +109,7 @@ class TaskSpec:
     force_bound: str
     dynamics: str = _DEFAULTS["dynamics"]
     contact_rows: str = _DEFAULTS["contact_rows"]
+    warm_start_contacts: str = _DEFAULTS["warm_start_contacts"]
     upside_down_phase: int | None = None
     flip_tilt: float | None = None
     joint_limits: dict[str, JointLimits] | None = None
@@ -201,6 +202,9 @@ def read_task(task: str | Path) -> TaskSpec:
     contact_rows = raw.get("contact_rows", _DEFAULTS["contact_rows"])
     if contact_rows not in CONTACT_ROW_FORMS:
         fail(f"contact_rows must be one of {', '.join(CONTACT_ROW_FORMS)}, got {contact_rows!r}")
+    warm_start_contacts = raw.get("warm_start_contacts", _DEFAULTS["warm_start_contacts"])
+    if warm_start_contacts not in WARM_START_CONTACTS:
+        fail(f"warm_start_contacts must be one of {', '.join(WARM_START_CONTACTS)}, got {warm_start_contacts!r}")
     turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
     if len(turns) > 1:
         fail(f"give at most one of {', '.join(turns)}")
@@ -258,6 +262,7 @@ def read_task(task: str | Path) -> TaskSpec:
         force_bound=force_bound,
         dynamics=dynamics,
         contact_rows=contact_rows,
+        warm_start_contacts=warm_start_contacts,
         upside_down_phase=upside_down_phase,
         flip_tilt=number(raw["flip_tilt"], "flip_tilt", positive=True) if "flip_tilt" in raw else None,
         joint_limits=joint_limits,
@@ -373,6 +378,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             force_bound=spec.force_bound if force_bound is None else force_bound,
             dynamics=spec.dynamics if dynamics is None else dynamics,
             contact_rows=spec.contact_rows,
+            warm_start_contacts=spec.warm_start_contacts,
             terrain=spec.terrain,
             upside_down_phase=spec.upside_down_phase,
             flip_tilt=spec.flip_tilt,

@@ -33,6 +33,9 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     other terrain (:func:`terrain_contact_positions`) the start stance's, the target
     stance's or between them, moved vertically onto the surface, with the base moved
     along with them (so that the kinematics rows of the contact nodes nearly hold).
+    With ``problem.warm_start_contacts == "frame"`` (the paper's reference code's) instead: each force
+    m g / (points in contact) along its contact frame's own z axis at the node's warm-start pose, and
+    every contact position at the world's origin (:data:`lietraj.problem.WARM_START_CONTACTS`).
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
@@ -48,6 +51,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         point_share, base_share = terrain_shares(layout)
         on_terrain = terrain_contact_positions(layout, point_share)
         displacement = problem.target_q[:3] - problem.start_q[:3]
+    frame_contacts, frame_data = problem.warm_start_contacts == "frame", model.createData()
     previous = None
     for k in range(problem.n_nodes):
         pose = start if base_share is None else pin.SE3(start.rotation, start.translation + base_share[k] * displacement)
@@ -61,8 +65,14 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         z[t.base_idx[k]] = x
         z[t.joint_idx[k]] = problem.start_q[7:]
         n_contacts = len(t.force_idx[k])
+        if frame_contacts and n_contacts:
+            pin.framesForwardKinematics(model, frame_data, np.concatenate([pin.SE3ToXYZQUAT(pose), problem.start_q[7:]]))
         for j, index in t.force_idx[k].items():
             z[index] = (0.0, 0.0, problem.weight / n_contacts)
+            if frame_contacts:  # the reference code's: along the frame's own z at this node's pose, every position at 0
+                z[index] = frame_data.oMf[t.frame_ids[j]].rotation[:, 2] * (problem.weight / n_contacts)
+                z[t.pos_idx[k][j]] = 0.0
+                continue
             if on_terrain is None:
                 position = data.oMf[t.frame_ids[j]].translation.copy()
                 position[2] = 0.0

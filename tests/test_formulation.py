@@ -3,6 +3,8 @@ the quaternion warm start's sign, the options a run records, and the ablation re
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -92,6 +94,32 @@ def test_quaternion_warm_start_sign(name):
         assert np.allclose(poses[hint.last].rotation, pin.XYZQUATToSE3(problem.start_q[:7]).rotation, atol=1e-9)
     with pytest.raises(ValueError, match="quaternion_sign must be one of"):
         initial_guess(Transcription(problem).layout, quaternion_sign="north")
+
+
+def test_warm_start_contacts(tmp_path):
+    """"frame" (the reference code's): each force m g / n along its contact frame's z at the node's
+    warm-start pose, every contact position at 0; "stance" (SPEC.md's): along the world's z, at the points."""
+    frame = load_problem("handstand", "se3")
+    assert frame.warm_start_contacts == "frame" and frame.orientation_hint is not None
+    stance = dataclasses.replace(frame, warm_start_contacts="stance")
+    model, data = frame.robot.model, frame.robot.model.createData()
+    for problem in (frame, stance):
+        layout = Transcription(problem).layout
+        z = initial_guess(layout)
+        bases = problem.representation.configs(z[layout.base_idx])
+        for k in (0, frame.orientation_hint.first + 5):
+            pin.framesForwardKinematics(model, data, np.r_[bases[k], z[layout.joint_idx[k]]])
+            share = problem.weight / len(layout.force_idx[k])
+            for j, index in layout.force_idx[k].items():
+                if problem is frame:
+                    assert np.allclose(z[index], share * data.oMf[layout.frame_ids[j]].rotation[:, 2])
+                    assert np.all(z[layout.pos_idx[k][j]] == 0.0)
+                else:
+                    assert np.allclose(z[index], [0.0, 0.0, share])
+    path = tmp_path / "stand.toml"
+    path.write_text('warm_start_contacts = "zero"\n' + TASK)
+    with pytest.raises(ValueError, match="warm_start_contacts must be one of stance, frame"):
+        load_problem(path)
 
 
 def _run(task, rep, form, stock, iterations, converged=True, dynamics=None, verified=False):
