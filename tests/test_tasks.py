@@ -158,7 +158,13 @@ def test_handstand_needs_the_base_upside_down():
     assert done and angle is None and fraction > 0.8
     done, _, fraction = task_outcome(fake_result(standing), problem)
     assert not done and fraction == 0.0
-    assert len(problem.clearance_points) == problem.robot.model.njoints - 1  # every joint origin kept above the ground
+    # the paper's task: only the free contact points kept above the ground, its hint, friction, contact warm start
+    assert problem.clearance_points == () and problem.mu == 0.6 and problem.warm_start_contacts == "frame"
+    hint = problem.orientation_hint
+    assert (hint.first, hint.last, hint.axis, hint.angle, hint.ramp) == (first, last, (0.0, 1.0, 0.0), np.pi, False)
+    ours = load_problem("talos-handstand-clearance")  # lietraj's own: every joint origin above the ground, no hint
+    assert len(ours.clearance_points) == ours.robot.model.njoints - 1 and ours.orientation_hint is None
+    assert ours.inverted_nodes == problem.inverted_nodes and ours.mu == 0.9 and ours.warm_start_contacts == "stance"
 
 
 @pytest.fixture(scope="module")
