@@ -17,6 +17,7 @@ import pinocchio as pin
 
 from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
 from .representations import Representation, get_representation
+from .boundary_checks import check_configuration, check_stance
 from .robots import Robot
 from .terrain import FLAT, Terrain
 
@@ -48,6 +49,12 @@ DYNAMICS_FORMS = ("node", "average")
 #: (docs/performance.md, "Cost against the horizon": an iteration's cost about linear in the horizon, but
 #: more iterations on some tasks, so it is an option, not the default).
 CONTACT_ROW_FORMS = ("all", "independent")
+
+#: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, SPEC.md's (each
+#: point's position where the start stance puts it on the ground, its force m g / n along the world's z);
+#: ``frame``, the paper's reference code's (every position at the world's origin, each force m g / n along
+#: its contact frame's own z axis at the node's warm-start pose).
+WARM_START_CONTACTS = ("stance", "frame")
 
 
 @dataclass(frozen=True)
@@ -132,6 +139,7 @@ class Problem:
     terrain: Terrain = FLAT
     dynamics: str = "average"
     contact_rows: str = "all"
+    warm_start_contacts: str = "stance"
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
@@ -152,6 +160,8 @@ class Problem:
             raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {self.dynamics!r}")
         if self.contact_rows not in CONTACT_ROW_FORMS:
             raise ValueError(f"contact_rows must be one of {', '.join(CONTACT_ROW_FORMS)}, got {self.contact_rows!r}")
+        if self.warm_start_contacts not in WARM_START_CONTACTS:
+            raise ValueError(f"warm_start_contacts must be one of {', '.join(WARM_START_CONTACTS)}, got {self.warm_start_contacts!r}")
 
     @property
     def n_nodes(self) -> int:
@@ -246,6 +256,7 @@ def build_problem(
     force_bound: str = "norm",
     dynamics: str = "average",
     contact_rows: str = "all",
+    warm_start_contacts: str = "stance",
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
@@ -263,7 +274,8 @@ def build_problem(
     joint origin above the ground, not only the free contact points (a list of joint-name patterns:
     those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
     is the form of the force-bound rows, ``dynamics`` the form of the node dynamics, ``contact_rows``
-    which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`). ``upside_down_phase``
+    which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`), ``warm_start_contacts`` the
+    warm start's contact positions and forces (:data:`WARM_START_CONTACTS`; no row). ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
@@ -344,51 +356,4 @@ def build_problem(
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
                    dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane,
                    contact_rows=contact_rows, phase_intervals=tuple(intervals), free_durations=tuple(free),
-                   total_duration=total)
-
-
-#: How far (m) a contact point of the start or target stance may be off the terrain (the verifier's contact height).
-STANCE_TOLERANCE = 1e-4
-
-
-def check_stance(robot: Robot, terrain: Terrain, q: np.ndarray, points: tuple[str, ...], what: str) -> None:
-    """Raise ValueError unless the contact points ``points`` lie on the terrain at q (within
-    :data:`STANCE_TOLERANCE`, and over a height map's grid). On flat ground the robots' stances are
-    snapped onto it already (:func:`lietraj.robots.snap_to_ground`); nothing to check."""
-    if terrain.flat or not points:
-        return
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q)
-    positions = np.array([data.oMf[robot.frame_id(p)].translation for p in points])
-    outside = terrain.outside_map(positions[:, :2])
-    if outside.any():
-        name, (x, y) = points[int(np.argmax(outside))], positions[int(np.argmax(outside)), :2]
-        raise ValueError(f"terrain: the {what} stance puts contact point {name} at ({x:.3f}, {y:.3f}), beyond the height map's grid")
-    gap = positions[:, 2] - terrain.height(positions[:, :2])[0]
-    worst = int(np.argmax(np.abs(gap)))
-    if abs(gap[worst]) > STANCE_TOLERANCE:
-        x, y = positions[worst, :2]
-        side = "above" if gap[worst] > 0 else "below"
-        raise ValueError(f"terrain: the {what} stance puts contact point {points[worst]} {abs(gap[worst]):.4f} m {side} "
-                         f"the terrain at ({x:.3f}, {y:.3f}); move the blocks or the target_displacement so that it stands on it")
-
-
-def check_configuration(robot: Robot, q: np.ndarray, what: str) -> None:
-    """Raise ValueError if q has the wrong size, is not finite, or leaves the joint limits."""
-    model = robot.model
-    if q.shape != (model.nq,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"{what} configuration must be {model.nq} finite numbers, got shape {q.shape}")
-    joints = q[7:]
-    low, high = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
-    outside = np.flatnonzero((joints < low - 1e-9) | (joints > high + 1e-9))
-    if outside.size:
-        names = [joint_name_of_q(model, 7 + i) for i in outside]
-        raise ValueError(f"{what} configuration leaves the joint limits at {names}")
-
-
-def joint_name_of_q(model: pin.Model, index_q: int) -> str:
-    for joint_id in range(1, model.njoints):
-        joint = model.joints[joint_id]
-        if joint.idx_q <= index_q < joint.idx_q + joint.nq:
-            return model.names[joint_id]
-    return f"q[{index_q}]"
+                   total_duration=total, warm_start_contacts=warm_start_contacts)
