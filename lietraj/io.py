@@ -189,7 +189,7 @@ def _check_shapes(path: Path, r: Result) -> None:
 TRAJECTORY_FORMAT = "lietraj-trajectory"
 
 #: Metadata a trajectory file may carry (CSV: ``# key = JSON value`` lines before the header; JSON: keys).
-TRAJECTORY_METADATA = ("robot", "friction_coefficient", "force_limit", "dynamics", "start_q", "target_q", "contact_frames", "robot_urdf", "robot_spec",
+TRAJECTORY_METADATA = ("robot", "friction_coefficient", "force_limit", "dynamics", "integration", "start_q", "target_q", "contact_frames", "robot_urdf", "robot_spec",
                        "terrain", "joint_limits")
 
 _TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -286,7 +286,7 @@ def trajectory_result(arrays: dict[str, Any], meta: dict[str, Any], name: str) -
         n_constraints=0, jac_nnz=0, times=times, q=q, v=v, a=a, tau=tau, contact_names=contacts, forces=forces,
         positions=np.zeros_like(forces), in_contact=in_contact, decision=np.zeros(0),
         friction_coefficient=meta.get("friction_coefficient"), force_limit=meta.get("force_limit"),
-        dynamics=meta.get("dynamics"),
+        dynamics=meta.get("dynamics"), integration=meta.get("integration"),
         start_q=None if meta.get("start_q") is None else np.asarray(meta["start_q"], dtype=float),
         target_q=None if meta.get("target_q") is None else np.asarray(meta["target_q"], dtype=float),
         contact_frames=meta.get("contact_frames"), robot_urdf=meta.get("robot_urdf"), robot_spec=meta.get("robot_spec"),

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING,  # noqa: F401 (lietraj.problem's names)
+                          INTEGRATION_FORMS, WARM_START_CONTACTS, check_forms)
 from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
 from .representations import Representation, get_representation
 from .boundary_checks import check_configuration, check_stance
@@ -22,39 +24,6 @@ from .robots import Robot
 from .terrain import FLAT, Terrain
 
 FORCE_LIMIT_IN_WEIGHTS = 1.5
-
-#: The forms of the force bound on each contact force (the same set, |f| <= F, written as different rows):
-#: ``norm`` sqrt(|f|^2 + eps^2) <= sqrt(F^2 + eps^2) (the paper's ||f|| <= F, eps keeping the row
-#: differentiable at f = 0), ``scaled`` |f|^2 / F <= F, ``squared`` |f|^2 <= F^2.
-FORCE_BOUND_FORMS = ("norm", "scaled", "squared")
-
-#: eps of the ``norm`` form, N: at f = 0 its gradient is 0 instead of undefined; beyond 1 N it differs
-#: from ||f|| by less than 5e-7 N.
-FORCE_NORM_SMOOTHING = 1e-3
-
-#: The node dynamics tau_k = M(q_k) a_k + b(q_k, .) - J^T f_k (b: Coriolis, centrifugal, gravity): ``node``
-#: b(q_k, v_k), the paper's; ``average`` (h_{k-1} b(q_k, v_k) + h_k b(q_k, v_{k+1})) / (h_{k-1} + h_k), the
-#: velocity terms of the two intervals meeting at node k, each weighed by the half interval it covers
-#: (:func:`average_weights`; b(q_N, v_N) at the last node). With semi-implicit Euler, ``average`` makes
-#: the change of centroidal momentum between the intervals' midpoints the impulse of the forces to
-#: second order, also across a velocity jump (an impact, a push-off) and where the step changes;
-#: ``node`` leaves a first-order error that fast rotations exploit (docs/verification.md).
-DYNAMICS_FORMS = ("node", "average")
-
-#: The contact rows of a contact group whose points sit on one rigid body (a flat foot's corners):
-#: ``all`` gives every point its height and no-slip rows (the paper's); ``independent`` keeps only as
-#: many as the body's placement on the ground has, 3 heights (2 for a line of points) and 3 slip
-#: rows (one point's x and y, a second point's move across the line between them), and drops the
-#: rest, which follow from the others and make the equality Jacobian rank-deficient
-#: (docs/performance.md, "Cost against the horizon": an iteration's cost about linear in the horizon, but
-#: more iterations on some tasks, so it is an option, not the default).
-CONTACT_ROW_FORMS = ("all", "independent")
-
-#: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, SPEC.md's (each
-#: point's position where the start stance puts it on the ground, its force m g / n along the world's z);
-#: ``frame``, the paper's reference code's (every position at the world's origin, each force m g / n along
-#: its contact frame's own z axis at the node's warm-start pose).
-WARM_START_CONTACTS = ("stance", "frame")
 
 
 @dataclass(frozen=True)
@@ -112,7 +81,7 @@ class Problem:
     force component's change between nodes (None: unbounded).
     ``force_bound`` is the form of the rows bounding each contact force's norm
     (:data:`FORCE_BOUND_FORMS`); ``dynamics`` the velocity terms of the node dynamics
-    (:data:`DYNAMICS_FORMS`).
+    (:data:`DYNAMICS_FORMS`), ``integration`` the scheme between the nodes (:data:`INTEGRATION_FORMS`).
     ``clearance_points`` are frames that never touch the ground and stay above
     it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
     its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
@@ -146,6 +115,7 @@ class Problem:
     phase_intervals: tuple[tuple[int, int], ...] = ()
     free_durations: tuple[FreeDuration, ...] = ()
     total_duration: tuple[float, float] | None = None
+    integration: str = "euler"
 
     def __post_init__(self) -> None:
         if self.steps is None:
@@ -154,14 +124,7 @@ class Problem:
             self.phase_intervals = ((0, len(self.schedule) - 1),)
         if self.steps.shape != (len(self.schedule) - 1,):
             raise ValueError(f"steps must hold one step per interval ({len(self.schedule) - 1}), got shape {self.steps.shape}")
-        if self.force_bound not in FORCE_BOUND_FORMS:
-            raise ValueError(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {self.force_bound!r}")
-        if self.dynamics not in DYNAMICS_FORMS:
-            raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {self.dynamics!r}")
-        if self.contact_rows not in CONTACT_ROW_FORMS:
-            raise ValueError(f"contact_rows must be one of {', '.join(CONTACT_ROW_FORMS)}, got {self.contact_rows!r}")
-        if self.warm_start_contacts not in WARM_START_CONTACTS:
-            raise ValueError(f"warm_start_contacts must be one of {', '.join(WARM_START_CONTACTS)}, got {self.warm_start_contacts!r}")
+        check_forms(self.force_bound, self.dynamics, self.contact_rows, self.integration, self.warm_start_contacts)
 
     @property
     def n_nodes(self) -> int:
@@ -261,6 +224,7 @@ def build_problem(
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
     total_duration: tuple[float, float] | None = None,
+    integration: str = "euler",
 ) -> Problem:
     """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
     and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
@@ -275,7 +239,8 @@ def build_problem(
     those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
     is the form of the force-bound rows, ``dynamics`` the form of the node dynamics, ``contact_rows``
     which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`), ``warm_start_contacts`` the
-    warm start's contact positions and forces (:data:`WARM_START_CONTACTS`; no row). ``upside_down_phase``
+    warm start's contact positions and forces (:data:`WARM_START_CONTACTS`; no row), ``integration`` the
+    scheme between the nodes (:data:`INTEGRATION_FORMS`; ``trapezoid`` needs ``dynamics = "node"``). ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
@@ -356,4 +321,4 @@ def build_problem(
                    clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
                    dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane,
                    contact_rows=contact_rows, phase_intervals=tuple(intervals), free_durations=tuple(free),
-                   total_duration=total, warm_start_contacts=warm_start_contacts)
+                   total_duration=total, warm_start_contacts=warm_start_contacts, integration=integration)

@@ -89,6 +89,7 @@ class Result:
     friction_coefficient: float | None = None
     force_limit: float | None = None
     dynamics: str | None = None
+    integration: str | None = None
     start_q: np.ndarray | None = None
     target_q: np.ndarray | None = None
     contact_frames: dict[str, list] | None = None

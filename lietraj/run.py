@@ -31,6 +31,7 @@ def run_task(
     on_iteration: Callable[[Iteration], None] | None = None,
     force_bound: str | None = None,
     dynamics: str | None = None,
+    integration: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
     warm_start: Result | None = None,
@@ -44,7 +45,8 @@ def run_task(
     ``sigma`` and ``seed`` add N(0, sigma^2) noise to the warm start, the same
     vector for the same seed. The formulation options (kept in ``result.options``):
     ``force_bound`` replaces the task file's form of the force bound, ``dynamics`` its
-    form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`),
+    form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`), ``integration`` its scheme between the nodes
+    (:data:`lietraj.problem.INTEGRATION_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
     (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
@@ -62,7 +64,8 @@ def run_task(
         raise ValueError(f"sigma must be >= 0, got {sigma}")
     if refine < 0:
         raise ValueError(f"refine must be >= 0, got {refine}")
-    formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, free_durations=free_durations)
+    formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, integration=integration,
+                       free_durations=free_durations)
     problem = load_problem(task, representation, h=h, **formulation)
     source, levels = warm_start, []
     for level in range(refine + 1):
@@ -79,7 +82,8 @@ def run_task(
             break
         warm_start = result
     result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, dynamics=problem.dynamics,
-                          stock_limits=stock_limits, quaternion_sign=quaternion_sign, free_durations=free_durations,
+                          integration=problem.integration, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
+                          free_durations=free_durations,
                           warm_start=None if source is None else source.task)
     if refine:
         result.options["refinement"] = levels
@@ -88,7 +92,7 @@ def run_task(
 
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
 #: option existed (those runs used it).
-FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "stock_limits": False, "quaternion_sign": "hemisphere",
+FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "stock_limits": False, "quaternion_sign": "hemisphere",
                         "free_durations": None}
 
 

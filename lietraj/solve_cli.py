@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS
+from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, INTEGRATION_FORMS
 from .representations import REPRESENTATIONS
 from .verdicts import EXIT_CODES, SOLVE_EXITS, exit_codes_help, format_summary, has_flight, verdict_line
 
@@ -40,6 +40,9 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
     solve.add_argument("--dynamics", default=None, choices=list(DYNAMICS_FORMS),
                        help="node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
                             "physically consistent across impacts and fast turns) (default: the task file's, else average)")
+    solve.add_argument("--integration", default=None, choices=list(INTEGRATION_FORMS),
+                       help="scheme between the nodes: euler (semi-implicit, the paper's) or trapezoid (second order, "
+                            "velocities at the nodes; needs --dynamics node) (default: the task file's, else euler)")
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--free-durations", type=float, default=None, metavar="F",
                        help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
@@ -66,7 +69,7 @@ def run_solve(args: argparse.Namespace) -> int:
     options.update(parse_ipopt_option(text) for text in args.ipopt)
     check_ipopt_options(options)
     formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics,
-                       free_durations=args.free_durations)
+                       integration=args.integration, free_durations=args.free_durations)
     if args.refine < 0:
         raise ValueError(f"--refine must be at least 0, got {args.refine}")
     problem = load_problem(args.task, args.repr, h=args.h, **formulation)
@@ -137,7 +140,8 @@ def solve_exit(result, simulation: dict | None = None) -> tuple[int, str]:
         return 3, "the motion does not do the task (target, flip or handstand; see the summary)"
     report = result.verify or {}
     if not report.get("passed"):
-        hint = "; planned with the paper's node dynamics: try --dynamics average" if result.dynamics == "node" else ""
+        paper = result.dynamics == "node" and result.integration != "trapezoid"  # (the trapezoid needs the node form)
+        hint = "; planned with the paper's node dynamics: try --dynamics average" if paper else ""
         return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"]) + hint
     if simulation is not None and not simulation["executed"]:
         why = simulation.get("error") or ", ".join(simulation["failed"])

@@ -44,7 +44,8 @@ import numpy as np
 import pinocchio as pin
 
 from .phases import Phase, phase_nodes, scale_steps
-from .problem import CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, WARM_START_CONTACTS, HintSpec, Problem, SuccessSpec, build_problem
+from .problem import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, INTEGRATION_FORMS, WARM_START_CONTACTS, HintSpec, Problem,
+                      SuccessSpec, build_problem)
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .task_terrain import read_terrain_table
@@ -52,7 +53,7 @@ from .terrain import FLAT, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "contact_rows", "warm_start_contacts", "upside_down_phase", "flip_tilt", "joint_limits", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "upside_down_phase", "flip_tilt", "joint_limits", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
 _REQUIRED = ("robot", "h", "target_displacement", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -107,6 +108,7 @@ class TaskSpec:
     body_clearance: bool | tuple[str, ...]
     force_bound: str
     dynamics: str = _DEFAULTS["dynamics"]
+    integration: str = _DEFAULTS["integration"]
     contact_rows: str = _DEFAULTS["contact_rows"]
     warm_start_contacts: str = _DEFAULTS["warm_start_contacts"]
     upside_down_phase: int | None = None
@@ -209,18 +211,12 @@ def read_task(task: str | Path) -> TaskSpec:
     elif not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true, false or a list of joint-name patterns, got {body_clearance!r}")
     force_rate = raw.get("force_rate", _DEFAULTS["force_rate"])
-    force_bound = raw.get("force_bound", _DEFAULTS["force_bound"])
-    if force_bound not in FORCE_BOUND_FORMS:
-        fail(f"force_bound must be one of {', '.join(FORCE_BOUND_FORMS)}, got {force_bound!r}")
-    dynamics = raw.get("dynamics", _DEFAULTS["dynamics"])
-    if dynamics not in DYNAMICS_FORMS:
-        fail(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {dynamics!r}")
-    contact_rows = raw.get("contact_rows", _DEFAULTS["contact_rows"])
-    if contact_rows not in CONTACT_ROW_FORMS:
-        fail(f"contact_rows must be one of {', '.join(CONTACT_ROW_FORMS)}, got {contact_rows!r}")
-    warm_start_contacts = raw.get("warm_start_contacts", _DEFAULTS["warm_start_contacts"])
-    if warm_start_contacts not in WARM_START_CONTACTS:
-        fail(f"warm_start_contacts must be one of {', '.join(WARM_START_CONTACTS)}, got {warm_start_contacts!r}")
+    forms = {}
+    for key, options in (("force_bound", FORCE_BOUND_FORMS), ("dynamics", DYNAMICS_FORMS), ("contact_rows", CONTACT_ROW_FORMS),
+                         ("integration", INTEGRATION_FORMS), ("warm_start_contacts", WARM_START_CONTACTS)):
+        forms[key] = raw.get(key, _DEFAULTS[key])
+        if forms[key] not in options:
+            fail(f"{key} must be one of {', '.join(options)}, got {forms[key]!r}")
     turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
     if len(turns) > 1:
         fail(f"give at most one of {', '.join(turns)}")
@@ -275,10 +271,7 @@ def read_task(task: str | Path) -> TaskSpec:
         hint=hint,
         success=SuccessSpec(flip_axis, inverted_phase),
         body_clearance=body_clearance,
-        force_bound=force_bound,
-        dynamics=dynamics,
-        contact_rows=contact_rows,
-        warm_start_contacts=warm_start_contacts,
+        **forms,
         upside_down_phase=upside_down_phase,
         flip_tilt=number(raw["flip_tilt"], "flip_tilt", positive=True) if "flip_tilt" in raw else None,
         joint_limits=joint_limits,
@@ -289,14 +282,16 @@ def read_task(task: str | Path) -> TaskSpec:
 
 
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
-                 force_bound: str | None = None, dynamics: str | None = None, h: float | None = None,
+                 force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
+                 h: float | None = None,
                  free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
-    the node dynamics. ``h`` replaces the file's step and scales the phases' own steps alike (the phase
-    durations must be multiples of them); the force-rate bound, given per node, is scaled with it, so
+    the node dynamics, ``integration`` its scheme between the nodes. ``h`` replaces the file's step and
+    scales the phases' own steps alike (the phase durations must be multiples of them); the
+    force-rate bound, given per node, is scaled with it, so
     that the bound per second is the file's. ``free_durations`` (a fraction, 0 < f < 1) makes every
     phase of fixed duration d a decision within d (1 -+ f), at the same node count (the phases with a
     range keep theirs).
@@ -341,6 +336,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             body_clearance=spec.body_clearance,
             force_bound=spec.force_bound if force_bound is None else force_bound,
             dynamics=spec.dynamics if dynamics is None else dynamics,
+            integration=spec.integration if integration is None else integration,
             contact_rows=spec.contact_rows,
             warm_start_contacts=spec.warm_start_contacts,
             terrain=spec.terrain,

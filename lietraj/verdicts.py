@@ -78,7 +78,8 @@ def format_summary(record: dict, flight: bool = True) -> str:
     """A human-readable block of a run's summary (``flight``: whether the motion has a flight phase)."""
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
-        f"formulation: {record['dynamics']} dynamics, force bound {record['force_bound']}, "
+        f"formulation: {record['dynamics']} dynamics, {record.get('integration', 'euler')} integration, "
+        f"force bound {record['force_bound']}, "
         + ("the URDF's joint limits" if record["stock_limits"] else "joint limits with the task file's overrides")
         + (f"; warm start from {record['warm_start']}" if record.get("warm_start") else ""),
         *([] if not record.get("refinement") else ["grid refinement: " + " -> ".join(

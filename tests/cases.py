@@ -55,6 +55,12 @@ def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
 
 
+def trapezoid_problem(robot_name: str, representation: str):
+    """The small problem under the trapezoidal integration with the node dynamics it needs (its free
+    durations kept: every trapezoid row has its duration columns)."""
+    return dataclasses.replace(small_problem(robot_name, representation), dynamics="node", integration="trapezoid")
+
+
 @functools.cache
 def small_transcription(robot_name: str, representation: str, terrain: str = "flat") -> Transcription:
     return Transcription(small_problem(robot_name, representation, terrain))

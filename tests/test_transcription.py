@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, robot, rows_of_label, small_problem, small_transcription
+from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, robot, rows_of_label, small_problem, small_transcription, trapezoid_problem
 from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -264,3 +264,30 @@ def test_dynamics_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="dynamics must be one of"):
         build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], dynamics="rk4")
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@settings(max_examples=2, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.05, 0.3, 1.0]))
+def test_trapezoid_integration_matches_finite_differences(robot_name, representation, seed, spread):
+    """With integration = trapezoid (and the node dynamics), every kind's rows match central differences
+    (the integrations' blocks on both ends' rates and on the free durations), and the integration rows
+    are the trapezoidal rule over each interval's step at z: v_{k+1} - v_k - h_k (a_k + a_{k+1}) / 2,
+    x_{k+1} (-) (x_k (+) h_k (V_k + V_{k+1}) / 2), s_{k+1} - s_k - h_k (v_k + v_{k+1})_joints / 2."""
+    t = Transcription(trapezoid_problem(robot_name, representation))
+    z = random_state(t, seed, spread)
+    analytic = t.pattern.csr(t.jacobian(z)).toarray()
+    numeric = fd_jacobian(t, z)
+    for label in {label.kind for label in t.row_labels}:
+        try:
+            assert_jacobian_close(analytic[rows_of_label(t, label)], numeric[rows_of_label(t, label)], rtol=1e-6)
+        except AssertionError as error:
+            raise AssertionError(f"{label} ({robot_name}, {representation}, trapezoid): {error}") from None
+    g, lay, h = t.constraints(z, np.zeros(t.n_constraints)), t.layout, t.steps(z)[:, None]
+    assert len(set(h[:, 0])) > 2  # unequal steps, two of them decisions
+    v, a, x, s = (z[cols] for cols in (lay.vel_idx, lay.acc_idx, lay.base_idx, lay.joint_idx))
+    residual = lay.rep.integration_residuals(x, 0.5 * (v[:-1, :6] + v[1:, :6]), h[:, 0], jacobians=False)[0]
+    for label, expected in (("velocity_integration", v[1:] - v[:-1] - h * (a[:-1] + a[1:]) / 2), ("base_integration", residual),
+                            ("joint_integration", s[1:] - s[:-1] - h * (v[:-1, 6:] + v[1:, 6:]) / 2)):
+        np.testing.assert_allclose(g[lay.rows[label]], expected, rtol=1e-12, atol=1e-12, err_msg=label)

@@ -106,41 +106,42 @@ class DurationColumns:
 
 
 class LinearDifference(Constraint):
-    """Rows z[later] - z[earlier] (- h z[rate]) between nodes, with constant diagonal blocks:
-    ``columns(layout)`` gives (later, earlier, rate or None), (instances, size) columns each;
-    ``terms`` their values at z (by default gathered from z); ``steps(source)`` each instance's h from
-    the intervals' steps and the nodes' (the problem's, or the workspace's at z). Where the steps are
-    decisions the rate block is written at each state, with the columns of the durations."""
+    """Rows z[later] - z[earlier] (- h w) between nodes, with constant diagonal blocks: ``columns(layout)``
+    gives (later, earlier, rates), (instances, size) columns each, ``rates`` a tuple (empty: no rate
+    term) whose mean is the rate w (one: Euler's rate; two: the trapezoid's ends); ``terms`` their values
+    at z (later, earlier, w or None); ``steps(source, node_source)`` each instance's h from the intervals'
+    steps and the nodes' (the problem's, or the workspace's at z). Where the steps are decisions the
+    rate blocks are written at each state, with the columns of the durations."""
 
     @classmethod
-    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         raise NotImplementedError
 
-    @classmethod
-    def steps(cls, steps: np.ndarray, node_steps: np.ndarray) -> np.ndarray:
+    def steps(self, steps: np.ndarray, node_steps: np.ndarray) -> np.ndarray:
         """(instances, ...) each instance's step h of its rate term from the intervals' ``steps`` and the
         nodes' ``node_steps`` (by default its interval's)."""
         return steps
 
     def terms(self, ws: Workspace, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """z at the columns of :meth:`columns`."""
-        return z[self.later], z[self.earlier], None if self.rate is None else z[self.rate]
+        """z at the columns of :meth:`columns`, the rates' mean."""
+        return z[self.later], z[self.earlier], mean([z[rate] for rate in self.rates]) if self.rates else None
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
-        self.later, self.earlier, self.rate = self.columns(layout)
+        self.later, self.earlier, self.rates = self.columns(layout)
         add_diagonal(pattern, rows, self.later, 1.0)
         add_diagonal(pattern, rows, self.earlier, -1.0)
-        self.free = self.rate is not None and len(layout.duration_idx) > 0
-        if self.rate is not None:
-            problem = layout.problem
+        self.free = bool(self.rates) and len(layout.duration_idx) > 0
+        if self.rates:
+            problem, self.share = layout.problem, 1.0 / len(self.rates)  # each rate's part of the mean
             self.h = self.steps(problem.steps, problem.node_steps)[:, None]
             if self.free:
-                self.rate_block = pattern.add(rows, self.rate, np.eye(rows.shape[1], dtype=bool))
+                self.rate_blocks = [pattern.add(rows, rate, np.eye(rows.shape[1], dtype=bool)) for rate in self.rates]
                 self.sensitivity = self.steps(problem.step_sensitivity, node_steps(problem.step_sensitivity))
                 self.durations = DurationColumns(pattern, layout, rows, self.sensitivity != 0)
             else:
-                add_diagonal(pattern, rows, self.rate, -self.h[:, 0])
+                for rate in self.rates:
+                    add_diagonal(pattern, rows, rate, -self.h[:, 0] * self.share)
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         later, earlier, rate = self.terms(ws, z)
@@ -153,8 +154,14 @@ class LinearDifference(Constraint):
         if not self.free:
             return
         h = self.steps(ws.steps, ws.node_steps)
-        self.rate_block.write(data, -np.broadcast_to(h[:, None], self.rate.shape))  # the diagonals' entries
+        for block, rate in zip(self.rate_blocks, self.rates):  # the diagonals' entries
+            block.write(data, -np.broadcast_to(h[:, None] * self.share, rate.shape))
         self.durations.write(data, -self.terms(ws, z)[2], self.sensitivity)
+
+
+def mean(parts: list[np.ndarray]) -> np.ndarray:
+    """The mean of equal-shaped arrays (one: itself, the same array)."""
+    return parts[0] if len(parts) == 1 else sum(parts[1:], parts[0]) / len(parts)
 
 
 def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, scale: float | np.ndarray) -> None:

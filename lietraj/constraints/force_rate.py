@@ -47,9 +47,9 @@ class ForceRate(LinearDifference):
         return stay_rows(layout, 3, -rate, rate, stays)
 
     @classmethod
-    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         stays = fixed_stays(layout)
-        return layout.force_cols[layout.stay_to[stays]], layout.force_cols[layout.stay_from[stays]], None
+        return layout.force_cols[layout.stay_to[stays]], layout.force_cols[layout.stay_from[stays]], ()
 
 
 class ForceRatePerSecond(Constraint):

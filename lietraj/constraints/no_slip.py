@@ -25,9 +25,9 @@ class NoSlip(LinearDifference):
         return stay_rows(layout, 2, 0.0, 0.0, layout.slip_stays)
 
     @classmethod
-    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, None | np.ndarray]:
+    def columns(cls, layout: Layout) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         stays = layout.slip_stays
-        return layout.pos_cols[layout.stay_to[stays], :2], layout.pos_cols[layout.stay_from[stays], :2], None
+        return layout.pos_cols[layout.stay_to[stays], :2], layout.pos_cols[layout.stay_from[stays], :2], ()
 
 
 class NoTurn(Constraint):
