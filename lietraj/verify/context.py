@@ -1,4 +1,4 @@
-"""What every check reads: the trajectory, the model, the steps, the contact frames, the limits, the phases."""
+"""What every check reads: the trajectory, the model, the steps and the scheme, the contact frames, the limits, the phases."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..phases import average_weights, node_steps
-from ..problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS
+from ..problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, INTEGRATION_FORMS
 from ..result import Result
 from ..robots import Robot
 from ..terrain import FRICTION_COEFFICIENT, Terrain
@@ -45,6 +45,10 @@ class Context:
         if dynamics not in DYNAMICS_FORMS:
             raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {dynamics!r}")
         self.dynamics = dynamics
+        integration = getattr(result, "integration", None) or "euler"  # results from before the option: Euler's
+        if integration not in INTEGRATION_FORMS:
+            raise ValueError(f"integration must be one of {', '.join(INTEGRATION_FORMS)}, got {integration!r}")
+        self.integration, self.trapezoid = integration, integration == "trapezoid"
         self.terrain = Terrain.from_dict({**(getattr(result, "terrain", None) or {}), "friction": self.mu})
         self.contact = np.asarray(result.in_contact, dtype=bool)
         self.forces = np.where(self.contact[..., None], result.forces, 0.0)
@@ -55,6 +59,12 @@ class Context:
         self.com = np.zeros((self.n, 3))
         for k, q in enumerate(result.q):
             self.positions[k], self.com[k] = points_and_com(self, q)
+
+    def interval_velocities(self) -> np.ndarray:
+        """(N, nv) each interval's velocity as the plan's scheme reads it: v_{k+1} (Euler's velocity over
+        interval k), or the mean of its ends (v_k + v_{k+1}) / 2 (the trapezoid's, velocities at the nodes)."""
+        v = self.result.v
+        return 0.5 * (v[:-1] + v[1:]) if self.trapezoid else v[1:]
 
     def fext(self, q: np.ndarray, forces: np.ndarray) -> pin.StdVec_Force:
         """World-frame forces at the contact points as Pinocchio's joint-local external forces (needs oMi of q)."""

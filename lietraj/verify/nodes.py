@@ -49,8 +49,10 @@ def node_checks(ctx: Context) -> dict[str, float]:
     recorded = np.asarray(r.positions, dtype=float)
     # a trajectory from elsewhere records no positions (lietraj reads them as zeros): nothing to compare
     out["position_mismatch"] = float(np.linalg.norm(recorded - ctx.positions, axis=-1).max()) if recorded.any() else float("nan")
-    out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - ctx.node_steps[:-1, None] * r.a[:-1]).max())
-    out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - ctx.steps[:, None] * r.v[1:, 6:]).max())
+    # the scheme's rates: Euler's a_k over node k's hold, or the trapezoid's mean of the interval's ends over it
+    acceleration, step = (0.5 * (r.a[:-1] + r.a[1:]), ctx.steps) if ctx.trapezoid else (r.a[:-1], ctx.node_steps[:-1])
+    out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - step[:, None] * acceleration).max())
+    out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - ctx.steps[:, None] * ctx.interval_velocities()[:, 6:]).max())
     return out
 
 

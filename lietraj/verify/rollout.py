@@ -25,6 +25,11 @@ def rollout(ctx: Context) -> dict[str, float]:
     from its joint motion and forces ends off; the feedback only removes the drift of light links
     (docs/verification.md, "Beyond the grid: rollout").
 
+    A trapezoid plan (velocities at the nodes, every rate linear over an interval) is replayed from its
+    flight's first node to its last, where the landing's forces start: each interval with the joints'
+    reference at the mean of its ends' accelerations (which the trapezoid's joint positions follow
+    exactly) and the torques linear between its ends.
+
     Contact phases are not rolled out: replaying prescribed forces on a foot in contact is unstable
     with a time constant shorter than a node step (docs/verification.md)."""
     model, data, r, steps = ctx.model, ctx.data, ctx.result, ctx.steps
@@ -39,41 +44,51 @@ def rollout(ctx: Context) -> dict[str, float]:
             return pin.integrate(model, r.q[0], -0.5 * steps[0] * r.v[0]), r.v[0]
         return pin.integrate(model, r.q[k - 1], 0.5 * steps[k - 1] * r.v[k]), r.v[k]
 
-    def acceleration(q, v, node, elapsed):
-        """Forward dynamics at ``elapsed`` s into node ``node``'s hold; also the feedback torque's peak."""
-        reference_q, reference_v = references[node]
-        joint_error = reference_q[7:] + elapsed * reference_v[6:] + 0.5 * elapsed**2 * r.a[node, 6:] - q[7:]
-        joint_rate_error = reference_v[6:] + elapsed * r.a[node, 6:] - v[6:]
+    def holds(first, end):
+        """A flight's holds, each (reference q and v at its start, the joints' reference acceleration, its
+        duration, the torques at its start and end, the forces), and the plan's configuration at the end."""
+        if ctx.trapezoid:  # interval by interval, from node first to node end - 1
+            return ([(r.q[k], r.v[k], 0.5 * (r.a[k] + r.a[k + 1]), steps[k], r.tau[k], r.tau[k + 1], ctx.forces[k])
+                     for k in range(first, end - 1)], r.q[end - 1])
+        # node k's hold: from one interval middle to the next
+        return [(*middle(k), r.a[k], ctx.node_steps[k], r.tau[k], r.tau[k], ctx.forces[k]) for k in range(first, end)], middle(end)[0]
+
+    def acceleration(q, v, hold, elapsed):
+        """Forward dynamics at ``elapsed`` s into ``hold``; also the feedback torque's peak."""
+        reference_q, reference_v, reference_a, duration, tau_start, tau_end, forces = hold
+        joint_error = reference_q[7:] + elapsed * reference_v[6:] + 0.5 * elapsed**2 * reference_a[6:] - q[7:]
+        joint_rate_error = reference_v[6:] + elapsed * reference_a[6:] - v[6:]
         inverse_inertia = pin.computeMinverse(model, data, q)[6:, 6:]
         feedback = np.linalg.solve(inverse_inertia, stiffness * joint_error + damping * joint_rate_error)
         pin.forwardKinematics(model, data, q)
-        tau = np.concatenate([zeros, r.tau[node] + feedback])
-        return pin.aba(model, data, q, v, tau, ctx.fext(q, ctx.forces[node])), float(np.abs(feedback).max(initial=0.0))
+        tau = np.concatenate([zeros, tau_start + (tau_end - tau_start) * (elapsed / duration) + feedback])
+        return pin.aba(model, data, q, v, tau, ctx.fext(q, forces)), float(np.abs(feedback).max(initial=0.0))
 
     for first, end in ctx.phases:
         if ctx.contact[first].any():
             continue
-        references = {k: middle(k) for k in range(first, end)}
-        q, v = (np.array(x) for x in references[first])
+        flight, planned = holds(first, end)
+        if not flight:  # a one-node flight of a trapezoid plan: nothing between its landing's forces and the push-off's
+            continue
+        q, v = np.array(flight[0][0]), np.array(flight[0][1])
         peak = 0.0
         with np.errstate(all="ignore"):
-            for step in range((end - first) * ROLLOUT_SUBSTEPS):
-                node, substep = first + step // ROLLOUT_SUBSTEPS, step % ROLLOUT_SUBSTEPS
-                dt = ctx.node_steps[node] / ROLLOUT_SUBSTEPS  # node k's hold: from one interval middle to the next
+            for step in range(len(flight) * ROLLOUT_SUBSTEPS):
+                hold, substep = flight[step // ROLLOUT_SUBSTEPS], step % ROLLOUT_SUBSTEPS
+                dt = hold[3] / ROLLOUT_SUBSTEPS
                 elapsed = substep * dt
-                a1, f1 = acceleration(q, v, node, elapsed)
+                a1, f1 = acceleration(q, v, hold, elapsed)
                 v2 = v + 0.5 * dt * a1
-                a2, f2 = acceleration(pin.integrate(model, q, 0.5 * dt * v), v2, node, elapsed + 0.5 * dt)
+                a2, f2 = acceleration(pin.integrate(model, q, 0.5 * dt * v), v2, hold, elapsed + 0.5 * dt)
                 v3 = v + 0.5 * dt * a2
-                a3, f3 = acceleration(pin.integrate(model, q, 0.5 * dt * v2), v3, node, elapsed + 0.5 * dt)
+                a3, f3 = acceleration(pin.integrate(model, q, 0.5 * dt * v2), v3, hold, elapsed + 0.5 * dt)
                 v4 = v + dt * a3
-                a4, f4 = acceleration(pin.integrate(model, q, dt * v3), v4, node, elapsed + dt)
+                a4, f4 = acceleration(pin.integrate(model, q, dt * v3), v4, hold, elapsed + dt)
                 q = pin.integrate(model, q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
                 v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
                 peak = max(peak, f1, f2, f3, f4)
                 if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                     return dict.fromkeys(out, np.inf)
-        planned = middle(end)[0]
         position, rotation = pose_error(np.concatenate([q[:7], planned[7:]]), planned)
         rolled_points, rolled_com = points_and_com(ctx, q)
         planned_points, planned_com = points_and_com(ctx, planned)
@@ -90,18 +105,18 @@ def rollout(ctx: Context) -> dict[str, float]:
 def representation_drift(ctx: Context) -> dict[str, float]:
     """The base poses against the exact SE(3) integration of the base twists, per phase from its first node.
 
-    Over phase nodes first..end, M_{k+1} = M_k Exp(h V_{k+1}) from M_first = the
+    Over phase nodes first..end, M_{k+1} = M_k Exp(h V_{k+1}) (the trapezoid's mean twist) from M_first = the
     first node's pose; the largest position (m) and rotation (rad) gap to the
     trajectory's own poses. Zero for se3, quat2 and quat3, whose integration is
     that exponential; a first-order integration (quat1, rpy) leaves a gap.
     """
-    r = ctx.result
-    poses = [pin.XYZQUATToSE3(q[:7]) for q in r.q]
+    poses = [pin.XYZQUATToSE3(q[:7]) for q in ctx.result.q]
+    twists = ctx.interval_velocities()[:, :6]  # V_{k+1}, or the trapezoid's (V_k + V_{k+1}) / 2
     position = rotation = 0.0
     for first, end in ctx.phases:
         exact = poses[first]
         for k in range(first, end):
-            exact = exact * pin.exp6(pin.Motion(ctx.steps[k] * r.v[k + 1][:6]))
+            exact = exact * pin.exp6(pin.Motion(ctx.steps[k] * twists[k]))
             gap = exact.inverse() * poses[k + 1]
             position = max(position, float(np.linalg.norm(poses[k + 1].translation - exact.translation)))
             rotation = max(rotation, float(np.linalg.norm(pin.log3(gap.rotation))))
