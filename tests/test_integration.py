@@ -14,7 +14,7 @@ from cases import random_state, small_problem, trapezoid_problem
 
 import lietraj
 from lietraj import Phase, build_problem, load_robot
-from lietraj.io import load_result, load_trajectory, save_result, export_json
+from lietraj.io import export_json, load_result, load_trajectory, save_result
 from lietraj.phases import node_steps
 from lietraj.result import Result
 from lietraj.tasks import load_problem
@@ -92,6 +92,12 @@ def test_a_trapezoid_plan_verifies_in_its_scheme_and_fails_read_as_euler():
     assert report["passed"], report["failed"]
     as_euler = lietraj.verify(Result(**{**vars(result), "integration": None}), load_robot("go2"))  # an old result: euler
     assert {"velocity_integration", "joint_integration", "linear_momentum", "angular_momentum"} <= set(as_euler["failed"])
+
+
+def test_an_euler_plan_fails_read_as_a_trapezoid(go2_hop):
+    report = lietraj.verify(Result(**{**vars(go2_hop), "integration": "trapezoid"}), load_robot("go2"))
+    assert go2_hop.verify["passed"]
+    assert {"velocity_integration", "joint_integration", "linear_momentum", "angular_momentum"} <= set(report["failed"])
 
 
 def test_the_scheme_is_kept_in_result_and_trajectory_files(tmp_path):
