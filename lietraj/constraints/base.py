@@ -109,7 +109,7 @@ class LinearDifference(Constraint):
     """Rows z[later] - z[earlier] (- h w) between nodes, with constant diagonal blocks: ``columns(layout)``
     gives (later, earlier, rates), (instances, size) columns each, ``rates`` a tuple (empty: no rate
     term) whose mean is the rate w (one: Euler's rate; two: the trapezoid's ends); ``terms`` their values
-    at z (later, earlier, w or None); ``steps(source, node_source)`` each instance's h from the intervals'
+    at z (later, earlier, w or None); ``steps(steps, node_steps)`` each instance's h from the intervals'
     steps and the nodes' (the problem's, or the workspace's at z). Where the steps are decisions the
     rate blocks are written at each state, with the columns of the durations."""
 
