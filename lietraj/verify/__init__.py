@@ -30,7 +30,10 @@ at node time t_k is (v_k + v_{k+1}) / 2. The checks beyond the grid read the
 trajectory that way, so that a sound solution agrees with them to O(h^2). Where
 the steps differ (a phase with its own step), interval k lasts h_k = t_{k+1} - t_k,
 node k's forces act from the middle of interval k - 1 to the middle of interval k,
-hbar_k = (h_{k-1} + h_k) / 2, and v_{k+1} = v_k + hbar_k a_k.
+hbar_k = (h_{k-1} + h_k) / 2, and v_{k+1} = v_k + hbar_k a_k. A plan made with the trapezoidal
+rule (``Result.integration``; :data:`lietraj.problem.INTEGRATION_FORMS`) is read in its own scheme:
+velocities at the nodes, every rate and wrench linear over an interval (docs/verification.md, "The
+integration").
 
 :func:`task_outcome` decides whether the motion did the task (target reached;
 for flips a full turn; for the handstand the base upside down).
