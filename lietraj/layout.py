@@ -5,7 +5,9 @@ Decision vector, node after node (k = 0..N)::
     [ x_k (nx: base, the representation's coordinates) | s_k (nj: joint positions)
       | v_k (nv) | a_k (nv) | per contact point in contact at k: f (3, world) , c (3, world) ]
 
-then, after the last node, the durations of the phases whose duration is a decision (one each).
+then, after the last node, the steps of the intervals of the phases whose duration is a decision
+(one each: each row reads its own interval's, so the KKT system stays banded; rows hold a phase's
+steps equal).
 
 Constraint vector: the rows of every constraint kind (``lietraj/constraints/``),
 each kind's instances placed by (node, place, point, registry order) with the
@@ -102,7 +104,7 @@ class Layout:
     """Variable and row layout of one problem (read-only once built).
 
     Variables: ``base_idx`` (N+1, nx), ``joint_idx`` (N+1, nj), ``vel_idx`` and ``acc_idx``
-    (N+1, nv), ``duration_idx`` (free phases,); the contact pairs (node, point) in contact, in layout order (``pair_node``,
+    (N+1, nv), ``step_idx`` (free intervals,); the contact pairs (node, point) in contact, in layout order (``pair_node``,
     ``pair_point``), with ``force_cols`` and ``pos_cols`` (pairs, 3); ``force_idx[k][j]`` and
     ``pos_idx[k][j]`` give the same per node and point. ``free_node``, ``free_point``: the
     (node, point) not in contact; ``stay_from``, ``stay_to``: the pairs of a point in contact
@@ -153,8 +155,8 @@ class Layout:
                 pair_node.append(k)
                 pair_point.append(j)
                 offset += 6
-        self.duration_idx = np.arange(offset, offset + len(self.problem.free_durations))
-        self.n_variables = offset + len(self.duration_idx)
+        self.step_idx = np.arange(offset, offset + len(self.problem.free_intervals))
+        self.n_variables = offset + len(self.step_idx)
         self.base_idx, self.joint_idx = np.array(base), np.array(joint)
         self.vel_idx, self.acc_idx = np.array(vel), np.array(acc)
         self.force_cols = np.array(force, dtype=int).reshape(-1, 3)

@@ -68,9 +68,9 @@ def average_weights(steps: np.ndarray) -> np.ndarray:
 
 
 def average_weight_sensitivity(steps: np.ndarray, sensitivity: np.ndarray) -> np.ndarray:
-    """(N, free phases) the derivatives of :func:`average_weights` by the free durations, given
-    d h_k / d T_c (``sensitivity``, (N, free phases)): (h_{k-1} dh_k - h_k dh_{k-1}) / (h_{k-1} + h_k)^2
-    (0 at node 0, whose weight is 1/2 whatever its step, and inside a phase, whose steps are equal)."""
+    """(N, free steps) the derivatives of :func:`average_weights` by the free steps, given d h_k / d h_c
+    (``sensitivity``, (N, free steps)): (h_{k-1} dh_k - h_k dh_{k-1}) / (h_{k-1} + h_k)^2 (0 at node 0,
+    whose weight is 1/2 whatever its step)."""
     before = np.concatenate([steps[:1], steps[:-1]])
     before_sensitivity = np.concatenate([sensitivity[:1], sensitivity[:-1]])
     return (before[:, None] * sensitivity - steps[:, None] * before_sensitivity) / ((before + steps) ** 2)[:, None]

@@ -166,8 +166,24 @@ class Problem:
         """(N+1,) :func:`node_steps` of the problem's steps."""
         return node_steps(self.steps)
 
-    def steps_at(self, durations: np.ndarray) -> np.ndarray:
-        """(N,) the intervals' steps when the free phases last ``durations`` (one per ``free_durations``)."""
+    @property
+    def free_intervals(self) -> np.ndarray:
+        """The intervals of the phases whose duration is a decision, in order: each has its own step variable."""
+        return np.array([k for f in self.free_durations for k in range(f.first, f.first + f.count)], dtype=int)
+
+    @property
+    def free_step_bounds(self) -> np.ndarray:
+        """(free intervals, 2) each free interval's step bounds: its phase's duration range over its count."""
+        return np.array([(f.lower / f.count, f.upper / f.count) for f in self.free_durations for _ in range(f.count)]).reshape(-1, 2)
+
+    def steps_at(self, free_steps: np.ndarray) -> np.ndarray:
+        """(N,) the intervals' steps with the free intervals' (:attr:`free_intervals`) at ``free_steps``."""
+        steps = self.steps.copy()
+        steps[self.free_intervals] = free_steps
+        return steps
+
+    def steps_of(self, durations: np.ndarray) -> np.ndarray:
+        """(N,) the intervals' steps when the free phases last ``durations`` (one per ``free_durations``), evenly."""
         steps = self.steps.copy()
         for free, duration in zip(self.free_durations, durations):
             steps[free.first : free.first + free.count] = duration / free.count
@@ -180,10 +196,9 @@ class Problem:
 
     @property
     def step_sensitivity(self) -> np.ndarray:
-        """(N, free phases) d h_k / d T_c: 1 / count over the free phase's intervals, else 0."""
-        sensitivity = np.zeros((len(self.steps), len(self.free_durations)))
-        for c, free in enumerate(self.free_durations):
-            sensitivity[free.first : free.first + free.count, c] = 1.0 / free.count
+        """(N, free intervals) d h_k / d (free step j): 1 where interval k is the j-th free interval, else 0."""
+        sensitivity = np.zeros((len(self.steps), len(self.free_intervals)))
+        sensitivity[self.free_intervals, np.arange(len(self.free_intervals))] = 1.0
         return sensitivity
 
     def phase_durations(self, steps: np.ndarray) -> np.ndarray:

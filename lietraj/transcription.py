@@ -128,18 +128,17 @@ class Transcription:
             low[lay.joint_idx[k]] = high[lay.joint_idx[k]] = q[7:]
             low[lay.vel_idx[k]] = high[lay.vel_idx[k]] = 0.0
         low[lay.acc_idx[last]] = high[lay.acc_idx[last]] = 0.0
-        low[lay.duration_idx] = [free.lower for free in problem.free_durations]
-        high[lay.duration_idx] = [free.upper for free in problem.free_durations]
+        low[lay.step_idx], high[lay.step_idx] = problem.free_step_bounds.T
         return low, high
 
     def steps(self, z: np.ndarray) -> np.ndarray:
         """(N,) the intervals' steps at z (the problem's, where no phase's duration is a decision)."""
-        return self.problem.steps_at(z[self.layout.duration_idx]) if len(self.layout.duration_idx) else self.problem.steps
+        return self.problem.steps_at(z[self.layout.step_idx]) if len(self.layout.step_idx) else self.problem.steps
 
     def _node_costs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N+1, 1) each node's weight c_k at z and (N+1,) its cost before weighing."""
         problem, lay = self.problem, self.layout
-        weights = (node_steps(self.steps(z)) / problem.h)[:, None] if len(lay.duration_idx) else self.node_weights
+        weights = (node_steps(self.steps(z)) / problem.h)[:, None] if len(lay.step_idx) else self.node_weights
         posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
         return weights, problem.w_q * np.sum(posture**2, axis=1) + problem.w_a * np.sum(z[lay.acc_idx[:, 6:]] ** 2, axis=1)
 
@@ -148,7 +147,7 @@ class Transcription:
         (:attr:`~lietraj.problem.Problem.node_steps` / h: 1 where every step is h), so that a phase's
         finer step does not weigh it more (and a free phase's nodes weigh what they last)."""
         problem, lay = self.problem, self.layout
-        if len(lay.duration_idx):
+        if len(lay.step_idx):
             weights, costs = self._node_costs(z)
             return float(np.sum(weights[:, 0] * costs))
         posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
@@ -162,7 +161,7 @@ class Transcription:
         out[:] = 0.0
         out[lay.joint_idx] = 2.0 * problem.w_q * weights * (z[lay.joint_idx] - problem.robot.stance_q[7:])
         out[lay.acc_idx[:, 6:]] = 2.0 * problem.w_a * weights * z[lay.acc_idx[:, 6:]]
-        out[lay.duration_idx] = costs @ node_steps(problem.step_sensitivity) / problem.h
+        out[lay.step_idx] = costs @ node_steps(problem.step_sensitivity) / problem.h
         return out
 
     # ------------------------------------------------------------------ trajectory and inspection

@@ -80,7 +80,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
             else:
                 position = on_terrain[k, j]
             z[t.pos_idx[k][j]] = position
-    z[t.duration_idx] = problem.nominal_durations
+    z[t.step_idx] = problem.steps[problem.free_intervals]
     return with_noise(z, sigma, seed)
 
 
@@ -138,7 +138,7 @@ def warm_start_durations(problem: Problem, trajectory: Result) -> tuple[np.ndarr
         durations = problem.nominal_durations
     else:
         durations = np.array([recorded[free.phase] for free in problem.free_durations])
-    return durations, np.concatenate([[0.0], np.cumsum(problem.steps_at(durations))])
+    return durations, np.concatenate([[0.0], np.cumsum(problem.steps_of(durations))])
 
 
 def check_warm_start(problem: Problem, trajectory: Result) -> None:
@@ -180,10 +180,10 @@ def guess_from_trajectory(layout: Layout, trajectory: Result) -> np.ndarray:
     earlier = np.clip(np.searchsorted(times, node_times + 1e-9, side="right") - 1, 0, len(times) - 2)
     share = np.clip((node_times - times[earlier]) / (times[earlier + 1] - times[earlier]), 0.0, 1.0)
     v = (1 - share)[:, None] * trajectory.v[earlier] + share[:, None] * trajectory.v[earlier + 1]
-    a = np.vstack([np.diff(v, axis=0) / node_steps(problem.steps_at(durations))[:-1, None], trajectory.a[-1:]])
+    a = np.vstack([np.diff(v, axis=0) / node_steps(problem.steps_of(durations))[:-1, None], trajectory.a[-1:]])
     data = model.createData()
     z = np.zeros(layout.n_variables)
-    z[layout.duration_idx] = durations
+    z[layout.step_idx] = problem.steps_of(durations)[problem.free_intervals]
     previous = None
     for k, (i, u) in enumerate(zip(earlier, share)):
         q = pin.interpolate(model, trajectory.q[i], trajectory.q[i + 1], u)

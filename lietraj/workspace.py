@@ -61,7 +61,7 @@ class Workspace:
         self.mass = np.zeros((self.chunk, nv, nv))
         self.average = lay.problem.dynamics == "average"  # two RNEA passes per node but the last (DYNAMICS_FORMS)
         self.dtau_dv_next = np.zeros((self.chunk, nv, nv)) if self.average else None  # d tau_k / d v_{k+1}
-        self.free = bool(len(lay.duration_idx))  # steps that are decisions: set at each state (configure)
+        self.free = bool(len(lay.step_idx))  # steps that are decisions: set at each state (configure)
         self._set_steps(lay.problem.steps)
         self.pass_change = np.zeros((n, nv)) if self.average and self.free else None  # RNEA(v_{k+1}) - RNEA(v_k)
         self.tau = np.zeros((n, nv))
@@ -87,7 +87,7 @@ class Workspace:
         self.v, self.a = z[lay.vel_idx], z[lay.acc_idx]
         self.force = z[lay.force_cols]
         if self.free:
-            self._set_steps(lay.problem.steps_at(z[lay.duration_idx]))
+            self._set_steps(lay.problem.steps_at(z[lay.step_idx]))
         self.q[:, :7] = lay.rep.configs(self.x)
         self.q[:, 7:] = self.s
 

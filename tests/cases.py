@@ -42,8 +42,8 @@ def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     contacts; with the whole-body clearance, so the clearance rows hold free contact points and joint
     origins, an upside-down row and flip-plane rows (about a tilted axis). Its phases have steps of their own (0.05, 2 x 0.025, 0.03 s
     nominal), so that every row that reads a step reads unequal ones, and the last two phases' durations
-    are decisions (with a total-duration row), so that every row that reads a step has its columns on
-    them, at a phase's edge on two of them; its feet keep their independent contact rows (``no_turn``
+    are decisions (a step variable per interval, rows holding them equal, a total-duration row), so that
+    every row that reads a step has its columns on them, at a phase's edge on two phases'; its feet keep their independent contact rows (``no_turn``
     among them). On TEST_TERRAIN the stance is not checked (the rows'
     derivatives are the point here)."""
     r = robot(robot_name)
@@ -92,8 +92,7 @@ def random_state(t: Transcription, seed: int, spread: float) -> np.ndarray:
             z[lay.base_idx[k]][3:] *= rng.uniform(0.5, 2.0)
         for index in lay.force_idx[k].values():
             z[index] = rng.normal(scale=100.0, size=3)
-    for index, free in zip(lay.duration_idx, t.problem.free_durations):
-        z[index] = rng.uniform(free.lower, free.upper)
+    z[lay.step_idx] = rng.uniform(*t.problem.free_step_bounds.T)  # each its own: the rows that hold them equal are tested too
     return z
 
 

@@ -38,18 +38,20 @@ def test_a_duration_range_is_a_variable_at_its_middle():
     assert (free.phase, free.first, free.count, free.lower, free.upper) == (1, 10, 8, 0.12, 0.2)
     t = Transcription(problem)
     z = initial_guess(t.layout)
-    assert t.layout.duration_idx.tolist() == [t.n_variables - 1] and np.isclose(z[-1], 0.16)
+    steps = t.layout.step_idx  # one step variable per flight interval, held equal by 7 rows
+    assert steps.tolist() == list(range(t.n_variables - 8, t.n_variables)) and np.allclose(z[steps], 0.02)
+    assert len(t.rows_of("equal_steps")) == 7
     low, high = t.variable_bounds()
-    assert (low[-1], high[-1]) == (0.12, 0.2)
-    z[-1] = 0.2
+    assert np.allclose(low[steps], 0.12 / 8) and np.allclose(high[steps], 0.2 / 8)
+    z[steps] = 0.025
     assert np.allclose(t.steps(z)[10:18], 0.025) and np.allclose(t.steps(z)[:10], 0.02)
 
 
 def test_fixed_durations_build_the_nlp_without_duration_columns():
     """A problem with no range has no duration variable and no row that reads one."""
     t = Transcription(hop(0.16))
-    assert not len(t.layout.duration_idx)
-    assert not {"total_duration", "force_rate_per_second"} & {label.kind for label in t.row_labels}
+    assert not len(t.layout.step_idx)
+    assert not {"total_duration", "force_rate_per_second", "equal_steps"} & {label.kind for label in t.row_labels}
 
 
 @functools.cache
@@ -65,7 +67,8 @@ def test_a_hop_with_a_free_flight_chooses_its_duration_and_verifies():
     result = free_flight_hop()
     stance, flight, landing = result.phase_durations
     assert stance == pytest.approx(0.2) and landing == pytest.approx(0.2)
-    assert 0.12 - 1e-8 <= flight <= 0.2 + 1e-8 and 0.5 - 1e-8 <= stance + flight + landing <= 0.54 + 1e-8
+    slack = 8e-8  # Ipopt relaxes each of the flight's 8 step bounds by 1e-8 (bound_relax_factor)
+    assert 0.12 - slack <= flight <= 0.2 + slack and 0.5 - slack <= stance + flight + landing <= 0.54 + slack
     assert result.times[-1] == pytest.approx(stance + flight + landing)
     assert np.allclose(np.diff(result.times)[10:18], flight / 8)
     report = lietraj.verify(result, go2())
@@ -80,7 +83,7 @@ def test_a_refined_grid_starts_from_the_durations_found():
     result = free_flight_hop()
     t = Transcription(hop((0.12, 0.2), total=(0.5, 0.54)))
     guess = guess_from_trajectory(t.layout, result)
-    assert guess[t.layout.duration_idx] == pytest.approx([result.phase_durations[1]])
+    assert guess[t.layout.step_idx] == pytest.approx([result.phase_durations[1] / 8] * 8)
     assert np.allclose(guess[t.layout.vel_idx], result.v)
 
 

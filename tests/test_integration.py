@@ -45,7 +45,7 @@ def test_euler_is_the_default_and_its_rows_are_semi_implicit_euler():
         for k in range(len(rows)):
             cols = set(matrix[rows[k]].indices)
             ends = lay.base_idx if label == "base_integration" else lay.vel_idx if label == "velocity_integration" else lay.joint_idx
-            assert cols - set(lay.duration_idx) == set(ends[k]) | set(ends[k + 1]) | set(rates[k]), (label, k)
+            assert cols - set(lay.step_idx) == set(ends[k]) | set(ends[k + 1]) | set(rates[k]), (label, k)
 
 
 def test_the_trapezoid_needs_the_node_dynamics_and_a_known_form():

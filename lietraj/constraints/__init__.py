@@ -19,7 +19,7 @@ from .boundaries import Boundaries
 from .clearance import Clearance
 from .dynamics import Dynamics
 from .force_bound import ForceBound
-from .duration import TotalDuration
+from .duration import EqualSteps, TotalDuration
 from .force_rate import ForceRate, ForceRatePerSecond
 from .friction import Friction
 from .integration import BaseIntegration, JointIntegration, VelocityIntegration
@@ -48,6 +48,7 @@ KINDS: tuple[type[Constraint], ...] = (
     NoTurn,
     ForceRatePerSecond,
     TotalDuration,
+    EqualSteps,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).

@@ -88,18 +88,19 @@ def stay_rows(layout: Layout, size: int, lower: ArrayLike, upper: ArrayLike, sta
     return Rows(layout.pair_node[first], size, lower, upper, point=layout.pair_point[first], place="interval_point")
 
 
-class DurationColumns:
-    """The blocks of a kind's rows against the free phase durations (:attr:`Layout.duration_idx`): instance
-    i's rows depend on duration c where ``depends[i, c]``, through one quantity of the instance (a step, a
-    weight); :meth:`write` takes the rows' derivatives by it and its derivatives by the durations."""
+class StepColumns:
+    """The blocks of a kind's rows against the free steps (:attr:`Layout.step_idx`, one per interval of a
+    phase whose duration is a decision): instance i's rows depend on step c where ``depends[i, c]``,
+    through one quantity of the instance (a step, a weight); :meth:`write` takes the rows' derivatives
+    by it and its derivatives by the steps."""
 
     def __init__(self, pattern: SparsePattern, layout: Layout, rows: np.ndarray, depends: np.ndarray):
         self.instance, self.duration = np.nonzero(depends)
-        self.block = pattern.add(rows[self.instance], layout.duration_idx[self.duration][:, None]) if len(self.instance) else None
+        self.block = pattern.add(rows[self.instance], layout.step_idx[self.duration][:, None]) if len(self.instance) else None
 
     def write(self, data: np.ndarray, row_derivative: np.ndarray, sensitivity: np.ndarray) -> None:
         """``row_derivative`` (instances, size): d rows / d quantity; ``sensitivity`` (instances, free
-        phases): d quantity / d T_c."""
+        steps): d quantity / d h_c."""
         if self.block is not None:
             scale = sensitivity[self.instance, self.duration]
             self.block.write(data, (row_derivative[self.instance] * scale[:, None])[:, :, None])
@@ -131,14 +132,14 @@ class LinearDifference(Constraint):
         self.later, self.earlier, self.rates = self.columns(layout)
         add_diagonal(pattern, rows, self.later, 1.0)
         add_diagonal(pattern, rows, self.earlier, -1.0)
-        self.free = bool(self.rates) and len(layout.duration_idx) > 0
+        self.free = bool(self.rates) and len(layout.step_idx) > 0
         if self.rates:
             problem, self.share = layout.problem, 1.0 / len(self.rates)  # each rate's part of the mean
             self.h = self.steps(problem.steps, problem.node_steps)[:, None]
             if self.free:
                 self.rate_blocks = [pattern.add(rows, rate, np.eye(rows.shape[1], dtype=bool)) for rate in self.rates]
                 self.sensitivity = self.steps(problem.step_sensitivity, node_steps(problem.step_sensitivity))
-                self.durations = DurationColumns(pattern, layout, rows, self.sensitivity != 0)
+                self.durations = StepColumns(pattern, layout, rows, self.sensitivity != 0)
             else:
                 for rate in self.rates:
                     add_diagonal(pattern, rows, rate, -self.h[:, 0] * self.share)

@@ -8,7 +8,7 @@ its joint's support: -J^T). Pinocchio's derivatives hold each contact wrench
 fixed in its joint's frame; :meth:`Dynamics.rotation_term` adds what turning
 it with the joint contributes. With the problem's ``dynamics`` = average
 (:data:`lietraj.problem.DYNAMICS_FORMS`) node k's rows also get a block on v_{k+1}, and, where a free
-phase duration changes the weights of its two passes (at a phase's edge), a column on it.
+step (a phase whose duration is a decision) changes the weights of its two passes, a column on it.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from ..layout import Layout, Rows
 from ..phases import average_weight_sensitivity
 from ..representations.lie import skew
 from ..workspace import Workspace
-from .base import Constraint, DurationColumns, per_joint_gather
+from .base import Constraint, StepColumns, per_joint_gather
 
 
 class Dynamics(Constraint):
@@ -45,11 +45,11 @@ class Dynamics(Constraint):
         self.average = lay.problem.dynamics == "average"
         if self.average:
             self.vel_next = pattern.add(rows[:-1], lay.vel_idx[1:], tree)
-        # the average's weights move with free durations where a node's two intervals' steps do (a phase's edge)
+        # the average's weights move with the free steps of a node's two intervals
         sensitivity = lay.problem.step_sensitivity
         edges = np.zeros((lay.n_nodes, sensitivity.shape[1]), dtype=bool)
         edges[1:-1] = sensitivity[1:] != sensitivity[:-1]
-        self.durations = DurationColumns(pattern, lay, rows, edges & self.average)
+        self.durations = StepColumns(pattern, lay, rows, edges & self.average)
         self.loaded_base = self.base.entries(lay.loaded_nodes)
         self.loaded_joint = self.joint.entries(lay.loaded_nodes)
         self.force_support = lay.slot_support[lay.force_slot_index].astype(float)  # (force joints, nv)

@@ -15,7 +15,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, DurationColumns, LinearDifference, no_rows, stay_rows
+from .base import Constraint, StepColumns, LinearDifference, no_rows, stay_rows
 
 
 def free_intervals(layout: Layout) -> np.ndarray:
@@ -86,7 +86,7 @@ class ForceRatePerSecond(Constraint):
             rows[self.staying], layout.force_cols[self.later[self.staying]], np.eye(3, dtype=bool))
         self.earlier_block = pattern.add(rows, layout.force_cols[self.earlier], np.eye(3, dtype=bool))
         self.sensitivity = layout.problem.step_sensitivity[self.interval]
-        self.durations = DurationColumns(pattern, layout, rows, self.sensitivity != 0)
+        self.durations = StepColumns(pattern, layout, rows, self.sensitivity != 0)
 
     def change(self, ws: Workspace) -> np.ndarray:
         """(instances, 3) f_{k+1} - f_k (f_{k+1} = 0 where the point leaves contact)."""

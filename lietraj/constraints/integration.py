@@ -25,7 +25,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, DurationColumns, LinearDifference, interval_rows, mean
+from .base import Constraint, StepColumns, LinearDifference, interval_rows, mean
 
 
 def trapezoid(layout: Layout) -> bool:
@@ -83,7 +83,7 @@ class BaseIntegration(Constraint):
         self.twist_cols = rate_ends(layout, twist) or (twist[1:],)
         self.blocks = [pattern.add(rows, cols) for cols in (base[:-1], *self.twist_cols, base[1:])]
         self.sensitivity = layout.problem.step_sensitivity
-        self.durations = DurationColumns(pattern, layout, rows, self.sensitivity != 0)
+        self.durations = StepColumns(pattern, layout, rows, self.sensitivity != 0)
 
     def twists(self, z: np.ndarray) -> np.ndarray:
         """(N, 6) each interval's twist: V_{k+1}, or the trapezoid's (V_k + V_{k+1}) / 2."""
