@@ -42,6 +42,7 @@ from lietraj.verify import verify
 from lietraj.warmstart import initial_guess
 from lietraj.tasks import load_problem, task_path
 from lietraj.verify.outcome import task_outcome
+from reference_trajectory import lowest_origins  # this folder's script: the same figures for the reference's plans
 
 HINT = "\n[orientation_hint]\nphase = 2\naxis = [0.0, 1.0, 0.0]\nangle = {angle!r}\nramp = false\n"
 
@@ -102,19 +103,6 @@ def variant(text: str, clearance: bool, hint: bool, friction: float | None, robo
         head = re.sub(r'(?m)^robot = .*\n', "", head)
         tail += robot
     return head + sep + tail
-
-
-def lowest(model: pin.Model, q: np.ndarray) -> tuple[str, float, float, float]:
-    """(lowest joint origin's joint, its z; the pelvis's lowest z; the head joints' lowest z) over all nodes."""
-    data = model.createData()
-    z = np.zeros((len(q), model.njoints - 1))
-    for k, qk in enumerate(q):
-        pin.forwardKinematics(model, data, qk)
-        z[k] = [data.oMi[j].translation[2] for j in range(1, model.njoints)]
-    names = list(model.names)[1:]
-    j = int(np.argmin(z.min(axis=0)))
-    head = [i for i, n in enumerate(names) if n.startswith("head")]
-    return names[j], float(z[:, j].min()), float(z[:, 0].min()), float(z[:, head].min())
 
 
 WARM_STARTS = ("file", "reference", "reference-positions", "reference-forces")
@@ -197,7 +185,9 @@ def main() -> None:
                         r.verify = verify(r, problem.robot)
                     wall = time.perf_counter() - t0
                     done_without = task_outcome(r, dataclasses.replace(problem, inverted_nodes=None))[0]
-                    joint, z, pelvis, head = lowest(problem.robot.model, r.q)
+                    low = lowest_origins(problem.robot.model, r.q)
+                    joint, z = low["lowest_joint_origin"]["joint"], low["lowest_joint_origin"]["z_m"]
+                    pelvis, head = low["lowest_base_z_m"], low["lowest_head_joint_z_m"]
                     passed = r.verify["passed"]
                     checks = "yes" if passed else "no: " + ",".join(r.verify["failed"])
                     inverted = "-" if r.inverted_fraction is None else f"{r.inverted_fraction:.0%}"
