@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -194,11 +195,13 @@ class Problem:
         """(free phases,) the free phases' durations at the nominal steps (the warm start's)."""
         return np.array([self.steps[f.first : f.first + f.count].sum() for f in self.free_durations])
 
-    @property
+    @cached_property
     def step_sensitivity(self) -> np.ndarray:
-        """(N, free intervals) d h_k / d (free step j): 1 where interval k is the j-th free interval, else 0."""
+        """(N, free intervals) d h_k / d (free step j): 1 where interval k is the j-th free interval, else 0.
+        Built once (the Jacobian and the cost gradient read it at every evaluation); read-only."""
         sensitivity = np.zeros((len(self.steps), len(self.free_intervals)))
         sensitivity[self.free_intervals, np.arange(len(self.free_intervals))] = 1.0
+        sensitivity.flags.writeable = False
         return sensitivity
 
     def phase_durations(self, steps: np.ndarray) -> np.ndarray:
