@@ -48,7 +48,7 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
                        help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
     solve.add_argument("--simulate", action="store_true",
                        help="then run the plan in MuJoCo (lietraj simulate's defaults): its figures go into summary.json, "
-                            "its plot to sim.png; exit 5 if it is not executed")
+                            "its plot to sim.png, the simulated robot into motion.html as a ghost; exit 5 if it is not executed")
     solve.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE", help="an Ipopt option (repeatable), checked before the solve")
 
 
@@ -105,7 +105,7 @@ def run_solve(args: argparse.Namespace) -> int:
     if not args.no_viz:
         from .viz import plot_result, write_html
 
-        replace_into(out / "motion.html", lambda path: write_html(result, path))
+        replace_into(out / "motion.html", lambda path: write_html(result, path, simulated=report))
         replace_into(out / "plots.png", lambda path: plot_result(result, path))
         if report is not None:
             from .viz.plots import plot_simulation

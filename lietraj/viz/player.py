@@ -4,15 +4,18 @@
 with meshcat's own play/pause/reset buttons and time slider under
 "Animations", made light by :mod:`lietraj.viz.compact`); :func:`show_live` plays
 the motion in the live meshcat viewer. Open the HTML file with ``#t=0.5``
-appended to its URL to show it paused at 0.5 s.
+appended to its URL to show it paused at 0.5 s. Given a simulation (:func:`lietraj.simulate`), the
+player also shows the simulated robot, a translucent blue ghost on the same time line.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import meshcat.geometry as mg
 import numpy as np
@@ -25,16 +28,23 @@ from lietraj.robots import Robot, robot_of, urdf_root_joint
 from lietraj.terrain import Terrain
 from lietraj.viz.compact import GridMeshVisualizer, compact_page
 
+if TYPE_CHECKING:
+    from lietraj.sim.run import SimulationReport
+
 FPS = 30
 FORCE_COLOR = 0xE8590C
 GROUND_COLOR = 0xD8DDE2
+#: The simulated robot's path in the scene (its own checkbox under Controls > Scene) and colour (RGBA).
+GHOST = "simulated"
+GHOST_RGBA = (0.15, 0.45, 1.0, 0.45)
 #: Terrain drawn beyond the motion's bounding box (m), and its mesh's spacing at most (m).
 TERRAIN_MARGIN = 0.6
 TERRAIN_SPACING = 0.02
 
-# Open the controls on the Animations folder, aim the camera (TARGET, three.js axes) and,
-# once the animation is loaded, pause and seek when the URL ends with #t=SECONDS
-# (the browser test uses this).
+# Open the controls on the Animations folder, aim the camera (TARGET, three.js axes) and, once the
+# animation is loaded (the scene's last command), tint the ghost's meshes (GHOST: [path, rgba] or null;
+# in the page, as a COLLADA mesh's materials are its file's) and pause and seek when the URL ends with
+# #t=SECONDS (the browser test uses this).
 _PAGE_SCRIPT = """
 <script>
 (function () {
@@ -43,12 +53,28 @@ _PAGE_SCRIPT = """
   viewer.controls.target.set(TARGET);
   viewer.controls.update();
   viewer.set_dirty();
+  var ghost = GHOST;
   var m = /[#?&]t=([-+0-9.eE]+)/.exec(window.location.hash + window.location.search);
-  if (!m) { return; }
-  var t = parseFloat(m[1]);
   var timer = setInterval(function () {
     if (viewer.animator.actions.length === 0) { return; }
     clearInterval(timer);
+    if (ghost) {
+      var rgba = ghost[1];
+      var tint = function (material) {
+        material = material.clone();
+        if (material.color) { material.color.setRGB(rgba[0], rgba[1], rgba[2]); }
+        material.opacity = rgba[3];
+        material.transparent = true;
+        material.depthWrite = false;
+        return material;
+      };
+      viewer.scene_tree.find(ghost[0]).object.traverse(function (o) {
+        if (o.material) { o.material = Array.isArray(o.material) ? o.material.map(tint) : tint(o.material); }
+      });
+      viewer.set_dirty();
+    }
+    if (!m) { return; }
+    var t = parseFloat(m[1]);
     viewer.animator.pause();
     viewer.animator.seek(t);
     viewer.animator.display_progress(t);
@@ -77,20 +103,55 @@ def visual_models(robot: Robot) -> tuple[pin.Model, pin.GeometryModel]:
     return model, visual
 
 
-def _resample(result: Result, model: pin.Model, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Times at about ``fps`` and q (on the manifold), forces and contact positions there."""
-    t = result.times
-    n = max(int(np.ceil((t[-1] - t[0]) * fps)) + 1, 2)
-    times = np.linspace(t[0], t[-1], n)
+def _frame_times(start: float, end: float, fps: float) -> np.ndarray:
+    """Times from ``start`` to ``end`` at about ``fps``."""
+    return np.linspace(start, end, max(int(np.ceil((end - start) * fps)) + 1, 2))
+
+
+def _weights(t: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each of ``times`` between samples t[k] and t[k + 1] at weight alpha (held at the ends)."""
     k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
-    alpha = np.clip((times - t[k]) / np.maximum(t[k + 1] - t[k], 1e-12), 0.0, 1.0)
-    q = np.array([pin.interpolate(model, result.q[i], result.q[i + 1], a) for i, a in zip(k, alpha)])
+    return k, np.clip((times - t[k]) / np.maximum(t[k + 1] - t[k], 1e-12), 0.0, 1.0)
+
+
+def _interpolate(model: pin.Model, q: np.ndarray, k: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Configurations between q[k] and q[k + 1] at alpha, on the manifold."""
+    return np.array([pin.interpolate(model, q[i], q[i + 1], a) for i, a in zip(k, alpha)])
+
+
+def _resample(result: Result, model: pin.Model, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q (on the manifold), forces and contact positions of ``result`` at ``times``."""
+    k, alpha = _weights(result.times, times)
 
     def lerp(x: np.ndarray) -> np.ndarray:
         w = alpha.reshape((-1,) + (1,) * (x.ndim - 1))
         return (1 - w) * x[k] + w * x[k + 1]
 
-    return times, q, lerp(result.forces), lerp(result.positions)
+    return _interpolate(model, result.q, k, alpha), lerp(result.forces), lerp(result.positions)
+
+
+def _placements(viz: MeshcatVisualizer, q: np.ndarray) -> np.ndarray:
+    """(samples, visuals, 4, 4): the world placement of each visual at each configuration."""
+    data, geom_data = viz.model.createData(), viz.visual_model.createData()
+    placements = []
+    for qi in q:
+        pin.forwardKinematics(viz.model, data, qi)
+        pin.updateGeometryPlacements(viz.model, data, viz.visual_model, geom_data)
+        placements.append([m.homogeneous for m in geom_data.oMg])
+    return np.array(placements)
+
+
+def _simulated_track(viz: MeshcatVisualizer, simulated: SimulationReport, times: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Load the simulated robot under :data:`GHOST` (the same meshes; the page script tints them); its
+    visuals' paths and placements at ``times``."""
+    sim_times, sim_q = np.asarray(simulated.times, dtype=float), np.asarray(simulated.q, dtype=float)
+    if sim_q.ndim != 2 or len(sim_q) < 2 or len(sim_times) != len(sim_q):
+        raise ValueError(f"the simulation has no trajectory to show ({len(sim_times)} times, q of shape {sim_q.shape})")
+    if sim_q.shape[1] != viz.model.nq:
+        raise ValueError(f"the simulation has nq={sim_q.shape[1]} but the robot has nq={viz.model.nq}")
+    viz.loadViewerModel(rootNodeName=GHOST)
+    names = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in viz.visual_model.geometryObjects]
+    return names, _placements(viz, _interpolate(viz.model, sim_q, *_weights(sim_times, times)))
 
 
 def _arrow_poses(
@@ -116,10 +177,12 @@ def build_scene(
     robot: Robot,
     fps: float = FPS,
     force_scale: float = 0.5,
+    simulated: SimulationReport | None = None,
 ) -> tuple[Animation, np.ndarray]:
-    """Load robot, ground and force arrows into ``viz``.
+    """Load robot, ground and force arrows into ``viz``, and the ``simulated`` robot as a ghost if given.
 
-    ``force_scale`` is the arrow length, in metres, of a force equal to the robot's weight.
+    ``force_scale`` is the arrow length, in metres, of a force equal to the robot's weight. With
+    ``simulated``, the time line runs to the simulation's end, the plan holding its last node.
 
     Returns
     -------
@@ -130,16 +193,16 @@ def build_scene(
     """
     viewer = viz.viewer
     viz.loadViewerModel(rootNodeName="robot")
-    times, q, forces, positions = _resample(result, viz.model, fps)
-    data, geom_data = viz.model.createData(), viz.visual_model.createData()
-    placements = []  # per sample, the world placement of each visual
-    for qi in q:
-        pin.forwardKinematics(viz.model, data, qi)
-        pin.updateGeometryPlacements(viz.model, data, viz.visual_model, geom_data)
-        placements.append([m.homogeneous for m in geom_data.oMg])
+    end = float(result.times[-1]) if simulated is None else max(float(result.times[-1]), float(simulated.times[-1]))
+    times = _frame_times(float(result.times[0]), end, fps)
+    q, forces, positions = _resample(result, viz.model, times)
+    tracks = [([viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in viz.visual_model.geometryObjects],
+               _placements(viz, q))]
+    if simulated is not None:
+        tracks.append(_simulated_track(viz, simulated, times))
 
     # The motion's bounding box (mesh origins, contact points, the ground) frames the camera.
-    points = np.concatenate([np.array(placements)[:, :, :3, 3].reshape(-1, 3), positions.reshape(-1, 3)])
+    points = np.concatenate([placements[:, :, :3, 3].reshape(-1, 3) for _, placements in tracks] + [positions.reshape(-1, 3)])
     low, high = points.min(axis=0), points.max(axis=0)
     low[2] = min(low[2], 0.0)
     centre, size = 0.5 * (low + high), float(max(np.max(high - low), 0.3))
@@ -175,14 +238,15 @@ def build_scene(
             node.set_transform(pin.SE3(np.eye(3), np.array([0.0, offset, 0.0])).homogeneous)
 
     metres_per_newton = force_scale / robot.weight
-    visuals = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in viz.visual_model.geometryObjects]
-    for name, g in zip(visuals, viz.visual_model.geometryObjects):  # a mesh's scale is fixed: not animated
-        viewer[name].set_property("scale", [float(s) for s in g.meshScale])
+    for names, _ in tracks:
+        for name, g in zip(names, viz.visual_model.geometryObjects):  # a mesh's scale is fixed: not animated
+            viewer[name].set_property("scale", [float(s) for s in g.meshScale])
     animation = Animation(default_framerate=fps)
     for i, ti in enumerate(times):
         with animation.at_frame(viewer, (ti - times[0]) * fps) as frame:
-            for name, placement in zip(visuals, placements[i]):
-                frame[name].set_transform(placement)
+            for names, placements in tracks:
+                for name, placement in zip(names, placements[i]):
+                    frame[name].set_transform(placement)
             for j, name in enumerate(result.contact_names):
                 pose, tip, length = _arrow_poses(positions[i, j], forces[i, j], metres_per_newton)
                 shown = 1.0 if length > 1e-3 else 1e-6
@@ -237,27 +301,45 @@ def _close(viz: MeshcatVisualizer) -> None:
         window.server_proc.wait()
 
 
+_LEGEND = """<div style="position: fixed; bottom: 8px; left: 8px; padding: 4px 8px; background: rgba(255, 255, 255, 0.85);
+ font: 13px sans-serif; pointer-events: none">planned: the robot's colours &middot;
+ <span style="color: COLOR">&#9632; simulated in MuJoCo (VERDICT)</span> &middot; Open Controls &gt; Scene &gt; GHOST to hide it</div>
+"""
+
+
+def _legend(simulated: SimulationReport) -> str:
+    """Which robot is which, and the simulation's verdict, over the scene's top left corner."""
+    red, green, blue, _ = (int(255 * c) for c in GHOST_RGBA)
+    verdict = "executed" if simulated.executed else "NOT executed: " + ", ".join(simulated.failed)
+    return _LEGEND.replace("COLOR", f"#{red:02x}{green:02x}{blue:02x}").replace("VERDICT", verdict).replace("GHOST", GHOST)
+
+
 def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_scale: float = 0.5,
-               robot: Robot | None = None) -> Path:
+               robot: Robot | None = None, simulated: SimulationReport | None = None) -> Path:
     """Write one self-contained, offline HTML file playing ``result`` in real time.
 
     The file holds the robot's meshes, the ground (the result's terrain as a mesh, :func:`terrain_mesh`),
     contact forces as arrows
     (``force_scale`` metres per body weight) and meshcat's play/pause and time
     slider, packed by :func:`lietraj.viz.compact.compact_page` (2-3.2 MB for the study's tasks). It loops; append ``#t=SECONDS`` to its URL to open it paused there.
-    Pass ``robot`` for a robot of your own (study robots are found by name).
+    Pass ``robot`` for a robot of your own (study robots are found by name). With ``simulated`` (a
+    :class:`lietraj.sim.run.SimulationReport` of ``result``), the simulated robot moves beside the plan as a
+    translucent ghost under the scene's path :data:`GHOST`, drawn from the same mesh payloads.
     """
     viz, robot = _start(result, robot=robot)
     try:
-        animation, target = build_scene(viz, result, robot, fps, force_scale)
+        animation, target = build_scene(viz, result, robot, fps, force_scale, simulated)
         viz.viewer.set_animation(animation, play=True, repetitions=1_000_000)
         html = viz.viewer.static_html()
     finally:
         _close(viz)
-    title = f"{result.task} · {result.robot} · {result.representation} · lietraj"
+    shown = "planned and simulated" if simulated is not None else ""
+    title = " · ".join(filter(None, (result.task, result.robot, result.representation, shown, "lietraj")))
     html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
     html = compact_page(html)
-    html = html.replace("</body>", _PAGE_SCRIPT.replace("TARGET", ", ".join(f"{x:.4f}" for x in target)) + "</body>", 1)
+    ghost = json.dumps([["meshcat", GHOST], GHOST_RGBA]) if simulated is not None else "null"
+    script = _PAGE_SCRIPT.replace("TARGET", ", ".join(f"{x:.4f}" for x in target)).replace("GHOST", ghost)
+    html = html.replace("</body>", (_legend(simulated) if simulated is not None else "") + script + "</body>", 1)
     path = Path(path)
     path.write_text(html, encoding="utf-8")
     return path
