@@ -166,7 +166,8 @@ def _browser() -> str:
 
 
 def _screenshot(browser: str, html: Path, t: float, tmp_path: Path, name: str, hide: list[str] = ()) -> np.ndarray:
-    """The player at time t in headless Chromium (800 x 600, software GL), with the paths ``hide`` hidden."""
+    """The player at time t in headless Chromium (800 x 600, software GL), with the paths ``hide`` hidden;
+    fails if the page logs a script error."""
     page = html
     if hide:
         page = tmp_path / f"{name}.html"
@@ -175,7 +176,7 @@ def _screenshot(browser: str, html: Path, t: float, tmp_path: Path, name: str, h
         browser, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
         "--disable-gpu", "--no-first-run", "--disable-background-networking", "--disable-component-update",
         "--disable-sync", f"--user-data-dir={tmp_path / ('profile-' + name)}", "--window-size=800,600",
-        "--virtual-time-budget=5000", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
+        "--virtual-time-budget=5000", "--enable-logging=stderr", "--v=0", f"--screenshot={tmp_path / (name + '.png')}", f"{page.as_uri()}#t={t}",
     ]  # fmt: skip
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
@@ -186,6 +187,8 @@ def _screenshot(browser: str, html: Path, t: float, tmp_path: Path, name: str, h
         pytest.fail(f"chromium took over 120 s for the {name} screenshot")
     png = tmp_path / f"{name}.png"
     assert png.is_file(), f"no {name} screenshot; chromium said:\n{err.decode(errors='replace')[-2000:]}"
+    errors = [line for line in err.decode(errors="replace").splitlines() if ":CONSOLE" in line and "Error" in line]
+    assert not errors, f"the {name} page logged script errors:\n" + "\n".join(errors[:5])
     return np.asarray(Image.open(png).convert("RGB"), dtype=np.int16)
 
 

@@ -21,6 +21,8 @@ def add_simulate_parser(commands) -> None:
     simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
     simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
     simulate.add_argument("--png", type=Path, default=None, metavar="FILE", help="also plot the simulated base beside the plan's into FILE")
+    simulate.add_argument("--html", type=Path, default=None, metavar="FILE",
+                          help="also write the 3D player into FILE, the simulated robot a ghost beside the plan's")
 
 
 def format_report(report: SimulationReport) -> str:
@@ -43,13 +45,24 @@ def run_simulate_command(args) -> int:
     frequency = PD_FREQUENCY_HZ if args.frequency is None else args.frequency
     damping = PD_DAMPING_RATIO if args.damping is None else args.damping
     result = load_trajectory(args.trajectory)
+    if args.html is not None:  # before the simulation
+        from ..preflight import check_output_dir
+
+        if args.html.is_dir():
+            raise ValueError(f"--html {args.html} is a folder; give a file")
+        check_output_dir(args.html.parent)
     report = simulate(result, frequency_hz=frequency, damping_ratio=damping, dt=args.dt)
     if args.png:
         from ..viz.plots import plot_simulation
 
         plot_simulation(result, report, args.png)
-        if not args.json:  # the JSON alone on standard output
-            print(f"wrote {args.png}")
+    if args.html:
+        from ..viz import write_html
+
+        write_html(result, args.html, simulated=report)
+    for path in (args.png, args.html):
+        if path and not args.json:  # the JSON alone on standard output
+            print(f"wrote {path}")
     if args.json:
         print(json.dumps(report.summary(), indent=1))
     else:
