@@ -17,7 +17,8 @@ from lietraj.viz import write_html
 from lietraj.viz.compact import SHARED_PAYLOAD, page_commands
 from lietraj.viz.player import GHOST
 
-from test_viz import _ROBOT, _browser, _screenshot
+from test_own_robot import solo_task
+from test_viz import _ROBOT, _browser, _screenshot, random_motion
 
 GHOST_PATH = f"/meshcat/{GHOST}/visuals/"
 
@@ -72,6 +73,13 @@ def test_the_ghost_reuses_the_plans_mesh_payloads(pages):
     assert 0 < ghost - plain < 0.02 * plain, f"{plain / 1e6:.3f} MB without the ghost, {ghost / 1e6:.3f} MB with it"
 
 
+def test_the_largest_study_player_with_a_ghost_is_at_most_5_mb(tmp_path):
+    """The Go2's sideflip, every joint at random (test_viz's size test), with its ghost: still at most 5 MB."""
+    result = random_motion("sideflip")
+    html = write_html(result, tmp_path / "motion.html", simulated=fake_simulation(result, offset=0.0))
+    assert html.stat().st_size <= 5_000_000, f"{html.stat().st_size / 1e6:.2f} MB"
+
+
 def test_the_page_says_which_robot_is_which(pages):
     html = pages["ghost"].read_text(encoding="utf-8")
     assert "planned and simulated" in re.search(r"<title>(.*?)</title>", html).group(1)
@@ -94,6 +102,20 @@ def test_simulate_html_writes_the_player_with_the_ghost(go2_hop, tmp_path, capsy
     assert f"wrote {tmp_path / 'player' / 'sim.html'}" in capsys.readouterr().out
     commands = [umsgpack.unpackb(c) for c in page_commands((tmp_path / "player" / "sim.html").read_text(encoding="utf-8"))]
     assert any(c["type"] == "set_object" and c["path"].startswith(GHOST_PATH) for c in commands)
+
+
+def test_solve_simulate_puts_the_ghost_into_motion_html(go2_hop, tmp_path, monkeypatch):
+    """The solve (here the hop, as test_simulate does) and its simulation: motion.html holds the ghost
+    (the plots left empty, for time)."""
+    import lietraj.run
+    import lietraj.viz.plots
+
+    monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: go2_hop)
+    for name in ("plot_result", "plot_simulation"):
+        monkeypatch.setattr(lietraj.viz.plots, name, lambda *args: Path(args[-1]).touch())
+    assert main(["solve", str(solo_task(tmp_path)), "--simulate", "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    html = (tmp_path / "out" / "motion.html").read_text(encoding="utf-8")
+    assert "simulated in MuJoCo (executed)" in html and _visual_spans(html)[GHOST_PATH]
 
 
 @pytest.mark.parametrize("where, message", [("file", "cannot write the outputs"), ("folder", "is a folder"), ("missing", "no trajectory file")])

@@ -144,14 +144,18 @@ def _placements(viz: MeshcatVisualizer, q: np.ndarray) -> np.ndarray:
 def _simulated_track(viz: MeshcatVisualizer, simulated: SimulationReport, times: np.ndarray) -> tuple[list[str], np.ndarray]:
     """Load the simulated robot under :data:`GHOST` (the same meshes; the page script tints them); its
     visuals' paths and placements at ``times``."""
-    sim_times, sim_q = np.asarray(simulated.times, dtype=float), np.asarray(simulated.q, dtype=float)
-    if sim_q.ndim != 2 or len(sim_q) < 2 or len(sim_times) != len(sim_q):
-        raise ValueError(f"the simulation has no trajectory to show ({len(sim_times)} times, q of shape {sim_q.shape})")
-    if sim_q.shape[1] != viz.model.nq:
-        raise ValueError(f"the simulation has nq={sim_q.shape[1]} but the robot has nq={viz.model.nq}")
     viz.loadViewerModel(rootNodeName=GHOST)
     names = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in viz.visual_model.geometryObjects]
-    return names, _placements(viz, _interpolate(viz.model, sim_q, *_weights(sim_times, times)))
+    return names, _placements(viz, _interpolate(viz.model, simulated.q, *_weights(simulated.times, times)))
+
+
+def _check_simulated(result: Result, simulated: SimulationReport) -> None:
+    """A simulation of ``result``'s robot with a trajectory (at least two samples, a time each)."""
+    times, q = np.shape(simulated.times), np.shape(simulated.q)
+    if len(q) != 2 or q[0] < 2 or times != q[:1]:
+        raise ValueError(f"the simulation has no trajectory to show (times of shape {times}, q of shape {q})")
+    if q[1] != result.q.shape[1]:
+        raise ValueError(f"the simulation has nq={q[1]} but the plan has nq={result.q.shape[1]}")
 
 
 def _arrow_poses(
@@ -303,12 +307,12 @@ def _close(viz: MeshcatVisualizer) -> None:
 
 _LEGEND = """<div style="position: fixed; bottom: 8px; left: 8px; padding: 4px 8px; background: rgba(255, 255, 255, 0.85);
  font: 13px sans-serif; pointer-events: none">planned: the robot's colours &middot;
- <span style="color: COLOR">&#9632; simulated in MuJoCo (VERDICT)</span> &middot; Open Controls &gt; Scene &gt; GHOST to hide it</div>
+ <span style="color: COLOR">&#9632; simulated in MuJoCo (VERDICT)</span> &middot; Controls &gt; Scene &gt; GHOST hides it</div>
 """
 
 
 def _legend(simulated: SimulationReport) -> str:
-    """Which robot is which, and the simulation's verdict, over the scene's top left corner."""
+    """Which robot is which, and the simulation's verdict, over the scene's bottom left corner."""
     red, green, blue, _ = (int(255 * c) for c in GHOST_RGBA)
     verdict = "executed" if simulated.executed else "NOT executed: " + ", ".join(simulated.failed)
     return _LEGEND.replace("COLOR", f"#{red:02x}{green:02x}{blue:02x}").replace("VERDICT", verdict).replace("GHOST", GHOST)
@@ -323,9 +327,11 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
     (``force_scale`` metres per body weight) and meshcat's play/pause and time
     slider, packed by :func:`lietraj.viz.compact.compact_page` (2-3.2 MB for the study's tasks). It loops; append ``#t=SECONDS`` to its URL to open it paused there.
     Pass ``robot`` for a robot of your own (study robots are found by name). With ``simulated`` (a
-    :class:`lietraj.sim.run.SimulationReport` of ``result``), the simulated robot moves beside the plan as a
+    :class:`lietraj.sim.run.SimulationReport` of ``result``), the simulated robot moves with the plan as a
     translucent ghost under the scene's path :data:`GHOST`, drawn from the same mesh payloads.
     """
+    if simulated is not None:
+        _check_simulated(result, simulated)
     viz, robot = _start(result, robot=robot)
     try:
         animation, target = build_scene(viz, result, robot, fps, force_scale, simulated)
@@ -333,13 +339,13 @@ def write_html(result: Result, path: str | os.PathLike, fps: float = FPS, force_
         html = viz.viewer.static_html()
     finally:
         _close(viz)
-    shown = "planned and simulated" if simulated is not None else ""
-    title = " · ".join(filter(None, (result.task, result.robot, result.representation, shown, "lietraj")))
+    shown, legend, ghost = ("", "", "null") if simulated is None else (
+        " · planned and simulated", _legend(simulated), json.dumps([["meshcat", GHOST], GHOST_RGBA]))
+    title = f"{result.task} · {result.robot} · {result.representation}{shown} · lietraj"
     html = html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
     html = compact_page(html)
-    ghost = json.dumps([["meshcat", GHOST], GHOST_RGBA]) if simulated is not None else "null"
     script = _PAGE_SCRIPT.replace("TARGET", ", ".join(f"{x:.4f}" for x in target)).replace("GHOST", ghost)
-    html = html.replace("</body>", (_legend(simulated) if simulated is not None else "") + script + "</body>", 1)
+    html = html.replace("</body>", legend + script + "</body>", 1)
     path = Path(path)
     path.write_text(html, encoding="utf-8")
     return path
