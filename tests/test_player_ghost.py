@@ -14,7 +14,7 @@ from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim.run import SimulationReport
 from lietraj.viz import write_html
-from lietraj.viz.compact import SHARED_PAYLOAD, page_commands
+from lietraj.viz.compact import SHARED_PAYLOAD, _LOAD, page_commands
 from lietraj.viz.player import GHOST
 
 from test_own_robot import solo_task
@@ -42,7 +42,7 @@ def pages(synthetic_result, tmp_path_factory) -> dict[str, Path]:
 
 def _visual_spans(html: str) -> dict[str, set[tuple[int, int]]]:
     """Per robot path (robot, ghost), the blob spans of at least SHARED_PAYLOAD bytes its meshes' commands use."""
-    spans = json.loads(re.search(r'lietrajLoad\("[A-Za-z0-9+/=]*", (\[.*?\]\])\);', html, re.DOTALL).group(1))
+    spans = json.loads(_LOAD.search(html).group(2))
     found: dict[str, set[tuple[int, int]]] = {"/meshcat/robot/visuals/": set(), GHOST_PATH: set()}
     for command, own in zip(page_commands(html), spans):
         value = umsgpack.unpackb(command)
@@ -83,7 +83,7 @@ def test_the_largest_study_player_with_a_ghost_is_at_most_5_mb(tmp_path):
 def test_the_page_says_which_robot_is_which(pages):
     html = pages["ghost"].read_text(encoding="utf-8")
     assert "planned and simulated" in re.search(r"<title>(.*?)</title>", html).group(1)
-    assert "simulated in MuJoCo (NOT executed: fell)" in html and f'var ghost = [["meshcat", "{GHOST}"]' in html
+    assert "simulated in MuJoCo (NOT executed: fell; a test)" in html and f'var ghost = [["meshcat", "{GHOST}"]' in html
     assert "simulated in MuJoCo" not in pages["plain"].read_text(encoding="utf-8")
 
 

@@ -315,6 +315,8 @@ def _legend(simulated: SimulationReport) -> str:
     """Which robot is which, and the simulation's verdict, over the scene's bottom left corner."""
     red, green, blue, _ = (int(255 * c) for c in GHOST_RGBA)
     verdict = "executed" if simulated.executed else "NOT executed: " + ", ".join(simulated.failed)
+    if simulated.fall_reason:
+        verdict += f"; {simulated.fall_reason}"
     return _LEGEND.replace("COLOR", f"#{red:02x}{green:02x}{blue:02x}").replace("VERDICT", verdict).replace("GHOST", GHOST)
 
 
