@@ -6,6 +6,7 @@ import csv
 import io
 import multiprocessing
 import os
+import shutil
 import sqlite3
 import threading
 import time
@@ -14,7 +15,7 @@ import pytest
 
 from lietraj.environment import describe, environment
 from lietraj.study import cli, report
-from lietraj.study.store import Store, code_version, options_hash
+from lietraj.study.store import Store, code_version, hashed_files, options_hash
 from lietraj.study.sweep import RunSpec, RunTimeout, grid, hard_limit, sweep
 
 REAL_OPTIONS = {"max_iter": 3}  # a few seconds per sideflip run
@@ -88,6 +89,25 @@ def test_options_hash_covers_options_and_code():
     assert options_hash({}) == options_hash({"max_wall_time": 5.0})  # a limit a finished run stayed within
     assert options_hash({}, version="0.1.0+aaaa") != options_hash({}, version="0.1.0+bbbb")
     assert code_version().count("+") >= 1
+
+
+def test_code_version_hashes_the_same_files_installed_or_checked_out(tmp_path):
+    """A pip install puts the task files' folder into the package as ``lietraj/problems/`` with an
+    ``__init__.py``; the hash skips that folder and reads the study's task files by name, so stored rows
+    made from a checkout are found by an installed lietraj (and the reverse)."""
+    from lietraj.tasks import STUDY_TASKS
+
+    checkout = tmp_path / "lietraj"
+    for name in ("problem.py", "study/store.py", "viz/player.py"):
+        (checkout / name).parent.mkdir(parents=True, exist_ok=True)
+        (checkout / name).write_text("")
+    installed = tmp_path / "installed"
+    shutil.copytree(checkout, installed)
+    (installed / "problems").mkdir()
+    (installed / "problems" / "__init__.py").write_text("")
+    names = [[p.name for p in hashed_files(folder)] for folder in (checkout, installed)]
+    assert names[0] == names[1] and "problem.py" in names[0] and "store.py" not in names[0]
+    assert all(f"{task}.toml" in names[0] for task in STUDY_TASKS)
 
 
 def test_two_processes_write_at_once(tmp_path):

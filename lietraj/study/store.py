@@ -27,22 +27,29 @@ VALUE_COLUMNS = tuple(k for k in SUMMARY_KEYS if k not in KEY_COLUMNS) + (
 )
 #: Ipopt options that do not change a run's outcome when it finishes within them (not hashed).
 UNHASHED_OPTIONS = ("max_wall_time", "print_level")
-#: Parts of the package that take no part in a solve; editing them keeps old rows valid.
-_NOT_SOLVER = ("study", "viz", "cli.py", "solve_cli.py", "verdicts.py")
+#: Parts of the package that take no part in a solve; editing them keeps old rows valid. ``problems``:
+#: the task files' folder, a subpackage only once installed (its ``__init__.py`` would make a pip
+#: install's hash differ from a checkout's); the study's task files are hashed by name instead.
+_NOT_SOLVER = ("study", "viz", "cli.py", "solve_cli.py", "verdicts.py", "problems")
+
+
+def hashed_files(package: Path = Path(__file__).resolve().parent.parent) -> list[Path]:
+    """The files :func:`code_version` hashes: the solver's source files in ``package`` (lietraj's folder)
+    and the study's task files (the examples beside them in ``problems/``, e.g. on terrain, are not part
+    of the study)."""
+    from ..tasks import STUDY_TASKS, problems_directory
+
+    files = [p for p in sorted(package.rglob("*.py")) if p.relative_to(package).parts[0] not in _NOT_SOLVER]
+    return files + [problems_directory() / f"{task}.toml" for task in STUDY_TASKS]
 
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
-    """lietraj's version plus a hash of the solver's source files and the study's task files (the
-    examples beside them in ``problems/``, e.g. on terrain, are not part of the study)."""
+    """lietraj's version plus a hash of :func:`hashed_files`: the same in a checkout and a pip install."""
     from .._version import __version__ as version
-    from ..tasks import STUDY_TASKS, problems_directory
 
-    package = Path(__file__).resolve().parent.parent
-    files = [p for p in sorted(package.rglob("*.py")) if p.relative_to(package).parts[0] not in _NOT_SOLVER]
-    files += [problems_directory() / f"{task}.toml" for task in STUDY_TASKS]
     digest = hashlib.sha256()
-    for path in files:
+    for path in hashed_files():
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return f"{version}+{digest.hexdigest()[:12]}"
 
