@@ -29,29 +29,61 @@ PD_DAMPING_RATIO = 1.0
 
 
 class PlanReference:
-    """The plan's joint positions, velocities and torques at any time (module docstring)."""
+    """The plan's joint positions, velocities, accelerations and torques, its base motion and its contact
+    forces at any time (module docstring); the base moves over node k's hold as
+    M_{k-1} exp(s) with s = (h/2 + e) v_k + e^2 / 2 a_k, Pinocchio's free-flyer integration."""
 
     def __init__(self, plan: Result):
         times = np.asarray(plan.times, dtype=float)
         self.t0, self.h, self.n = float(times[0]), float(np.mean(np.diff(times))), len(times)
-        joints, rates = np.asarray(plan.q)[:, 7:], np.asarray(plan.v)[:, 6:]
+        plan_q, plan_v = np.asarray(plan.q, dtype=float), np.asarray(plan.v, dtype=float)
+        joints, rates = plan_q[:, 7:], plan_v[:, 6:]
         before = np.vstack([joints[:1] - self.h * rates[:1], joints[:-1]])  # node 0 as if reached at v_0
         self.start = before + 0.5 * self.h * rates  # the joints at t_k - h/2
         self.rates, self.accelerations, self.tau = rates, np.asarray(plan.a)[:, 6:], np.asarray(plan.tau)
         self.final = joints[-1]
+        self.base_q, self.base_v, self.base_a = plan_q[:, :7], plan_v[:, :6], np.asarray(plan.a, dtype=float)[:, :6]
+        self.forces, self.in_contact = np.asarray(plan.forces, dtype=float), np.asarray(plan.in_contact, dtype=bool)
 
     def node(self, t: float) -> int:
         """The node whose hold holds time t (the last one past the plan's end)."""
         return min(int((max(t - self.t0, 0.0) + 0.5 * self.h) // self.h), self.n - 1)
 
+    def _past_end(self, t: float) -> bool:
+        return t - self.t0 >= (self.n - 1) * self.h
+
+    def _elapsed(self, t: float, k: int) -> float:
+        """e, the time since node k's hold began (t_k - h/2)."""
+        return max(t - self.t0, 0.0) + 0.5 * self.h - k * self.h
+
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint positions, velocities, torques), each (nv - 6,), at time t."""
-        if t - self.t0 >= (self.n - 1) * self.h:
+        if self._past_end(t):
             return self.final, np.zeros_like(self.final), self.tau[-1]
         k = self.node(t)
-        e = max(t - self.t0, 0.0) + 0.5 * self.h - k * self.h
-        a = self.accelerations[k]
+        e, a = self._elapsed(t, k), self.accelerations[k]
         return self.start[k] + e * self.rates[k] + 0.5 * e**2 * a, self.rates[k] + e * a, self.tau[k]
+
+    def acceleration(self, t: float) -> np.ndarray:
+        """(nv,) the plan's generalized acceleration at time t (zero past the plan's end)."""
+        if self._past_end(t):
+            return np.zeros(6 + self.final.size)
+        k = self.node(t)
+        return np.r_[self.base_a[k], self.accelerations[k]]
+
+    def base(self, t: float) -> tuple[pin.SE3, np.ndarray]:
+        """(the base's placement, its body velocity (6,) in Pinocchio's convention) at time t."""
+        if self._past_end(t):
+            return pin.XYZQUATToSE3(self.base_q[-1]), np.zeros(6)
+        k = self.node(t)
+        e, v, a = self._elapsed(t, k), self.base_v[k], self.base_a[k]
+        start = pin.XYZQUATToSE3(self.base_q[k - 1]) if k else pin.XYZQUATToSE3(self.base_q[0]) * pin.exp6(-self.h * v)
+        return start * pin.exp6((0.5 * self.h + e) * v + 0.5 * e**2 * a), v + e * a
+
+    def contacts(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(the planned contact schedule (P,) bool, the planned world-frame forces (P, 3)) over t's hold."""
+        k = self.node(t)
+        return self.in_contact[k], self.forces[k]
 
 
 def joint_inertia(model: pin.Model, q: np.ndarray, contact_jacobian: np.ndarray | None = None) -> np.ndarray:

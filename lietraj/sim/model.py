@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from ..result import Result
 from ..robots import Robot
 from ..terrain import FLAT, Terrain
 
@@ -173,6 +174,12 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
             spec.worldbody.add_geom(name=f"ground_box_{x0:g}_{y0:g}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                                     pos=[middle[0], middle[1], (height + floor) / 2], friction=[friction, 0.005, 0.0001],
                                     rgba=[0.7, 0.7, 0.6, 1], **ground)
+
+
+def plan_terrain(result: Result) -> Terrain:
+    """The plan's ground: the result's terrain, with the result's friction coefficient where it has one."""
+    friction = {"friction": result.friction_coefficient} if result.friction_coefficient else {}
+    return Terrain.from_dict({**(result.terrain or {}), **friction})
 
 
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:

@@ -26,9 +26,8 @@ import pinocchio as pin
 
 from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
-from ..terrain import Terrain
 from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
-from .model import build_model, set_gains, to_mujoco, to_pinocchio
+from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
 #: plan's end, and the largest error (s) of a planned take-off or touch-down time.
@@ -139,7 +138,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     if controller is None:
         controller = TrackingController.scaled(result, robot, frequency_hz, damping_ratio)
         gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(controller.kp[0], controller.kd[0]))}
-    terrain = Terrain.from_dict({**(result.terrain or {}), **({"friction": result.friction_coefficient} if result.friction_coefficient else {})})
+    terrain = plan_terrain(result)
     in_contact = np.asarray(result.in_contact, dtype=bool)
     touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
     sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt / substeps)

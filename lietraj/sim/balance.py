@@ -1,0 +1,236 @@
+"""A whole-body balance controller: task-space inverse dynamics on the plan's contacts (docs/simulation.md).
+
+At each control step, over the planned contact points that are in contact (:attr:`BalanceController.contacts`),
+it solves for the generalized acceleration a (nv,) and those points' world-frame forces f (3P,)
+
+    min  w_b |a_b - a_b*|^2 + w_j |a_j - a_j*|^2 + w_f |f - f_plan|^2 / m^2 + w_r (|a|^2 + |f|^2 / m^2)
+    s.t. M_b a + h_b = J_b^T f               the floating base's rows of the dynamics
+         J a + dJ v = -k_c J v                the contact points stop (k_c = 2 zeta omega)
+         f_z >= 0, |f_x|, |f_y| <= mu f_z / sqrt(2)   the pyramid inside MuJoCo's elliptic cone
+         |M_j a + h_j - J_j^T f| <= tau_max   the torque limits
+
+(m the robot's mass), with the base's SE(3) PD a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega (v_plan - v)
+(the plan's velocity and acceleration carried into the base frame) and the joints' a_j* likewise on the
+plan's joints, and applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem
+is computed-torque joint tracking under the free-floating dynamics (the base cannot be steered).
+The inequalities are solved exactly (null space of the equalities, then Lawson and Hanson's least-distance
+problem by NNLS); they are dropped at a step where they cannot hold.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import solve_triangular
+from scipy.optimize import nnls
+
+from ..result import Result
+from ..robots import Robot
+from .control import PD_DAMPING_RATIO, PlanReference, TrackingController
+from .model import plan_terrain
+
+#: Hz, the default bandwidth of the base's and the joints' acceleration PD.
+BALANCE_FREQUENCY_HZ = 5.0
+#: The default weights (module docstring): base, joints, forces near the plan's, regularisation.
+WEIGHTS = {"momentum": 10.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "regularisation": 1e-6}
+#: Which planned contacts the controller holds: "planned" all the plan's at that time; "touching" those
+#: of them whose point is within :data:`TOUCH_M` of the ground (measured from q, no simulator state).
+CONTACT_MODES = ("planned", "touching")
+#: Sides of the polygon inscribed in MuJoCo's elliptic friction cone (8: within 8 % of it, and holding a force
+#: along x or y up to 0.92 mu f_z, which the plan's pyramid allows up to mu f_z).
+CONE_SIDES = 8
+#: m, a planned contact point this close to the ground (above its sphere's lowest point) counts as touching.
+TOUCH_M = 0.005
+
+
+def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
+                  inequality: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """argmin |cost x - target|^2 subject to equality x = value (in the least-squares sense where the rows
+    are inconsistent) and inequality x >= bound (dropped if infeasible). ``cost`` restricted to the
+    equalities' null space must have full column rank (a regularisation gives it)."""
+    x0 = np.linalg.lstsq(equality, value, rcond=None)[0] if len(equality) else np.zeros(cost.shape[1])
+    if len(equality):
+        _, s, vt = np.linalg.svd(equality)
+        basis = vt[int(np.sum(s > 1e-9 * s[0])):].T
+    else:
+        basis = np.eye(cost.shape[1])
+    q, r = np.linalg.qr(cost @ basis)
+    projected = q.T @ (target - cost @ x0)
+    x = x0 + basis @ solve_triangular(r, projected)
+    slack = inequality @ x - bound
+    if not len(bound) or slack.min() >= -1e-9:
+        return x
+    # u = r y - projected: min |u| s.t. (inequality basis r^-1) u >= -slack (least distance, by NNLS)
+    back = basis @ solve_triangular(r, np.eye(len(r)))
+    rows = inequality @ back
+    system = np.vstack([rows.T, -slack])
+    unit = np.zeros(len(system))
+    unit[-1] = 1.0
+    w, _ = nnls(system, unit, maxiter=20 * system.shape[1])
+    residual = system @ w - unit
+    if abs(residual[-1]) < 1e-12:
+        return x  # infeasible: the unconstrained solution
+    return x + back @ (-residual[:-1] / residual[-1])
+
+
+class BalanceController:
+    """Task-space inverse dynamics on the plan (module docstring): a controller ``(t, q, v, plan) -> tau``.
+
+    ``frequency_hz`` and ``damping_ratio`` set the base's and the joints' acceleration PD; ``weights``
+    override :data:`WEIGHTS`; ``contacts`` is one of :data:`CONTACT_MODES`. With ``drive_pd`` the drives
+    also run :class:`TrackingController`'s held-inertia gains between control steps (:meth:`gains_at`).
+    """
+
+    def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float = BALANCE_FREQUENCY_HZ,
+                 damping_ratio: float = PD_DAMPING_RATIO, weights: dict[str, float] | None = None,
+                 contacts: str = "planned", drive_pd: bool = True, drive_frequency_hz: float | None = None):
+        if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
+            raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
+        if contacts not in CONTACT_MODES:
+            raise ValueError(f"contacts must be one of {', '.join(CONTACT_MODES)}, got {contacts!r}")
+        self.weights = {**WEIGHTS, **(weights or {})}
+        if not all(np.isfinite(w) and w > 0 for w in self.weights.values()) or set(self.weights) != set(WEIGHTS):
+            raise ValueError(f"the weights must be positive, one each of {', '.join(WEIGHTS)}, got {weights}")
+        omega = 2 * np.pi * frequency_hz
+        self.kp, self.kd = omega**2, 2 * damping_ratio * omega
+        self.model, self.data, self.contacts = robot.model, robot.model.createData(), contacts
+        self.reference = PlanReference(plan)
+        self.frames = [robot.frame_id(name) for name in plan.contact_names]
+        self.terrain = plan_terrain(plan)
+        self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
+        self.effort = self.model.effortLimit[6:]
+        self.drive = TrackingController.scaled(plan, robot, drive_frequency_hz or 2 * frequency_hz, damping_ratio) if drive_pd else None
+        angles = 2 * np.pi * np.arange(CONE_SIDES) / CONE_SIDES
+        # rows of f_z >= 0 and the polygon inscribed in the cone |f_t| <= mu f_z: mu cos(pi / n) f_z - n_i . f_t >= 0
+        self.cone = np.vstack([[0.0, 0.0, 1.0], np.c_[-np.cos(angles), -np.sin(angles), np.full(CONE_SIDES, np.cos(np.pi / CONE_SIDES))]])
+        self.touching: np.ndarray | None = None  # the points held at the last step
+        self._plan_momentum(plan)
+
+    def _plan_momentum(self, plan: Result) -> None:
+        """Per node k, as the verifier reads the plan (Euler): the centroidal momentum and the CoM at its hold's
+        start (configuration q_{k-1} + h/2 v_k, velocity v_k), and the wrench about the CoM its forces and
+        gravity exert over the hold."""
+        model, data, h = self.model, self.model.createData(), self.reference.h
+        q, v = np.asarray(plan.q, dtype=float), np.asarray(plan.v, dtype=float)
+        n = len(q)
+        self.plan_momentum, self.plan_com, self.plan_wrench = np.zeros((n, 6)), np.zeros((n, 3)), np.zeros((n, 6))
+        for k in range(n):
+            start = pin.integrate(model, q[k - 1], 0.5 * h * v[k]) if k else pin.integrate(model, q[0], -0.5 * h * v[0])
+            self.plan_momentum[k] = pin.computeCentroidalMomentum(model, data, start, v[k]).vector
+            self.plan_com[k] = data.com[0]
+            centre = pin.centerOfMass(model, data, q[k])
+            forces = np.asarray(plan.forces[k], dtype=float)
+            self.plan_wrench[k] = np.r_[forces.sum(axis=0) + self.mass * model.gravity.linear,
+                                        np.cross(np.asarray(plan.positions[k]) - centre, forces).sum(axis=0)]
+        pin.ccrba(model, data, q[0], np.zeros(model.nv))
+        self.rotational = float(np.trace(data.Ig.inertia)) / 3  # kg m^2, the angular rows' scale
+
+    def _momentum_target(self, t: float, com: np.ndarray, momentum: np.ndarray) -> np.ndarray:
+        """dh_G* (6,): the plan's contact and gravity wrench plus PD on the CoM and the centroidal momentum."""
+        k = self.reference.node(t)
+        if self.reference._past_end(t):
+            planned, centre, wrench = np.zeros(6), self.plan_com[-1], self.plan_wrench[-1]
+        else:
+            e, wrench = self.reference._elapsed(t, k), self.plan_wrench[k]
+            planned = self.plan_momentum[k] + e * wrench
+            centre = self.plan_com[k] + e * self.plan_momentum[k][:3] / self.mass + 0.5 * e**2 * wrench[:3] / self.mass
+        target = wrench + self.kd * (planned - momentum)
+        target[:3] += self.kp * self.mass * (centre - com)
+        return target
+
+    def gains_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The drives' PD gains (kp, kd), each (nv - 6,): the tracking controller's, or zero without ``drive_pd``."""
+        if self.drive is None:
+            return np.zeros_like(self.effort), np.zeros_like(self.effort)
+        return self.drive.gains_at(t)
+
+    def _held(self, t: float, q: np.ndarray) -> tuple[list[int], np.ndarray]:
+        """The indices of the contact points held at time t, and their planned forces (n, 3)."""
+        planned, forces = self.reference.contacts(t)
+        held = np.flatnonzero(planned)
+        if self.contacts == "touching" and len(held):
+            points = np.array([self.data.oMf[self.frames[p]].translation for p in held])
+            ground = self.terrain.height(points[:, :2])[0]
+            held = held[points[:, 2] - ground < TOUCH_M]
+        return list(held), forces[held]
+
+    def _base_target(self, t: float, q: np.ndarray, v: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """a_b* (6,): the plan's base acceleration plus the SE(3) PD, all in the base frame."""
+        placement, velocity = self.reference.base(t)
+        relative = pin.XYZQUATToSE3(q[:7]).actInv(placement)
+        planned_v = relative.act(pin.Motion(velocity)).vector
+        planned_a = relative.act(pin.Motion(acceleration[:6])).vector
+        return planned_a + self.kp * pin.log6(relative).vector + self.kd * (planned_v - v[:6])
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray, plan: Result) -> np.ndarray:
+        model, data, w = self.model, self.data, self.weights
+        nv = model.nv
+        pin.computeAllTerms(model, data, q, v)
+        inertia, bias = np.triu(data.M) + np.triu(data.M, 1).T, data.nle.copy()
+        pin.forwardKinematics(model, data, q, v, np.zeros(nv))
+        pin.updateFramePlacements(model, data)
+        held, planned_f = self._held(t, q)
+        self.touching = held
+        jacobian = np.array([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3] for p in held]).reshape(-1, nv)
+        drift = np.array([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
+                          for p in held]).reshape(-1)
+        nf = jacobian.shape[0]
+        positions, rates, _ = self.reference(t)
+        acceleration = self.reference.acceleration(t)
+        joint_target = acceleration[6:] + self.kp * (positions - q[7:]) + self.kd * (rates - v[6:])
+
+        # equalities on x = (a, f): the base's rows of the dynamics, the contact points stopping
+        equality = np.block([[inertia[:6], -jacobian[:, :6].T], [jacobian, np.zeros((nf, nf))]])
+        value = np.r_[-bias[:6], -drift - self.kd * (jacobian @ v)]
+        # costs, as weighted rows
+        scale = 1.0 / self.mass
+        rows, targets = [], []
+        if held:
+            momentum = pin.computeCentroidalMomentum(model, data, q, v).vector
+            com = data.com[0]
+            points = np.array([data.oMf[self.frames[p]].translation for p in held])
+            wrench = np.zeros((6, nv + nf))
+            for i, point in enumerate(points):
+                wrench[:3, nv + 3 * i:nv + 3 * i + 3] = np.eye(3)
+                wrench[3:, nv + 3 * i:nv + 3 * i + 3] = pin.skew(point - com)
+            rate = np.r_[np.full(3, 1.0 / self.mass), np.full(3, 1.0 / self.rotational)] * np.sqrt(w["momentum"])
+            rows.append(rate[:, None] * wrench)
+            dh = self._momentum_target(t, com, momentum)
+            dh[:3] -= self.mass * model.gravity.linear
+            targets.append(rate * dh)
+            rows.append(np.sqrt(w["base"]) * np.eye(6, nv + nf))
+            targets.append(np.sqrt(w["base"]) * self._base_target(t, q, v, acceleration))
+            rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
+            targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
+        rows.append(np.sqrt(w["joints"]) * np.eye(nv - 6, nv + nf, 6))
+        targets.append(np.sqrt(w["joints"]) * joint_target)
+        rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
+        targets.append(np.zeros(nv + nf))
+        # inequalities: friction pyramids, then the torque limits (tau = torque x + bias_j)
+        sides = len(self.cone)
+        friction = np.zeros((sides * len(held), nv + nf))
+        if held:
+            mu = self.terrain.friction_at(np.array([data.oMf[self.frames[p]].translation[:2] for p in held]))[0]
+            for i, p in enumerate(held):
+                friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
+        torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
+        inequality = np.vstack([friction, torque, -torque])
+        bound = np.r_[np.zeros(len(friction)), -self.effort - bias[6:], -self.effort + bias[6:]]
+        x = least_squares(np.vstack(rows), np.concatenate(targets), equality, value, inequality, bound)
+        return torque @ x + bias[6:]
+
+
+def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,
+                    damping_ratio: float = PD_DAMPING_RATIO):
+    """The controller ``name`` (:data:`CONTROLLERS`) on ``plan``, at its default bandwidth unless ``frequency_hz``."""
+    if name == "track":
+        from .control import PD_FREQUENCY_HZ
+
+        return TrackingController.scaled(plan, robot, frequency_hz or PD_FREQUENCY_HZ, damping_ratio)
+    if name == "balance":
+        return BalanceController(plan, robot, frequency_hz=frequency_hz or BALANCE_FREQUENCY_HZ, damping_ratio=damping_ratio)
+    raise ValueError(f"the controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+
+
+#: The controllers ``lietraj simulate --controller`` names.
+CONTROLLERS = ("track", "balance")
