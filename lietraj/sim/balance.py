@@ -21,32 +21,36 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import solve_triangular
 from scipy.optimize import nnls
 
 from ..result import Result
 from ..robots import Robot
-from .control import PD_DAMPING_RATIO, PlanReference, TrackingController
+from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, PlanReference, TrackingController
 from .model import plan_terrain
 
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
 BALANCE_FREQUENCY_HZ = 5.0
 #: The default weights (module docstring): base, joints, forces near the plan's, regularisation.
-WEIGHTS = {"momentum": 10.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "regularisation": 1e-6}
+WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "regularisation": 1e-6}
 #: Which planned contacts the controller holds: "planned" all the plan's at that time; "touching" those
 #: of them whose point is within :data:`TOUCH_M` of the ground (measured from q, no simulator state).
 CONTACT_MODES = ("planned", "touching")
 #: Sides of the polygon inscribed in MuJoCo's elliptic friction cone (8: within 8 % of it, and holding a force
 #: along x or y up to 0.92 mu f_z, which the plan's pyramid allows up to mu f_z).
 CONE_SIDES = 8
+#: The least normal force of each held point, as a share of the robot's weight over the held points: keeps the
+#: centre of pressure off a foot's edge, about which it would roll.
+LEAST_FORCE = 0.3
 #: m, a planned contact point this close to the ground (above its sphere's lowest point) counts as touching.
 TOUCH_M = 0.005
+#: s, how early a planned touch-down may come and be held ("touching" contacts).
+LANDING_S = 0.15
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
-                  inequality: np.ndarray, bound: np.ndarray) -> np.ndarray:
+                  inequality: np.ndarray, bound: np.ndarray) -> np.ndarray | None:
     """argmin |cost x - target|^2 subject to equality x = value (in the least-squares sense where the rows
-    are inconsistent) and inequality x >= bound (dropped if infeasible). ``cost`` restricted to the
+    are inconsistent) and inequality x >= bound (None if they cannot hold). ``cost`` restricted to the
     equalities' null space must have full column rank (a regularisation gives it)."""
     x0 = np.linalg.lstsq(equality, value, rcond=None)[0] if len(equality) else np.zeros(cost.shape[1])
     if len(equality):
@@ -56,12 +60,12 @@ def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, va
         basis = np.eye(cost.shape[1])
     q, r = np.linalg.qr(cost @ basis)
     projected = q.T @ (target - cost @ x0)
-    x = x0 + basis @ solve_triangular(r, projected)
+    x = x0 + basis @ np.linalg.solve(r, projected)
     slack = inequality @ x - bound
     if not len(bound) or slack.min() >= -1e-9:
         return x
     # u = r y - projected: min |u| s.t. (inequality basis r^-1) u >= -slack (least distance, by NNLS)
-    back = basis @ solve_triangular(r, np.eye(len(r)))
+    back = basis @ np.linalg.inv(r)
     rows = inequality @ back
     system = np.vstack([rows.T, -slack])
     unit = np.zeros(len(system))
@@ -69,7 +73,7 @@ def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, va
     w, _ = nnls(system, unit, maxiter=20 * system.shape[1])
     residual = system @ w - unit
     if abs(residual[-1]) < 1e-12:
-        return x  # infeasible: the unconstrained solution
+        return None  # infeasible
     return x + back @ (-residual[:-1] / residual[-1])
 
 
@@ -83,16 +87,20 @@ class BalanceController:
 
     def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float = BALANCE_FREQUENCY_HZ,
                  damping_ratio: float = PD_DAMPING_RATIO, weights: dict[str, float] | None = None,
-                 contacts: str = "planned", drive_pd: bool = True, drive_frequency_hz: float | None = None):
+                 contacts: str = "planned", drive_pd: bool = True, drive_frequency_hz: float | None = None,
+                 least_force: float = LEAST_FORCE, joint_frequency_hz: float | None = None):
         if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
         if contacts not in CONTACT_MODES:
             raise ValueError(f"contacts must be one of {', '.join(CONTACT_MODES)}, got {contacts!r}")
+        self.least_force = least_force
         self.weights = {**WEIGHTS, **(weights or {})}
         if not all(np.isfinite(w) and w > 0 for w in self.weights.values()) or set(self.weights) != set(WEIGHTS):
             raise ValueError(f"the weights must be positive, one each of {', '.join(WEIGHTS)}, got {weights}")
         omega = 2 * np.pi * frequency_hz
         self.kp, self.kd = omega**2, 2 * damping_ratio * omega
+        joint_omega = 2 * np.pi * (joint_frequency_hz or frequency_hz)
+        self.joint_kp, self.joint_kd = joint_omega**2, 2 * damping_ratio * joint_omega
         self.model, self.data, self.contacts = robot.model, robot.model.createData(), contacts
         self.reference = PlanReference(plan)
         self.frames = [robot.frame_id(name) for name in plan.contact_names]
@@ -103,7 +111,8 @@ class BalanceController:
         angles = 2 * np.pi * np.arange(CONE_SIDES) / CONE_SIDES
         # rows of f_z >= 0 and the polygon inscribed in the cone |f_t| <= mu f_z: mu cos(pi / n) f_z - n_i . f_t >= 0
         self.cone = np.vstack([[0.0, 0.0, 1.0], np.c_[-np.cos(angles), -np.sin(angles), np.full(CONE_SIDES, np.cos(np.pi / CONE_SIDES))]])
-        self.touching: np.ndarray | None = None  # the points held at the last step
+        self.touching: list[int] = []  # the points held at the last step
+        self.infeasible = 0  # the steps at which the torque limits could not hold
         self._plan_momentum(plan)
 
     def _plan_momentum(self, plan: Result) -> None:
@@ -147,6 +156,8 @@ class BalanceController:
     def _held(self, t: float, q: np.ndarray) -> tuple[list[int], np.ndarray]:
         """The indices of the contact points held at time t, and their planned forces (n, 3)."""
         planned, forces = self.reference.contacts(t)
+        if self.contacts == "touching":  # touching, and planned now or within LANDING_S (an early touch-down)
+            planned = planned | self.reference.contacts(t + LANDING_S)[0]
         held = np.flatnonzero(planned)
         if self.contacts == "touching" and len(held):
             points = np.array([self.data.oMf[self.frames[p]].translation for p in held])
@@ -177,7 +188,7 @@ class BalanceController:
         nf = jacobian.shape[0]
         positions, rates, _ = self.reference(t)
         acceleration = self.reference.acceleration(t)
-        joint_target = acceleration[6:] + self.kp * (positions - q[7:]) + self.kd * (rates - v[6:])
+        joint_target = acceleration[6:] + self.joint_kp * (positions - q[7:]) + self.joint_kd * (rates - v[6:])
 
         # equalities on x = (a, f): the base's rows of the dynamics, the contact points stopping
         equality = np.block([[inertia[:6], -jacobian[:, :6].T], [jacobian, np.zeros((nf, nf))]])
@@ -215,22 +226,28 @@ class BalanceController:
                 friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
         torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
         inequality = np.vstack([friction, torque, -torque])
-        bound = np.r_[np.zeros(len(friction)), -self.effort - bias[6:], -self.effort + bias[6:]]
-        x = least_squares(np.vstack(rows), np.concatenate(targets), equality, value, inequality, bound)
+        least = np.zeros(len(friction))
+        least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
+        bound = np.r_[least, -self.effort - bias[6:], -self.effort + bias[6:]]
+        cost, target = np.vstack(rows), np.concatenate(targets)
+        x = least_squares(cost, target, equality, value, inequality, bound)
+        if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones (always feasible)
+            self.infeasible += 1
+            x = least_squares(cost, target, equality, value, friction, least)
         return torque @ x + bias[6:]
 
 
-def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,
-                    damping_ratio: float = PD_DAMPING_RATIO):
-    """The controller ``name`` (:data:`CONTROLLERS`) on ``plan``, at its default bandwidth unless ``frequency_hz``."""
-    if name == "track":
-        from .control import PD_FREQUENCY_HZ
-
-        return TrackingController.scaled(plan, robot, frequency_hz or PD_FREQUENCY_HZ, damping_ratio)
-    if name == "balance":
-        return BalanceController(plan, robot, frequency_hz=frequency_hz or BALANCE_FREQUENCY_HZ, damping_ratio=damping_ratio)
-    raise ValueError(f"the controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
-
-
-#: The controllers ``lietraj simulate --controller`` names.
+#: The built-in controllers by name (``lietraj simulate --controller``), and the default.
 CONTROLLERS = ("track", "balance")
+DEFAULT_CONTROLLER = "track"
+
+
+def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,
+                    damping_ratio: float = PD_DAMPING_RATIO) -> TrackingController | BalanceController:
+    """The built-in controller ``name`` (:data:`CONTROLLERS`) on ``plan``; ``frequency_hz`` None: its default."""
+    if name == "track":
+        return TrackingController.scaled(plan, robot, PD_FREQUENCY_HZ if frequency_hz is None else frequency_hz, damping_ratio)
+    if name == "balance":
+        return BalanceController(plan, robot, frequency_hz=BALANCE_FREQUENCY_HZ if frequency_hz is None else frequency_hz,
+                                 damping_ratio=damping_ratio)
+    raise ValueError(f"the controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")

@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .balance import CONTROLLERS, DEFAULT_CONTROLLER
+
 if TYPE_CHECKING:
     from ..result import Result
     from .run import SimulationReport
@@ -16,8 +18,11 @@ def add_simulate_parser(commands) -> None:
     """The ``simulate`` subcommand's arguments (docs/simulation.md)."""
     simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a tracking controller: executed or not (docs/simulation.md)")
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
-    simulate.add_argument("--frequency", type=float, default=None, metavar="HZ", help="bandwidth of the joint PD loops (default 10 Hz)")
-    simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the joint PD loops (default 1)")
+    simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
+                          help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics (default {DEFAULT_CONTROLLER})")
+    simulate.add_argument("--frequency", type=float, default=None, metavar="HZ",
+                          help="bandwidth of the PD loops (default: track 10 Hz on the joints, balance 5 Hz on the base and joints)")
+    simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the PD loops (default 1)")
     simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
     simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
     simulate.add_argument("--png", type=Path, default=None, metavar="FILE", help="also plot the simulated base beside the plan's into FILE")
@@ -38,12 +43,12 @@ def run_simulate_command(args) -> int:
     4 not executed, 2 bad input."""
     from ..io import load_trajectory
     from . import simulate
-    from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ
+    from .control import PD_DAMPING_RATIO
 
-    frequency = PD_FREQUENCY_HZ if args.frequency is None else args.frequency
     damping = PD_DAMPING_RATIO if args.damping is None else args.damping
+    controller = args.controller or DEFAULT_CONTROLLER
     result = load_trajectory(args.trajectory)
-    report = simulate(result, frequency_hz=frequency, damping_ratio=damping, dt=args.dt)
+    report = simulate(result, controller=controller, frequency_hz=args.frequency, damping_ratio=damping, dt=args.dt)
     if args.png:
         from ..viz.plots import plot_simulation
 
@@ -54,7 +59,7 @@ def run_simulate_command(args) -> int:
         print(json.dumps(report.summary(), indent=1))
     else:
         print(f"{args.trajectory}: controller every {args.dt * 1e3:g} ms, MuJoCo every {report.figures['dt_s'] / report.figures['substeps'] * 1e3:g} ms, "
-              f"joint PD at {frequency:g} Hz, damping ratio {damping:g}")
+              f"{controller} controller, PD at {'its default' if args.frequency is None else f'{args.frequency:g} Hz'}, damping ratio {damping:g}")
         print(format_report(report))
     return 0 if report.executed else 4
 

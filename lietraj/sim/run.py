@@ -26,7 +26,8 @@ import pinocchio as pin
 
 from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
-from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
+from .balance import DEFAULT_CONTROLLER, make_controller
+from .control import PD_DAMPING_RATIO
 from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
@@ -52,7 +53,7 @@ class SimulationReport:
     simulated configuration after it (Pinocchio format); ``node_position_error`` and
     ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
     scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
-    (kind, time) pairs; ``gains`` per joint (kp, kd) at the first node when the default controller ran."""
+    (kind, time) pairs; ``gains`` per joint (kp, kd) of the drives at the first node when a built-in controller ran."""
 
     executed: bool
     fell: bool
@@ -115,15 +116,18 @@ def _contact_events(names: tuple[str, ...], in_contact: np.ndarray, node_times: 
     return events, timing, unplanned
 
 
-def simulate(result: Result, robot: Robot | None = None, controller: Controller | None = None, *,
-             frequency_hz: float = PD_FREQUENCY_HZ, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
-             substeps: int = SUBSTEPS, settle_s: float = SETTLE_S) -> SimulationReport:
+def simulate(result: Result, robot: Robot | None = None, controller: Controller | str | None = None, *,
+             frequency_hz: float | None = None, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
+             substeps: int = SUBSTEPS, settle_s: float = SETTLE_S,
+             start: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationReport:
     """Run ``result``'s plan in MuJoCo and judge it (module docstring).
 
     ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
-    ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), by default
-    :class:`TrackingController` with gains scaled to ``frequency_hz`` and ``damping_ratio``.
+    ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), or the name of a
+    built-in one (:data:`~lietraj.sim.balance.CONTROLLERS`; None: :data:`~lietraj.sim.balance.DEFAULT_CONTROLLER`)
+    built with ``frequency_hz`` (None: its own default) and ``damping_ratio``.
     ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
+    ``start`` (q, v), Pinocchio's, replaces the plan's first state as the initial state (a push, an offset).
     """
     if not (np.isfinite(dt) and 0 < dt <= 1e-3):
         raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
@@ -135,9 +139,9 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     if plan_q.shape[1] != model.nq or plan_v.shape[1] != model.nv or len(plan_q) < 2:
         raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
     gains = None
-    if controller is None:
-        controller = TrackingController.scaled(result, robot, frequency_hz, damping_ratio)
-        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(controller.kp[0], controller.kd[0]))}
+    if controller is None or isinstance(controller, str):
+        controller = make_controller(controller or DEFAULT_CONTROLLER, result, robot, frequency_hz, damping_ratio)
+        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(*controller.gains_at(float(result.times[0]))))}
     terrain = plan_terrain(result)
     in_contact = np.asarray(result.in_contact, dtype=bool)
     touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
@@ -145,7 +149,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     m, d = sim.model, mujoco.MjData(sim.model)
     no_gains = (np.zeros(model.nv - 6), np.zeros(model.nv - 6))
     gains_at = getattr(controller, "gains_at", lambda t: no_gains)
-    d.qpos[:], d.qvel[:] = to_mujoco(plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))
+    d.qpos[:], d.qvel[:] = to_mujoco(*(start or (plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))))
     mujoco.mj_forward(m, d)
 
     node_times = np.asarray(result.times, dtype=float)
