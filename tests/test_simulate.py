@@ -197,7 +197,8 @@ def test_a_hop_of_a_robot_from_a_task_file_executes(tmp_path, capsys):
 
 
 def test_standing_on_a_block_needs_the_block():
-    """Go2 stands on a 0.1 m block: executed on the result's terrain; with the terrain dropped, it lands 0.1 m lower."""
+    """Go2 stands on a 0.1 m block: executed on the result's terrain; with the terrain dropped, tracking its joints
+    it lands 0.1 m lower (the balance controller would stretch its legs back up to the plan's base height)."""
     go2 = robot("go2")
     start = go2.stance_q.copy()
     start[2] += 0.1
@@ -206,7 +207,7 @@ def test_standing_on_a_block_needs_the_block():
     result = lietraj.solve(problem)
     assert result.converged, result.message
     assert simulate(result).executed
-    report = simulate(dataclasses.replace(result, terrain=None))
+    report = simulate(dataclasses.replace(result, terrain=None), controller="track")
     assert report.failed == ["final_position_m"] and report.figures["final_position_m"] == pytest.approx(0.1, abs=0.01)
 
 

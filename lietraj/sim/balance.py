@@ -31,7 +31,7 @@ from .model import plan_terrain
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
 BALANCE_FREQUENCY_HZ = 5.0
 #: The default weights (module docstring): base, joints, forces near the plan's, regularisation.
-WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "regularisation": 1e-6}
+WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "landing": 10.0, "regularisation": 1e-6}
 #: Which planned contacts the controller holds: "planned" all the plan's at that time; "touching" those
 #: of them whose point is within :data:`TOUCH_M` of the ground (measured from q, no simulator state).
 CONTACT_MODES = ("planned", "touching")
@@ -87,7 +87,7 @@ class BalanceController:
 
     def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float = BALANCE_FREQUENCY_HZ,
                  damping_ratio: float = PD_DAMPING_RATIO, weights: dict[str, float] | None = None,
-                 contacts: str = "planned", drive_pd: bool = True, drive_frequency_hz: float | None = None,
+                 contacts: str = "planned", drive_pd: bool = False, drive_frequency_hz: float | None = None,
                  least_force: float = LEAST_FORCE, joint_frequency_hz: float | None = None):
         if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
@@ -147,23 +147,42 @@ class BalanceController:
         target[:3] += self.kp * self.mass * (centre - com)
         return target
 
+    def stated_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd) per joint of the joints' acceleration PD (1/s^2, 1/s), as the report states them."""
+        return np.full_like(self.effort, self.joint_kp), np.full_like(self.effort, self.joint_kd)
+
     def gains_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The drives' PD gains (kp, kd), each (nv - 6,): the tracking controller's, or zero without ``drive_pd``."""
         if self.drive is None:
             return np.zeros_like(self.effort), np.zeros_like(self.effort)
         return self.drive.gains_at(t)
 
-    def _held(self, t: float, q: np.ndarray) -> tuple[list[int], np.ndarray]:
-        """The indices of the contact points held at time t, and their planned forces (n, 3)."""
+    def _held(self, t: float) -> tuple[list[int], np.ndarray, list[int]]:
+        """The contact points held at time t, their planned forces (n, 3), and (with "touching") the points
+        planned in contact that do not touch (to be brought down)."""
         planned, forces = self.reference.contacts(t)
-        if self.contacts == "touching":  # touching, and planned now or within LANDING_S (an early touch-down)
-            planned = planned | self.reference.contacts(t + LANDING_S)[0]
-        held = np.flatnonzero(planned)
-        if self.contacts == "touching" and len(held):
-            points = np.array([self.data.oMf[self.frames[p]].translation for p in held])
-            ground = self.terrain.height(points[:, :2])[0]
-            held = held[points[:, 2] - ground < TOUCH_M]
-        return list(held), forces[held]
+        if self.contacts == "planned":
+            held = np.flatnonzero(planned)
+            return list(held), forces[held], []
+        candidates = np.flatnonzero(planned | self.reference.contacts(t + LANDING_S)[0])  # an early touch-down too
+        points = np.array([self.data.oMf[self.frames[p]].translation for p in candidates]).reshape(-1, 3)
+        touching = points[:, 2] - self.terrain.height(points[:, :2])[0] < TOUCH_M
+        held = candidates[touching]
+        return list(held), forces[held], [int(p) for p in candidates[~touching] if planned[p]]
+
+    def _landing_rows(self, points: list[int], v: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and targets of the points planned in contact that do not touch: stopped along the ground,
+        brought down onto it (the acceleration PD at the base's bandwidth)."""
+        model, data = self.model, self.data
+        rows, targets = np.zeros((3 * len(points), columns)), np.zeros(3 * len(points))
+        for i, p in enumerate(points):
+            jacobian = pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3]
+            drift = pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
+            position = data.oMf[self.frames[p]].translation
+            rows[3 * i:3 * i + 3, :model.nv] = jacobian
+            targets[3 * i:3 * i + 3] = -drift - self.kd * (jacobian @ v)
+            targets[3 * i + 2] -= self.kp * (position[2] - self.terrain.height(position[:2])[0][0])
+        return np.sqrt(self.weights["landing"]) * rows, np.sqrt(self.weights["landing"]) * targets
 
     def _base_target(self, t: float, q: np.ndarray, v: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """a_b* (6,): the plan's base acceleration plus the SE(3) PD, all in the base frame."""
@@ -180,7 +199,7 @@ class BalanceController:
         inertia, bias = np.triu(data.M) + np.triu(data.M, 1).T, data.nle.copy()
         pin.forwardKinematics(model, data, q, v, np.zeros(nv))
         pin.updateFramePlacements(model, data)
-        held, planned_f = self._held(t, q)
+        held, planned_f, landing = self._held(t)
         self.touching = held
         jacobian = np.array([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3] for p in held]).reshape(-1, nv)
         drift = np.array([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
@@ -213,6 +232,10 @@ class BalanceController:
             targets.append(np.sqrt(w["base"]) * self._base_target(t, q, v, acceleration))
             rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
+        if landing:
+            rows_l, targets_l = self._landing_rows(landing, v, nv + nf)
+            rows.append(rows_l)
+            targets.append(targets_l)
         rows.append(np.sqrt(w["joints"]) * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(w["joints"]) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
@@ -239,7 +262,7 @@ class BalanceController:
 
 #: The built-in controllers by name (``lietraj simulate --controller``), and the default.
 CONTROLLERS = ("track", "balance")
-DEFAULT_CONTROLLER = "track"
+DEFAULT_CONTROLLER = "balance"
 
 
 def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,

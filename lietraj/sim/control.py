@@ -142,6 +142,10 @@ class TrackingController:
         omega = 2 * np.pi * frequency_hz
         return cls(plan, inertia * omega**2, 2 * damping_ratio * inertia * omega)
 
+    def stated_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd) per joint at the first node (N m / rad, N m s / rad), as the report states them."""
+        return self.kp[0], self.kd[0]
+
     def gains_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd), each (nv - 6,), at time t."""
         k = self.reference.node(t)

@@ -53,7 +53,7 @@ class SimulationReport:
     simulated configuration after it (Pinocchio format); ``node_position_error`` and
     ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
     scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
-    (kind, time) pairs; ``gains`` per joint (kp, kd) of the drives at the first node when a built-in controller ran."""
+    (kind, time) pairs; ``gains`` per joint (kp, kd) when a built-in controller ran (its ``stated_gains``)."""
 
     executed: bool
     fell: bool
@@ -141,7 +141,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     gains = None
     if controller is None or isinstance(controller, str):
         controller = make_controller(controller or DEFAULT_CONTROLLER, result, robot, frequency_hz, damping_ratio)
-        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(*controller.gains_at(float(result.times[0]))))}
+        gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(*controller.stated_gains()))}
     terrain = plan_terrain(result)
     in_contact = np.asarray(result.in_contact, dtype=bool)
     touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
