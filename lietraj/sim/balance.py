@@ -1,20 +1,23 @@
 """A whole-body balance controller: task-space inverse dynamics on the plan's contacts (docs/simulation.md).
 
-At each control step, over the planned contact points that are in contact (:attr:`BalanceController.contacts`),
-it solves for the generalized acceleration a (nv,) and those points' world-frame forces f (3P,)
+At each control step, over the contact points the plan has in contact then (not only those MuJoCo has
+touching: docs/simulation.md), it solves for the generalized acceleration a (nv,) and the held points' world-frame forces
+f (3P,)
 
-    min  w_b |a_b - a_b*|^2 + w_j |a_j - a_j*|^2 + w_f |f - f_plan|^2 / m^2 + w_r (|a|^2 + |f|^2 / m^2)
-    s.t. M_b a + h_b = J_b^T f               the floating base's rows of the dynamics
-         J a + dJ v = -k_c J v                the contact points stop (k_c = 2 zeta omega)
-         f_z >= 0, |f_x|, |f_y| <= mu f_z / sqrt(2)   the pyramid inside MuJoCo's elliptic cone
-         |M_j a + h_j - J_j^T f| <= tau_max   the torque limits
+    min  w_h |W f - dh*|^2 + w_b |a_b - a_b*|^2 + w_j |a_j - a_j*|^2 + w_f |f - f_plan|^2 / m^2 + w_r |(a, f / m)|^2
+    s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
+         J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
+         f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
+         |M_j a + h_j - J_j^T f| <= tau_max     the torque limits
 
-(m the robot's mass), with the base's SE(3) PD a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega (v_plan - v)
-(the plan's velocity and acceleration carried into the base frame) and the joints' a_j* likewise on the
-plan's joints, and applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem
-is computed-torque joint tracking under the free-floating dynamics (the base cannot be steered).
-The inequalities are solved exactly (null space of the equalities, then Lawson and Hanson's least-distance
-problem by NNLS); they are dropped at a step where they cannot hold.
+with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
+plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
+(v_plan - v) the base's SE(3) PD (the plan's velocity and acceleration carried into the base frame); a_j*
+the same PD on the plan's joints; m the robot's mass, s :data:`LEAST_FORCE`. It applies
+tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
+tracking under the free-floating dynamics (the base cannot be steered). The inequalities are solved exactly
+(null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
+limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
 """
 
 from __future__ import annotations
@@ -30,22 +33,14 @@ from .model import plan_terrain
 
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
 BALANCE_FREQUENCY_HZ = 5.0
-#: The default weights (module docstring): base, joints, forces near the plan's, regularisation.
-WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "landing": 10.0, "regularisation": 1e-6}
-#: Which planned contacts the controller holds: "planned" all the plan's at that time; "touching" those
-#: of them whose point is within :data:`TOUCH_M` of the ground (measured from q, no simulator state).
-CONTACT_MODES = ("planned", "touching")
+#: The default weights (module docstring).
+WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "regularisation": 1e-6}
 #: Sides of the polygon inscribed in MuJoCo's elliptic friction cone (8: within 8 % of it, and holding a force
 #: along x or y up to 0.92 mu f_z, which the plan's pyramid allows up to mu f_z).
 CONE_SIDES = 8
 #: The least normal force of each held point, as a share of the robot's weight over the held points: keeps the
 #: centre of pressure off a foot's edge, about which it would roll.
 LEAST_FORCE = 0.3
-#: m, a planned contact point this close to the ground (above its sphere's lowest point) counts as touching.
-TOUCH_M = 0.005
-#: s, how early a planned touch-down may come and be held ("touching" contacts).
-LANDING_S = 0.15
-
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
                   inequality: np.ndarray, bound: np.ndarray) -> np.ndarray | None:
@@ -81,38 +76,34 @@ class BalanceController:
     """Task-space inverse dynamics on the plan (module docstring): a controller ``(t, q, v, plan) -> tau``.
 
     ``frequency_hz`` and ``damping_ratio`` set the base's and the joints' acceleration PD; ``weights``
-    override :data:`WEIGHTS`; ``contacts`` is one of :data:`CONTACT_MODES`. With ``drive_pd`` the drives
-    also run :class:`TrackingController`'s held-inertia gains between control steps (:meth:`gains_at`).
+    override :data:`WEIGHTS`; ``least_force`` is :data:`LEAST_FORCE`'s
+    share. With ``drive_pd`` the drives also run :class:`TrackingController`'s default gains between control steps
+    (:meth:`gains_at`; off by default: with them the walk falls at 4.3 s, without it executes, docs/simulation.md).
     """
 
     def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float = BALANCE_FREQUENCY_HZ,
                  damping_ratio: float = PD_DAMPING_RATIO, weights: dict[str, float] | None = None,
-                 contacts: str = "planned", drive_pd: bool = False, drive_frequency_hz: float | None = None,
-                 least_force: float = LEAST_FORCE, joint_frequency_hz: float | None = None):
+                 drive_pd: bool = False, least_force: float = LEAST_FORCE):
         if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
-        if contacts not in CONTACT_MODES:
-            raise ValueError(f"contacts must be one of {', '.join(CONTACT_MODES)}, got {contacts!r}")
+        if not (np.isfinite(least_force) and 0 <= least_force < 1):
+            raise ValueError(f"the least force share must be in [0, 1), got {least_force}")
         self.least_force = least_force
         self.weights = {**WEIGHTS, **(weights or {})}
         if not all(np.isfinite(w) and w > 0 for w in self.weights.values()) or set(self.weights) != set(WEIGHTS):
             raise ValueError(f"the weights must be positive, one each of {', '.join(WEIGHTS)}, got {weights}")
         omega = 2 * np.pi * frequency_hz
         self.kp, self.kd = omega**2, 2 * damping_ratio * omega
-        joint_omega = 2 * np.pi * (joint_frequency_hz or frequency_hz)
-        self.joint_kp, self.joint_kd = joint_omega**2, 2 * damping_ratio * joint_omega
-        self.model, self.data, self.contacts = robot.model, robot.model.createData(), contacts
+        self.model, self.data = robot.model, robot.model.createData()
         self.reference = PlanReference(plan)
         self.frames = [robot.frame_id(name) for name in plan.contact_names]
         self.terrain = plan_terrain(plan)
-        self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
+        self.mass = robot.mass
         self.effort = self.model.effortLimit[6:]
-        self.drive = TrackingController.scaled(plan, robot, drive_frequency_hz or 2 * frequency_hz, damping_ratio) if drive_pd else None
+        self.drive = TrackingController.scaled(plan, robot, damping_ratio=damping_ratio) if drive_pd else None
         angles = 2 * np.pi * np.arange(CONE_SIDES) / CONE_SIDES
         # rows of f_z >= 0 and the polygon inscribed in the cone |f_t| <= mu f_z: mu cos(pi / n) f_z - n_i . f_t >= 0
         self.cone = np.vstack([[0.0, 0.0, 1.0], np.c_[-np.cos(angles), -np.sin(angles), np.full(CONE_SIDES, np.cos(np.pi / CONE_SIDES))]])
-        self.touching: list[int] = []  # the points held at the last step
-        self.infeasible = 0  # the steps at which the torque limits could not hold
         self._plan_momentum(plan)
 
     def _plan_momentum(self, plan: Result) -> None:
@@ -137,10 +128,10 @@ class BalanceController:
     def _momentum_target(self, t: float, com: np.ndarray, momentum: np.ndarray) -> np.ndarray:
         """dh_G* (6,): the plan's contact and gravity wrench plus PD on the CoM and the centroidal momentum."""
         k = self.reference.node(t)
-        if self.reference._past_end(t):
+        if self.reference.past_end(t):
             planned, centre, wrench = np.zeros(6), self.plan_com[-1], self.plan_wrench[-1]
         else:
-            e, wrench = self.reference._elapsed(t, k), self.plan_wrench[k]
+            e, wrench = self.reference.elapsed(t, k), self.plan_wrench[k]
             planned = self.plan_momentum[k] + e * wrench
             centre = self.plan_com[k] + e * self.plan_momentum[k][:3] / self.mass + 0.5 * e**2 * wrench[:3] / self.mass
         target = wrench + self.kd * (planned - momentum)
@@ -149,40 +140,13 @@ class BalanceController:
 
     def stated_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd) per joint of the joints' acceleration PD (1/s^2, 1/s), as the report states them."""
-        return np.full_like(self.effort, self.joint_kp), np.full_like(self.effort, self.joint_kd)
+        return np.full_like(self.effort, self.kp), np.full_like(self.effort, self.kd)
 
     def gains_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The drives' PD gains (kp, kd), each (nv - 6,): the tracking controller's, or zero without ``drive_pd``."""
         if self.drive is None:
             return np.zeros_like(self.effort), np.zeros_like(self.effort)
         return self.drive.gains_at(t)
-
-    def _held(self, t: float) -> tuple[list[int], np.ndarray, list[int]]:
-        """The contact points held at time t, their planned forces (n, 3), and (with "touching") the points
-        planned in contact that do not touch (to be brought down)."""
-        planned, forces = self.reference.contacts(t)
-        if self.contacts == "planned":
-            held = np.flatnonzero(planned)
-            return list(held), forces[held], []
-        candidates = np.flatnonzero(planned | self.reference.contacts(t + LANDING_S)[0])  # an early touch-down too
-        points = np.array([self.data.oMf[self.frames[p]].translation for p in candidates]).reshape(-1, 3)
-        touching = points[:, 2] - self.terrain.height(points[:, :2])[0] < TOUCH_M
-        held = candidates[touching]
-        return list(held), forces[held], [int(p) for p in candidates[~touching] if planned[p]]
-
-    def _landing_rows(self, points: list[int], v: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
-        """Rows and targets of the points planned in contact that do not touch: stopped along the ground,
-        brought down onto it (the acceleration PD at the base's bandwidth)."""
-        model, data = self.model, self.data
-        rows, targets = np.zeros((3 * len(points), columns)), np.zeros(3 * len(points))
-        for i, p in enumerate(points):
-            jacobian = pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3]
-            drift = pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
-            position = data.oMf[self.frames[p]].translation
-            rows[3 * i:3 * i + 3, :model.nv] = jacobian
-            targets[3 * i:3 * i + 3] = -drift - self.kd * (jacobian @ v)
-            targets[3 * i + 2] -= self.kp * (position[2] - self.terrain.height(position[:2])[0][0])
-        return np.sqrt(self.weights["landing"]) * rows, np.sqrt(self.weights["landing"]) * targets
 
     def _base_target(self, t: float, q: np.ndarray, v: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """a_b* (6,): the plan's base acceleration plus the SE(3) PD, all in the base frame."""
@@ -199,15 +163,16 @@ class BalanceController:
         inertia, bias = np.triu(data.M) + np.triu(data.M, 1).T, data.nle.copy()
         pin.forwardKinematics(model, data, q, v, np.zeros(nv))
         pin.updateFramePlacements(model, data)
-        held, planned_f, landing = self._held(t)
-        self.touching = held
+        schedule, forces = self.reference.contacts(t)
+        held = [int(p) for p in np.flatnonzero(schedule)]
+        planned_f = forces[held]
         jacobian = np.array([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3] for p in held]).reshape(-1, nv)
         drift = np.array([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
                           for p in held]).reshape(-1)
         nf = jacobian.shape[0]
         positions, rates, _ = self.reference(t)
         acceleration = self.reference.acceleration(t)
-        joint_target = acceleration[6:] + self.joint_kp * (positions - q[7:]) + self.joint_kd * (rates - v[6:])
+        joint_target = acceleration[6:] + self.kp * (positions - q[7:]) + self.kd * (rates - v[6:])
 
         # equalities on x = (a, f): the base's rows of the dynamics, the contact points stopping
         equality = np.block([[inertia[:6], -jacobian[:, :6].T], [jacobian, np.zeros((nf, nf))]])
@@ -232,10 +197,6 @@ class BalanceController:
             targets.append(np.sqrt(w["base"]) * self._base_target(t, q, v, acceleration))
             rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
-        if landing:
-            rows_l, targets_l = self._landing_rows(landing, v, nv + nf)
-            rows.append(rows_l)
-            targets.append(targets_l)
         rows.append(np.sqrt(w["joints"]) * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(w["joints"]) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
@@ -255,7 +216,6 @@ class BalanceController:
         cost, target = np.vstack(rows), np.concatenate(targets)
         x = least_squares(cost, target, equality, value, inequality, bound)
         if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones (always feasible)
-            self.infeasible += 1
             x = least_squares(cost, target, equality, value, friction, least)
         return torque @ x + bias[6:]
 

@@ -49,34 +49,35 @@ class PlanReference:
         """The node whose hold holds time t (the last one past the plan's end)."""
         return min(int((max(t - self.t0, 0.0) + 0.5 * self.h) // self.h), self.n - 1)
 
-    def _past_end(self, t: float) -> bool:
+    def past_end(self, t: float) -> bool:
+        """Whether t is past the plan's last node (the reference holds it)."""
         return t - self.t0 >= (self.n - 1) * self.h
 
-    def _elapsed(self, t: float, k: int) -> float:
+    def elapsed(self, t: float, k: int) -> float:
         """e, the time since node k's hold began (t_k - h/2)."""
         return max(t - self.t0, 0.0) + 0.5 * self.h - k * self.h
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint positions, velocities, torques), each (nv - 6,), at time t."""
-        if self._past_end(t):
+        if self.past_end(t):
             return self.final, np.zeros_like(self.final), self.tau[-1]
         k = self.node(t)
-        e, a = self._elapsed(t, k), self.accelerations[k]
+        e, a = self.elapsed(t, k), self.accelerations[k]
         return self.start[k] + e * self.rates[k] + 0.5 * e**2 * a, self.rates[k] + e * a, self.tau[k]
 
     def acceleration(self, t: float) -> np.ndarray:
         """(nv,) the plan's generalized acceleration at time t (zero past the plan's end)."""
-        if self._past_end(t):
+        if self.past_end(t):
             return np.zeros(6 + self.final.size)
         k = self.node(t)
         return np.r_[self.base_a[k], self.accelerations[k]]
 
     def base(self, t: float) -> tuple[pin.SE3, np.ndarray]:
         """(the base's placement, its body velocity (6,) in Pinocchio's convention) at time t."""
-        if self._past_end(t):
+        if self.past_end(t):
             return pin.XYZQUATToSE3(self.base_q[-1]), np.zeros(6)
         k = self.node(t)
-        e, v, a = self._elapsed(t, k), self.base_v[k], self.base_a[k]
+        e, v, a = self.elapsed(t, k), self.base_v[k], self.base_a[k]
         start = pin.XYZQUATToSE3(self.base_q[k - 1]) if k else pin.XYZQUATToSE3(self.base_q[0]) * pin.exp6(-self.h * v)
         return start * pin.exp6((0.5 * self.h + e) * v + 0.5 * e**2 * a), v + e * a
 

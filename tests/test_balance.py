@@ -1,0 +1,100 @@
+"""The balance controller (lietraj/sim/balance.py): its solver, the plan's base and forces as a reference, a
+standing humanoid, a push, and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.optimize import minimize
+
+import lietraj
+from lietraj import Phase, build_problem
+from lietraj.cli import main
+from lietraj.io import save_result
+from lietraj.sim import simulate
+from lietraj.sim.balance import BalanceController, least_squares
+from lietraj.sim.control import PlanReference
+from test_simulate import one_line_error, robot, standing_plan
+
+
+def test_least_squares_is_the_constrained_optimum():
+    """Equalities, inequalities and a cost: the null-space and least-distance solution is a general solver's."""
+    rng = np.random.default_rng(3)
+    cost, target = rng.normal(size=(15, 12)), rng.normal(size=15)
+    equality, value = rng.normal(size=(4, 12)), rng.normal(size=4)
+    inequality, bound = rng.normal(size=(8, 12)), rng.normal(size=8) + 1.0
+    x = least_squares(cost, target, equality, value, inequality, bound)
+    np.testing.assert_allclose(equality @ x, value, atol=1e-10)
+    assert np.min(inequality @ x - bound) > -1e-9 and np.min(inequality @ x - bound) < 1e-9  # some bound is active
+    general = minimize(lambda y: np.sum((cost @ y - target) ** 2), np.zeros(12), jac=lambda y: 2 * cost.T @ (cost @ y - target),
+                       method="SLSQP", options={"ftol": 1e-12, "maxiter": 500},
+                       constraints=[{"type": "eq", "fun": lambda y: equality @ y - value, "jac": lambda y: equality},
+                                    {"type": "ineq", "fun": lambda y: inequality @ y - bound, "jac": lambda y: inequality}])
+    np.testing.assert_allclose(x, general.x, atol=1e-6)
+    assert least_squares(cost, target, equality, value, np.vstack([np.eye(1, 12), -np.eye(1, 12)]), np.array([1.0, 0.0])) is None
+
+
+def test_reference_base_and_forces_pass_through_the_nodes(go2_hop):
+    """The base over each hold (M_{k-1} exp((h/2 + e) v_k + e^2/2 a_k)): at node times within O(h^2) of the plan's,
+    continuous at the holds' ends (to the plan's own integration residual); the forces and the schedule are node k's over its hold."""
+    reference = PlanReference(go2_hop)
+    h = go2_hop.times[1] - go2_hop.times[0]
+    bound = h**2 * np.abs(go2_hop.a[:, :6]).max() / 8 + 1e-9
+    for k, t in enumerate(go2_hop.times[1:-1], start=1):
+        placement, velocity = reference.base(t)
+        error = pin.log6(pin.XYZQUATToSE3(go2_hop.q[k, :7]).actInv(placement)).vector
+        assert np.linalg.norm(error) < 3 * bound
+        np.testing.assert_allclose(velocity, go2_hop.v[k, :6] + 0.5 * h * go2_hop.a[k, :6], atol=1e-12)
+        before, after = reference.base(t + 0.5 * h - 1e-9)[0], reference.base(t + 0.5 * h + 1e-9)[0]
+        assert np.linalg.norm(pin.log6(before.actInv(after)).vector) < 1e-4  # the plan integrates its base within tolerance
+        schedule, forces = reference.contacts(t)
+        np.testing.assert_array_equal(schedule, go2_hop.in_contact[k])
+        np.testing.assert_allclose(forces, go2_hop.forces[k])
+    assert not np.any(reference.base(go2_hop.times[-1] + 1.0)[1])  # past the end: the last node, at rest
+
+
+def test_a_standing_humanoid_stays_put():
+    """Talos under its gravity-compensation plan (0.5 s, then 0.5 s holding it): in place to the soft contacts' sink."""
+    talos = robot("talos")
+    feet = tuple(g for g in talos.contact_groups if "foot" in g)
+    plan = lietraj.solve(build_problem(talos, "se3", 0.05, [Phase(feet, 0.5)], (0.0, 0.0, 0.0), name="stand"))
+    assert plan.converged, plan.message
+    report = simulate(plan, controller="balance")
+    assert report.executed, report.failed
+    assert report.figures["settled_position_m"] < 3e-3 and report.figures["settled_rotation_rad"] < 3e-3
+    assert report.figures["unplanned_contact_events"] == 0 and report.figures["clipped_step_fraction"] == 0.0
+
+
+def test_a_pushed_go2_recovers():
+    """Go2 standing, its base pushed at 0.6 m/s at the start: back within a centimetre, no foot lifted (measured
+    6.4 mm; joint tracking 11.9 mm, with four corner touches)."""
+    plan = standing_plan()
+    q, v = plan.q[0].copy(), plan.v[0].copy()
+    v[0] += 0.6
+    report = simulate(plan, controller="balance", settle_s=1.5, start=(q, v))
+    assert report.executed and report.figures["max_position_m"] > 0.02  # it was pushed
+    assert report.figures["settled_position_m"] < 0.01 and report.figures["unplanned_contact_events"] == 0
+
+
+def test_both_controllers_run_the_hop_from_the_command_line(go2_hop, tmp_path, capsys):
+    path = save_result(go2_hop, tmp_path / "hop.npz")
+    for controller in ("track", "balance"):
+        assert main(["simulate", str(path), "--controller", controller]) == 0
+        out = capsys.readouterr().out.strip().splitlines()
+        assert f"{controller} controller" in out[0] and out[-1] == "simulate -> executed"
+
+
+@pytest.mark.parametrize("options, message", [({"frequency_hz": 0.0}, "must be positive"),
+                                              ({"weights": {"base": -1.0}}, "weights must be positive"),
+                                              ({"weights": {"speed": 1.0}}, "weights must be positive"),
+                                              ({"least_force": 1.0}, "least force share")])
+def test_bad_balance_options_are_refused(go2_hop, options, message):
+    with pytest.raises(ValueError, match=message):
+        BalanceController(go2_hop, robot("go2"), **options)
+
+
+def test_bad_balance_gains_are_one_line_and_exit_2(go2_hop, tmp_path, capsys):
+    path = save_result(go2_hop, tmp_path / "hop.npz")
+    assert main(["simulate", str(path), "--controller", "balance", "--damping", "0"]) == 2
+    assert "must be positive" in one_line_error(capsys)
