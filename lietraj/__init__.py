@@ -48,7 +48,7 @@ if TYPE_CHECKING:
 
 
 def simulate(result: Result, *args, **kwargs) -> SimulationReport:
-    """Run a plan in MuJoCo under a tracking controller and judge it: :func:`lietraj.sim.simulate`
+    """Run a plan in MuJoCo under a controller (by default whole-body balance) and judge it: :func:`lietraj.sim.simulate`
     (imported here on first use, so that ``import lietraj`` does not load MuJoCo)."""
     from .sim import simulate as run
 

@@ -1,12 +1,14 @@
-"""Does the plan run? A plan executed in MuJoCo under a tracking controller (docs/simulation.md).
+"""Does the plan run? A plan executed in MuJoCo under a controller (docs/simulation.md).
 
 :mod:`.model` builds the MuJoCo model from the robot's Pinocchio model, :mod:`.control` reads the plan
-as a reference and tracks it, :mod:`.run` simulates and gives the verdict. MuJoCo is used here only,
+as a reference and tracks its joints, :mod:`.balance` balances the whole body on it (the default),
+:mod:`.run` simulates and gives the verdict. MuJoCo is used here only,
 never inside the NLP.
 """
 
+from .balance import BalanceController
 from .control import PlanReference, TrackingController
 from .model import SimModel, build_model
 from .run import EXECUTED, FALL, SimulationReport, simulate
 
-__all__ = ["EXECUTED", "FALL", "PlanReference", "SimModel", "SimulationReport", "TrackingController", "build_model", "simulate"]
+__all__ = ["EXECUTED", "FALL", "BalanceController", "PlanReference", "SimModel", "SimulationReport", "TrackingController", "build_model", "simulate"]

@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 
 def add_simulate_parser(commands) -> None:
     """The ``simulate`` subcommand's arguments (docs/simulation.md)."""
-    simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a tracking controller: executed or not (docs/simulation.md)")
+    simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a controller: executed or not (docs/simulation.md)")
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
     simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
                           help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics (default {DEFAULT_CONTROLLER})")

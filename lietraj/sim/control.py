@@ -1,4 +1,4 @@
-"""The plan as a tracking reference, and the default tracking controller.
+"""The plan as a reference, and the joint tracking controller (``--controller track``).
 
 The plan is read as the verifier reads it (:mod:`lietraj.verify`, the centred hold): node k's
 torques and acceleration act over t_k +- h/2, and over that interval the joints move as

@@ -1,4 +1,4 @@
-"""Run a plan in MuJoCo under a tracking controller, and judge whether it was executed.
+"""Run a plan in MuJoCo under a controller, and judge whether it was executed.
 
 The simulation starts from the plan's first configuration with the velocity the plan has at t_0
 ((v_0 + v_1) / 2, the verifier's reading) and runs the controller every ``dt`` (1 ms: 1 kHz), MuJoCo
