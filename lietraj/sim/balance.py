@@ -42,6 +42,7 @@ CONE_SIDES = 8
 #: centre of pressure off a foot's edge, about which it would roll.
 LEAST_FORCE = 0.3
 
+
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
                   inequality: np.ndarray, bound: np.ndarray) -> np.ndarray | None:
     """argmin |cost x - target|^2 subject to equality x = value (in the least-squares sense where the rows
@@ -76,9 +77,9 @@ class BalanceController:
     """Task-space inverse dynamics on the plan (module docstring): a controller ``(t, q, v, plan) -> tau``.
 
     ``frequency_hz`` and ``damping_ratio`` set the base's and the joints' acceleration PD; ``weights``
-    override :data:`WEIGHTS`; ``least_force`` is :data:`LEAST_FORCE`'s
-    share. With ``drive_pd`` the drives also run :class:`TrackingController`'s default gains between control steps
-    (:meth:`gains_at`; off by default: with them the walk falls at 4.3 s, without it executes, docs/simulation.md).
+    override :data:`WEIGHTS`; ``least_force`` is :data:`LEAST_FORCE`'s share. With ``drive_pd`` the drives
+    also run :class:`TrackingController`'s default gains between control steps (:meth:`gains_at`; off by
+    default: with them the walk falls at 4.3 s, without them it executes, docs/simulation.md).
     """
 
     def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float = BALANCE_FREQUENCY_HZ,

@@ -106,7 +106,7 @@ def table3_markdown(records: list[dict[str, Any]], source: str = "") -> str:
         "Jacobian evaluations = objective-gradient plus constraint-Jacobian calls. Verified = every check of "
         "`lietraj.verify` within its tolerance (docs/verification.md; the failed checks are in table3.csv); drift = the "
         "largest gap between the representation's own integration of the base and the exact rigid-body motion."
-        + (" Executed = run in MuJoCo under the tracking controller, the verdict of `lietraj simulate` "
+        + (" Executed = run in MuJoCo under `lietraj simulate`'s default controller, its verdict "
            "(docs/simulation.md; its final errors are in table3.csv); – where the run was not simulated." if simulated else ""),
         "",
         "| " + " | ".join(headers) + " |",
