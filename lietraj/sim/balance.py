@@ -41,6 +41,9 @@ CONE_SIDES = 8
 #: The least normal force of each held point, as a share of the robot's weight over the held points: keeps the
 #: centre of pressure off a foot's edge, about which it would roll.
 LEAST_FORCE = 0.3
+#: The joint task's weight over the last hold before a take-off, as a share of its own: there the plan's joint
+#: accelerations lift the feet it still pushes with, which held feet cannot follow.
+TAKE_OFF_JOINTS = 0.01
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -149,6 +152,12 @@ class BalanceController:
             return np.zeros_like(self.effort), np.zeros_like(self.effort)
         return self.drive.gains_at(t)
 
+    def _before_take_off(self, t: float) -> bool:
+        """Whether a point the plan holds over t's hold leaves the ground at the next node."""
+        k = self.reference.node(t)
+        schedule = self.reference.in_contact
+        return k + 1 < len(schedule) and bool(np.any(schedule[k] & ~schedule[k + 1]))
+
     def _base_target(self, t: float, q: np.ndarray, v: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """a_b* (6,): the plan's base acceleration plus the SE(3) PD, all in the base frame."""
         placement, velocity = self.reference.base(t)
@@ -198,8 +207,9 @@ class BalanceController:
             targets.append(np.sqrt(w["base"]) * self._base_target(t, q, v, acceleration))
             rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
-        rows.append(np.sqrt(w["joints"]) * np.eye(nv - 6, nv + nf, 6))
-        targets.append(np.sqrt(w["joints"]) * joint_target)
+        joints = w["joints"] * (TAKE_OFF_JOINTS if self._before_take_off(t) else 1.0)
+        rows.append(np.sqrt(joints) * np.eye(nv - 6, nv + nf, 6))
+        targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
         # inequalities: friction pyramids, then the torque limits (tau = torque x + bias_j)
