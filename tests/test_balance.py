@@ -94,6 +94,11 @@ def test_bad_balance_options_are_refused(go2_hop, options, message):
         BalanceController(go2_hop, robot("go2"), **options)
 
 
+def test_a_start_of_the_wrong_shape_is_refused(go2_hop):
+    with pytest.raises(ValueError, match="start must be"):
+        simulate(go2_hop, start=(go2_hop.q[0][:7], go2_hop.v[0]))
+
+
 def test_bad_balance_gains_are_one_line_and_exit_2(go2_hop, tmp_path, capsys):
     path = save_result(go2_hop, tmp_path / "hop.npz")
     assert main(["simulate", str(path), "--controller", "balance", "--damping", "0"]) == 2

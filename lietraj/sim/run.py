@@ -138,6 +138,8 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     plan_q, plan_v = np.asarray(result.q, dtype=float), np.asarray(result.v, dtype=float)
     if plan_q.shape[1] != model.nq or plan_v.shape[1] != model.nv or len(plan_q) < 2:
         raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
+    if start is not None and (np.shape(start[0]) != (model.nq,) or np.shape(start[1]) != (model.nv,)):
+        raise ValueError(f"start must be (q, v) of shapes ({model.nq},) and ({model.nv},)")
     gains = None
     if controller is None or isinstance(controller, str):
         controller = make_controller(controller or DEFAULT_CONTROLLER, result, robot, frequency_hz, damping_ratio)
