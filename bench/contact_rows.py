@@ -11,7 +11,6 @@ verdict is the verifier's. Compare the iterations; the wall times are this machi
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 from lietraj import solve, verify
@@ -30,7 +29,7 @@ def main() -> None:
     print(f"{'task':>10} {'rows':>12} {'constraints':>11} {'iter':>5} {'converged':>9} {'verified':>8} {'cost':>10} {'wall s':>7}")
     for task in args.tasks:
         for form in CONTACT_ROW_FORMS:
-            problem = dataclasses.replace(load_problem(task, args.representation), contact_rows=form)
+            problem = load_problem(task, args.representation).with_formulation(contact_rows=form)
             result = solve(problem, defaults=STUDY_OPTIONS)
             report = verify(result, problem.robot)
             print(f"{task:>10} {form:>12} {result.n_constraints:>11} "

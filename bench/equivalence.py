@@ -63,6 +63,9 @@ def relative(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def main() -> int:
+    if len(sys.argv) != 3 or sys.argv[1] not in ("dump", "compare"):
+        print(__doc__)
+        return 2
     import lietraj
 
     print(f"lietraj from {Path(lietraj.__file__).parent}")

@@ -45,7 +45,7 @@ def main() -> None:
             everything += records
             total = {r["callback"]: r for r in records if r["kind"] == "total"}
             con, jac = total["constraints"], total["jacobian"]
-            print(f"{task:<10} {rep:<6} {problem.dynamics:<7} {problem.n_nodes:5d} {t.n_variables:6d} {t.n_constraints:6d} {pattern.nnz:7d} | "
+            print(f"{task:<10} {rep:<6} {problem.formulation.dynamics:<7} {problem.n_nodes:5d} {t.n_variables:6d} {t.n_constraints:6d} {pattern.nnz:7d} | "
                   f"{con['time_s'] * 1e3:7.2f} {con['floor_s'] * 1e3:6.2f} {con['ratio']:5.1f} | "
                   f"{jac['time_s'] * 1e3:7.2f} {jac['floor_s'] * 1e3:6.2f} {jac['ratio']:5.1f}", flush=True)
     if args.json:

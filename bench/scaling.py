@@ -27,7 +27,6 @@ fitted exponent b of time ~ N^b (linear is 1).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import platform
 import re
@@ -36,7 +35,7 @@ import time
 
 import numpy as np
 
-from lietraj import build_problem, load_robot, solve
+from lietraj import Formulation, Target, build_problem, load_robot, solve
 from lietraj.nlp import DEFAULT_OPTIONS, STUDY_OPTIONS
 from lietraj.problem import CONTACT_ROW_FORMS
 from lietraj.tasks import load_problem, read_task
@@ -69,11 +68,12 @@ def other_horizons(form: str) -> list[tuple[str, object]]:
     walk = read_task("walk")
     steps = list(walk.phases[1:-1]) + [walk.phases[2]]  # four steps, then the double support between steps
     phases = [walk.phases[0]] + (steps * 3)[:-1] + [walk.phases[-1]]
-    long_walk = build_problem(load_robot("talos"), "se3", walk.h, phases, tuple(3 * x for x in walk.target_displacement),
-                              name="walk x3", dynamics="average", contact_rows=form)
+    long_walk = build_problem(load_robot("talos"), "se3", phases, h=walk.h,
+                              target=Target(tuple(3 * x for x in walk.target.displacement)),
+                              formulation=Formulation(dynamics="average", contact_rows=form), name="walk x3")
     problems = [("backflip h=0.0125", load_problem("backflip", h=0.0125, dynamics="average")),
                 ("hopscotch", load_problem("hopscotch", dynamics="average"))]
-    return [(label, dataclasses.replace(problem, contact_rows=form)) for label, problem in problems] + [("walk x3", long_walk)]
+    return [(label, problem.with_formulation(contact_rows=form)) for label, problem in problems] + [("walk x3", long_walk)]
 
 
 def main() -> None:
@@ -92,7 +92,7 @@ def main() -> None:
     rows: dict[str, list[tuple[int, float]]] = {name: [] for name, _, _ in profiles}
     for h in args.h:
         for name, options, form in profiles:
-            problem = dataclasses.replace(load_problem("big-jump", "se3", h=h, dynamics="average"), contact_rows=form)
+            problem = load_problem("big-jump", "se3", h=h, dynamics="average").with_formulation(contact_rows=form)
             rows[name].append((problem.n_nodes, *timed_row(name, f"{h:7.5f}", problem, options, args.max_iter)))
     for name, points in rows.items():
         nodes, *costs = np.array(points).T

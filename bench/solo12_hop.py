@@ -59,8 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stock limits: velocity {limits.velocityLimit[6:].max():g} rad/s, effort {limits.effortLimit[6:].max():g} N m, "
           f"position +-{limits.upperPositionLimit[7:].max():g} rad")
     phases = [Phase(FEET, 0.5), Phase((), 0.3), Phase(FEET, 0.5)]
-    problem = lietraj.build_problem(robot, "se3", 0.02, phases, displacement=(0.2, 0.0, 0.0), name="solo12-hop",
-                                    w_q=args.w_q, w_a=args.w_a, force_rate=args.force_rate)
+    problem = lietraj.build_problem(robot, "se3", phases, h=0.02, target=lietraj.Target((0.2, 0.0, 0.0)),
+                                    costs=lietraj.Costs(w_q=args.w_q, w_a=args.w_a), name="solo12-hop",
+                                    force_rate=args.force_rate)
     result = lietraj.solve(problem, max_iter=args.max_iter)
     result.task_done, result.flip_angle_rad, result.inverted_fraction = task_outcome(result, problem)
     result.verify = lietraj.verify(result, robot)

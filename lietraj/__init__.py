@@ -21,6 +21,7 @@ from typing import Any as _Any
 
 from . import verify as _verify_module
 from ._version import __version__
+from .formulation import Costs, Formulation, Target
 from .io import load_result, save_result
 from .nlp import DEFAULT_OPTIONS, STUDY_OPTIONS, solve
 from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
@@ -62,6 +63,8 @@ __all__ = [
     "STUDY_OPTIONS",
     "Block",
     "ContactPoint",
+    "Costs",
+    "Formulation",
     "HeightMap",
     "HintSpec",
     "Phase",
@@ -69,6 +72,7 @@ __all__ = [
     "Result",
     "Robot",
     "SuccessSpec",
+    "Target",
     "Terrain",
     "build_problem",
     "custom_robot",

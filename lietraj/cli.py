@@ -110,7 +110,7 @@ def _tasks(args) -> int:
         print(f"{'task':<{width}} {'robot':<7} {'duration':>9} {'nodes':>6}  {'dynamics':<8}  description")
         for name in section:
             spec = read_task(name)
-            print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.dynamics:<8}  "
+            print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.formulation.dynamics:<8}  "
                   f"{spec.description}")
     return 0
 

@@ -1,7 +1,13 @@
-"""The formulation options of a problem: the forms its rows (and its warm start) can take, each a tuple
-of names, and the check that a problem's choice of them holds together."""
+"""A problem's options in three typed groups: its :class:`Formulation` (the forms its rows and its warm
+start take, each from a tuple of names), its :class:`Costs` and its :class:`Target` pose. Each checks its
+values when made; their defaults are the only ones (a task file without a key gets them: :mod:`lietraj.tasks`)."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from numbers import Real
+
+import numpy as np
 
 #: The forms of the force bound on each contact force (the same set, |f| <= F, written as different rows):
 #: ``norm`` sqrt(|f|^2 + eps^2) <= sqrt(F^2 + eps^2) (the paper's ||f|| <= F, eps keeping the row
@@ -46,16 +52,70 @@ WARM_START_CONTACTS = ("stance", "frame")
 #: (docs/verification.md, "The integration").
 INTEGRATION_FORMS = ("euler", "trapezoid")
 
+#: Each option of a :class:`Formulation`, and its forms.
+FORMS = {"force_bound": FORCE_BOUND_FORMS, "dynamics": DYNAMICS_FORMS, "contact_rows": CONTACT_ROW_FORMS,
+         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS}
 
-def check_forms(force_bound: str, dynamics: str, contact_rows: str, integration: str,
-                warm_start_contacts: str) -> None:
-    """Raise ValueError unless each form is one of its options and they go together."""
-    for name, value, forms in (("force_bound", force_bound, FORCE_BOUND_FORMS), ("dynamics", dynamics, DYNAMICS_FORMS),
-                               ("contact_rows", contact_rows, CONTACT_ROW_FORMS),
-                               ("integration", integration, INTEGRATION_FORMS),
-                               ("warm_start_contacts", warm_start_contacts, WARM_START_CONTACTS)):
-        if value not in forms:
-            raise ValueError(f"{name} must be one of {', '.join(forms)}, got {value!r}")
-    if integration == "trapezoid" and dynamics != "node":
-        raise ValueError(f'integration = "trapezoid" reads the dynamics at the nodes\' own velocities: set dynamics = "node" '
-                         f'(got dynamics = "{dynamics}")')
+
+def check_form(option: str, value: str) -> str:
+    """``value``, if it is one of the forms of ``option`` (:data:`FORMS`); else ValueError."""
+    if value not in FORMS[option]:
+        raise ValueError(f"{option} must be one of {', '.join(FORMS[option])}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """How the NLP is written (the task is the same): the forms of its rows and of its warm start, each
+    one of its tuple's names (:data:`FORCE_BOUND_FORMS`, :data:`DYNAMICS_FORMS`, :data:`CONTACT_ROW_FORMS`,
+    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`); ``trapezoid`` needs ``dynamics = "node"``."""
+
+    force_bound: str = "norm"
+    dynamics: str = "average"
+    contact_rows: str = "all"
+    integration: str = "euler"
+    warm_start_contacts: str = "stance"
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            check_form(field.name, getattr(self, field.name))
+        if self.integration == "trapezoid" and self.dynamics != "node":
+            raise ValueError(f'integration = "trapezoid" reads the dynamics at the nodes\' own velocities: set dynamics = "node" '
+                             f'(got dynamics = "{self.dynamics}")')
+
+
+@dataclass(frozen=True)
+class Costs:
+    """The cost's weights: J = sum_k c_k (w_q |s_k - s_stance|^2 + w_a |a_joints,k|^2), c_k the time node
+    k stands for over the step h; both 0 (the default) make the solve a feasibility problem."""
+
+    w_q: float = 0.0
+    w_a: float = 0.0
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, bool) or not isinstance(value, Real) or not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{field.name} must be a number >= 0, got {value!r}")
+            object.__setattr__(self, field.name, float(value))
+
+
+@dataclass(frozen=True)
+class Target:
+    """The target pose: the start's base moved by ``displacement`` (m, world x y z) and turned by
+    ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin: the target's base
+    orientation is ``rotation`` times the start's; None: not turned). Array-likes are kept as tuples of floats (hashable)."""
+
+    displacement: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation: tuple[tuple[float, float, float], ...] | None = None
+
+    def __post_init__(self) -> None:
+        displacement = np.asarray(self.displacement, dtype=float)
+        if displacement.shape != (3,) or not np.all(np.isfinite(displacement)):
+            raise ValueError(f"target displacement must be 3 finite numbers (m), got {self.displacement!r}")
+        object.__setattr__(self, "displacement", tuple(float(d) for d in displacement))
+        if self.rotation is not None:
+            rotation = np.asarray(self.rotation, dtype=float)
+            if rotation.shape != (3, 3) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) < 0:
+                raise ValueError(f"target rotation must be a 3 x 3 rotation matrix, got {rotation.tolist()}")
+            object.__setattr__(self, "rotation", tuple(tuple(float(r) for r in row) for row in rotation))

@@ -9,6 +9,7 @@ the problem's h); ``schedule[k]`` is the tuple of contact-point frames in contac
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING,  # noqa: F401 (lietraj.problem's names)
-                          INTEGRATION_FORMS, WARM_START_CONTACTS, check_forms)
+                          INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target)
 from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
 from .representations import Representation, get_representation
 from .boundary_checks import check_configuration, check_stance
@@ -75,13 +76,11 @@ class Problem:
     being :meth:`steps_at` its durations. ``phase_intervals`` (first, count) places each phase's
     intervals; ``total_duration`` (lower, upper) s bounds the sum of the phases' durations.
 
-    Made by :func:`build_problem` (whose keyword defaults are the only ones).
+    Made by :func:`build_problem`.
     ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's
-    joint posture is the robot's stance; ``force_rate`` (N per node of step h) bounds each
+    joint posture is the robot's stance, its weights ``costs``; ``formulation`` the forms of the rows and
+    of the warm start (:class:`~lietraj.formulation.Formulation`); ``force_rate`` (N per node of step h) bounds each
     force component's change between nodes (None: unbounded).
-    ``force_bound`` is the form of the rows bounding each contact force's norm
-    (:data:`FORCE_BOUND_FORMS`); ``dynamics`` the velocity terms of the node dynamics
-    (:data:`DYNAMICS_FORMS`), ``integration`` the scheme between the nodes (:data:`INTEGRATION_FORMS`).
     ``clearance_points`` are frames that never touch the ground and stay above
     it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
     its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
@@ -97,25 +96,20 @@ class Problem:
     schedule: list[tuple[str, ...]]
     start_q: np.ndarray
     target_q: np.ndarray
-    w_q: float
-    w_a: float
+    costs: Costs
+    formulation: Formulation
     force_rate: float | None
     orientation_hint: OrientationHint | None
     flip_axis: np.ndarray | None
     clearance_points: tuple[str, ...]
     inverted_nodes: tuple[int, int] | None
-    force_bound: str
     terrain: Terrain = FLAT
-    dynamics: str = "average"
-    contact_rows: str = "all"
-    warm_start_contacts: str = "stance"
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
     phase_intervals: tuple[tuple[int, int], ...] = ()
     free_durations: tuple[FreeDuration, ...] = ()
     total_duration: tuple[float, float] | None = None
-    integration: str = "euler"
 
     def __post_init__(self) -> None:
         if self.steps is None:
@@ -124,7 +118,10 @@ class Problem:
             self.phase_intervals = ((0, len(self.schedule) - 1),)
         if self.steps.shape != (len(self.schedule) - 1,):
             raise ValueError(f"steps must hold one step per interval ({len(self.schedule) - 1}), got shape {self.steps.shape}")
-        check_forms(self.force_bound, self.dynamics, self.contact_rows, self.integration, self.warm_start_contacts)
+
+    def with_formulation(self, **forms: str) -> Problem:
+        """The same problem with some of its formulation's forms changed (checked: :class:`Formulation`)."""
+        return dataclasses.replace(self, formulation=dataclasses.replace(self.formulation, **forms))
 
     @property
     def n_nodes(self) -> int:
@@ -218,44 +215,35 @@ class Problem:
 def build_problem(
     robot: Robot,
     representation: str | Representation,
-    h: float,
-    phases: list[Phase],
-    displacement: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0),
+    phases: Sequence[Phase],
     *,
-    rotation: np.ndarray | None = None,
+    h: float,
+    target: Target = Target(),
+    costs: Costs = Costs(),
+    formulation: Formulation = Formulation(),
     name: str = "custom",
-    w_q: float = 0.0,
-    w_a: float = 0.0,
-    force_rate: float | None = None,
     start_q: np.ndarray | None = None,
+    force_rate: float | None = None,
     hint: HintSpec | None = None,
     success: SuccessSpec = SuccessSpec(),
     body_clearance: bool | Sequence[str] = False,
-    force_bound: str = "norm",
-    dynamics: str = "average",
-    contact_rows: str = "all",
-    warm_start_contacts: str = "stance",
     terrain: Terrain = FLAT,
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
     total_duration: tuple[float, float] | None = None,
-    integration: str = "euler",
 ) -> Problem:
-    """A problem from a phase list: start at the stance pose, end at it moved by ``displacement`` (m)
-    and turned by ``rotation`` (a 3 x 3 rotation matrix in the world frame, about the base's origin:
-    the target's base orientation is ``rotation`` times the start's; None: not turned).
+    """A problem from a phase list at step ``h`` (s): start at the stance pose (or ``start_q``), end at
+    the ``target`` pose (:class:`~lietraj.formulation.Target`), with the cost's weights ``costs`` and the
+    rows written in the ``formulation``'s forms.
 
     Each phase of duration d gets d / h intervals (a whole number; h: the phase's own step if it has
     one, else the problem's ``h``); node k < N takes the
     contacts of the phase holding interval k, the last node those of the last phase.
+    ``force_rate`` (N per node of step h) bounds each force component's change between nodes.
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points (a list of joint-name patterns:
-    those joints' origins, e.g. ``["*_wrist_*"]``). ``force_bound``
-    is the form of the force-bound rows, ``dynamics`` the form of the node dynamics, ``contact_rows``
-    which contact rows a rigid group of points gets (:data:`CONTACT_ROW_FORMS`), ``warm_start_contacts`` the
-    warm start's contact positions and forces (:data:`WARM_START_CONTACTS`; no row), ``integration`` the
-    scheme between the nodes (:data:`INTEGRATION_FORMS`; ``trapezoid`` needs ``dynamics = "node"``). ``upside_down_phase``
+    those joints' origins, e.g. ``["*_wrist_*"]``). ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
@@ -263,12 +251,13 @@ def build_problem(
     then chooses it; ``total_duration`` (lower, upper) s bounds the sum of all phases' durations.
     ``terrain`` is the ground; the contact points
     in contact at the first and last node must lie on it at the start and target poses
-    (:func:`check_stance`). These keyword defaults are the only ones
-    (task files left without a key get them: :mod:`lietraj.tasks`).
+    (:func:`check_stance`). A task file left without a key gets these defaults (:mod:`lietraj.tasks`).
     """
     rep = get_representation(representation) if isinstance(representation, str) else representation
     if not (np.isfinite(h) and h > 0):
         raise ValueError(f"time step h must be positive, got {h}")
+    if not isinstance(phases, Sequence) or not all(isinstance(phase, Phase) for phase in phases):
+        raise TypeError(f"phases must be a list of Phase (the step is the keyword h=), got {phases!r}")
     if not phases:
         raise ValueError("a problem needs at least one phase")
     for i, phase in enumerate(phases):
@@ -299,15 +288,12 @@ def build_problem(
     schedule.append(schedule[-1])
     total = check_total_duration(total_duration, phases)
     start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
-    target = start.copy()
-    target[:3] += np.asarray(displacement, dtype=float)
-    if rotation is not None:
-        rotation = np.asarray(rotation, dtype=float)
-        if rotation.shape != (3, 3) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) < 0:
-            raise ValueError(f"target rotation must be a 3 x 3 rotation matrix, got {rotation.tolist()}")
-        target[3:7] = pin.Quaternion(rotation @ pin.Quaternion(start[3:7]).toRotationMatrix()).coeffs()
+    target_q = start.copy()
+    target_q[:3] += np.asarray(target.displacement, dtype=float)
+    if target.rotation is not None:
+        target_q[3:7] = pin.Quaternion(np.asarray(target.rotation) @ pin.Quaternion(start[3:7]).toRotationMatrix()).coeffs()
     check_configuration(robot, start, "start")
-    check_configuration(robot, target, "target")
+    check_configuration(robot, target_q, "target")
     def phase_span(index: int, what: str) -> tuple[int, int]:
         if not 0 <= index < len(phases):
             raise ValueError(f"{what} phase {index} does not exist (phases 0..{len(phases) - 1})")
@@ -330,10 +316,9 @@ def build_problem(
             raise ValueError(f"flip_tilt must lie strictly between 0 and pi/2 rad, got {flip_tilt}")
         plane = (tuple(float(a) for a in flip), float(flip_tilt))
     upside_down = () if upside_down_phase is None else (sum(phase_span(upside_down_phase, "upside-down")) // 2,)
-    for what, q, points in (("start", start, schedule[0]), ("target", target, schedule[-1])):
+    for what, q, points in (("start", start, schedule[0]), ("target", target_q, schedule[-1])):
         check_stance(robot, terrain, q, points, what)
-    return Problem(name, robot, rep, float(h), schedule, start, target, w_q, w_a, force_rate, orientation, flip,
-                   clearance_points=clearance, inverted_nodes=inverted, force_bound=force_bound, terrain=terrain,
-                   dynamics=dynamics, upside_down_nodes=upside_down, steps=np.array(steps), flip_plane=plane,
-                   contact_rows=contact_rows, phase_intervals=tuple(intervals), free_durations=tuple(free),
-                   total_duration=total, warm_start_contacts=warm_start_contacts, integration=integration)
+    return Problem(name, robot, rep, float(h), schedule, start, target_q, costs, formulation, force_rate, orientation, flip,
+                   clearance_points=clearance, inverted_nodes=inverted, terrain=terrain, upside_down_nodes=upside_down,
+                   steps=np.array(steps), flip_plane=plane, phase_intervals=tuple(intervals), free_durations=tuple(free),
+                   total_duration=total)

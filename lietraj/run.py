@@ -81,8 +81,9 @@ def run_task(
         if not result.converged:
             break
         warm_start = result
-    result.options.update(sigma=sigma, seed=seed, force_bound=problem.force_bound, dynamics=problem.dynamics,
-                          integration=problem.integration, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
+    forms = problem.formulation
+    result.options.update(sigma=sigma, seed=seed, force_bound=forms.force_bound, dynamics=forms.dynamics,
+                          integration=forms.integration, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
                           free_durations=free_durations,
                           warm_start=None if source is None else source.task)
     if refine:

@@ -1,7 +1,7 @@
 """Task files: declarative TOML (``problems/*.toml``) -> :class:`~lietraj.problem.Problem`.
 
 A task file holds ``robot`` (a robot's name, or a ``[robot]`` table for a robot
-of your own: :mod:`lietraj.robot_spec`), ``h`` (s), ``target_displacement`` (m,
+of your own: :mod:`lietraj.robot_spec`), ``h`` (s), an optional ``target_displacement`` (m,
 world x y z), at most one of ``target_yaw`` (rad, about the world z),
 ``target_rpy`` ([roll, pitch, yaw] rad, R = Rz Ry Rx) and ``target_quaternion``
 ([x, y, z, w]) turning the start's base orientation (world frame) into the
@@ -12,7 +12,7 @@ phase's own step, e.g. a fine one in a flight; default the task's ``h``), an opt
 ``total_duration`` ([lower, upper] s, the sum of the phases' durations), an optional
 ``body_clearance`` (true: every joint origin stays above the ground; a list of joint-name
 patterns: those joints' origins), an optional
-``[orientation_hint]`` (``phase``, ``axis``, ``angle`` rad, ``ramp``) and an
+``[orientation_hint]`` (``phase``, ``angle`` rad, optional ``axis`` and ``ramp``) and an
 optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
 ``inverted_phase`` (the base upside down over most of that phase), an optional
 ``upside_down_phase`` (a constraint: the base upside down at that phase's middle node), an optional
@@ -25,7 +25,9 @@ edge's smooth band, default 0.02), ``[[terrain.blocks]]`` with ``center`` and
 and ``[terrain.height_map]`` with ``file`` (a ``.npy`` or ``.csv`` grid, path
 relative to the task file) or inline ``heights`` (rows along x), ``origin``
 (m, x y of heights[0][0]) and ``resolution`` (m). The stances at the first and
-last node must stand on the terrain.
+last node must stand on the terrain. A key left out takes the default of its field of
+:class:`~lietraj.formulation.Target`, :class:`~lietraj.formulation.Costs`,
+:class:`~lietraj.formulation.Formulation`, :class:`~lietraj.problem.HintSpec` or :func:`~lietraj.problem.build_problem`.
 
 One reader for one file format, so that every key is validated in one place and every error names
 the file and the key the same way (the ``[terrain]`` table: :mod:`lietraj.task_terrain`).
@@ -33,19 +35,22 @@ the file and the key the same way (the ``[terrain]`` table: :mod:`lietraj.task_t
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.resources
 import inspect
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import pinocchio as pin
 
 from .phases import Phase, phase_nodes, scale_steps
-from .problem import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, INTEGRATION_FORMS, WARM_START_CONTACTS, HintSpec, Problem,
-                      SuccessSpec, build_problem)
+from .formulation import Costs, Formulation, Target
+from .problem import HintSpec, Problem, SuccessSpec, build_problem
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .task_terrain import read_terrain_table
@@ -55,12 +60,15 @@ STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sidefl
 
 _TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "upside_down_phase", "flip_tilt", "joint_limits", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain"}
-_REQUIRED = ("robot", "h", "target_displacement", "phases")
+_REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
 _LIMIT_KEYS = {"effort", "velocity", "lower", "upper"}
-#: What a task file leaves out: :func:`~lietraj.problem.build_problem`'s keyword defaults, the only ones.
+#: The keys that are fields of an option object (:mod:`lietraj.formulation`: a key left out gets the field's default);
+#: the defaults of the others, :func:`~lietraj.problem.build_problem`'s.
+_FORMULATION_KEYS = tuple(field.name for field in dataclasses.fields(Formulation))
+_COST_KEYS = tuple(field.name for field in dataclasses.fields(Costs))
 _DEFAULTS = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.default is not p.empty}
 
 
@@ -98,25 +106,19 @@ class TaskSpec:
     description: str
     robot: str | RobotSpec
     h: float
-    target_displacement: tuple[float, float, float]
-    w_q: float
-    w_a: float
-    force_rate: float | None
     phases: tuple[Phase, ...]
+    target: Target
+    costs: Costs
+    formulation: Formulation
+    force_rate: float | None
     hint: HintSpec | None
     success: SuccessSpec
     body_clearance: bool | tuple[str, ...]
-    force_bound: str
-    dynamics: str = _DEFAULTS["dynamics"]
-    integration: str = _DEFAULTS["integration"]
-    contact_rows: str = _DEFAULTS["contact_rows"]
-    warm_start_contacts: str = _DEFAULTS["warm_start_contacts"]
-    upside_down_phase: int | None = None
-    flip_tilt: float | None = None
-    joint_limits: dict[str, JointLimits] | None = None
-    target_quaternion: tuple[float, float, float, float] | None = None
-    terrain: Terrain = FLAT
-    total_duration: tuple[float, float] | None = None
+    upside_down_phase: int | None
+    flip_tilt: float | None
+    joint_limits: dict[str, JointLimits] | None
+    terrain: Terrain
+    total_duration: tuple[float, float] | None
 
     @property
     def robot_name(self) -> str:
@@ -152,6 +154,12 @@ def read_task(task: str | Path) -> TaskSpec:
                 fail(f"{where}missing key {key!r}")
 
     check_keys(raw, _TOP_KEYS, _REQUIRED)
+
+    def made(make: Callable[[], Any]) -> Any:
+        try:
+            return make()
+        except ValueError as error:
+            fail(str(error))
 
     def number(value, key, positive=False):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -192,10 +200,11 @@ def read_task(task: str | Path) -> TaskSpec:
 
     hint = raw.get("orientation_hint")
     if hint is not None:
-        check_keys(hint, _HINT_KEYS, ("phase", "axis", "angle"), "orientation_hint: ")
-        ramp = {"ramp": bool(hint["ramp"])} if "ramp" in hint else {}
-        hint = HintSpec(int(hint["phase"]), number(hint["angle"], "orientation_hint.angle"),
-                        vector(hint["axis"], "orientation_hint.axis"), **ramp)
+        check_keys(hint, _HINT_KEYS, ("phase", "angle"), "orientation_hint: ")
+        given = {"axis": vector(hint["axis"], "orientation_hint.axis")} if "axis" in hint else {}
+        if "ramp" in hint:
+            given["ramp"] = bool(hint["ramp"])
+        hint = HintSpec(int(hint["phase"]), number(hint["angle"], "orientation_hint.angle"), **given)
         if not 0 <= hint.phase < len(phases):
             fail(f"orientation_hint.phase {hint.phase} is not a phase index (0..{len(phases) - 1})")
     success = raw.get("success", {})
@@ -211,12 +220,9 @@ def read_task(task: str | Path) -> TaskSpec:
     elif not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true, false or a list of joint-name patterns, got {body_clearance!r}")
     force_rate = raw.get("force_rate", _DEFAULTS["force_rate"])
-    forms = {}
-    for key, options in (("force_bound", FORCE_BOUND_FORMS), ("dynamics", DYNAMICS_FORMS), ("contact_rows", CONTACT_ROW_FORMS),
-                         ("integration", INTEGRATION_FORMS), ("warm_start_contacts", WARM_START_CONTACTS)):
-        forms[key] = raw.get(key, _DEFAULTS[key])
-        if forms[key] not in options:
-            fail(f"{key} must be one of {', '.join(options)}, got {forms[key]!r}")
+    formulation = made(lambda: Formulation(**{key: raw[key] for key in _FORMULATION_KEYS if key in raw}))
+    weights = {key: number(raw[key], key) for key in _COST_KEYS if key in raw}
+    costs = made(lambda: Costs(**weights))
     turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
     if len(turns) > 1:
         fail(f"give at most one of {', '.join(turns)}")
@@ -233,6 +239,8 @@ def read_task(task: str | Path) -> TaskSpec:
         if not np.linalg.norm(coeffs) > 1e-6:
             fail("target_quaternion must not be zero")
         quaternion = pin.Quaternion(coeffs / np.linalg.norm(coeffs))
+    displacement = {"displacement": vector(raw["target_displacement"], "target_displacement")} if "target_displacement" in raw else {}
+    target = made(lambda: Target(**displacement, rotation=None if quaternion is None else quaternion.toRotationMatrix()))
     robot = raw["robot"]
     if isinstance(robot, dict):
         robot = read_robot_table(robot, path)
@@ -263,19 +271,17 @@ def read_task(task: str | Path) -> TaskSpec:
         description=str(raw.get("description", "")),
         robot=robot,
         h=number(raw["h"], "h", positive=True),
-        target_displacement=vector(raw["target_displacement"], "target_displacement"),
-        w_q=number(raw.get("w_q", _DEFAULTS["w_q"]), "w_q"),
-        w_a=number(raw.get("w_a", _DEFAULTS["w_a"]), "w_a"),
-        force_rate=None if force_rate is None else number(force_rate, "force_rate", positive=True),
         phases=tuple(phases),
+        target=target,
+        costs=costs,
+        formulation=formulation,
+        force_rate=None if force_rate is None else number(force_rate, "force_rate", positive=True),
         hint=hint,
         success=SuccessSpec(flip_axis, inverted_phase),
         body_clearance=body_clearance,
-        **forms,
         upside_down_phase=upside_down_phase,
         flip_tilt=number(raw["flip_tilt"], "flip_tilt", positive=True) if "flip_tilt" in raw else None,
         joint_limits=joint_limits,
-        target_quaternion=None if quaternion is None else tuple(float(c) for c in quaternion.coeffs()),
         terrain=FLAT if terrain is None else terrain,
         total_duration=total_duration,
     )
@@ -319,26 +325,22 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         if str(spec.path) in str(error):
             raise
         raise ValueError(f"{spec.path}: robot: {error}") from None
+    overrides = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration))
+                 if value is not None}
     try:
         return build_problem(
             robot,
             representation,
-            h,
             phases,
-            spec.target_displacement,
-            rotation=None if spec.target_quaternion is None else pin.Quaternion(np.array(spec.target_quaternion)).toRotationMatrix(),
+            h=h,
+            target=spec.target,
+            costs=spec.costs,
+            formulation=dataclasses.replace(spec.formulation, **overrides),
             name=spec.name,
-            w_q=spec.w_q,
-            w_a=spec.w_a,
             force_rate=force_rate,
             hint=spec.hint,
             success=spec.success,
             body_clearance=spec.body_clearance,
-            force_bound=spec.force_bound if force_bound is None else force_bound,
-            dynamics=spec.dynamics if dynamics is None else dynamics,
-            integration=spec.integration if integration is None else integration,
-            contact_rows=spec.contact_rows,
-            warm_start_contacts=spec.warm_start_contacts,
             terrain=spec.terrain,
             upside_down_phase=spec.upside_down_phase,
             flip_tilt=spec.flip_tilt,

@@ -140,7 +140,7 @@ class Transcription:
         problem, lay = self.problem, self.layout
         weights = (node_steps(self.steps(z)) / problem.h)[:, None] if len(lay.step_idx) else self.node_weights
         posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
-        return weights, problem.w_q * np.sum(posture**2, axis=1) + problem.w_a * np.sum(z[lay.acc_idx[:, 6:]] ** 2, axis=1)
+        return weights, problem.costs.w_q * np.sum(posture**2, axis=1) + problem.costs.w_a * np.sum(z[lay.acc_idx[:, 6:]] ** 2, axis=1)
 
     def cost(self, z: np.ndarray) -> float:
         """sum_k c_k (w_q |s_k - s_stance|^2 + w_a |a_joints,k|^2), c_k = node k's time over h
@@ -151,16 +151,16 @@ class Transcription:
             weights, costs = self._node_costs(z)
             return float(np.sum(weights[:, 0] * costs))
         posture = z[lay.joint_idx] - problem.robot.stance_q[7:]
-        return float(problem.w_q * np.sum(self.node_weights * posture**2)
-                     + problem.w_a * np.sum(self.node_weights * z[lay.acc_idx[:, 6:]] ** 2))
+        return float(problem.costs.w_q * np.sum(self.node_weights * posture**2)
+                     + problem.costs.w_a * np.sum(self.node_weights * z[lay.acc_idx[:, 6:]] ** 2))
 
     def cost_gradient(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the cost's gradient (n,) at z into ``out``."""
         problem, lay = self.problem, self.layout
         weights, costs = self._node_costs(z)
         out[:] = 0.0
-        out[lay.joint_idx] = 2.0 * problem.w_q * weights * (z[lay.joint_idx] - problem.robot.stance_q[7:])
-        out[lay.acc_idx[:, 6:]] = 2.0 * problem.w_a * weights * z[lay.acc_idx[:, 6:]]
+        out[lay.joint_idx] = 2.0 * problem.costs.w_q * weights * (z[lay.joint_idx] - problem.robot.stance_q[7:])
+        out[lay.acc_idx[:, 6:]] = 2.0 * problem.costs.w_a * weights * z[lay.acc_idx[:, 6:]]
         out[lay.step_idx] = costs @ node_steps(problem.step_sensitivity) / problem.h
         return out
 

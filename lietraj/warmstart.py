@@ -34,7 +34,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     other terrain (:func:`terrain_contact_positions`) the start stance's, the target
     stance's or between them, moved vertically onto the surface, with the base moved
     along with them (so that the kinematics rows of the contact nodes nearly hold).
-    With ``problem.warm_start_contacts == "frame"`` (the paper's reference code's) instead: each force
+    With ``problem.formulation.warm_start_contacts == "frame"`` (the paper's reference code's) instead: each force
     m g / (points in contact) along its contact frame's own z axis at the node's warm-start pose, and
     every contact position at the world's origin (:data:`lietraj.problem.WARM_START_CONTACTS`).
     """
@@ -52,7 +52,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         point_share, base_share = terrain_shares(layout)
         on_terrain = terrain_contact_positions(layout, point_share)
         displacement = problem.target_q[:3] - problem.start_q[:3]
-    frame_contacts, frame_data = problem.warm_start_contacts == "frame", model.createData()
+    frame_contacts, frame_data = problem.formulation.warm_start_contacts == "frame", model.createData()
     previous = None
     for k in range(problem.n_nodes):
         pose = start if base_share is None else pin.SE3(start.rotation, start.translation + base_share[k] * displacement)

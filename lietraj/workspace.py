@@ -59,7 +59,7 @@ class Workspace:
         self.dtau_dq = np.zeros((self.chunk, nv, nv))  # the RNEA derivatives of a run of nodes
         self.dtau_dv = np.zeros((self.chunk, nv, nv))
         self.mass = np.zeros((self.chunk, nv, nv))
-        self.average = lay.problem.dynamics == "average"  # two RNEA passes per node but the last (DYNAMICS_FORMS)
+        self.average = lay.problem.formulation.dynamics == "average"  # two RNEA passes per node but the last (DYNAMICS_FORMS)
         self.dtau_dv_next = np.zeros((self.chunk, nv, nv)) if self.average else None  # d tau_k / d v_{k+1}
         self.free = bool(len(lay.step_idx))  # steps that are decisions: set at each state (configure)
         self._set_steps(lay.problem.steps)

@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 from fd import jacobian_fd
 
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Costs, Formulation, Phase, Target, build_problem, load_robot
 from lietraj.problem import SuccessSpec
 from lietraj.terrain import Block, HeightMap, Terrain
 from lietraj.transcription import Transcription
@@ -49,16 +49,17 @@ def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
     phases = [Phase(groups, 0.05), Phase(groups[:1], (0.04, 0.06), h=0.025), Phase((), (0.02, 0.04), h=0.03)]
-    problem = build_problem(r, representation, 0.05, phases, (0.1, 0.0, 0.0), force_rate=100.0, w_q=0.3, w_a=0.2,
-                            body_clearance=True, upside_down_phase=1, success=SuccessSpec(flip_axis=(0.0, 0.6, 0.8)), flip_tilt=0.3,
-                            contact_rows="independent", total_duration=(0.1, 0.14))
+    problem = build_problem(r, representation, phases, h=0.05, target=Target((0.1, 0.0, 0.0)), costs=Costs(w_q=0.3, w_a=0.2),
+                            formulation=Formulation(contact_rows="independent"), force_rate=100.0, body_clearance=True,
+                            upside_down_phase=1, success=SuccessSpec(flip_axis=(0.0, 0.6, 0.8)), flip_tilt=0.3,
+                            total_duration=(0.1, 0.14))
     return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
 
 
 def trapezoid_problem(robot_name: str, representation: str):
     """The small problem under the trapezoidal integration with the node dynamics it needs (its free
     durations kept: every trapezoid row has its duration columns)."""
-    return dataclasses.replace(small_problem(robot_name, representation), dynamics="node", integration="trapezoid")
+    return small_problem(robot_name, representation).with_formulation(dynamics="node", integration="trapezoid")
 
 
 @functools.cache

@@ -96,11 +96,12 @@ def synthetic_result() -> Result:
 
 def go2_hop_problem(representation: str = "se3"):
     """Go2 hops 10 cm forward: 0.2 s stance, 0.16 s flight (8 intervals), 0.2 s stance at h = 0.02 s."""
-    from lietraj import Phase, build_problem
+    from lietraj import Phase, Target, build_problem
 
     robot = load_robot("go2")
     feet = tuple(robot.contact_groups)
-    return build_problem(robot, representation, 0.02, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop")
+    return build_problem(robot, representation, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], h=0.02,
+                         target=Target((0.1, 0.0, 0.0)), name="hop")
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from cases import random_state, robot
 
-from lietraj import Phase, build_problem
+from lietraj import Formulation, Phase, build_problem
 from lietraj.tasks import STUDY_TASKS, load_problem
 from lietraj.transcription import Transcription
 
@@ -40,7 +40,8 @@ def test_independent_rows_leave_no_dependent_row_per_node(robot_name):
     comes from the fixed start and target, the same for any horizon)."""
     r = robot(robot_name)
     feet = ("left_foot", "right_foot")
-    counts = {form: [dependent_rows(build_problem(r, "se3", 0.05, [Phase(feet, duration)], contact_rows=form))
+    counts = {form: [dependent_rows(build_problem(r, "se3", [Phase(feet, duration)], h=0.05,
+                                                  formulation=Formulation(contact_rows=form)))
                      for duration in (0.1, 0.2)] for form in ("all", "independent")}
     assert counts["all"][1] - counts["all"][0] == 2 * 2 * 6
     assert counts["independent"][1] == counts["independent"][0]
@@ -50,7 +51,8 @@ def test_independent_rows_leave_no_dependent_row_per_node(robot_name):
 def test_independent_rows_per_flat_foot():
     """A four-corner foot per interval in contact: one point's two slip rows and one turn row; three heights."""
     r = robot("g1")
-    problem = build_problem(r, "se3", 0.05, [Phase(("left_foot", "right_foot"), 0.1)], contact_rows="independent")
+    problem = build_problem(r, "se3", [Phase(("left_foot", "right_foot"), 0.1)], h=0.05,
+                            formulation=Formulation(contact_rows="independent"))
     t = Transcription(problem)
     intervals, feet = problem.n_nodes - 1, 2
     assert len(t.rows_of("no_slip")) == intervals * feet
@@ -60,12 +62,12 @@ def test_independent_rows_per_flat_foot():
 
 def test_study_tasks_and_the_default_keep_every_contact_row():
     for task in STUDY_TASKS:
-        assert load_problem(task).contact_rows == "all"
+        assert load_problem(task).formulation.contact_rows == "all"
     r = robot("g1")
-    assert build_problem(r, "se3", 0.05, [Phase(("left_foot", "right_foot"), 0.1)]).contact_rows == "all"
+    assert build_problem(r, "se3", [Phase(("left_foot", "right_foot"), 0.1)], h=0.05).formulation.contact_rows == "all"
 
 
 def test_contact_rows_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="contact_rows must be one of"):
-        build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], contact_rows="some")
+        build_problem(r, "se3", [Phase(tuple(r.contact_groups), 0.05)], h=0.05, formulation=Formulation(contact_rows="some"))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import lietraj
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Costs, Phase, Target, build_problem, load_robot
 from lietraj.result import Result
 from lietraj.tasks import load_problem, read_task
 from lietraj.transcription import Transcription
@@ -27,8 +27,8 @@ def hop(flight, total=None):
     flight's duration ``flight`` (a number or a range)."""
     feet = tuple(go2().contact_groups)
     phases = [Phase(feet, 0.2), Phase((), flight), Phase(feet, 0.2)]
-    return build_problem(go2(), "se3", 0.02, phases, (0.1, 0.0, 0.0), name="hop", force_rate=20.0, w_a=1e-4,
-                         total_duration=total)
+    return build_problem(go2(), "se3", phases, h=0.02, target=Target((0.1, 0.0, 0.0)), costs=Costs(w_a=1e-4), name="hop",
+                         force_rate=20.0, total_duration=total)
 
 
 def test_a_duration_range_is_a_variable_at_its_middle():

@@ -100,7 +100,7 @@ def test_warm_start_contacts(tmp_path):
     """"frame" (the reference code's): each force m g / n along its contact frame's z at the node's
     warm-start pose, every contact position at 0; "stance" (SPEC.md's): along the world's z, at the points."""
     frame = load_problem("handstand", "se3")
-    assert frame.warm_start_contacts == "frame" and frame.orientation_hint is not None
+    assert frame.formulation.warm_start_contacts == "frame" and frame.orientation_hint is not None
     stance = dataclasses.replace(frame, warm_start_contacts="stance")
     model, data = frame.robot.model, frame.robot.model.createData()
     for problem in (frame, stance):

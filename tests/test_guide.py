@@ -93,18 +93,41 @@ def test_every_accepted_key_is_in_the_reference(where):
 
 
 def test_every_python_keyword_is_in_the_names_table():
-    """docs/guide/python-api.md's "One concept, its names" lists every parameter of the three problem functions."""
+    """docs/guide/python-api.md's "One concept, its names" lists every parameter of the three problem functions,
+    and every field of the option objects as ``Object.field``."""
+    import dataclasses
     import inspect
 
-    from lietraj import build_problem
+    from lietraj import Costs, Formulation, Target, build_problem
     from lietraj.run import run_task
     from lietraj.tasks import load_problem
 
     text = (ROOT / "docs" / "guide" / "python-api.md").read_text()
     table = text[text.index("## One concept, its names"):]
     python_cells = [row.split("|")[3] for row in table.splitlines() if row.startswith("| ") and row.count("|") >= 5]
-    named = set(re.findall(r"`(\w+)", " ".join(python_cells)))
+    dotted = {word for span in re.findall(r"`([^`]+)`", " ".join(python_cells)) for word in re.findall(r"[\w.]+", span)}
+    named = dotted | {part for word in dotted for part in word.split(".")}
     skip = {"task", "ipopt_options"}  # the task file itself (a column of its own); Ipopt options: "keyword arguments"
     for function in (build_problem, load_problem, run_task):
         missing = [p for p in inspect.signature(function).parameters if p not in named | skip]
         assert not missing, f"{function.__name__}: {missing} missing from the names table"
+    for group in (Target, Costs, Formulation):
+        missing = [f"{group.__name__}.{f.name}" for f in dataclasses.fields(group) if f"{group.__name__}.{f.name}" not in dotted]
+        assert not missing, f"{missing} missing from the names table"
+
+
+def test_the_reference_gives_the_option_objects_defaults():
+    """docs/guide/task-files.md's default of each key that is a field of an option object is that field's default."""
+    import dataclasses
+    import json
+
+    from lietraj import Costs, Formulation, Target
+
+    rows = documented(REFERENCE.read_text())["Top level"]
+    keys = {"displacement": "target_displacement"}
+    for group in (Target, Costs, Formulation):
+        for field in dataclasses.fields(group):
+            if field.default is None:  # (Target.rotation: one of three keys, "not turned")
+                continue
+            key = keys.get(field.name, field.name)
+            assert rows[key][3] == f"`{json.dumps(field.default)}`", f"{key}: {rows[key][3]} against {group.__name__}'s {field.default!r}"

@@ -5,7 +5,6 @@ tests/test_transcription.py (test_trapezoid_integration_matches_finite_differenc
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 
 import numpy as np
@@ -13,7 +12,7 @@ import pytest
 from cases import random_state, small_problem, trapezoid_problem
 
 import lietraj
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Costs, Formulation, Phase, Target, build_problem, load_robot
 from lietraj.io import export_json, load_result, load_trajectory, save_result
 from lietraj.phases import node_steps
 from lietraj.result import Result
@@ -26,8 +25,8 @@ def test_euler_is_the_default_and_its_rows_are_semi_implicit_euler():
     the default, and its rows exactly v_{k+1} - v_k - hbar_k a_k, x_{k+1} (-) (x_k (+) h_k V_{k+1}),
     s_{k+1} - s_k - h_k v_{k+1, joints}, on the columns of y_{k+1}, y_k, the one rate and the durations."""
     problem = small_problem("go2", "quat2")
-    assert problem.integration == "euler"
-    default, explicit = Transcription(problem), Transcription(dataclasses.replace(problem, integration="euler"))
+    assert problem.formulation == lietraj.Formulation()
+    default, explicit = Transcription(problem), Transcription(problem.with_formulation(integration="euler"))
     z = random_state(default, 4, 0.3)
     g = default.constraints(z, np.zeros(default.n_constraints))
     np.testing.assert_array_equal(g, explicit.constraints(z, np.zeros(explicit.n_constraints)))
@@ -52,19 +51,20 @@ def test_the_trapezoid_needs_the_node_dynamics_and_a_known_form():
     robot = load_robot("go2")
     phases = [Phase(tuple(robot.contact_groups), 0.05)]
     with pytest.raises(ValueError, match='set dynamics = "node"'):
-        build_problem(robot, "se3", 0.05, phases, integration="trapezoid")
+        build_problem(robot, "se3", phases, h=0.05, formulation=Formulation(integration="trapezoid"))
     with pytest.raises(ValueError, match="integration must be one of euler, trapezoid"):
-        build_problem(robot, "se3", 0.05, phases, dynamics="node", integration="rk4")
-    assert build_problem(robot, "se3", 0.05, phases, dynamics="node", integration="trapezoid").integration == "trapezoid"
+        build_problem(robot, "se3", phases, h=0.05, formulation=Formulation(dynamics="node", integration="rk4"))
+    trapezoid = Formulation(dynamics="node", integration="trapezoid")
+    assert build_problem(robot, "se3", phases, h=0.05, formulation=trapezoid).formulation == trapezoid
 
 
 def test_the_task_file_key_and_load_problem(tmp_path):
     text = lietraj.tasks.task_path("big-jump").read_text()  # a study task: dynamics = "node"
     path = tmp_path / "jump.toml"
     path.write_text('integration = "trapezoid"\n' + text)
-    assert load_problem(path).integration == "trapezoid"
-    assert load_problem("big-jump", integration="trapezoid").integration == "trapezoid"
-    assert load_problem("big-jump").integration == "euler"
+    assert load_problem(path).formulation.integration == "trapezoid"
+    assert load_problem("big-jump", integration="trapezoid").formulation.integration == "trapezoid"
+    assert load_problem("big-jump").formulation.integration == "euler"
     path.write_text('integration = "midpoint"\n' + text)
     with pytest.raises(ValueError, match="jump.toml: integration must be one of"):
         load_problem(path)
@@ -80,8 +80,8 @@ def trapezoid_hop() -> Result:
     robot = load_robot("go2")
     feet = tuple(robot.contact_groups)
     phases = [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)]
-    problem = build_problem(robot, "se3", 0.02, phases, (0.1, 0.0, 0.0), name="hop", force_rate=20.0, w_a=1e-4,
-                            dynamics="node", integration="trapezoid")
+    problem = build_problem(robot, "se3", phases, h=0.02, target=Target((0.1, 0.0, 0.0)), costs=Costs(w_a=1e-4),
+                            formulation=Formulation(dynamics="node", integration="trapezoid"), name="hop", force_rate=20.0)
     return lietraj.solve(problem)
 
 
@@ -112,4 +112,4 @@ def test_the_scheme_is_kept_in_result_and_trajectory_files(tmp_path):
 def test_the_trapezoid_problem_of_the_derivative_tests_has_what_they_need():
     """Unequal steps, free durations at the phases' edges, the node dynamics."""
     problem = trapezoid_problem("tiny", "se3")
-    assert problem.dynamics == "node" and len(problem.free_durations) == 2 and len(set(problem.steps)) == 3
+    assert problem.formulation.dynamics == "node" and len(problem.free_durations) == 2 and len(set(problem.steps)) == 3

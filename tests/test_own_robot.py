@@ -186,7 +186,7 @@ def test_target_orientation_keys_turn_the_start(tmp_path, key, value):
     assert np.isclose(yaw_of(problem.target_q), 0.5) and np.isclose(yaw_of(problem.start_q), 0.0)
     np.testing.assert_allclose(problem.target_q[:3], problem.start_q[:3] + [0.1, 0.0, 0.0])
     np.testing.assert_array_equal(problem.target_q[7:], problem.start_q[7:])
-    assert read_task(path).target_quaternion is not None
+    assert read_task(path).target.rotation is not None
 
 
 @pytest.mark.parametrize("lines, message", [
@@ -206,14 +206,15 @@ def test_bad_target_orientation(tmp_path, lines, message):
 def test_build_problem_rejects_a_non_rotation():
     robot = lietraj.load_robot("tiny")
     with pytest.raises(ValueError, match="3 x 3 rotation matrix"):
-        lietraj.build_problem(robot, "se3", 0.05, [lietraj.Phase(("left_foot",), 0.1)], rotation=2 * np.eye(3))
+        lietraj.build_problem(robot, "se3", [lietraj.Phase(("left_foot",), 0.1)], h=0.05,
+                              target=lietraj.Target(rotation=2 * np.eye(3)))
 
 
 def test_task_done_holds_the_target_rotation():
     """Landing at the target position but not turned is not the task."""
     robot = lietraj.load_robot("tiny")
-    problem = lietraj.build_problem(robot, "se3", 0.05, [lietraj.Phase(("left_foot", "right_foot"), 0.2)],
-                                    rotation=pin.rpy.rpyToMatrix(0.0, 0.0, 0.3))
+    problem = lietraj.build_problem(robot, "se3", [lietraj.Phase(("left_foot", "right_foot"), 0.2)], h=0.05,
+                                    target=lietraj.Target(rotation=pin.rpy.rpyToMatrix(0.0, 0.0, 0.3)))
     turned = types.SimpleNamespace(converged=True, q=np.stack([problem.start_q, problem.target_q]))
     assert task_outcome(turned, problem)[0]
     unturned = types.SimpleNamespace(converged=True, q=np.stack([problem.start_q, problem.start_q]))

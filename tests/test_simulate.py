@@ -140,7 +140,7 @@ def test_reference_passes_through_the_nodes(go2_hop):
 def standing_plan() -> lietraj.Result:
     """Go2 stands still for 0.5 s: a zero-displacement problem, so the torques are the plan's gravity compensation."""
     feet = tuple(robot("go2").contact_groups)
-    result = lietraj.solve(build_problem(robot("go2"), "se3", 0.05, [Phase(feet, 0.5)], (0.0, 0.0, 0.0), name="stand"))
+    result = lietraj.solve(build_problem(robot("go2"), "se3", [Phase(feet, 0.5)], h=0.05, name="stand"))
     assert result.converged, result.message
     return result
 
@@ -202,7 +202,8 @@ def test_standing_on_a_block_needs_the_block():
     start = go2.stance_q.copy()
     start[2] += 0.1
     terrain = Terrain([Block((0.0, 0.0), (1.0, 1.0), 0.1, friction=0.6)])
-    problem = build_problem(go2, "se3", 0.05, [Phase(tuple(go2.contact_groups), 0.3)], name="on-a-block", start_q=start, terrain=terrain)
+    problem = build_problem(go2, "se3", [Phase(tuple(go2.contact_groups), 0.3)], h=0.05, name="on-a-block", start_q=start,
+                            terrain=terrain)
     result = lietraj.solve(problem)
     assert result.converged, result.message
     assert simulate(result).executed

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import lietraj
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Phase, Target, build_problem, load_robot
 from lietraj.representations import REPRESENTATIONS
 from lietraj.transcription import Transcription
 from lietraj.warmstart import initial_guess
@@ -23,7 +23,8 @@ def go2():
 def hop(representation: str, **kwargs):
     """Go2 hops 10 cm forward: 0.2 s stance, 0.1 s flight, 0.2 s stance at h = 0.02 s."""
     feet = tuple(go2().contact_groups)
-    return build_problem(go2(), representation, 0.02, [Phase(feet, 0.2), Phase((), 0.1), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop", **kwargs)
+    return build_problem(go2(), representation, [Phase(feet, 0.2), Phase((), 0.1), Phase(feet, 0.2)], h=0.02,
+                         target=Target((0.1, 0.0, 0.0)), name="hop", **kwargs)
 
 
 @pytest.mark.parametrize("representation", [name for name in REPRESENTATIONS if name != "quat3"])  # quat3: below
@@ -70,19 +71,19 @@ def test_bad_input_is_named():
     robot = go2()
     feet = tuple(robot.contact_groups)
     with pytest.raises(ValueError, match="unknown representation 'euler'.*se3"):
-        build_problem(robot, "euler", 0.02, [Phase(feet, 0.1)])
+        build_problem(robot, "euler", [Phase(feet, 0.1)], h=0.02)
     with pytest.raises(ValueError, match="time step h must be positive"):
-        build_problem(robot, "se3", 0.0, [Phase(feet, 0.1)])
+        build_problem(robot, "se3", [Phase(feet, 0.1)], h=0.0)
     with pytest.raises(ValueError, match="at least one phase"):
-        build_problem(robot, "se3", 0.02, [])
+        build_problem(robot, "se3", [], h=0.02)
     with pytest.raises(ValueError, match="non-positive duration"):
-        build_problem(robot, "se3", 0.02, [Phase(feet, -1.0)])
+        build_problem(robot, "se3", [Phase(feet, -1.0)], h=0.02)
     with pytest.raises(ValueError, match="unknown contact group.*'left_paw'"):
-        build_problem(robot, "se3", 0.02, [Phase(("left_paw",), 0.1)])
+        build_problem(robot, "se3", [Phase(("left_paw",), 0.1)], h=0.02)
     target = robot.stance_q.copy()
     target[8] = 10.0
     with pytest.raises(ValueError, match="joint limits at \\['FL_thigh_joint'\\]"):
-        build_problem(robot, "se3", 0.02, [Phase(feet, 0.1)], start_q=target)
+        build_problem(robot, "se3", [Phase(feet, 0.1)], h=0.02, start_q=target)
 
 
 def test_bad_warm_start_is_named():
@@ -131,7 +132,8 @@ def test_own_robot_end_to_end(tmp_path):
     base = go2()
     feet = {f"{leg}_foot": [lietraj.ContactPoint(f"{leg}_sole", f"{leg}_foot", (0.0, 0.0, 0.0))] for leg in ("FL", "FR", "RL", "RR")}
     robot = lietraj.custom_robot("my-dog", base.urdf_path, base.stance_q, feet, package_dir=base.package_dir, ground_groups=tuple(feet))
-    problem = build_problem(robot, "se3", 0.02, [Phase(tuple(feet), 0.2), Phase((), 0.1), Phase(tuple(feet), 0.2)], (0.1, 0.0, 0.0))
+    problem = build_problem(robot, "se3", [Phase(tuple(feet), 0.2), Phase((), 0.1), Phase(tuple(feet), 0.2)], h=0.02,
+                            target=Target((0.1, 0.0, 0.0)))
     result = lietraj.solve(problem)
     assert result.converged and result.robot == "my-dog"
     assert result.verify["passed"] and not result.verify["failed"]  # solve verifies, as run_task does
@@ -151,13 +153,14 @@ def test_warm_start_from_a_coarser_solution(go2_hop):
     same = guess_from_trajectory(Transcription(go2_hop_problem()).layout, go2_hop)
     assert np.abs(same - go2_hop.decision).max() < 1e-6
     feet = tuple(go2().contact_groups)
-    fine = build_problem(go2(), "se3", 0.01, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0), name="hop")
+    fine = build_problem(go2(), "se3", [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], h=0.01,
+                         target=Target((0.1, 0.0, 0.0)), name="hop")
     transcription = Transcription(fine)
     resampled, cold = guess_from_trajectory(transcription.layout, go2_hop), initial_guess(transcription.layout)
     assert constraint_violation(transcription, resampled) < 0.05 * constraint_violation(transcription, cold)
     assert lietraj.solve(fine, resampled).converged
-    cleared = build_problem(go2(), "se3", 0.01, [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0),
-                            body_clearance=True)  # more points (joint origins), never in contact: not needed
+    cleared = build_problem(go2(), "se3", [Phase(feet, 0.2), Phase((), 0.16), Phase(feet, 0.2)], h=0.01,
+                            target=Target((0.1, 0.0, 0.0)), body_clearance=True)  # more points (joint origins), never in contact: not needed
     assert len(cleared.points) > len(go2_hop.contact_names)
     assert np.all(np.isfinite(guess_from_trajectory(Transcription(cleared).layout, go2_hop)))
 
@@ -166,7 +169,8 @@ def test_warm_start_trajectory_must_fit_the_problem(go2_hop):
     from lietraj.warmstart import guess_from_trajectory
 
     feet = tuple(go2().contact_groups)
-    longer = build_problem(go2(), "se3", 0.02, [Phase(feet, 0.3), Phase((), 0.16), Phase(feet, 0.2)], (0.1, 0.0, 0.0))
+    longer = build_problem(go2(), "se3", [Phase(feet, 0.3), Phase((), 0.16), Phase(feet, 0.2)], h=0.02,
+                           target=Target((0.1, 0.0, 0.0)))
     with pytest.raises(ValueError, match="trajectory lasts 0.56 s; the problem lasts 0.66 s"):
         guess_from_trajectory(Transcription(longer).layout, go2_hop)
     renamed = dataclasses.replace(go2_hop, contact_names=("a", "b", "c", "d"))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import lietraj
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Costs, Phase, Target, build_problem, load_robot
 from lietraj.problem import SuccessSpec
 from lietraj.result import Result
 from lietraj.tasks import load_problem, read_task
@@ -27,7 +27,8 @@ def hop(flight_step: float | None, representation: str = "se3"):
     at its own step."""
     feet = tuple(go2().contact_groups)
     phases = [Phase(feet, 0.2), Phase((), 0.16, h=flight_step), Phase(feet, 0.2)]
-    return build_problem(go2(), representation, 0.02, phases, (0.1, 0.0, 0.0), name="hop", force_rate=20.0, w_a=1e-4)
+    return build_problem(go2(), representation, phases, h=0.02, target=Target((0.1, 0.0, 0.0)), costs=Costs(w_a=1e-4),
+                         name="hop", force_rate=20.0)
 
 
 def test_a_phase_step_makes_its_intervals():
@@ -116,10 +117,10 @@ def test_flip_tilt_needs_a_flip_axis_and_an_angle_below_a_right_angle():
     feet = tuple(robot.contact_groups)
     phases = [Phase(feet, 0.2), Phase((), 0.1), Phase(feet, 0.2)]
     with pytest.raises(ValueError, match="flip_tilt needs a flip axis"):
-        build_problem(robot, "se3", 0.02, phases, flip_tilt=0.3)
+        build_problem(robot, "se3", phases, h=0.02, flip_tilt=0.3)
     with pytest.raises(ValueError, match="strictly between 0 and pi/2"):
-        build_problem(robot, "se3", 0.02, phases, success=SuccessSpec(flip_axis=(1.0, 0.0, 0.0)), flip_tilt=2.0)
-    problem = build_problem(robot, "se3", 0.02, phases, success=SuccessSpec(flip_axis=(2.0, 0.0, 0.0)), flip_tilt=0.3)
+        build_problem(robot, "se3", phases, h=0.02, success=SuccessSpec(flip_axis=(1.0, 0.0, 0.0)), flip_tilt=2.0)
+    problem = build_problem(robot, "se3", phases, h=0.02, success=SuccessSpec(flip_axis=(2.0, 0.0, 0.0)), flip_tilt=0.3)
     t = Transcription(problem)
     rows = t.rows_of("flip_plane")
     assert len(rows) == problem.n_nodes

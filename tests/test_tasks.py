@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from lietraj.formulation import Costs
 from lietraj.representations import REPRESENTATIONS
 from lietraj.run import run_task, summary
 from lietraj.tasks import STUDY_TASKS, available_tasks, load_problem, read_task
@@ -24,7 +25,7 @@ def test_study_tasks_ship_and_parse():
         assert spec.n_nodes == EXPECTED_NODES[task], task
     flip = read_task("backflip")
     assert flip.robot == "g1" and flip.force_rate == 20.0 and flip.success.flip_axis == (0.0, 1.0, 0.0)
-    assert flip.w_q == 1e-9 and flip.w_a == 1e-6 and flip.h == 0.05
+    assert flip.costs == Costs(w_q=1e-9, w_a=1e-6) and flip.h == 0.05
 
 
 def test_every_shipped_task_file_builds_its_problem():
@@ -159,12 +160,12 @@ def test_handstand_needs_the_base_upside_down():
     done, _, fraction = task_outcome(fake_result(standing), problem)
     assert not done and fraction == 0.0
     # the paper's task: only the free contact points kept above the ground, its hint, friction, contact warm start
-    assert problem.clearance_points == () and problem.mu == 0.6 and problem.warm_start_contacts == "frame"
+    assert problem.clearance_points == () and problem.mu == 0.6 and problem.formulation.warm_start_contacts == "frame"
     hint = problem.orientation_hint
     assert (hint.first, hint.last, hint.axis, hint.angle, hint.ramp) == (first, last, (0.0, 1.0, 0.0), np.pi, False)
     ours = load_problem("talos-handstand-clearance")  # lietraj's own: every joint origin above the ground, no hint
     assert len(ours.clearance_points) == ours.robot.model.njoints - 1 and ours.orientation_hint is None
-    assert ours.inverted_nodes == problem.inverted_nodes and ours.mu == 0.9 and ours.warm_start_contacts == "stance"
+    assert ours.inverted_nodes == problem.inverted_nodes and ours.mu == 0.9 and ours.formulation.warm_start_contacts == "stance"
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ Bound: relative error max|A - N| / max(1, max|N|) <= 1e-6 per constraint kind
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pinocchio as pin
@@ -21,7 +20,7 @@ from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lietraj import Phase, build_problem
+from lietraj import Formulation, Phase, build_problem
 from lietraj.assembly import SparsePattern
 from lietraj.constraints import LABELS
 from lietraj.problem import FORCE_BOUND_FORMS
@@ -130,7 +129,7 @@ def test_contact_wrenches_do_not_leak_between_evaluations():
     r = robot("talos")
     feet = ("left_foot", "right_foot")
     phases = [Phase(feet, 0.05), Phase(tuple(r.contact_groups), 0.05), Phase(feet, 0.05)]
-    problem = build_problem(r, "se3", 0.05, phases, (0.0, 0.0, 0.0))
+    problem = build_problem(r, "se3", phases, h=0.05)
     t = Transcription(problem)
     z1, z2 = random_state(t, 1, 0.3), random_state(t, 2, 0.3)
     fresh = Transcription(problem).constraints(z2, np.zeros(t.n_constraints))
@@ -191,7 +190,7 @@ def test_force_bound_forms_match_finite_differences_and_bound_the_same_set(robot
     beyond the limit), and row <= upper exactly when |f| <= 1.5 m g."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
-    problem = build_problem(r, "se3", 0.05, [Phase(groups, 0.05)], force_bound=form)
+    problem = build_problem(r, "se3", [Phase(groups, 0.05)], h=0.05, formulation=Formulation(force_bound=form))
     t = Transcription(problem)
     force_cols = t.layout.force_cols
     z = random_state(t, seed, 0.3)
@@ -212,7 +211,7 @@ def test_force_bound_forms_match_finite_differences_and_bound_the_same_set(robot
 def test_force_bound_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="force_bound must be one of"):
-        build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], force_bound="cubic")
+        build_problem(r, "se3", [Phase(tuple(r.contact_groups), 0.05)], h=0.05, formulation=Formulation(force_bound="cubic"))
 
 
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))
@@ -223,7 +222,7 @@ def test_average_dynamics_match_finite_differences(robot_name, representation, s
     """With dynamics = average, node k's rows are (h_{k-1} RNEA(q_k, v_k, a_k) + h_k RNEA(q_k, v_{k+1}, a_k))
     / (h_{k-1} + h_k) minus the contact forces, and their Jacobian (the v_{k+1} block included) matches
     central differences."""
-    problem = dataclasses.replace(small_problem(robot_name, representation), dynamics="average")
+    problem = small_problem(robot_name, representation).with_formulation(dynamics="average")
     t = Transcription(problem)
     z = random_state(t, seed, 0.3)
     rows = rows_of_label(t, "dynamics")
@@ -249,7 +248,7 @@ def test_average_jacobian_is_the_same_whatever_the_chunk_of_nodes(monkeypatch):
     """The v_{k+1} block is written a run of nodes at a time too (the last node has none)."""
     import lietraj.workspace as workspace
 
-    problem = dataclasses.replace(small_problem("go2", "se3"), dynamics="average")
+    problem = small_problem("go2", "se3").with_formulation(dynamics="average")
     z = random_state(Transcription(problem), 6, 0.3)
     size = 3 * problem.robot.model.nv ** 2 * 8
     jacobians = []
@@ -263,7 +262,7 @@ def test_average_jacobian_is_the_same_whatever_the_chunk_of_nodes(monkeypatch):
 def test_dynamics_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="dynamics must be one of"):
-        build_problem(r, "se3", 0.05, [Phase(tuple(r.contact_groups), 0.05)], dynamics="rk4")
+        build_problem(r, "se3", [Phase(tuple(r.contact_groups), 0.05)], h=0.05, formulation=Formulation(dynamics="rk4"))
 
 
 @pytest.mark.parametrize("representation", list(REPRESENTATIONS))

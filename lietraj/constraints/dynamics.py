@@ -42,7 +42,7 @@ class Dynamics(Constraint):
         self.acc = pattern.add(rows, lay.acc_idx, tree)
         self.force = per_joint_gather(pattern, lay, lay.pair_slot, rows[lay.pair_node], lay.force_cols,
                                       lambda support: np.repeat(support[:, None], 3, axis=1), (3, nv), transposed=True)
-        self.average = lay.problem.dynamics == "average"
+        self.average = lay.problem.formulation.dynamics == "average"
         if self.average:
             self.vel_next = pattern.add(rows[:-1], lay.vel_idx[1:], tree)
         # the average's weights move with the free steps of a node's two intervals

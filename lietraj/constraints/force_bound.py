@@ -23,12 +23,12 @@ class ForceBound(Constraint):
     def layout_rows(cls, layout: Layout) -> Rows:
         problem = layout.problem
         limit = problem.force_limit
-        upper = {"norm": np.hypot(limit, FORCE_NORM_SMOOTHING), "scaled": limit, "squared": limit**2}[problem.force_bound]
+        upper = {"norm": np.hypot(limit, FORCE_NORM_SMOOTHING), "scaled": limit, "squared": limit**2}[problem.formulation.force_bound]
         return pair_rows(layout, 1, -np.inf, upper)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
-        self.form, self.limit = layout.problem.force_bound, layout.problem.force_limit
+        self.form, self.limit = layout.problem.formulation.force_bound, layout.problem.force_limit
         self.block = pattern.add(rows, layout.force_cols)
         self.row = np.ascontiguousarray(rows[:, 0])
 

@@ -30,7 +30,7 @@ from .base import Constraint, StepColumns, LinearDifference, interval_rows, mean
 
 def trapezoid(layout: Layout) -> bool:
     """Whether the problem integrates with the trapezoidal rule."""
-    return layout.problem.integration == "trapezoid"
+    return layout.problem.formulation.integration == "trapezoid"
 
 
 def rate_ends(layout: Layout, cols: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..formulation import check_form
 from ..phases import average_weights, node_steps
-from ..problem import DYNAMICS_FORMS, FORCE_LIMIT_IN_WEIGHTS, INTEGRATION_FORMS
+from ..problem import FORCE_LIMIT_IN_WEIGHTS
 from ..result import Result
 from ..robots import Robot
 from ..terrain import FRICTION_COEFFICIENT, Terrain
@@ -41,13 +42,8 @@ class Context:
         limit = getattr(result, "force_limit", None)
         self.mu = FRICTION_COEFFICIENT if mu is None else float(mu)
         self.force_limit = FORCE_LIMIT_IN_WEIGHTS * weight if limit is None else float(limit)
-        dynamics = getattr(result, "dynamics", None) or "node"
-        if dynamics not in DYNAMICS_FORMS:
-            raise ValueError(f"dynamics must be one of {', '.join(DYNAMICS_FORMS)}, got {dynamics!r}")
-        self.dynamics = dynamics
-        integration = getattr(result, "integration", None) or "euler"  # results from before the option: Euler's
-        if integration not in INTEGRATION_FORMS:
-            raise ValueError(f"integration must be one of {', '.join(INTEGRATION_FORMS)}, got {integration!r}")
+        self.dynamics = check_form("dynamics", getattr(result, "dynamics", None) or "node")
+        integration = check_form("integration", getattr(result, "integration", None) or "euler")  # results from before the option: Euler's
         self.integration, self.trapezoid = integration, integration == "trapezoid"
         self.terrain = Terrain.from_dict({**(getattr(result, "terrain", None) or {}), "friction": self.mu})
         self.contact = np.asarray(result.in_contact, dtype=bool)

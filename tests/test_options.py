@@ -1,0 +1,89 @@
+"""The option objects (lietraj.formulation: Target, Costs, Formulation): their checks, one set of defaults for
+Python and task files, and the keyword-only step of build_problem."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lietraj import Costs, Formulation, HintSpec, Phase, Target, build_problem, load_robot
+from lietraj.tasks import TaskSpec, load_problem, read_task
+
+MINIMAL = 'robot = "tiny"\nh = 0.05\n[[phases]]\ncontacts = ["left_foot", "right_foot"]\nduration = 0.1\n'
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Formulation(dynamics="rk4"), "dynamics must be one of node, average, got 'rk4'"),
+    (lambda: Formulation(force_bound="cubic"), "force_bound must be one of norm, scaled, squared"),
+    (lambda: Formulation(integration="trapezoid"), 'set dynamics = "node"'),
+    (lambda: Costs(w_q=-1.0), "w_q must be a number >= 0, got -1.0"),
+    (lambda: Costs(w_a=float("nan")), "w_a must be a number >= 0"),
+    (lambda: Costs(w_a="1e-4"), "w_a must be a number >= 0, got '1e-4'"),
+    (lambda: Target((0.1, 0.0)), "target displacement must be 3 finite numbers"),
+    (lambda: Target(rotation=2 * np.eye(3)), "target rotation must be a 3 x 3 rotation matrix"),
+    (lambda: Target(rotation=np.diag([1.0, 1.0, -1.0])), "target rotation must be a 3 x 3 rotation matrix"),
+])
+def test_each_object_checks_its_values(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_the_objects_are_frozen_values():
+    turn = pin.rpy.rpyToMatrix(0.0, 0.0, 0.3)
+    assert Target(np.array([0.1, 0, 0]), turn) == Target((0.1, 0.0, 0.0), turn.tolist())
+    assert hash(Target(rotation=turn)) == hash(Target(rotation=turn)) and Costs(1, 0) == Costs(1.0, 0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        Formulation().dynamics = "node"
+
+
+def test_a_task_file_without_a_key_gets_the_python_default(tmp_path):
+    """Every build_problem default a task file's key maps onto is the one read_task gives when the key is
+    absent, and the file's problem is build_problem's with those defaults."""
+    path = tmp_path / "stand.toml"
+    path.write_text(MINIMAL)
+    spec = read_task(path)
+    defaults = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.default is not p.empty}
+    shared = [f.name for f in dataclasses.fields(TaskSpec) if f.name in defaults and f.name != "name"]  # (the file's stem)
+    assert {"target", "costs", "formulation", "force_rate", "body_clearance", "terrain"} <= set(shared)
+    for name in shared:
+        assert getattr(spec, name) == defaults[name], name
+    tiny = load_robot("tiny")
+    ours, theirs = load_problem(path), build_problem(tiny, "se3", [Phase(("left_foot", "right_foot"), 0.1)], h=0.05)
+    for field in dataclasses.fields(ours):
+        if field.name not in ("name", "robot", "representation"):
+            np.testing.assert_equal(getattr(ours, field.name), getattr(theirs, field.name), err_msg=field.name)
+
+
+def test_a_hint_without_axis_or_ramp_gets_hint_specs_defaults(tmp_path):
+    path = tmp_path / "hint.toml"
+    path.write_text(MINIMAL + "[orientation_hint]\nphase = 0\nangle = 0.5\n")
+    assert read_task(path).hint == HintSpec(0, 0.5)
+
+
+def test_task_file_errors_come_from_the_objects_with_the_file(tmp_path):
+    path = tmp_path / "bad.toml"
+    for line, message in (("w_q = -1", "bad.toml: w_q must be a number >= 0"), ('w_a = "1"', "bad.toml: w_a must be a number, got '1'$"), ('dynamics = "rk4"', "bad.toml: dynamics must be one of"),
+                          ('integration = "trapezoid"', 'bad.toml: integration = "trapezoid" .* set dynamics = "node"')):
+        path.write_text(line + "\n" + MINIMAL)
+        with pytest.raises(ValueError, match=message) as error:
+            read_task(path)
+        assert str(error.value).count("bad.toml") == 1, error.value
+    path.write_text('dynamics = "node"\n' + MINIMAL)
+    assert load_problem(path, integration="trapezoid").formulation == Formulation(dynamics="node", integration="trapezoid")
+
+
+def test_the_step_is_a_keyword_and_the_old_flat_keywords_are_gone():
+    tiny = load_robot("tiny")
+    phases = [Phase(("left_foot", "right_foot"), 0.1)]
+    with pytest.raises(TypeError, match="positional argument"):
+        build_problem(tiny, "se3", 0.05, phases)
+    with pytest.raises(TypeError, match="phases must be a list of Phase .*keyword h="):
+        build_problem(tiny, "se3", 0.05, h=0.05)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'w_q'"):
+        build_problem(tiny, "se3", phases, h=0.05, w_q=1.0)
+    problem = build_problem(tiny, "se3", phases, h=0.05, costs=Costs(w_q=1.0), formulation=Formulation(dynamics="node"))
+    assert problem.costs.w_q == 1.0 and problem.formulation.dynamics == "node"
