@@ -3,8 +3,6 @@ the quaternion warm start's sign, the options a run records, and the ablation re
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -101,7 +99,7 @@ def test_warm_start_contacts(tmp_path):
     warm-start pose, every contact position at 0; "stance" (SPEC.md's): along the world's z, at the points."""
     frame = load_problem("handstand", "se3")
     assert frame.formulation.warm_start_contacts == "frame" and frame.orientation_hint is not None
-    stance = dataclasses.replace(frame, warm_start_contacts="stance")
+    stance = frame.with_formulation(warm_start_contacts="stance")
     model, data = frame.robot.model, frame.robot.model.createData()
     for problem in (frame, stance):
         layout = Transcription(problem).layout

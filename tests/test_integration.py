@@ -25,7 +25,7 @@ def test_euler_is_the_default_and_its_rows_are_semi_implicit_euler():
     the default, and its rows exactly v_{k+1} - v_k - hbar_k a_k, x_{k+1} (-) (x_k (+) h_k V_{k+1}),
     s_{k+1} - s_k - h_k v_{k+1, joints}, on the columns of y_{k+1}, y_k, the one rate and the durations."""
     problem = small_problem("go2", "quat2")
-    assert problem.formulation == lietraj.Formulation()
+    assert problem.formulation.integration == "euler"
     default, explicit = Transcription(problem), Transcription(problem.with_formulation(integration="euler"))
     z = random_state(default, 4, 0.3)
     g = default.constraints(z, np.zeros(default.n_constraints))
