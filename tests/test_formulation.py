@@ -3,8 +3,6 @@ the quaternion warm start's sign, the options a run records, and the ablation re
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -100,8 +98,8 @@ def test_warm_start_contacts(tmp_path):
     """"frame" (the reference code's): each force m g / n along its contact frame's z at the node's
     warm-start pose, every contact position at 0; "stance" (SPEC.md's): along the world's z, at the points."""
     frame = load_problem("handstand", "se3")
-    assert frame.warm_start_contacts == "frame" and frame.orientation_hint is not None
-    stance = dataclasses.replace(frame, warm_start_contacts="stance")
+    assert frame.formulation.warm_start_contacts == "frame" and frame.orientation_hint is not None
+    stance = frame.with_formulation(warm_start_contacts="stance")
     model, data = frame.robot.model, frame.robot.model.createData()
     for problem in (frame, stance):
         layout = Transcription(problem).layout
