@@ -58,7 +58,7 @@ def test_a_standing_humanoid_stays_put():
     """Talos under its gravity-compensation plan (0.5 s, then 0.5 s holding it): in place to the soft contacts' sink."""
     talos = robot("talos")
     feet = tuple(g for g in talos.contact_groups if "foot" in g)
-    plan = lietraj.solve(build_problem(talos, "se3", 0.05, [Phase(feet, 0.5)], (0.0, 0.0, 0.0), name="stand"))
+    plan = lietraj.solve(build_problem(talos, "se3", [Phase(feet, 0.5)], h=0.05, name="stand"))
     assert plan.converged, plan.message
     report = simulate(plan, controller="balance")
     assert report.executed, report.failed
