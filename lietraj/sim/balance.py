@@ -4,7 +4,8 @@ At each control step, over the contact points the plan has in contact then (not 
 touching: docs/simulation.md), it solves for the generalized acceleration a (nv,) and the held points' world-frame forces
 f (3P,)
 
-    min  w_h |W f - dh*|^2 + w_b |a_b - a_b*|^2 + w_j |a_j - a_j*|^2 + w_f |f - f_plan|^2 / m^2 + w_r |(a, f / m)|^2
+    min  w_h |W f - dh*|^2 + w_b |a_b - a_b*|^2 + w_j |a_j - a_j*|^2 + w_f |f - f_plan|^2 / m^2
+         + w_s |J_s a + dJ_s v - a_s*|^2 + w_r |(a, f / m)|^2
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
          f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
@@ -13,9 +14,10 @@ f (3P,)
 with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
 (v_plan - v) the base's SE(3) PD (the plan's velocity and acceleration carried into the base frame); a_j*
-the same PD on the plan's joints; m the robot's mass, s :data:`LEAST_FORCE`. It applies
+the same PD on the plan's joints; a_s* the world-frame PD of the unheld points the plan lands later (swing
+feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robot's mass, s :data:`LEAST_FORCE`. It applies
 tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
-tracking under the free-floating dynamics (the base cannot be steered). The inequalities are solved exactly
+tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The inequalities are solved exactly
 (null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
 limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
 """
@@ -34,7 +36,9 @@ from .model import plan_terrain
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
 BALANCE_FREQUENCY_HZ = 5.0
 #: The default weights (module docstring).
-WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "regularisation": 1e-6}
+WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "swing": 1.0, "regularisation": 1e-6}
+#: Hz, the bandwidth of the unheld points' world-frame PD (the points the plan lands later).
+SWING_FREQUENCY_HZ = 5.0
 #: Sides of the polygon inscribed in MuJoCo's elliptic friction cone (8: within 8 % of it, and holding a force
 #: along x or y up to 0.92 mu f_z, which the plan's pyramid allows up to mu f_z).
 CONE_SIDES = 8
@@ -98,12 +102,17 @@ class BalanceController:
             raise ValueError(f"the weights must be positive, one each of {', '.join(WEIGHTS)}, got {weights}")
         omega = 2 * np.pi * frequency_hz
         self.kp, self.kd = omega**2, 2 * damping_ratio * omega
+        swing = 2 * np.pi * SWING_FREQUENCY_HZ
+        self.swing_kp, self.swing_kd = swing**2, 2 * damping_ratio * swing
         self.model, self.data = robot.model, robot.model.createData()
         self.reference = PlanReference(plan)
         self.frames = [robot.frame_id(name) for name in plan.contact_names]
         self.terrain = plan_terrain(plan)
         self.mass = robot.mass
         self.effort = self.model.effortLimit[6:]
+        later = np.asarray(plan.in_contact, dtype=bool)[::-1]
+        self.lands = (np.cumsum(later, axis=0) > 0)[::-1]  # (N, P) whether a point is in contact at node k or later
+        self.reference_data = robot.model.createData()
         self.drive = TrackingController.scaled(plan, robot, damping_ratio=damping_ratio) if drive_pd else None
         angles = 2 * np.pi * np.arange(CONE_SIDES) / CONE_SIDES
         # rows of f_z >= 0 and the polygon inscribed in the cone |f_t| <= mu f_z: mu cos(pi / n) f_z - n_i . f_t >= 0
@@ -166,6 +175,25 @@ class BalanceController:
         planned_a = relative.act(pin.Motion(acceleration[:6])).vector
         return planned_a + self.kp * pin.log6(relative).vector + self.kd * (planned_v - v[:6])
 
+    def _swing_targets(self, t: float, points: list[int]) -> np.ndarray:
+        """The world-frame accelerations (3 len(points),) of the unheld points the plan lands later: the plan's
+        own plus PD to its positions and velocities (the data's current kinematics)."""
+        model, data, ref = self.model, self.reference_data, self.reference
+        placement, velocity = ref.base(t)
+        positions, rates, _ = ref(t)
+        pin.forwardKinematics(model, data, np.r_[pin.SE3ToXYZQUAT(placement), positions], np.r_[velocity, rates],
+                              ref.acceleration(t))
+        pin.updateFramePlacements(model, data)
+        targets = []
+        for p in points:
+            f = self.frames[p]
+            error = data.oMf[f].translation - self.data.oMf[f].translation
+            rate = (pin.getFrameVelocity(model, data, f, pin.LOCAL_WORLD_ALIGNED).linear
+                    - pin.getFrameVelocity(model, self.data, f, pin.LOCAL_WORLD_ALIGNED).linear)
+            targets.append(pin.getFrameClassicalAcceleration(model, data, f, pin.LOCAL_WORLD_ALIGNED).linear
+                           + self.swing_kp * error + self.swing_kd * rate)
+        return np.concatenate(targets)
+
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, plan: Result) -> np.ndarray:
         model, data, w = self.model, self.data, self.weights
         nv = model.nv
@@ -207,6 +235,12 @@ class BalanceController:
             targets.append(np.sqrt(w["base"]) * self._base_target(t, q, v, acceleration))
             rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
+        swing = [p for p in np.flatnonzero(~schedule & self.lands[self.reference.node(t)])]
+        if swing:
+            rows.append(np.sqrt(w["swing"]) * np.hstack([np.vstack([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3]
+                                                                     for p in swing]), np.zeros((3 * len(swing), nf))]))
+            drift_s = np.concatenate([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear for p in swing])
+            targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
         joints = w["joints"] * (TAKE_OFF_JOINTS if self._before_take_off(t) else 1.0)
         rows.append(np.sqrt(joints) * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
