@@ -38,7 +38,7 @@ BALANCE_FREQUENCY_HZ = 5.0
 #: The default weights (module docstring).
 WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "swing": 1.0, "regularisation": 1e-6}
 #: Hz, the bandwidth of the unheld points' world-frame PD (the points the plan lands later).
-SWING_FREQUENCY_HZ = 5.0
+SWING_FREQUENCY_HZ = 10.0
 #: Sides of the polygon inscribed in MuJoCo's elliptic friction cone (8: within 8 % of it, and holding a force
 #: along x or y up to 0.92 mu f_z, which the plan's pyramid allows up to mu f_z).
 CONE_SIDES = 8
