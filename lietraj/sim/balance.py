@@ -45,9 +45,9 @@ CONE_SIDES = 8
 #: The least normal force of each held point, as a share of the robot's weight over the held points: keeps the
 #: centre of pressure off a foot's edge, about which it would roll.
 LEAST_FORCE = 0.3
-#: The joint task's weight over the last hold before a take-off, as a share of its own: there the plan's joint
-#: accelerations lift the feet it still pushes with, which held feet cannot follow.
-TAKE_OFF_JOINTS = 0.01
+#: The joint and base tasks' weights over the last hold before a take-off, as a share of their own: there the
+#: plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
+TAKE_OFF_SHARE = 0.01
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -218,6 +218,7 @@ class BalanceController:
         # costs, as weighted rows
         scale = 1.0 / self.mass
         rows, targets = [], []
+        share = TAKE_OFF_SHARE if self._before_take_off(t) else 1.0
         if held:
             momentum = pin.computeCentroidalMomentum(model, data, q, v).vector
             com = data.com[0]
@@ -231,8 +232,9 @@ class BalanceController:
             dh = self._momentum_target(t, com, momentum)
             dh[:3] -= self.mass * model.gravity.linear
             targets.append(rate * dh)
-            rows.append(np.sqrt(w["base"]) * np.eye(6, nv + nf))
-            targets.append(np.sqrt(w["base"]) * self._base_target(t, q, v, acceleration))
+            base = np.sqrt(w["base"] * share)
+            rows.append(base * np.eye(6, nv + nf))
+            targets.append(base * self._base_target(t, q, v, acceleration))
             rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
         swing = [p for p in np.flatnonzero(~schedule & self.lands[self.reference.node(t)])]
@@ -241,7 +243,7 @@ class BalanceController:
                                                                      for p in swing]), np.zeros((3 * len(swing), nf))]))
             drift_s = np.concatenate([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear for p in swing])
             targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
-        joints = w["joints"] * (TAKE_OFF_JOINTS if self._before_take_off(t) else 1.0)
+        joints = w["joints"] * share
         rows.append(np.sqrt(joints) * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
