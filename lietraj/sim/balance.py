@@ -194,6 +194,15 @@ class BalanceController:
                            + self.swing_kp * error + self.swing_kd * rate)
         return np.concatenate(targets)
 
+    def _point_rows(self, points: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The world-frame linear Jacobians (3 len(points), nv) of the contact points ``points`` and their
+        accelerations at a = 0 (3 len(points),), from the data's current kinematics."""
+        model, data = self.model, self.data
+        jacobian = np.array([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3] for p in points])
+        drift = np.array([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
+                          for p in points])
+        return jacobian.reshape(-1, model.nv), drift.reshape(-1)
+
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, plan: Result) -> np.ndarray:
         model, data, w = self.model, self.data, self.weights
         nv = model.nv
@@ -204,9 +213,7 @@ class BalanceController:
         schedule, forces = self.reference.contacts(t)
         held = [int(p) for p in np.flatnonzero(schedule)]
         planned_f = forces[held]
-        jacobian = np.array([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3] for p in held]).reshape(-1, nv)
-        drift = np.array([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear
-                          for p in held]).reshape(-1)
+        jacobian, drift = self._point_rows(held)
         nf = jacobian.shape[0]
         positions, rates, _ = self.reference(t)
         acceleration = self.reference.acceleration(t)
@@ -239,9 +246,8 @@ class BalanceController:
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
         swing = [p for p in np.flatnonzero(~schedule & self.lands[self.reference.node(t)])]
         if swing:
-            rows.append(np.sqrt(w["swing"]) * np.hstack([np.vstack([pin.getFrameJacobian(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED)[:3]
-                                                                     for p in swing]), np.zeros((3 * len(swing), nf))]))
-            drift_s = np.concatenate([pin.getFrameClassicalAcceleration(model, data, self.frames[p], pin.LOCAL_WORLD_ALIGNED).linear for p in swing])
+            jacobian_s, drift_s = self._point_rows(swing)
+            rows.append(np.sqrt(w["swing"]) * np.hstack([jacobian_s, np.zeros((3 * len(swing), nf))]))
             targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
         joints = w["joints"] * share
         rows.append(np.sqrt(joints) * np.eye(nv - 6, nv + nf, 6))
