@@ -17,9 +17,9 @@ from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import build_model, simulate
 from lietraj.sim.control import PlanReference
-from lietraj.sim.model import CONTACT_RADIUS, to_mujoco, to_pinocchio
+from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
-from lietraj.terrain import Block, Terrain
+from lietraj.terrain import Block, HeightMap, Terrain
 from test_own_robot import solo_task
 
 
@@ -123,6 +123,61 @@ def test_blocks_and_pits_become_the_ground_the_plan_had():
     assert np.all(sim.model.geom_priority[sim.ground_geoms] > sim.model.geom_priority[robot_geoms].max())
 
 
+def hilly(friction: float = 0.7) -> Terrain:
+    """A non-square, asymmetric map over [-1.2, 1.2] x [-0.9, 0.9]: hills of 8 cm on a 7 cm rise, slopes up to 0.43."""
+    i, j = np.meshgrid(np.arange(13), np.arange(10), indexing="ij")
+    return Terrain(height_map=HeightMap(0.08 * np.sin(0.9 * i) * np.cos(0.7 * j) + 0.006 * i, (-1.2, -0.9), 0.2), friction=friction)
+
+
+def ground_height(sim, xy: np.ndarray) -> tuple[float, int]:
+    """Where a ray down from z = 5 hits the MuJoCo ground at xy (-inf: nothing), and the geom it hits."""
+    d = mujoco.MjData(sim.model)
+    d.qpos[2] = 100.0  # the robot out of the ray's way
+    mujoco.mj_kinematics(sim.model, d)
+    geom = np.zeros(1, dtype=np.int32)
+    distance = mujoco.mj_ray(sim.model, d, np.r_[xy, 5.0], np.array([0, 0, -1.0]), None, 1, -1, geom)
+    return (5.0 - distance if distance >= 0 else -np.inf), int(geom[0])
+
+
+def test_a_height_map_becomes_a_heightfield_at_the_plans_height():
+    """Rays hit the heightfield at Terrain.height within 1 mm (the triangles against the spline; 0.2 mm measured),
+    over the grid and the margin beyond it, where the border's height holds; no ground beyond the margin."""
+    terrain = hilly()
+    sim = build_model(robot("go2"), terrain)
+    (hfield,) = sim.ground_geoms
+    assert sim.model.geom_type[hfield] == mujoco.mjtGeom.mjGEOM_HFIELD
+    assert sim.model.geom_friction[hfield, 0] == pytest.approx(0.7)
+    assert sim.model.geom_priority[hfield] > sim.model.geom_priority[np.r_[sim.contact_geoms, sim.link_geoms]].max()
+    bounds = terrain.height_map.bounds
+    points = np.random.default_rng(2).uniform(bounds[:, 0] - 0.9 * HFIELD_MARGIN, bounds[:, 1] + 0.9 * HFIELD_MARGIN, size=(300, 2))
+    assert terrain.outside_map(points).sum() > 100
+    hits = np.array([ground_height(sim, xy) for xy in points])
+    assert np.all(hits[:, 1] == hfield)
+    np.testing.assert_allclose(hits[:, 0], terrain.height(points)[0], atol=1e-3)
+    assert ground_height(sim, bounds[:, 1] + 1.1 * HFIELD_MARGIN)[0] == -np.inf
+
+
+def test_a_ball_rests_on_the_height_map_at_the_plans_height():
+    """Contact spheres dropped along z onto the hills at random points rest, touching the plan's surface (centre
+    at h + r sqrt(1 + |grad h|^2)) within 1 mm, MuJoCo's soft-contact sink included."""
+    terrain = hilly()
+    bounds = terrain.height_map.bounds
+    points = np.random.default_rng(3).uniform(bounds[:, 0], bounds[:, 1], size=(12, 2))
+    h, gradient, _ = terrain.height(points)
+    spec = mujoco.MjSpec()
+    _add_ground(spec, terrain)
+    for xy, z in zip(points, h):
+        ball = spec.worldbody.add_body(pos=[*xy, z + 0.03])
+        ball.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=1.0)
+        ball.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[CONTACT_RADIUS, 0, 0], mass=0.1, contype=1, conaffinity=0)
+    model = spec.compile()
+    d = mujoco.MjData(model)
+    mujoco.mj_step(model, d, 1000)
+    assert np.abs(d.qvel).max() < 1e-6
+    centre = h + 0.03 + d.qpos
+    np.testing.assert_allclose(centre, h + CONTACT_RADIUS * np.sqrt(1 + np.sum(gradient**2, axis=1)), atol=1e-3)
+
+
 def test_reference_passes_through_the_nodes(go2_hop):
     """The centred-hold reference: continuous, and at node times within O(h^2) of the plan's joints."""
     reference = PlanReference(go2_hop)
@@ -212,6 +267,23 @@ def test_standing_on_a_block_needs_the_block():
     assert report.failed == ["final_position_m"] and report.figures["final_position_m"] == pytest.approx(0.1, abs=0.01)
 
 
+def test_standing_on_a_sloped_height_map_needs_the_map():
+    """Go2 stands on a 10 degree slope 0.2 m up, a height map: executed on it (settled within 5 mm); with the
+    terrain dropped, tracking its joints it ends more than 0.1 m away."""
+    go2, slope = robot("go2"), np.tan(np.radians(10.0))
+    grid = np.arange(9) * 0.25 - 1.0
+    terrain = Terrain(height_map=HeightMap(0.2 + slope * np.repeat(grid[:, None], 9, axis=1), (-1.0, -1.0), 0.25))
+    start = go2.stance_q.copy()  # the stance tilted onto the slope: its feet, on z = 0, onto z = 0.2 + slope x
+    start[:7] = pin.SE3ToXYZQUAT(pin.SE3(pin.utils.rotate("y", -np.arctan(slope)), np.array([0, 0, 0.2])) * pin.XYZQUATToSE3(start[:7]))
+    problem = build_problem(go2, "se3", [Phase(tuple(go2.contact_groups), 0.3)], h=0.05, name="on-a-slope", start_q=start,
+                            terrain=terrain)
+    result = lietraj.solve(problem)
+    assert result.converged, result.message
+    report = simulate(result)
+    assert report.executed and report.figures["settled_position_m"] < 5e-3, report.failed
+    assert "final_position_m" in simulate(dataclasses.replace(result, terrain=None), controller="track").failed
+
+
 def one_line_error(capsys) -> str:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
@@ -246,13 +318,28 @@ def test_contact_events_fill_bounces_not_flights():
     assert len(_events(signal, times, 0)) == 4
 
 
-def test_a_height_map_is_refused_in_one_line(go2_hop, tmp_path, capsys):
-    """Height maps are not modelled in MuJoCo yet: bad input, not a silently flat world."""
-    hilly = Terrain(height_map=lietraj.HeightMap(np.zeros((5, 5)), (-1.0, -1.0), 0.5)).to_dict()
-    path = tmp_path / "hilly.npz"
-    save_result(dataclasses.replace(go2_hop, terrain=hilly), path)
+def hop_over_hills(hop: lietraj.Result) -> lietraj.Result:
+    """The hop with a height map as its terrain: z = 0 under the hop (within 0.2 mm), 10 cm hills from 1.5 m out."""
+    grid = np.arange(17) * 0.25 - 2.0
+    hills = 0.1 * (np.abs(grid[:, None]) >= 1.5) * np.sin(3.0 * grid[None, :]) ** 2
+    return dataclasses.replace(hop, terrain=Terrain(height_map=HeightMap(hills, (-2.0, -2.0), 0.25)).to_dict())
+
+
+def test_a_hop_on_a_height_map_simulates(go2_hop, tmp_path, capsys):
+    """A result with a height map builds its heightfield and runs: executed, exit 0."""
+    path = tmp_path / "hills.npz"
+    save_result(hop_over_hills(go2_hop), path)
+    assert main(["simulate", str(path)]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "simulate -> executed"
+
+
+def test_a_height_map_with_blocks_is_refused_in_one_line(go2_hop, tmp_path, capsys):
+    """The heightfield is the map's alone: a map with blocks is bad input, not a world without the blocks."""
+    both = Terrain([Block((1.0, 0.0), (0.4, 0.4), 0.1)], hilly().height_map).to_dict()
+    path = tmp_path / "both.npz"
+    save_result(dataclasses.replace(go2_hop, terrain=both), path)
     assert main(["simulate", str(path)]) == 2
-    assert "height maps" in one_line_error(capsys)
+    assert "a height map or blocks, not both" in one_line_error(capsys)
 
 
 def test_json_report_states_the_verdict_and_the_gains(go2_hop, tmp_path, capsys):
@@ -317,13 +404,26 @@ def test_a_simulation_that_stops_is_not_executed(go2_hop):
     assert solve_exit(go2_hop, {"executed": True}) == (0, "")
 
 
-def test_solve_simulate_refuses_a_height_map_before_the_solve(tmp_path, monkeypatch, capsys):
+_FLAT_MAP = "[terrain.height_map]\nheights = [" + ", ".join(["[0.0, 0.0, 0.0, 0.0]"] * 4) + "]\norigin = [-2.0, -2.0]\nresolution = 1.5\n"
+
+
+def test_solve_simulate_runs_on_a_height_map(go2_hop, tmp_path, monkeypatch):
+    """A task with a height map solves (here: the hop over hills, stubbed) and simulates on its heightfield: exit 0."""
+    import lietraj.run
+
+    monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: hop_over_hills(go2_hop))
+    out = tmp_path / "out"
+    task = solo_task(tmp_path, extra="[terrain]\n" + _FLAT_MAP)
+    assert main(["solve", str(task), "--simulate", "--out", str(out), "--quiet", "--no-viz"]) == 0
+    assert json.loads((out / "summary.json").read_text())["simulation"]["executed"]
+
+
+def test_solve_simulate_refuses_a_height_map_with_blocks_before_the_solve(tmp_path, monkeypatch, capsys):
     import lietraj.run
 
     monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: pytest.fail("the solve must not start"))
-    flat_map = "[" + ", ".join(["[0.0, 0.0, 0.0, 0.0]"] * 4) + "]"
-    hilly = f"[terrain]\n[terrain.height_map]\nheights = {flat_map}\norigin = [-2.0, -2.0]\nresolution = 1.5\n"
-    task = solo_task(tmp_path, extra=hilly)
+    block = "[[terrain.blocks]]\ncenter = [1.5, 1.5]\nsize = [0.2, 0.2]\nheight = 0.1\n"
+    task = solo_task(tmp_path, extra="[terrain]\n" + block + _FLAT_MAP)
     assert main(["solve", str(task), "--simulate", "--out", str(tmp_path / "out")]) == 2
-    assert "height maps" in one_line_error(capsys)
+    assert "a height map or blocks, not both" in one_line_error(capsys)
     assert not (tmp_path / "out").exists()

@@ -11,7 +11,8 @@ the contact point when it first touches in the plan; each segment between a join
 is a capsule of :data:`LINK_RADIUS` (what lets a knee, an elbow or the base hit the ground; a link
 beyond the last joint of a chain, a foot or a hand, has only its contact spheres). The robot does
 not collide with itself. The ground is a plane with the terrain's friction, blocks are boxes (sharp
-edges, where the plan's terrain blends over ``Terrain.edge``); height maps are not modelled.
+edges, where the plan's terrain blends over ``Terrain.edge``), a height map a MuJoCo heightfield
+sampled from ``Terrain.height`` (see :func:`_add_height_map`).
 
 Conversions: MuJoCo stores the base quaternion w, x, y, z and the free joint's linear velocity in
 the world frame, Pinocchio x, y, z, w and the base's linear velocity in the base frame; the angular
@@ -39,13 +40,19 @@ _AXES = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (
          "JointModelPX": (1, 0, 0), "JointModelPY": (0, 1, 0), "JointModelPZ": (0, 0, 1)}
 #: m, how far the ground's boxes reach beyond the blocks.
 _GROUND_EXTENT = 50.0
+#: m, the largest spacing of a height map's heightfield vertices (the map's resolution divided by a whole number).
+HFIELD_SPACING = 0.025
+#: m, how far the heightfield reaches beyond the map's grid (holding the border's height, as the plan does).
+HFIELD_MARGIN = 1.0
+#: m, the heightfield's solid depth below its lowest point.
+HFIELD_BASE = 0.1
 
 
 @dataclass
 class SimModel:
     """A compiled MuJoCo model and what maps it to the plan: ``contact_geoms`` (P,) the geom id of
     each contact point's sphere, in ``contact_names`` order; ``link_geoms`` the capsules' ids;
-    ``ground_geoms`` the plane's and the boxes' ids."""
+    ``ground_geoms`` the ground's ids (plane, boxes or heightfield)."""
 
     model: mujoco.MjModel
     contact_names: tuple[str, ...]
@@ -145,18 +152,22 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
 
 
 def check_terrain(terrain: Terrain) -> None:
-    """Raise ValueError for a terrain the simulation cannot build (a height map)."""
-    if terrain.height_map is not None:
-        raise ValueError("the simulation does not model height maps (only flat ground and blocks)")
+    """Raise ValueError for a terrain the simulation cannot build (a height map with blocks)."""
+    if terrain.height_map is not None and terrain.blocks:
+        raise ValueError("the simulation models a height map or blocks, not both")
 
 
 def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
-    """A plane at the lowest ground height, and boxes up to the ground's height on every cell of the grid
-    the blocks' edges draw (each cell: the block's height and friction over it, else z = 0 and the ground's)."""
+    """A height map's heightfield; else a plane at the lowest ground height, and boxes up to the ground's height on
+    every cell of the grid the blocks' edges draw (each cell: the block's height and friction over it, else z = 0
+    and the ground's)."""
     check_terrain(terrain)
+    ground = dict(contype=0, conaffinity=1, condim=3, priority=1)  # its friction, not the robot's, holds in a contact
+    if terrain.height_map is not None:
+        _add_height_map(spec, terrain, ground)
+        return
     blocks = terrain.blocks
     floor = min([0.0] + [b.height for b in blocks])
-    ground = dict(contype=0, conaffinity=1, condim=3, priority=1)  # its friction, not the robot's, holds in a contact
     spec.worldbody.add_geom(name="ground_plane", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, floor], size=[0, 0, 1],
                             friction=[terrain.friction, 0.005, 0.0001], rgba=[0.8, 0.8, 0.8, 1], **ground)
     if not blocks:
@@ -174,6 +185,29 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
             spec.worldbody.add_geom(name=f"ground_box_{x0:g}_{y0:g}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                                     pos=[middle[0], middle[1], (height + floor) / 2], friction=[friction, 0.005, 0.0001],
                                     rgba=[0.7, 0.7, 0.6, 1], **ground)
+
+
+def _add_height_map(spec: mujoco.MjSpec, terrain: Terrain, ground: dict) -> None:
+    """The height map as a heightfield: ``Terrain.height`` sampled every resolution / k (the least whole k that
+    brings it to :data:`HFIELD_SPACING` or below, so the map's nodes are vertices) over the map's grid and
+    :data:`HFIELD_MARGIN` beyond it, where the plan holds the border's height; beyond that there is no ground
+    (the plan keeps over the grid: the problem checks its stances are). MuJoCo's surface is linear over each
+    cell's two triangles; the spline between the vertices differs from it by O(spacing^2)."""
+    height_map = terrain.height_map
+    step = height_map.resolution / np.ceil(height_map.resolution / HFIELD_SPACING - 1e-9)
+    margin = step * np.ceil(HFIELD_MARGIN / step - 1e-9)
+    (x0, x1), (y0, y1) = height_map.bounds + np.array([-margin, margin])
+    x = np.linspace(x0, x1, int(round((x1 - x0) / step)) + 1)
+    y = np.linspace(y0, y1, int(round((y1 - y0) / step)) + 1)
+    grid_x, grid_y = np.meshgrid(x, y)  # (len(y), len(x)): MuJoCo's rows run along y, its columns along x
+    heights = terrain.height(np.stack([grid_x.ravel(), grid_y.ravel()], axis=1))[0].reshape(grid_x.shape)
+    low = heights.min()
+    elevation = max(heights.max() - low, 1e-6)  # MuJoCo scales data in [0, 1] by it (and refuses 0)
+    spec.add_hfield(name="height_map", nrow=len(y), ncol=len(x), size=[(x1 - x0) / 2, (y1 - y0) / 2, elevation, HFIELD_BASE],
+                    userdata=((heights - low) / elevation).ravel().tolist())
+    spec.worldbody.add_geom(name="ground_height_map", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="height_map",
+                            pos=[(x0 + x1) / 2, (y0 + y1) / 2, low], friction=[terrain.friction, 0.005, 0.0001],
+                            rgba=[0.7, 0.7, 0.6, 1], **ground)
 
 
 def plan_terrain(result: Result) -> Terrain:
