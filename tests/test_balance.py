@@ -13,7 +13,7 @@ from lietraj import Phase, build_problem
 from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import simulate
-from lietraj.sim.balance import BalanceController, least_squares
+from lietraj.sim.balance import BalanceController, least_squares, support_joints
 from lietraj.sim.control import PlanReference
 from test_simulate import one_line_error, robot, standing_plan
 
@@ -52,6 +52,20 @@ def test_reference_base_and_forces_pass_through_the_nodes(go2_hop):
         np.testing.assert_array_equal(schedule, go2_hop.in_contact[k])
         np.testing.assert_allclose(forces, go2_hop.forces[k])
     assert not np.any(reference.base(go2_hop.times[-1] + 1.0)[1])  # past the end: the last node, at rest
+
+
+def test_the_support_joints_are_the_chains_to_the_held_points():
+    """Talos's feet are held through its legs only; its hands add the torso and the arms, not the head."""
+    talos = robot("talos")
+    model = talos.model
+    names = lambda mask: {model.names[int(j) + 2] for j in np.flatnonzero(mask)}
+    points = lambda kind: [talos.frame_id(n) for group, names in talos.contact_groups.items() if kind in group for n in names]
+    feet = points("foot")
+    assert names(support_joints(model, feet)) == {f"leg_{side}_{i}_joint" for side in ("left", "right") for i in range(1, 7)}
+    with_hands = names(support_joints(model, feet + points("hand")))
+    assert {"torso_1_joint", "torso_2_joint", "arm_left_1_joint", "arm_right_4_joint"} <= with_hands
+    assert not any(n.startswith("head") for n in with_hands)
+    assert not support_joints(model, []).any()
 
 
 def test_a_standing_humanoid_stays_put():

@@ -9,15 +9,19 @@ f (3P,)
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
          f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
-         |M_j a + h_j - J_j^T f| <= tau_max     the torque limits
+         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits
 
 with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
 (v_plan - v) the base's SE(3) PD (the plan's velocity and acceleration carried into the base frame); a_j*
-the same PD on the plan's joints; a_s* the world-frame PD of the unheld points the plan lands later (swing
+the same PD on the plan's joints (the base's and the support joints' tasks nearly off over the last hold before
+a take-off, :data:`TAKE_OFF_SHARE`); a_s* the world-frame PD of the unheld points the plan lands later (swing
 feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robot's mass, s :data:`LEAST_FORCE`. It applies
 tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
-tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The inequalities are solved exactly
+tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
+joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
+handstand); the others' torque limits are left to MuJoCo's clipping: held in the problem, a wrist's limit
+stopped the hopscotch's push (docs/simulation.md). The inequalities are solved exactly
 (null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
 limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
 """
@@ -45,9 +49,9 @@ CONE_SIDES = 8
 #: The least normal force of each held point, as a share of the robot's weight over the held points: keeps the
 #: centre of pressure off a foot's edge, about which it would roll.
 LEAST_FORCE = 0.3
-#: The joint and base tasks' weights over the last hold before a take-off, as a share of their own: there the
-#: plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
-TAKE_OFF_SHARE = 0.01
+#: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
+#: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
+TAKE_OFF_SHARE = 1e-4
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -113,6 +117,8 @@ class BalanceController:
         later = np.asarray(plan.in_contact, dtype=bool)[::-1]
         self.lands = (np.cumsum(later, axis=0) > 0)[::-1]  # (N, P) whether a point is in contact at node k or later
         self.reference_data = robot.model.createData()
+        used = np.asarray(plan.in_contact, dtype=bool).any(axis=0)
+        self.supports = support_joints(robot.model, [f for f, ever in zip(self.frames, used) if ever])
         self.drive = TrackingController.scaled(plan, robot, damping_ratio=damping_ratio) if drive_pd else None
         angles = 2 * np.pi * np.arange(CONE_SIDES) / CONE_SIDES
         # rows of f_z >= 0 and the polygon inscribed in the cone |f_t| <= mu f_z: mu cos(pi / n) f_z - n_i . f_t >= 0
@@ -249,12 +255,12 @@ class BalanceController:
             jacobian_s, drift_s = self._point_rows(swing)
             rows.append(np.sqrt(w["swing"]) * np.hstack([jacobian_s, np.zeros((3 * len(swing), nf))]))
             targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
-        joints = w["joints"] * share
-        rows.append(np.sqrt(joints) * np.eye(nv - 6, nv + nf, 6))
+        joints = w["joints"] * np.where(self.supports, share, 1.0)
+        rows.append(np.sqrt(joints)[:, None] * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
-        # inequalities: friction pyramids, then the torque limits (tau = torque x + bias_j)
+        # inequalities: friction polygons, then the support joints' torque limits (tau = torque x + bias_j)
         sides = len(self.cone)
         friction = np.zeros((sides * len(held), nv + nf))
         if held:
@@ -262,15 +268,27 @@ class BalanceController:
             for i, p in enumerate(held):
                 friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
         torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
-        inequality = np.vstack([friction, torque, -torque])
+        limited, effort, bias_j = torque[self.supports], self.effort[self.supports], bias[6:][self.supports]
+        inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))
         least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
-        bound = np.r_[least, -self.effort - bias[6:], -self.effort + bias[6:]]
+        bound = np.r_[least, -effort - bias_j, -effort + bias_j]
         cost, target = np.vstack(rows), np.concatenate(targets)
         x = least_squares(cost, target, equality, value, inequality, bound)
         if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones (always feasible)
             x = least_squares(cost, target, equality, value, friction, least)
         return torque @ x + bias[6:]
+
+
+def support_joints(model: pin.Model, frames: list[int]) -> np.ndarray:
+    """(nv - 6,) bool: whether each joint lies between the base and one of the frames (one-dof joints)."""
+    chain = set()
+    for frame in frames:
+        joint = model.frames[frame].parentJoint
+        while joint > 1:
+            chain.add(joint)
+            joint = model.parents[joint]
+    return np.array([j in chain for j in range(2, model.njoints)])
 
 
 #: The built-in controllers by name (``lietraj simulate --controller``), and the default.
