@@ -11,10 +11,10 @@ with a ValueError (a terrain it refuses, a diverged state) is reported as "error
 cell and its message in its fell cell. The solve exit is ``lietraj solve``'s, read from summary.json.
 
 The examples' table (each shipped task solved with ``lietraj solve TASK --no-viz --out
-/work/s11/examples/TASK``, walk, hopscotch and big-jump also with ``--dynamics average``):
+runs/examples/TASK``, walk, hopscotch and big-jump also with ``--dynamics average``):
 
-    python bench/simulate_examples.py /work/s11/examples --jobs 2 --json /work/s11/examples/table-main.json \
-        > /work/s11/examples/table-main.md
+    python bench/simulate_examples.py runs/examples --jobs 2 --json runs/examples/table.json \
+        > runs/examples/table.md
 
 ``wall s`` is each ``simulate`` call's (not the loading); with --jobs 2 on a 2-core machine two run side by side.
 """
