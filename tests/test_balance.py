@@ -3,6 +3,8 @@ standing humanoid, a push, and bad input."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -66,6 +68,23 @@ def test_the_support_joints_are_the_chains_to_the_held_points():
     assert {"torso_1_joint", "torso_2_joint", "arm_left_1_joint", "arm_right_4_joint"} <= with_hands
     assert not any(n.startswith("head") for n in with_hands)
     assert not support_joints(model, []).any()
+
+
+def test_in_flight_every_joint_is_held_to_its_torque_limit():
+    """In flight the problem holds every joint's torque limit, not only the support joints' (a clipped arm is
+    whipped about by the legs: docs/simulation.md); in stance an arm may ask beyond its limit (MuJoCo clips)."""
+    talos = robot("talos")
+    feet = tuple(g for g in talos.contact_groups if "foot" in g)
+    plan = lietraj.solve(build_problem(talos, "se3", [Phase(feet, 0.2)], h=0.05, name="stand"), verify=False)
+    flight = dataclasses.replace(plan, in_contact=np.zeros_like(plan.in_contact), forces=np.zeros_like(plan.forces))
+    q, v = plan.q[2].copy(), plan.v[2].copy()
+    arms = np.array([talos.model.names[j].startswith("arm") for j in range(2, talos.model.njoints)])
+    v[6:][arms] += 3.0  # every arm joint 3 rad/s off its plan: the PD asks beyond the wrists' limits
+    effort = talos.model.effortLimit[6:]
+    stance_tau = BalanceController(plan, talos)(0.1, q, v, plan)
+    assert np.any(np.abs(stance_tau[arms]) > effort[arms] * 1.01)
+    flight_tau = BalanceController(flight, talos)(0.1, q, v, flight)
+    assert np.all(np.abs(flight_tau) <= effort * (1 + 1e-6))
 
 
 def test_a_standing_humanoid_stays_put():

@@ -9,7 +9,7 @@ f (3P,)
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
          f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
-         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits
+         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits (every joint's in flight)
 
 with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
@@ -20,8 +20,10 @@ feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robo
 tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
 tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
-handstand); the others' torque limits are left to MuJoCo's clipping: held in the problem, a wrist's limit
-stopped the hopscotch's push (docs/simulation.md). The inequalities are solved exactly
+handstand). In stance the others' torque limits are left to MuJoCo's clipping: held in the problem, a wrist's
+limit stopped the hopscotch's push. In flight every joint's limit is a row: a clipped arm torque leaves the arms
+to be whipped about by the legs' motion (the big jump's wrists at 180 rad/s; docs/simulation.md). The
+inequalities are solved exactly
 (null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
 limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
 """
@@ -51,7 +53,7 @@ CONE_SIDES = 8
 LEAST_FORCE = 0.3
 #: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
-TAKE_OFF_SHARE = 1e-4
+TAKE_OFF_SHARE = 7e-5
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -260,7 +262,8 @@ class BalanceController:
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
-        # inequalities: friction polygons, then the support joints' torque limits (tau = torque x + bias_j)
+        # inequalities: friction polygons, then the torque limits (tau = torque x + bias_j): the support joints' in
+        # stance, every joint's in flight
         sides = len(self.cone)
         friction = np.zeros((sides * len(held), nv + nf))
         if held:
@@ -268,7 +271,8 @@ class BalanceController:
             for i, p in enumerate(held):
                 friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
         torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
-        limited, effort, bias_j = torque[self.supports], self.effort[self.supports], bias[6:][self.supports]
+        limits = self.supports if held else np.ones_like(self.supports)
+        limited, effort, bias_j = torque[limits], self.effort[limits], bias[6:][limits]
         inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))
         least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
