@@ -5,7 +5,8 @@ writes them) it runs ``lietraj.sim.run.simulate(result, controller=C)`` for each
 (default balance, then track) and measures the verdict (executed, fell and why) and the report's
 figures: the base's position and rotation error at the plan's end, the largest contact-timing gap
 (inf: a planned event never happened), the unplanned contact events, the share of control steps
-with a clipped torque, and the simulation's wall time. It prints one Markdown table, each cell
+with a clipped torque, the most any joint's speed went beyond its velocity limit (MuJoCo has none),
+and the simulation's wall time. It prints one Markdown table, each cell
 "balance / track" (docs/simulation.md, "Under the balance controller"); a simulation that stops
 with a ValueError (a terrain it refuses, a diverged state) is reported as "error" in its executed
 cell and its message in its fell cell. The solve exit is ``lietraj solve``'s, read from summary.json.
@@ -38,7 +39,7 @@ from lietraj.sim.run import simulate
 from lietraj.solve_cli import solve_exit
 
 COLUMNS = ("task", "robot", "dynamics", "solve exit", "executed", "position m", "rotation rad", "timing s", "touches",
-           "clipped", "fell", "wall s")
+           "clipped", "speed excess rad/s", "fell", "wall s")
 
 
 def run_one(path: Path, controller: str) -> dict[str, Any]:
@@ -92,6 +93,7 @@ def row(record: dict[str, Any]) -> str:
              cell(runs, lambda run: number(run["contact_timing_s"])),
              cell(runs, lambda run: str(run["unplanned_contact_events"])),
              cell(runs, lambda run: number(run["clipped_step_fraction"], 2)),
+             cell(runs, lambda run: number(run["joint_speed_excess"], 1)),
              fell_cell(runs),
              " / ".join(f"{run['wall_s']:.0f}" for run in runs)]
     return "| " + " | ".join(text.strip() for text in cells) + " |"
@@ -123,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
                         "solve_exit": solve_exit(SimpleNamespace(**summary))[0],
                         "runs": dict(zip(args.controllers, runs[k * width:(k + 1) * width]))})
     print(f"Each cell pair is {' / '.join(args.controllers)}.\n")
-    print("| " + " | ".join(COLUMNS) + " |\n|---|---|---|---:|---|---:|---:|---:|---:|---:|---|---:|")
+    print("| " + " | ".join(COLUMNS) + " |\n|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---|---:|")
     print("\n".join(map(row, records)))
     if args.json:
         args.json.write_text(json.dumps(records, indent=1) + "\n")
