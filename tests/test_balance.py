@@ -70,12 +70,18 @@ def test_the_support_joints_are_the_chains_to_the_held_points():
     assert not support_joints(model, []).any()
 
 
+def talos_standing(duration: float, **options) -> lietraj.Result:
+    """Talos standing on both feet for ``duration`` s: its gravity-compensation plan (``options`` to solve)."""
+    talos = robot("talos")
+    feet = tuple(g for g in talos.contact_groups if "foot" in g)
+    return lietraj.solve(build_problem(talos, "se3", [Phase(feet, duration)], h=0.05, name="stand"), **options)
+
+
 def test_in_flight_every_joint_is_held_to_its_torque_limit():
     """In flight the problem holds every joint's torque limit, not only the support joints' (a clipped arm is
     whipped about by the legs: docs/simulation.md); in stance an arm may ask beyond its limit (MuJoCo clips)."""
     talos = robot("talos")
-    feet = tuple(g for g in talos.contact_groups if "foot" in g)
-    plan = lietraj.solve(build_problem(talos, "se3", [Phase(feet, 0.2)], h=0.05, name="stand"), verify=False)
+    plan = talos_standing(0.2, verify=False)
     flight = dataclasses.replace(plan, in_contact=np.zeros_like(plan.in_contact), forces=np.zeros_like(plan.forces))
     q, v = plan.q[2].copy(), plan.v[2].copy()
     arms = np.array([talos.model.names[j].startswith("arm") for j in range(2, talos.model.njoints)])
@@ -89,9 +95,7 @@ def test_in_flight_every_joint_is_held_to_its_torque_limit():
 
 def test_a_standing_humanoid_stays_put():
     """Talos under its gravity-compensation plan (0.5 s, then 0.5 s holding it): in place to the soft contacts' sink."""
-    talos = robot("talos")
-    feet = tuple(g for g in talos.contact_groups if "foot" in g)
-    plan = lietraj.solve(build_problem(talos, "se3", [Phase(feet, 0.5)], h=0.05, name="stand"))
+    plan = talos_standing(0.5)
     assert plan.converged, plan.message
     report = simulate(plan, controller="balance")
     assert report.executed, report.failed
