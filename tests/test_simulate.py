@@ -173,7 +173,12 @@ def test_a_ball_rests_on_the_height_map_at_the_plans_height():
     model = spec.compile()
     d = mujoco.MjData(model)
     mujoco.mj_step(model, d, 1000)
-    assert np.abs(d.qvel).max() < 1e-6
+    settled = d.qpos.copy()
+    mujoco.mj_step(model, d, 250)
+    # at rest by physical measures, not bit-level ones (MuJoCo releases differ in their solver's last digits):
+    # over the next 0.5 s no ball moves 10 um, and none moves at 0.1 mm/s
+    assert np.abs(d.qpos - settled).max() < 1e-5
+    assert np.abs(d.qvel).max() < 1e-4
     centre = h + 0.03 + d.qpos
     np.testing.assert_allclose(centre, h + CONTACT_RADIUS * np.sqrt(1 + np.sum(gradient**2, axis=1)), atol=1e-3)
 
