@@ -15,6 +15,7 @@ lietraj.verify`` / ``from lietraj import verify`` give the same object.
 
 from __future__ import annotations
 
+import inspect as _inspect
 import types as _types
 from typing import TYPE_CHECKING
 from typing import Any as _Any
@@ -43,6 +44,8 @@ class _CallableModule(_types.ModuleType):
 
 
 _verify_module.__class__ = _CallableModule
+# help() and an IDE show the call's real parameters, not (*args, **kwargs)
+_verify_module.__signature__ = _inspect.signature(_verify_module.verify)
 
 if TYPE_CHECKING:
     from .sim import SimulationReport

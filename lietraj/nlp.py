@@ -16,7 +16,7 @@ from .result import Result
 from .transcription import Transcription
 from .verify import task_outcome
 from .verify import verify as verify_trajectory
-from .warmstart import initial_guess
+from .warmstart import guess_from_trajectory, initial_guess
 
 try:
     import cyipopt
@@ -122,7 +122,7 @@ class TrajectoryNLP:
 
 def solve(
     problem: Problem,
-    warm_start: np.ndarray | None = None,
+    warm_start: np.ndarray | Result | None = None,
     *,
     transcription: Transcription | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
@@ -131,7 +131,9 @@ def solve(
     verify: bool = True,
     **ipopt_options: Any,
 ) -> Result:
-    """Solve ``problem`` with Ipopt from ``warm_start`` (default: :func:`initial_guess`).
+    """Solve ``problem`` with Ipopt from ``warm_start``: a decision vector, or a trajectory of the same robot
+    and duration (a :class:`Result`, resampled onto this problem's nodes by :func:`guess_from_trajectory`, as
+    :func:`~lietraj.run_task` takes it), or None (:func:`initial_guess`).
 
     ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
 
@@ -147,7 +149,12 @@ def solve(
         transcription = Transcription(problem)
     elif transcription.problem is not problem:
         raise ValueError("the transcription given is not of this problem")
-    z0 = initial_guess(transcription.layout) if warm_start is None else np.array(warm_start, dtype=float)
+    if warm_start is None:
+        z0 = initial_guess(transcription.layout)
+    elif isinstance(warm_start, Result):
+        z0 = guess_from_trajectory(transcription.layout, warm_start)
+    else:
+        z0 = np.array(warm_start, dtype=float)
     if z0.shape != (transcription.n_variables,):
         raise ValueError(f"warm start has shape {z0.shape}; this problem has {transcription.n_variables} variables")
     if not np.all(np.isfinite(z0)):

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import inspect
 import tomllib
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import lietraj
@@ -49,3 +51,20 @@ def test_citation_file_names_this_version_and_the_paper():
     (paper,) = citation["references"]
     assert paper["title"].startswith("A Comparative Study of Floating-Base Space Parameterizations")
     assert [author["family-names"] for author in paper["authors"]] == ["Tsiatsianas", "Kiourt", "Chatzilygeroudis"]
+
+
+def test_lietraj_verify_shows_the_verifiers_parameters():
+    """An IDE and help() read the call's signature: the verifier's, not the module wrapper's (*args, **kwargs)."""
+    assert list(inspect.signature(lietraj.verify).parameters) == list(inspect.signature(lietraj.verify.verify).parameters)
+    assert "result" in inspect.signature(lietraj.verify).parameters
+
+
+def test_solve_takes_a_result_as_its_warm_start_as_run_task_does(go2_hop):
+    """A solved trajectory given to solve() is its starting point (the iterate before any step is that solution),
+    and a solve from it converges in fewer iterations than from the default guess."""
+    from conftest import go2_hop_problem
+
+    start = lietraj.solve(go2_hop_problem(), warm_start=go2_hop, verify=False, max_iter=0)
+    np.testing.assert_allclose(start.q, go2_hop.q, atol=1e-12)
+    again = lietraj.solve(go2_hop_problem(), warm_start=go2_hop, verify=False)
+    assert again.converged and again.iterations < go2_hop.iterations
