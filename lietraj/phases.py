@@ -60,6 +60,41 @@ def node_steps(steps: np.ndarray) -> np.ndarray:
     return 0.5 * (np.concatenate([steps[:1], steps]) + np.concatenate([steps, steps[-1:]]))
 
 
+class TimeGrid:
+    """A trajectory's clock: its node times, each interval's step h_k, and each node's hold, the time its
+    accelerations, torques and forces act over as the verifier and Euler's integration read them: from the
+    middle of the interval before the node to the middle of the one after, t_k - h_{k-1}/2 .. t_k + h_k/2
+    (h_{-1} = h_0, h_N = h_{N-1}; :func:`node_steps` long). The holds tile the trajectory: each holds the
+    times nearer to its node than to any other, whatever the steps."""
+
+    def __init__(self, times: np.ndarray):
+        times = np.asarray(times, dtype=float)
+        if times.ndim != 1 or len(times) < 2:
+            raise ValueError("a time grid needs at least two node times")
+        steps = np.diff(times)
+        if not np.all(steps > 0):
+            raise ValueError(f"node times must increase; the smallest step is {steps.min():.6g} s")
+        self.times, self.steps = times, steps
+        #: (N+1,) h_{k-1}, the step of the interval before each node (h_0 before node 0)
+        self.steps_before = np.concatenate([steps[:1], steps])
+        #: (N+1,) each node's hold, s
+        self.holds = node_steps(steps)
+        #: (N+1,) when each node's hold starts, t_k - h_{k-1}/2 (where a force it starts or ends does)
+        self.hold_starts = times - 0.5 * self.steps_before
+
+    def node_at(self, t: float) -> int:
+        """The node whose hold holds time t (node 0 before it, the last node after the end)."""
+        return int(np.clip(np.searchsorted(self.hold_starts, t, side="right") - 1, 0, len(self.times) - 1))
+
+    def elapsed(self, t: float, k: int) -> float:
+        """The time since node k's hold started, at time t (t read as the first node's time before it)."""
+        return max(float(t), float(self.times[0])) - float(self.hold_starts[k])
+
+    def past_end(self, t: float) -> bool:
+        """Whether t is at or past the last node's time."""
+        return float(t) >= float(self.times[-1])
+
+
 def average_weights(steps: np.ndarray) -> np.ndarray:
     """(N,) the weight of b(q_k, v_{k+1}) in node k's ``average`` dynamics (:data:`DYNAMICS_FORMS`),
     h_k / (h_{k-1} + h_k) with h_{-1} = h_0; b(q_k, v_k) has the rest. Each velocity acts over half its

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from .phases import TimeGrid
+
 
 @dataclass
 class Result:
@@ -108,6 +110,11 @@ class Result:
                 i = int(np.argmax(values) if worse[name] == "max" else np.argmin(values))
                 out[name] = (float(values[i]), i)
         return out
+
+    @property
+    def grid(self) -> TimeGrid:
+        """The plan's clock (:class:`~lietraj.phases.TimeGrid`): its steps, each node's hold, the node at a time."""
+        return TimeGrid(self.times)
 
     @property
     def duration_s(self) -> float:

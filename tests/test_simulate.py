@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import lietraj
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Phase, Target, build_problem, load_robot
 from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import build_model, simulate
@@ -183,17 +183,53 @@ def test_a_ball_rests_on_the_height_map_at_the_plans_height():
     np.testing.assert_allclose(centre, h + CONTACT_RADIUS * np.sqrt(1 + np.sum(gradient**2, axis=1)), atol=1e-3)
 
 
-def test_reference_passes_through_the_nodes(go2_hop):
-    """The centred-hold reference: continuous, and at node times within O(h^2) of the plan's joints."""
-    reference = PlanReference(go2_hop)
-    h = go2_hop.times[1] - go2_hop.times[0]
-    for k, t in enumerate(go2_hop.times[1:-1], start=1):
+@functools.cache
+def unequal_hop() -> lietraj.Result:
+    """The Go2 hop of tests/conftest.py with coarse stances (0.04 s steps) and a fine flight (0.01 s): the mean
+    step, 0.0215 s, puts node 9 (in flight) where the take-off's node 5 is."""
+    feet = tuple(robot("go2").contact_groups)
+    phases = [Phase(feet, 0.2, h=0.04), Phase((), 0.16, h=0.01), Phase(feet, 0.2, h=0.04)]
+    result = lietraj.solve(build_problem(robot("go2"), "se3", phases, h=0.02, target=Target((0.1, 0.0, 0.0)), name="hop-unequal"))
+    assert result.converged and result.verify["passed"], result.message
+    assert set(np.round(np.diff(result.times), 9)) == {0.01, 0.04}
+    return result
+
+
+@pytest.fixture(params=["equal", "unequal"])
+def hop_plan(request) -> lietraj.Result:
+    return request.getfixturevalue("go2_hop") if request.param == "equal" else unequal_hop()
+
+
+def test_reference_passes_through_the_nodes(hop_plan):
+    """The centred-hold reference on the plan's own steps: node k over t_k - h_{k-1}/2 .. t_k + h_k/2, at the
+    node times within h_{k-1}^2 |a_k| / 8 of the plan's joints; its velocity continuous, its position too where
+    the steps are equal, and where they change it steps by H_k a_k (h_k - h_{k-1}) / 4 (H_k the hold)."""
+    plan = hop_plan
+    reference, steps = PlanReference(plan), np.diff(plan.times)
+    for k, t in enumerate(plan.times[1:-1], start=1):
+        before_step, step = steps[k - 1], steps[k]
+        hold_start, hold_end = t - 0.5 * before_step, t + 0.5 * step
+        assert [reference.node(t), reference.node(hold_start + 1e-9), reference.node(hold_start - 1e-9)] == [k, k, k - 1]
         position, rate, tau = reference(t)
-        np.testing.assert_allclose(position, go2_hop.q[k, 7:], atol=h**2 * np.abs(go2_hop.a[k, 6:]).max() / 8 + 1e-12)
-        np.testing.assert_allclose(tau, go2_hop.tau[k])
-        before, after = reference(t + 0.5 * h - 1e-9), reference(t + 0.5 * h + 1e-9)
-        np.testing.assert_allclose(before[0], after[0], atol=1e-6)
-        np.testing.assert_allclose(before[1], after[1], atol=1e-5 * max(1.0, np.abs(go2_hop.a).max()))
+        np.testing.assert_allclose(position, plan.q[k, 7:], atol=before_step**2 * np.abs(plan.a[k, 6:]).max() / 8 + 1e-9)
+        np.testing.assert_allclose(tau, plan.tau[k])
+        before, after = reference(hold_end - 1e-9), reference(hold_end + 1e-9)
+        jump = 0.5 * (before_step + step) * (step - before_step) / 4 * plan.a[k, 6:]
+        np.testing.assert_allclose(after[0] - before[0], jump, atol=1e-6)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-5 * max(1.0, np.abs(plan.a).max()))
+        np.testing.assert_allclose(after[1], plan.v[k + 1, 6:], atol=1e-6)  # the next hold starts at v_{k+1}
+
+
+def test_a_hop_with_a_fine_flight_and_coarse_stances_executes():
+    """The unequal-step hop, under the default controller: executed, each foot leaving where the take-off node's
+    hold starts (0.2 - 0.04 / 2 s) and landing where the touch-down node's does (0.36 - 0.01 / 2 s). On the mean
+    step (before the plan's clock) it fell at 0.347 s, its contact timing 0.098 s off."""
+    report = simulate(unequal_hop())
+    assert report.executed, (report.failed, report.fall_reason)
+    assert report.figures["contact_timing_s"] < 0.02
+    for events in report.events.values():
+        assert [kind for kind, _ in events["planned"]] == ["take-off", "touch-down"]
+        np.testing.assert_allclose([t for _, t in events["planned"]], [0.18, 0.355], atol=1e-9)
 
 
 @functools.cache

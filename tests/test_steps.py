@@ -10,6 +10,7 @@ import pytest
 
 import lietraj
 from lietraj import Costs, Phase, Target, build_problem, load_robot
+from lietraj.phases import TimeGrid
 from lietraj.problem import SuccessSpec
 from lietraj.result import Result
 from lietraj.tasks import load_problem, read_task
@@ -148,3 +149,18 @@ def test_the_verified_back_flip_passes_every_check_in_one_command():
     turn = lietraj.verify.rotation_sum(result.q)
     off_axis = np.linalg.norm(turn[[0, 2]])
     assert turn[1] < np.radians(-330) and off_axis < np.tan(np.radians(20)) * abs(turn[1])
+
+
+def test_a_time_grid_holds_each_node_from_one_interval_middle_to_the_next():
+    """Steps 0.02, 0.02, 0.01, 0.01: node k holds t_k - h_{k-1}/2 .. t_k + h_k/2, the times nearest to it."""
+    grid = TimeGrid([0.0, 0.02, 0.04, 0.05, 0.06])
+    assert np.allclose(grid.steps, [0.02, 0.02, 0.01, 0.01]) and np.allclose(grid.steps_before, [0.02, 0.02, 0.02, 0.01, 0.01])
+    assert np.allclose(grid.hold_starts, [-0.01, 0.01, 0.03, 0.045, 0.055])
+    assert np.allclose(grid.holds, [0.02, 0.02, 0.015, 0.01, 0.01])
+    times = [-1.0, 0.0, 0.0099, 0.0101, 0.0449, 0.0451, 0.06, 2.0]
+    assert [grid.node_at(t) for t in times] == [0, 0, 0, 1, 2, 3, 4, 4]
+    assert [grid.node_at(t) for t in times] == [int(np.argmin(np.abs(grid.times - np.clip(t, 0.0, 0.06)))) for t in times]
+    assert grid.elapsed(0.04, 2) == pytest.approx(0.01) and grid.elapsed(-1.0, 0) == pytest.approx(0.01)
+    assert not grid.past_end(0.0599) and grid.past_end(0.06)
+    with pytest.raises(ValueError, match="node times must increase"):
+        TimeGrid([0.0, 0.02, 0.02])

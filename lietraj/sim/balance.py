@@ -129,14 +129,14 @@ class BalanceController:
 
     def _plan_momentum(self, plan: Result) -> None:
         """Per node k, as the verifier reads the plan (Euler): the centroidal momentum and the CoM at its hold's
-        start (configuration q_{k-1} + h/2 v_k, velocity v_k), and the wrench about the CoM its forces and
+        start (configuration q_{k-1} + h_{k-1}/2 v_k, velocity v_k), and the wrench about the CoM its forces and
         gravity exert over the hold."""
-        model, data, h = self.model, self.model.createData(), self.reference.h
+        model, data, h = self.model, self.model.createData(), self.reference.grid.steps_before
         q, v = np.asarray(plan.q, dtype=float), np.asarray(plan.v, dtype=float)
         n = len(q)
         self.plan_momentum, self.plan_com, self.plan_wrench = np.zeros((n, 6)), np.zeros((n, 3)), np.zeros((n, 6))
         for k in range(n):
-            start = pin.integrate(model, q[k - 1], 0.5 * h * v[k]) if k else pin.integrate(model, q[0], -0.5 * h * v[0])
+            start = pin.integrate(model, q[k - 1], 0.5 * h[k] * v[k]) if k else pin.integrate(model, q[0], -0.5 * h[k] * v[0])
             self.plan_momentum[k] = pin.computeCentroidalMomentum(model, data, start, v[k]).vector
             self.plan_com[k] = data.com[0]
             centre = pin.centerOfMass(model, data, q[k])

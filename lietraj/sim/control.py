@@ -1,10 +1,14 @@
 """The plan as a reference, and the joint tracking controller (``--controller track``).
 
-The plan is read as the verifier reads it (:mod:`lietraj.verify`, the centred hold): node k's
-torques and acceleration act over t_k +- h/2, and over that interval the joints move as
-s_k + e v_k + e^2 / 2 a_k (e the time since t_k - h/2, s_k = q_{k-1} + h/2 v_k their position
-there), which passes through the plan's nodes to O(h^2) and is continuous with its velocity.
-Past the plan's end the reference holds the last node (its torques, zero velocity).
+The plan is read as the verifier reads it (:mod:`lietraj.verify`, the centred hold, on the plan's
+clock :class:`~lietraj.phases.TimeGrid`): node k's torques and acceleration act over its hold,
+t_k - h_{k-1}/2 .. t_k + h_k/2, and over it the joints move as s_k + e v_k + e^2 / 2 a_k (e the
+time since the hold started, s_k = q_{k-1} + h_{k-1}/2 v_k their position there, the middle of
+Euler's interval before the node), which passes through the plan's nodes to O(h^2). The velocity is
+continuous (v_k + H_k a_k = v_{k+1}, H_k the hold); the position too where the steps are equal, and
+where they change it steps by H_k a_k (h_k - h_{k-1}) / 4, as the verifier's flight replay restarts
+each hold from its interval middle. Past the plan's end the reference holds the last node (its
+torques, zero velocity).
 
 A controller is any callable ``(t, q, v, plan) -> tau``: time in s, Pinocchio's q (nq,) and v (nv,),
 the plan (a :class:`~lietraj.Result`), and the joint torques (nv - 6,) to apply. A controller may
@@ -31,15 +35,15 @@ PD_DAMPING_RATIO = 1.0
 class PlanReference:
     """The plan's joint positions, velocities, accelerations and torques, its base motion and its contact
     forces at any time (module docstring); the base moves over node k's hold as
-    M_{k-1} exp(s) with s = (h/2 + e) v_k + e^2 / 2 a_k, Pinocchio's free-flyer integration."""
+    M_{k-1} exp(s) with s = (h_{k-1}/2 + e) v_k + e^2 / 2 a_k, Pinocchio's free-flyer integration."""
 
     def __init__(self, plan: Result):
-        times = np.asarray(plan.times, dtype=float)
-        self.t0, self.h, self.n = float(times[0]), float(np.mean(np.diff(times))), len(times)
+        self.grid = grid = plan.grid
+        self.n = len(grid.times)
         plan_q, plan_v = np.asarray(plan.q, dtype=float), np.asarray(plan.v, dtype=float)
         joints, rates = plan_q[:, 7:], plan_v[:, 6:]
-        before = np.vstack([joints[:1] - self.h * rates[:1], joints[:-1]])  # node 0 as if reached at v_0
-        self.start = before + 0.5 * self.h * rates  # the joints at t_k - h/2
+        before = np.vstack([joints[:1] - grid.steps[0] * rates[:1], joints[:-1]])  # node 0 as if reached at v_0
+        self.start = before + 0.5 * grid.steps_before[:, None] * rates  # the joints where each hold starts
         self.rates, self.accelerations, self.tau = rates, np.asarray(plan.a)[:, 6:], np.asarray(plan.tau)
         self.final = joints[-1]
         self.base_q, self.base_v, self.base_a = plan_q[:, :7], plan_v[:, :6], np.asarray(plan.a, dtype=float)[:, :6]
@@ -47,15 +51,15 @@ class PlanReference:
 
     def node(self, t: float) -> int:
         """The node whose hold holds time t (the last one past the plan's end)."""
-        return min(int((max(t - self.t0, 0.0) + 0.5 * self.h) // self.h), self.n - 1)
+        return self.grid.node_at(t)
 
     def past_end(self, t: float) -> bool:
         """Whether t is past the plan's last node (the reference holds it)."""
-        return t - self.t0 >= (self.n - 1) * self.h
+        return self.grid.past_end(t)
 
     def elapsed(self, t: float, k: int) -> float:
-        """e, the time since node k's hold began (t_k - h/2)."""
-        return max(t - self.t0, 0.0) + 0.5 * self.h - k * self.h
+        """e, the time since node k's hold began (t_k - h_{k-1}/2)."""
+        return self.grid.elapsed(t, k)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint positions, velocities, torques), each (nv - 6,), at time t."""
@@ -78,8 +82,9 @@ class PlanReference:
             return pin.XYZQUATToSE3(self.base_q[-1]), np.zeros(6)
         k = self.node(t)
         e, v, a = self.elapsed(t, k), self.base_v[k], self.base_a[k]
-        start = pin.XYZQUATToSE3(self.base_q[k - 1]) if k else pin.XYZQUATToSE3(self.base_q[0]) * pin.exp6(-self.h * v)
-        return start * pin.exp6((0.5 * self.h + e) * v + 0.5 * e**2 * a), v + e * a
+        h = self.grid.steps_before[k]
+        start = pin.XYZQUATToSE3(self.base_q[k - 1]) if k else pin.XYZQUATToSE3(self.base_q[0]) * pin.exp6(-h * v)
+        return start * pin.exp6((0.5 * h + e) * v + 0.5 * e**2 * a), v + e * a
 
     def contacts(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(the planned contact schedule (P,) bool, the planned world-frame forces (P, 3)) over t's hold."""

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from ..phases import TimeGrid
 from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
 from .balance import DEFAULT_CONTROLLER, make_controller
@@ -99,16 +100,16 @@ def _events(signal: np.ndarray, times: np.ndarray, chatter_steps: int = 0) -> li
     return [("touch-down" if signal[i] else "take-off", float(times[i])) for i in changes]
 
 
-def _contact_events(names: tuple[str, ...], in_contact: np.ndarray, node_times: np.ndarray, touching: np.ndarray,
+def _contact_events(names: tuple[str, ...], in_contact: np.ndarray, grid: TimeGrid, touching: np.ndarray,
                     times: np.ndarray, dt: float) -> tuple[dict, float, int]:
-    """Per point, the planned events (at t_k - h/2, where the plan's force starts or ends) and the simulated
-    ones (from the plan's first contact state on); the largest gap of a planned event to the nearest
-    simulated one of its kind (inf if none), and the count of simulated events beyond the planned."""
-    h = float(node_times[1] - node_times[0])
+    """Per point, the planned events (where the hold of the node that changes the contact starts, t_k - h_{k-1}/2:
+    where the plan's force starts or ends) and the simulated ones (from the plan's first contact state on); the
+    largest gap of a planned event to the nearest simulated one of its kind (inf if none), and the count of
+    simulated events beyond the planned."""
     events, timing, unplanned = {}, 0.0, 0
     for p, name in enumerate(names):
-        planned = [(kind, t - h / 2) for kind, t in _events(in_contact[:, p], node_times)]
-        simulated = _events(np.r_[in_contact[0, p], touching[:, p]], np.r_[node_times[0], times], int(round(CHATTER_S / dt)))
+        planned = _events(in_contact[:, p], grid.hold_starts)
+        simulated = _events(np.r_[in_contact[0, p], touching[:, p]], np.r_[grid.times[0], times], int(round(CHATTER_S / dt)))
         events[name] = {"planned": planned, "simulated": simulated}
         for kind, t in planned:
             timing = max(timing, min((abs(ts - t) for kind_s, ts in simulated if kind_s == kind), default=np.inf))
@@ -154,8 +155,8 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     d.qpos[:], d.qvel[:] = to_mujoco(*(start or (plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))))
     mujoco.mj_forward(m, d)
 
-    node_times = np.asarray(result.times, dtype=float)
-    t0, h = float(node_times[0]), float(np.mean(np.diff(node_times)))
+    grid = result.grid
+    node_times, t0 = grid.times, float(grid.times[0])
     steps = int(round((node_times[-1] - t0 + settle_s) / dt))
     effort, speed = model.effortLimit[6:], model.velocityLimit[6:]
     times = t0 + dt * np.arange(1, steps + 1)
@@ -167,7 +168,6 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
     links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
     wrench = np.zeros(6)
-    nearest = lambda t: min(max(int(round((t - t0) / h)), 0), len(plan_q) - 1)
     lowest = float(np.min(plan_q[:, 2] - terrain.height(plan_q[:, :2])[0]))  # the plan's base height above the ground
 
     for i in range(steps):
@@ -198,7 +198,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
             elif other in links and not fell:
                 fell, reason = True, f"{m.geom(other).name[5:]} link on the ground at {times[i]:.3f} s"
         if not fell:
-            planned = plan_q[nearest(times[i])]
+            planned = plan_q[grid.node_at(times[i])]  # the nearest node
             height = q[2] - terrain.height(q[:2])[0][0]
             if height < FALL["height_fraction"] * lowest:
                 fell, reason = True, f"base {height:.3f} m above the ground at {times[i]:.3f} s (the plan's lowest {lowest:.3f})"
@@ -209,7 +209,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
 
     node_steps = np.clip(np.round((node_times - t0) / dt).astype(int) - 1, 0, steps - 1)
     errors = np.array([_base_error(q_log[s], plan_q[k]) for k, s in enumerate(node_steps)])
-    events, timing, unplanned = _contact_events(sim.contact_names, in_contact, node_times, touching, times, dt)
+    events, timing, unplanned = _contact_events(sim.contact_names, in_contact, grid, touching, times, dt)
     final = errors[-1]
     settled = _base_error(q_log[-1], plan_q[-1])
     figures = {"final_position_m": float(final[0]), "final_rotation_rad": float(final[1]),

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..formulation import check_form
-from ..phases import average_weights, node_steps
+from ..phases import average_weights
 from ..problem import FORCE_LIMIT_IN_WEIGHTS
 from ..result import Result
 from ..robots import Robot
@@ -20,14 +20,11 @@ class Context:
         self.result, self.robot = result, robot
         self.model = model = robot.model
         self.data = model.createData()
-        self.times = times = np.asarray(result.times, dtype=float)
-        self.n = len(times)
-        if self.n < 2:
+        if len(result.times) < 2:
             raise ValueError("a trajectory to verify needs at least two nodes")
-        self.steps = np.diff(times)  # each interval's step: a phase may have its own
-        if not np.all(self.steps > 0):
-            raise ValueError(f"node times must increase; the smallest step is {self.steps.min():.6g} s")
-        self.node_steps = node_steps(self.steps)
+        self.grid = result.grid  # a phase may have its own step
+        self.times, self.n = self.grid.times, len(self.grid.times)
+        self.steps, self.node_steps = self.grid.steps, self.grid.holds  # each interval's step, each node's hold
         self.next_weight = average_weights(self.steps)
         if result.q.shape[1] != model.nq or result.v.shape[1] != model.nv:
             raise ValueError(f"trajectory has nq={result.q.shape[1]}, nv={result.v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")

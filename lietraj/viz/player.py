@@ -120,14 +120,13 @@ def _interpolate(model: pin.Model, q: np.ndarray, k: np.ndarray, alpha: np.ndarr
 
 
 def _resample(result: Result, model: pin.Model, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q (on the manifold), forces and contact positions of ``result`` at ``times``."""
+    """q (on the manifold) and contact positions of ``result`` at ``times``, between the nodes; the forces
+    as the plan applies them, each node's over its hold (:class:`~lietraj.phases.TimeGrid`)."""
     k, alpha = _weights(result.times, times)
-
-    def lerp(x: np.ndarray) -> np.ndarray:
-        w = alpha.reshape((-1,) + (1,) * (x.ndim - 1))
-        return (1 - w) * x[k] + w * x[k + 1]
-
-    return _interpolate(model, result.q, k, alpha), lerp(result.forces), lerp(result.positions)
+    w = alpha[:, None, None]
+    positions = (1 - w) * result.positions[k] + w * result.positions[k + 1]
+    held = [result.grid.node_at(t) for t in times]
+    return _interpolate(model, result.q, k, alpha), result.forces[held], positions
 
 
 def _placements(viz: MeshcatVisualizer, q: np.ndarray) -> np.ndarray:

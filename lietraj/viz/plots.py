@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 import pinocchio as pin
 
+from lietraj.phases import TimeGrid
 from lietraj.result import Result
 from lietraj.robots import Robot, robot_of
 from lietraj.terrain import Terrain
@@ -58,8 +59,8 @@ def verdict(result: Result) -> str:
 
 
 def _spans(times: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
-    """Time intervals where ``mask`` holds, each node covering half-way to its neighbours."""
-    edges = np.concatenate([[times[0]], 0.5 * (times[1:] + times[:-1]), [times[-1]]])
+    """Time intervals where ``mask`` holds, each node over its hold (:class:`~lietraj.phases.TimeGrid`), cut at the ends."""
+    edges = np.concatenate([[times[0]], TimeGrid(times).hold_starts[1:], [times[-1]]])
     padded = np.concatenate([[False], mask, [False]]).astype(int)
     starts, stops = np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)
     return [(edges[a], edges[b]) for a, b in zip(starts, stops)]
