@@ -5,8 +5,8 @@ writes them) it runs ``lietraj.sim.run.simulate(result, controller=C)`` for each
 (default balance, then track) and measures the verdict (executed, fell and why) and the report's
 figures: the base's position and rotation error at the plan's end, the largest contact-timing gap
 (inf: a planned event never happened), the unplanned contact events, the share of control steps
-with a clipped torque, the most any joint's speed went beyond its velocity limit (MuJoCo has none),
-and the simulation's wall time. It prints one Markdown table, each cell
+with a clipped torque, the largest joint speed averaged over 10 ms as a multiple of its velocity
+limit (MuJoCo has none; "executed" allows 1.2), and the simulation's wall time. It prints one Markdown table, each cell
 "balance / track" (docs/simulation.md, "Under the balance controller"); a simulation that stops
 with a ValueError (a terrain it refuses, a diverged state) is reported as "error" in its executed
 cell and its message in its fell cell. The solve exit is ``lietraj solve``'s, read from summary.json.
@@ -39,7 +39,7 @@ from lietraj.sim.run import simulate
 from lietraj.solve_cli import solve_exit
 
 COLUMNS = ("task", "robot", "dynamics", "solve exit", "executed", "position m", "rotation rad", "timing s", "touches",
-           "clipped", "speed excess rad/s", "fell", "wall s")
+           "clipped", "speed x limit", "fell", "wall s")
 
 
 def run_one(path: Path, controller: str) -> dict[str, Any]:
@@ -49,7 +49,7 @@ def run_one(path: Path, controller: str) -> dict[str, Any]:
     try:
         report = simulate(result, controller=controller)
         run = {"executed": report.executed, "fell": report.fell, "fall_reason": report.fall_reason, "failed": report.failed,
-               **report.figures}
+               "limit_reasons": report.limit_reasons, **report.figures}
     except ValueError as error:
         run = {"error": str(error)}
     run["wall_s"] = time.perf_counter() - start
@@ -93,7 +93,7 @@ def row(record: dict[str, Any]) -> str:
              cell(runs, lambda run: number(run["contact_timing_s"])),
              cell(runs, lambda run: str(run["unplanned_contact_events"])),
              cell(runs, lambda run: number(run["clipped_step_fraction"], 2)),
-             cell(runs, lambda run: number(run["joint_speed_excess"], 1)),
+             cell(runs, lambda run: number(run["joint_speed_ratio"], 2)),
              fell_cell(runs),
              " / ".join(f"{run['wall_s']:.0f}" for run in runs)]
     return "| " + " | ".join(text.strip() for text in cells) + " |"

@@ -145,8 +145,9 @@ def solve_exit(result, simulation: dict | None = None) -> tuple[int, str]:
         return 4, "failed " + ", ".join(report.get("failed") or ["(no report)"]) + hint
     if simulation is not None and not simulation["executed"]:
         why = simulation.get("error") or ", ".join(simulation["failed"])
-        fell = f" ({simulation['fall_reason']})" if simulation.get("fall_reason") else ""
-        return 5, f"in MuJoCo: {why}{fell}"
+        reasons = [simulation["fall_reason"]] if simulation.get("fall_reason") else []
+        reasons += simulation.get("limit_reasons") or []
+        return 5, f"in MuJoCo: {why}" + (f" ({'; '.join(reasons)})" if reasons else "")
     return 0, ""
 
 

@@ -16,7 +16,9 @@ from lietraj import Phase, Target, build_problem, load_robot
 from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import build_model, simulate
+from lietraj.robots import with_joint_limits
 from lietraj.sim.control import PlanReference
+from lietraj.sim.run import _speed_figures, _unplanned_touches
 from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
 from lietraj.terrain import Block, HeightMap, Terrain
@@ -230,6 +232,54 @@ def test_a_hop_with_a_fine_flight_and_coarse_stances_executes():
     for events in report.events.values():
         assert [kind for kind, _ in events["planned"]] == ["take-off", "touch-down"]
         np.testing.assert_allclose([t for _, t in events["planned"]], [0.18, 0.355], atol=1e-9)
+
+
+def test_a_joint_speed_is_judged_over_10_ms_against_its_limit():
+    """Limit 10 rad/s: 11.9 rad/s held passes, 12.1 held fails (1.2 times the limit); a 1 ms spike to 50 rad/s
+    amid 5 rad/s averages 9.5 over its 10 ms and passes; a joint with no limit is not held to one."""
+    times, dt = 1e-3 * np.arange(1, 101), 1e-3
+    limits = np.array([10.0, np.inf])
+    held, spike = np.full((100, 2), 11.9), np.full((100, 2), 5.0)
+    spike[50, 0] = -50.0
+    assert _speed_figures(held, limits, ["knee", "free"], times, dt) == (pytest.approx(1.19), 0.0, None)
+    assert _speed_figures(spike, limits, ["knee", "free"], times, dt)[:2] == (pytest.approx(0.95), 0.0)
+    held[40:60, 0] = -12.1
+    ratio, excess, why = _speed_figures(held, limits, ["knee", "free"], times, dt)
+    assert ratio == pytest.approx(1.21) and excess == pytest.approx(0.1)
+    assert why == "knee at 12.1 rad/s over the 10 ms to 0.050 s, 1.21 times its limit 10 rad/s"
+
+
+def test_a_hop_beyond_its_joints_velocity_limits_is_not_executed(go2_hop):
+    """The hop on a Go2 whose calves' velocity limit is 1 rad/s: it hops as before, but not within its limits."""
+    slow = with_joint_limits(robot("go2"), {"*_calf_joint": {"velocity": 1.0}})
+    report = simulate(go2_hop, robot=slow)
+    assert report.failed == ["joint_speed_ratio"] and report.figures["joint_speed_ratio"] > 1.2
+    assert report.figures["joint_speed_excess_rad_s"] == pytest.approx(report.figures["joint_speed_ratio"] * 1.0 - 1.2)  # the calves lead both
+    assert len(report.limit_reasons) == 1 and "_calf_joint at " in report.limit_reasons[0]
+    assert simulate(go2_hop).figures["joint_speed_ratio"] < 1.2
+
+
+def test_a_foot_on_the_ground_where_the_plan_has_it_in_the_air_is_not_executed():
+    """The standing Go2's plan with one foot in the air (no force on it): the robot stands as before on four feet,
+    which is a touch the plan does not have."""
+    plan = standing_plan()
+    in_contact = plan.in_contact.copy()
+    in_contact[:, 0] = False
+    forces = plan.forces.copy()
+    forces[:, 0] = 0.0
+    report = simulate(dataclasses.replace(plan, in_contact=in_contact, forces=forces))
+    assert "unplanned_touch_s" in report.failed and report.figures["unplanned_touch_s"] > 0.5
+    assert report.limit_reasons[-1].startswith(f"{plan.contact_names[0]} touched the ground at ")
+    assert simulate(plan).figures["unplanned_touch_s"] == 0.0
+
+
+def test_unplanned_touches_allow_the_timing_tolerance():
+    """A foot planned down from 0.2 s touching from 0.16 s: within the 0.05 s tolerance; from 0.14 s: 10 ms too early."""
+    times, dt = 1e-3 * np.arange(1, 301), 1e-3
+    planned = (times >= 0.2)[:, None]
+    assert _unplanned_touches((times >= 0.16)[:, None], planned, ("foot",), times, dt) == (0.0, None)
+    seconds, why = _unplanned_touches((times >= 0.14)[:, None], planned, ("foot",), times, dt)
+    assert seconds == pytest.approx(0.01, abs=1.5e-3) and why == "foot touched the ground at 0.140 s, where the plan has it in the air"
 
 
 @functools.cache

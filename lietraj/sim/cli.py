@@ -31,12 +31,14 @@ def add_simulate_parser(commands) -> None:
 
 
 def format_report(report: SimulationReport) -> str:
-    """The report's figures, one a line with their limits, the fall if any, and the verdict last."""
+    """The report's figures, one a line with their limits, the fall and what went beyond the limits if any, and the
+    verdict last."""
     from .run import EXECUTED
 
-    lines = [f"  {key:<28} {value:12.4g}  {f'(limit {EXECUTED[key]:g})' if key in EXECUTED else ''}"
+    lines = [f"  {key:<30} {value:12.4g}  {f'(limit {EXECUTED[key]:g})' if key in EXECUTED else ''}"
              for key, value in report.figures.items()]
     lines += [f"  fell: {report.fall_reason}"] if report.fell else []
+    lines += [f"  beyond the limits: {why}" for why in report.limit_reasons]
     return "\n".join(lines + ["simulate -> executed" if report.executed else "simulate -> NOT executed: " + ", ".join(report.failed)])
 
 

@@ -6,12 +6,18 @@ at :data:`SUBSTEPS` steps in each (the drives' PD loops run at those steps), to 
 :data:`SETTLE_S` beyond it, holding the last node. Nothing but the joint torques acts on the robot.
 
 Verdict (:data:`EXECUTED`, :data:`FALL`): the plan is *executed* when the robot did not fall, its
-base ends within the final tolerances of the plan's last node at the plan's end, and every planned
-take-off and touch-down happened within the timing tolerance. It *fell* when, at any step, its base
-was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's lowest, or tilted
-from the plan's base at that time by more than ``["tilt_rad"]``, or a body other than the planned
-contact points (a capsule between joints) touched the ground. Torque clipping, joint speeds beyond their
-limits, contact forces and unplanned touches are reported, not judged.
+base ends within the final tolerances of the plan's last node at the plan's end, every planned
+take-off and touch-down happened within the timing tolerance, and it stayed within the robot's
+limits: every joint's speed, averaged over each :data:`SPEED_WINDOW_S` window, within
+``["joint_speed_ratio"]`` times its velocity limit (the URDF's; MuJoCo has none), and no contact
+point touched the ground where the plan has it in the air (``["unplanned_touch_s"]``, the time it
+did, allowing the timing tolerance around each planned contact). It *fell* when, at any step, its
+base was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's lowest, or
+tilted from the plan's base at that time by more than ``["tilt_rad"]``, or a body other than the
+planned contact points (a capsule between joints) touched the ground (the plane, a block or the height
+map: all there is to touch, the robot not colliding with itself). :attr:`SimulationReport.limit_reasons`
+names the worst speed and the first unplanned touch. Torque clipping, contact forces and contact
+events beyond the planned are reported, not judged.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import pinocchio as pin
+from scipy.ndimage import maximum_filter1d
 
 from ..phases import TimeGrid
 from ..result import Result
@@ -32,8 +39,14 @@ from .control import PD_DAMPING_RATIO
 from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
-#: plan's end, and the largest error (s) of a planned take-off or touch-down time.
-EXECUTED = {"final_position_m": 0.10, "final_rotation_rad": 0.20, "contact_timing_s": 0.05}
+#: plan's end, the largest error (s) of a planned take-off or touch-down time, the largest joint speed
+#: averaged over :data:`SPEED_WINDOW_S` as a multiple of its velocity limit, and the time (s) a contact
+#: point touched the ground where the plan has it in the air.
+EXECUTED = {"final_position_m": 0.10, "final_rotation_rad": 0.20, "contact_timing_s": 0.05, "joint_speed_ratio": 1.2,
+            "unplanned_touch_s": 0.0}
+#: s, the window over which a joint's speed is averaged before it is held to its limit: a motor's limit is
+#: its speed under load, not the peak of an impact's ringing.
+SPEED_WINDOW_S = 0.01
 #: What "fell" means (module docstring): base height above the ground below this share of the plan's
 #: lowest, or base tilted from the plan's by more than this (rad).
 FALL = {"height_fraction": 0.5, "tilt_rad": 1.0}
@@ -54,7 +67,8 @@ class SimulationReport:
     simulated configuration after it (Pinocchio format); ``node_position_error`` and
     ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
     scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
-    (kind, time) pairs; ``gains`` per joint (kp, kd) when a built-in controller ran (its ``stated_gains``)."""
+    (kind, time) pairs; ``gains`` per joint (kp, kd) when a built-in controller ran (its ``stated_gains``);
+    ``limit_reasons`` the worst joint speed beyond its limit and the first unplanned touch, in words."""
 
     executed: bool
     fell: bool
@@ -67,11 +81,12 @@ class SimulationReport:
     events: dict[str, dict[str, list[tuple[str, float]]]] = field(default_factory=dict)
     fall_reason: str | None = None
     gains: dict[str, tuple[float, float]] | None = None
+    limit_reasons: list[str] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready: the verdict, the scalar figures and the gains (kp, kd per joint, at the first node)."""
         return {"executed": self.executed, "fell": self.fell, "fall_reason": self.fall_reason, "failed": list(self.failed),
-                **self.figures, "gains": self.gains}
+                "limit_reasons": list(self.limit_reasons), **self.figures, "gains": self.gains}
 
 
 def _robot(result: Result) -> Robot:
@@ -115,6 +130,42 @@ def _contact_events(names: tuple[str, ...], in_contact: np.ndarray, grid: TimeGr
             timing = max(timing, min((abs(ts - t) for kind_s, ts in simulated if kind_s == kind), default=np.inf))
         unplanned += max(0, len(simulated) - len(planned))
     return events, timing, unplanned
+
+
+def _speed_figures(speeds: np.ndarray, limits: np.ndarray, names: list[str], times: np.ndarray,
+                   dt: float) -> tuple[float, float, str | None]:
+    """The joints' speeds (S, J), each averaged over every :data:`SPEED_WINDOW_S` window of control steps, against
+    their velocity limits (J,) (those not finite or not positive are not held to): (the largest as a multiple of
+    its limit, the largest beyond :data:`EXECUTED`'s multiple of it in rad/s (0 within), that joint in words
+    where the multiple is beyond, else None)."""
+    window = min(max(1, int(round(SPEED_WINDOW_S / dt))), len(speeds))
+    held = np.isfinite(limits) & (limits > 0)
+    if not held.any() or not window:
+        return 0.0, 0.0, None
+    total = np.cumsum(np.vstack([np.zeros(speeds.shape[1]), np.abs(speeds)]), axis=0)
+    mean = ((total[window:] - total[:-window]) / window)[:, held]  # the window ending at step i + window - 1
+    ratio, allowed = mean / limits[held], EXECUTED["joint_speed_ratio"] * limits[held]
+    i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    worst, excess = float(ratio[i, j]), max(0.0, float(np.max(mean - allowed)))
+    if worst <= EXECUTED["joint_speed_ratio"]:
+        return worst, excess, None
+    name = np.asarray(names)[held][j]
+    return worst, excess, (f"{name} at {mean[i, j]:.1f} rad/s over the {window * dt * 1e3:g} ms to {times[i + window - 1]:.3f} s, "
+                           f"{worst:.2f} times its limit {limits[held][j]:g} rad/s")
+
+
+def _unplanned_touches(touching: np.ndarray, planned: np.ndarray, names: tuple[str, ...], times: np.ndarray,
+                       dt: float) -> tuple[float, str | None]:
+    """Contact points (S, P) touching where the plan (S, P) has them in the air, the timing tolerance allowed on
+    either side of each planned contact: (the most time one point did, s; the first such touch in words, or None)."""
+    slack = int(round(EXECUTED["contact_timing_s"] / dt))
+    allowed = maximum_filter1d(planned.astype(np.uint8), size=2 * slack + 1, axis=0, mode="nearest").astype(bool)
+    unplanned = touching & ~allowed
+    if not unplanned.any():
+        return 0.0, None
+    seconds = float(unplanned.sum(axis=0).max() * dt)
+    i, p = np.argwhere(unplanned)[0]
+    return seconds, f"{names[p]} touched the ground at {times[i]:.3f} s, where the plan has it in the air"
 
 
 def simulate(result: Result, robot: Robot | None = None, controller: Controller | str | None = None, *,
@@ -164,6 +215,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     touching = np.zeros((steps, len(sim.contact_names)), dtype=bool)
     peak_force = np.zeros(len(sim.contact_names))
     clipped_steps, clipped_joint = 0, np.zeros(len(effort), dtype=int)
+    speeds = np.zeros((steps, len(speed)))
     speed_excess, fell, reason = 0.0, False, None
     point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
     links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
@@ -187,6 +239,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         mujoco.mj_step(m, d, substeps)
         q, v = to_pinocchio(d.qpos, d.qvel)
         q_log[i] = q
+        speeds[i] = v[6:]
         speed_excess = max(speed_excess, float(np.max(np.abs(v[6:]) - speed)))
         for c in range(d.ncon):
             pair = (int(d.contact.geom1[c]), int(d.contact.geom2[c]))
@@ -210,6 +263,9 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     node_steps = np.clip(np.round((node_times - t0) / dt).astype(int) - 1, 0, steps - 1)
     errors = np.array([_base_error(q_log[s], plan_q[k]) for k, s in enumerate(node_steps)])
     events, timing, unplanned = _contact_events(sim.contact_names, in_contact, grid, touching, times, dt)
+    speed_ratio, speed_beyond, speed_reason = _speed_figures(speeds, speed, list(model.names[2:]), times, dt)
+    planned_contact = in_contact[[grid.node_at(t) for t in times]]
+    touch_s, touch_reason = _unplanned_touches(touching, planned_contact, sim.contact_names, times, dt)
     final = errors[-1]
     settled = _base_error(q_log[-1], plan_q[-1])
     figures = {"final_position_m": float(final[0]), "final_rotation_rad": float(final[1]),
@@ -217,12 +273,15 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
                "settled_position_m": settled[0], "settled_rotation_rad": settled[1],
                "contact_timing_s": float(timing), "unplanned_contact_events": unplanned,
                "clipped_step_fraction": clipped_steps / steps, "clipped_joints": int(np.count_nonzero(clipped_joint)),
-               "joint_speed_excess": max(0.0, speed_excess),
+               "peak_joint_speed_excess_rad_s": max(0.0, speed_excess),
+               "joint_speed_ratio": speed_ratio, "joint_speed_excess_rad_s": speed_beyond, "unplanned_touch_s": touch_s,
                "peak_contact_force_n": float(peak_force.max(initial=0.0)),
                "plan_peak_contact_force_n": float(np.linalg.norm(result.forces, axis=-1).max(initial=0.0)),
                "dt_s": dt, "substeps": substeps, "settle_s": settle_s, "steps": steps}
     failed = (["fell"] if fell else []) + [key for key, limit in EXECUTED.items() if not figures[key] <= limit]
-    return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains)
+    limit_reasons = [why for why in (speed_reason, touch_reason) if why]
+    return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains,
+                            limit_reasons)
 
 
 def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
