@@ -17,6 +17,7 @@ from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import build_model, simulate
 from lietraj.robots import with_joint_limits
+from lietraj.sim import balance
 from lietraj.sim.control import PlanReference
 from lietraj.sim.run import _speed_figures, _unplanned_touches
 from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
@@ -271,6 +272,18 @@ def test_a_foot_on_the_ground_where_the_plan_has_it_in_the_air_is_not_executed()
     assert "unplanned_touch_s" in report.failed and report.figures["unplanned_touch_s"] > 0.5
     assert report.limit_reasons[-1].startswith(f"{plan.contact_names[0]} touched the ground at ")
     assert simulate(plan).figures["unplanned_touch_s"] == 0.0
+
+
+def test_the_balance_controller_gives_torques_where_not_even_its_friction_cones_hold(monkeypatch):
+    """Where neither the torque limits nor the friction cones with their least forces can hold (the Solo-12
+    back-flip fallen on its back, 2.2 s into its simulation), the controller solves its costs alone."""
+    plan = standing_plan()
+    controller = balance.BalanceController(plan, robot("go2"))
+    solved = balance.least_squares
+    calls = []
+    monkeypatch.setattr(balance, "least_squares", lambda *rows: calls.append(len(rows[-1])) or (solved(*rows) if len(calls) == 3 else None))
+    tau = controller(0.1, plan.q[2], plan.v[2], plan)
+    assert calls[2] == 0 and calls[1] < calls[0] and np.all(np.isfinite(tau)) and tau.shape == (12,)
 
 
 def test_unplanned_touches_allow_the_timing_tolerance():

@@ -279,8 +279,10 @@ class BalanceController:
         bound = np.r_[least, -effort - bias_j, -effort + bias_j]
         cost, target = np.vstack(rows), np.concatenate(targets)
         x = least_squares(cost, target, equality, value, inequality, bound)
-        if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones (always feasible)
+        if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones
             x = least_squares(cost, target, equality, value, friction, least)
+        if x is None:  # nor the cones with the least forces (the Solo-12 back-flip fallen on its back, 2.2 s): the costs
+            x = least_squares(cost, target, equality, value, friction[:0], least[:0])
         return torque @ x + bias[6:]
 
 
