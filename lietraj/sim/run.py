@@ -15,8 +15,9 @@ did, allowing the timing tolerance around each planned contact). It *fell* when,
 base was lower above the ground than :data:`FALL` ``["height_fraction"]`` of the plan's lowest, or
 tilted from the plan's base at that time by more than ``["tilt_rad"]``, or a body other than the
 planned contact points (a capsule between joints) touched the ground (the plane, a block or the height
-map: all there is to touch, the robot not colliding with itself). :attr:`SimulationReport.limit_reasons`
-names the worst speed and the first unplanned touch. Torque clipping, contact forces and contact
+map: all there is to touch, the robot not colliding with itself). The limits are judged until a fall (after
+it the verdict is "fell" anyway); :attr:`SimulationReport.limit_reasons` names the worst speed and the first
+unplanned touch. Torque clipping, contact forces and contact
 events beyond the planned are reported, not judged.
 """
 
@@ -216,6 +217,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     peak_force = np.zeros(len(sim.contact_names))
     clipped_steps, clipped_joint = 0, np.zeros(len(effort), dtype=int)
     speeds = np.zeros((steps, len(speed)))
+    upright = 0  # the steps before a fall: the limits are judged over them (a fallen robot's flailing says nothing)
     speed_excess, fell, reason = 0.0, False, None
     point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
     links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
@@ -259,13 +261,15 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
                 fell, reason = True, f"base tilted {_tilt(q, planned):.2f} rad from the plan's at {times[i]:.3f} s"
         if not np.all(np.isfinite(q)):
             raise ValueError("the simulation diverged (non-finite state)")
+        upright += not fell
 
     node_steps = np.clip(np.round((node_times - t0) / dt).astype(int) - 1, 0, steps - 1)
     errors = np.array([_base_error(q_log[s], plan_q[k]) for k, s in enumerate(node_steps)])
     events, timing, unplanned = _contact_events(sim.contact_names, in_contact, grid, touching, times, dt)
-    speed_ratio, speed_beyond, speed_reason = _speed_figures(speeds, speed, list(model.names[2:]), times, dt)
-    planned_contact = in_contact[[grid.node_at(t) for t in times]]
-    touch_s, touch_reason = _unplanned_touches(touching, planned_contact, sim.contact_names, times, dt)
+    judged = slice(0, max(upright, 1))
+    speed_ratio, speed_beyond, speed_reason = _speed_figures(speeds[judged], speed, list(model.names[2:]), times[judged], dt)
+    planned_contact = in_contact[[grid.node_at(t) for t in times[judged]]]
+    touch_s, touch_reason = _unplanned_touches(touching[judged], planned_contact, sim.contact_names, times[judged], dt)
     final = errors[-1]
     settled = _base_error(q_log[-1], plan_q[-1])
     figures = {"final_position_m": float(final[0]), "final_rotation_rad": float(final[1]),
