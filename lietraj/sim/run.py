@@ -17,8 +17,7 @@ tilted from the plan's base at that time by more than ``["tilt_rad"]``, or a bod
 planned contact points (a capsule between joints) touched the ground (the plane, a block or the height
 map: all there is to touch, the robot not colliding with itself). The limits are judged until a fall (after
 it the verdict is "fell" anyway); :attr:`SimulationReport.limit_reasons` names the worst speed and the first
-unplanned touch. Torque clipping, contact forces and contact
-events beyond the planned are reported, not judged.
+unplanned touch. Torque clipping, contact forces and contact events beyond the planned are reported, not judged.
 """
 
 from __future__ import annotations
