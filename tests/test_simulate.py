@@ -12,11 +12,14 @@ import pinocchio as pin
 import pytest
 
 import lietraj
-from lietraj import Phase, build_problem, load_robot
+from lietraj import Phase, Target, build_problem, load_robot
 from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import build_model, simulate
+from lietraj.robots import with_joint_limits
+from lietraj.sim import balance
 from lietraj.sim.control import PlanReference
+from lietraj.sim.run import _speed_figures, _unplanned_touches
 from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
 from lietraj.terrain import Block, HeightMap, Terrain
@@ -183,17 +186,113 @@ def test_a_ball_rests_on_the_height_map_at_the_plans_height():
     np.testing.assert_allclose(centre, h + CONTACT_RADIUS * np.sqrt(1 + np.sum(gradient**2, axis=1)), atol=1e-3)
 
 
-def test_reference_passes_through_the_nodes(go2_hop):
-    """The centred-hold reference: continuous, and at node times within O(h^2) of the plan's joints."""
-    reference = PlanReference(go2_hop)
-    h = go2_hop.times[1] - go2_hop.times[0]
-    for k, t in enumerate(go2_hop.times[1:-1], start=1):
+@functools.cache
+def unequal_hop() -> lietraj.Result:
+    """The Go2 hop of tests/conftest.py with coarse stances (0.04 s steps) and a fine flight (0.01 s): the mean
+    step, 0.0215 s, puts node 9 (in flight) where the take-off's node 5 is."""
+    feet = tuple(robot("go2").contact_groups)
+    phases = [Phase(feet, 0.2, h=0.04), Phase((), 0.16, h=0.01), Phase(feet, 0.2, h=0.04)]
+    result = lietraj.solve(build_problem(robot("go2"), "se3", phases, h=0.02, target=Target((0.1, 0.0, 0.0)), name="hop-unequal"))
+    assert result.converged and result.verify["passed"], result.message
+    assert set(np.round(np.diff(result.times), 9)) == {0.01, 0.04}
+    return result
+
+
+@pytest.fixture(params=["equal", "unequal"])
+def hop_plan(request) -> lietraj.Result:
+    return request.getfixturevalue("go2_hop") if request.param == "equal" else unequal_hop()
+
+
+def test_reference_passes_through_the_nodes(hop_plan):
+    """The centred-hold reference on the plan's own steps: node k over t_k - h_{k-1}/2 .. t_k + h_k/2, at the
+    node times within h_{k-1}^2 |a_k| / 8 of the plan's joints; its velocity continuous, its position too where
+    the steps are equal, and where they change it steps by H_k a_k (h_k - h_{k-1}) / 4 (H_k the hold)."""
+    plan = hop_plan
+    reference, steps = PlanReference(plan), np.diff(plan.times)
+    for k, t in enumerate(plan.times[1:-1], start=1):
+        before_step, step = steps[k - 1], steps[k]
+        hold_start, hold_end = t - 0.5 * before_step, t + 0.5 * step
+        assert [reference.node(t), reference.node(hold_start + 1e-9), reference.node(hold_start - 1e-9)] == [k, k, k - 1]
         position, rate, tau = reference(t)
-        np.testing.assert_allclose(position, go2_hop.q[k, 7:], atol=h**2 * np.abs(go2_hop.a[k, 6:]).max() / 8 + 1e-12)
-        np.testing.assert_allclose(tau, go2_hop.tau[k])
-        before, after = reference(t + 0.5 * h - 1e-9), reference(t + 0.5 * h + 1e-9)
-        np.testing.assert_allclose(before[0], after[0], atol=1e-6)
-        np.testing.assert_allclose(before[1], after[1], atol=1e-5 * max(1.0, np.abs(go2_hop.a).max()))
+        np.testing.assert_allclose(position, plan.q[k, 7:], atol=before_step**2 * np.abs(plan.a[k, 6:]).max() / 8 + 1e-9)
+        np.testing.assert_allclose(tau, plan.tau[k])
+        before, after = reference(hold_end - 1e-9), reference(hold_end + 1e-9)
+        jump = 0.5 * (before_step + step) * (step - before_step) / 4 * plan.a[k, 6:]
+        np.testing.assert_allclose(after[0] - before[0], jump, atol=1e-6)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-5 * max(1.0, np.abs(plan.a).max()))
+        np.testing.assert_allclose(after[1], plan.v[k + 1, 6:], atol=1e-6)  # the next hold starts at v_{k+1}
+
+
+def test_a_hop_with_a_fine_flight_and_coarse_stances_executes():
+    """The unequal-step hop, under the default controller: executed, each foot leaving where the take-off node's
+    hold starts (0.2 - 0.04 / 2 s) and landing where the touch-down node's does (0.36 - 0.01 / 2 s). On the mean
+    step (before the plan's clock) it fell at 0.347 s, its contact timing 0.098 s off."""
+    report = simulate(unequal_hop())
+    assert report.executed, (report.failed, report.fall_reason)
+    assert report.figures["contact_timing_s"] < 0.02
+    for events in report.events.values():
+        assert [kind for kind, _ in events["planned"]] == ["take-off", "touch-down"]
+        np.testing.assert_allclose([t for _, t in events["planned"]], [0.18, 0.355], atol=1e-9)
+
+
+def test_a_joint_speed_is_judged_over_10_ms_against_its_limit():
+    """Limit 10 rad/s: 11.9 rad/s held passes, 12.1 held fails (1.2 times the limit); a 1 ms spike to 50 rad/s
+    amid 5 rad/s averages 9.5 over its 10 ms and passes; a joint with no limit is not held to one."""
+    times, dt = 1e-3 * np.arange(1, 101), 1e-3
+    limits = np.array([10.0, np.inf])
+    held, spike = np.full((100, 2), 11.9), np.full((100, 2), 5.0)
+    spike[50, 0] = -50.0
+    assert _speed_figures(held, limits, ["knee", "free"], times, dt) == (pytest.approx(1.19), 0.0, None)
+    assert _speed_figures(spike, limits, ["knee", "free"], times, dt)[:2] == (pytest.approx(0.95), 0.0)
+    held[40:60, 0] = -12.1
+    ratio, excess, why = _speed_figures(held, limits, ["knee", "free"], times, dt)
+    assert ratio == pytest.approx(1.21) and excess == pytest.approx(0.1)
+    assert why == "knee at 12.1 rad/s over the 10 ms to 0.050 s, 1.21 times its limit 10 rad/s"
+
+
+def test_a_hop_beyond_its_joints_velocity_limits_is_not_executed(go2_hop):
+    """The hop on a Go2 whose calves' velocity limit is 1 rad/s: it hops as before, but not within its limits."""
+    slow = with_joint_limits(robot("go2"), {"*_calf_joint": {"velocity": 1.0}})
+    report = simulate(go2_hop, robot=slow)
+    assert report.failed == ["joint_speed_ratio"] and report.figures["joint_speed_ratio"] > 1.2
+    assert report.figures["joint_speed_excess_rad_s"] == pytest.approx(report.figures["joint_speed_ratio"] * 1.0 - 1.2)  # the calves lead both
+    assert len(report.limit_reasons) == 1 and "_calf_joint at " in report.limit_reasons[0]
+    assert simulate(go2_hop).figures["joint_speed_ratio"] < 1.2
+
+
+def test_a_foot_on_the_ground_where_the_plan_has_it_in_the_air_is_not_executed():
+    """The standing Go2's plan with one foot in the air (no force on it): the robot stands as before on four feet,
+    which is a touch the plan does not have."""
+    plan = standing_plan()
+    in_contact = plan.in_contact.copy()
+    in_contact[:, 0] = False
+    forces = plan.forces.copy()
+    forces[:, 0] = 0.0
+    report = simulate(dataclasses.replace(plan, in_contact=in_contact, forces=forces))
+    assert "unplanned_touch_s" in report.failed and report.figures["unplanned_touch_s"] > 0.5
+    assert report.limit_reasons[-1].startswith(f"{plan.contact_names[0]} touched the ground at ")
+    assert simulate(plan).figures["unplanned_touch_s"] == 0.0
+
+
+def test_the_balance_controller_gives_torques_where_not_even_its_friction_cones_hold(monkeypatch):
+    """Where neither the torque limits nor the friction cones with their least forces can hold (the Solo-12
+    back-flip fallen on its back, 2.2 s into its simulation), the controller solves its costs alone."""
+    plan = standing_plan()
+    controller = balance.BalanceController(plan, robot("go2"))
+    solved = balance.least_squares
+    calls = []
+    monkeypatch.setattr(balance, "least_squares", lambda *rows: calls.append(len(rows[-1])) or (solved(*rows) if len(calls) == 3 else None))
+    tau = controller(0.1, plan.q[2], plan.v[2], plan)
+    assert calls[2] == 0 and calls[1] < calls[0] and np.all(np.isfinite(tau)) and tau.shape == (12,)
+
+
+def test_unplanned_touches_allow_the_timing_tolerance():
+    """A foot planned down from 0.2 s touching from 0.16 s: within the 0.05 s tolerance; from 0.14 s: 10 ms too early."""
+    times, dt = 1e-3 * np.arange(1, 301), 1e-3
+    planned = (times >= 0.2)[:, None]
+    assert _unplanned_touches((times >= 0.16)[:, None], planned, ("foot",), times, dt) == (0.0, None)
+    seconds, why = _unplanned_touches((times >= 0.14)[:, None], planned, ("foot",), times, dt)
+    assert seconds == pytest.approx(0.01, abs=1.5e-3) and why == "foot touched the ground at 0.140 s, where the plan has it in the air"
 
 
 @functools.cache
