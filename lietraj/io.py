@@ -325,16 +325,30 @@ def load_trajectory(path: str | os.PathLike) -> Result:
 
 def _read_csv(path: Path) -> Result:
     meta: dict[str, Any] = {}
-    with open(path) as file:
-        line = file.readline()
-        while line.startswith("#"):
-            key, _, value = line[1:].partition("=")
+    lines = path.read_text().splitlines()
+    first = 0
+    while first < len(lines) and lines[first].startswith("#"):
+        key, _, value = lines[first][1:].partition("=")
+        try:
             meta[key.strip()] = json.loads(value)
-            line = file.readline()
-        header = line.strip().split(",")
-        table = np.loadtxt(file, delimiter=",", ndmin=2)
-    if table.shape[1] != len(header):
-        raise ValueError(f"{table.shape[1]} columns but {len(header)} names in the header")
+        except json.JSONDecodeError:
+            raise ValueError(f"line {first + 1} is not a '# key = JSON value' metadata line: {lines[first]!r}") from None
+        first += 1
+    if first == len(lines):
+        raise ValueError("no header row of column names")
+    header = [name.strip() for name in lines[first].split(",")]
+    check_csv_columns(header)
+    rows = [(number, line) for number, line in enumerate(lines[first + 1 :], start=first + 2) if line.strip()]
+    table = np.empty((len(rows), len(header)))
+    for i, (number, line) in enumerate(rows):
+        values = line.split(",")
+        if len(values) != len(header):
+            raise ValueError(f"line {number} has {len(values)} values, but the header names {len(header)} columns")
+        try:
+            table[i] = [float(value) for value in values]
+        except ValueError:
+            bad = next(j for j, value in enumerate(values) if not _is_float(value))
+            raise ValueError(f"line {number}, column {header[bad]}: {values[bad].strip()!r} is not a number") from None
     column = {name: i for i, name in enumerate(header)}
     contacts = [name[: -len("_active")] for name in header if name.endswith("_active")]
     pick = lambda prefix: [i for name, i in column.items() if name.startswith(prefix)]
@@ -350,3 +364,46 @@ def _read_csv(path: Path) -> Result:
     }
     meta["contact_names"] = contacts
     return trajectory_result(arrays, meta, str(path))
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def check_csv_columns(header: list[str]) -> None:
+    """Raise ValueError naming the columns a trajectory CSV's header lacks, repeats or does not know, judged
+    from the columns it has (:func:`csv_header`'s layout): each joint velocity ``v_<dof>`` comes with
+    ``a_<dof>``, ``tau_<dof>`` and a coordinate ``q_<dof>`` (or ``q_<dof>_0``: a joint with more
+    coordinates than velocities), each coordinate with a velocity, each contact with its three force
+    components and its ``_active`` flag."""
+    repeated = sorted({name for name in header if header.count(name) > 1})
+    if repeated:
+        raise ValueError(f"repeated column(s) {', '.join(repeated)}")
+    fixed = ["time", *(f"base_{c}" for c in ("x", "y", "z", "qx", "qy", "qz", "qw")), *(f"{r}_base_{c}" for r in "va" for c in _TWIST)]
+    rates = ("v_", "a_", "tau_")
+
+    def dofs(*prefixes: str) -> list[str]:
+        return list(dict.fromkeys(name[len(p):] for p in prefixes for name in header if name.startswith(p) and name not in fixed))
+
+    def stem(coordinate: str) -> str:  # "j_2" -> "j"
+        head, _, index = coordinate.rpartition("_")
+        return head if index.isdigit() else coordinate
+
+    velocities, coordinates = dofs(*rates), dofs("q_")
+    joint_columns = set(fixed) | {f"q_{c}" for c in coordinates} | {f"{r}{d}" for r in rates for d in velocities}
+    contacts = dict.fromkeys(name.rpartition("_")[0] for name in header
+                             if name not in joint_columns and name.rpartition("_")[2] in ("fx", "fy", "fz", "active"))
+    needed = fixed + [f"{r}{d}" for d in velocities for r in rates]
+    needed += [f"q_{d}" for d in velocities if f"q_{d}" not in header and f"q_{d}_0" not in header]
+    needed += [f"{r}{c}" for c in coordinates if not {c, stem(c), f"{stem(c)}_0"} & set(velocities) for r in rates]
+    needed += [f"{c}_{end}" for c in contacts for end in ("fx", "fy", "fz", "active")]
+    missing = [name for name in dict.fromkeys(needed) if name not in header]
+    if missing:
+        raise ValueError(f"missing column(s) {', '.join(missing)}")
+    unknown = [name for name in header if name not in set(needed) | joint_columns]
+    if unknown:
+        raise ValueError(f"unknown column(s) {', '.join(unknown)} (the layout: docs/verification.md)")

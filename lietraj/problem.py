@@ -277,6 +277,9 @@ def build_problem(
                 f"phase {i}: unknown contact group(s) {unknown} for robot {robot.name!r}; "
                 f"known: {', '.join(robot.contact_groups)}"
             )
+        repeated = sorted({g for g in phase.contacts if phase.contacts.count(g) > 1})
+        if repeated:
+            raise ValueError(f"phase {i} lists contact group(s) {repeated} more than once (a typo for another group?)")
     counts = phase_nodes(phases, h)
     schedule: list[tuple[str, ...]] = []
     steps: list[float] = []

@@ -311,14 +311,18 @@ def tiny() -> Robot:
 
 def with_joint_limits(robot: Robot, overrides: Mapping[str, JointLimits | Mapping[str, float]]) -> Robot:
     """A copy of ``robot`` whose joints matching each key (a joint name or an fnmatch pattern such as
-    ``"*_ankle_*"``) take that key's limits; later keys win. A key that matches no joint raises
-    ValueError naming the robot's joints. The overrides are kept in ``Robot.joint_limits``."""
+    ``"*_ankle_*"``) take that key's limits; later keys win. The root joint (the floating base) has no
+    limits and is never matched (``"*"``: every joint after it). A key that matches no joint, or only
+    the root, raises ValueError naming the robot's joints. The overrides are kept in ``Robot.joint_limits``."""
     model = pin.Model(robot.model)
     names = list(model.names[2:])  # the joints after the free-flyer
     kept = dict(robot.joint_limits)
     for pattern, limits in overrides.items():
         limits = limits if isinstance(limits, JointLimits) else JointLimits(**limits)
         matched = fnmatch.filter(names, pattern)
+        if not matched and fnmatch.fnmatch(model.names[1], pattern):
+            raise ValueError(f"joint_limits: {pattern!r} matches only the floating base {model.names[1]!r} of robot {robot.name!r}, "
+                             f"which has no limits to override; joints: {', '.join(names)}")
         if not matched:
             raise ValueError(f"joint_limits: no joint of robot {robot.name!r} matches {pattern!r}; joints: {', '.join(names)}")
         for joint_name in matched:

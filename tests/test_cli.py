@@ -105,6 +105,20 @@ def test_target_below_the_ground_stops_before_the_solve(tmp_path, no_solve, caps
     assert "the target pose puts" in line and "below the ground" in line
 
 
+@pytest.mark.parametrize("change, message", [
+    (("contacts = [\"FL_foot\", \"FR_foot\"", "contacts = [\"FL_foot\", \"FL_foot\""), "phase 0 lists contact group(s) ['FL_foot'] more than once"),
+    (("[[phases]]", "[joint_limits]\n\"root_joint\" = { velocity = 3.0 }\n[[phases]]"), "matches only the floating base 'root_joint'"),
+])
+def test_a_group_twice_or_the_root_s_limits_stop_before_the_solve(tmp_path, no_solve, capsys, change, message):
+    """A group listed twice in a phase (a typo for another: the Go2 would stand on three feet) and a limit on
+    the floating base are bad input: one line, exit 2, nothing written."""
+    path = tmp_path / "typo.toml"
+    path.write_text(HOP_TOML.format(dz=0.0).replace(*change, 1))
+    assert main(["solve", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert message in one_line(capsys)
+    assert not (tmp_path / "out" / "result.npz").exists()
+
+
 def fake_run(monkeypatch, result):
     monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: result)
 
@@ -174,6 +188,13 @@ def test_export_then_verify_round_trip(go2_hop, tmp_path, capsys, form):
     report = json.loads(capsys.readouterr().out)
     assert report["passed"] and report["not_checked"] == ["position_mismatch"]  # the trajectory layout has no positions
     assert report["target_position"] == pytest.approx(go2_hop.verify["target_position"], abs=1e-12)
+
+
+def test_verify_of_a_csv_with_a_dropped_column_names_it(go2_hop, tmp_path, capsys):
+    path = lietraj.io.export_csv(go2_hop, tmp_path / "trajectory.csv")
+    path.write_text(path.read_text().replace(",q_FR_calf_joint,", ",", 1))  # the header only: the rows keep their values
+    assert main(["verify", str(path)]) == 2
+    assert one_line(capsys) == f"lietraj: error: {path} is not a readable trajectory: missing column(s) q_FR_calf_joint"
 
 
 def test_verify_names_the_failed_check(go2_hop, tmp_path, capsys):

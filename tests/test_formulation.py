@@ -46,10 +46,25 @@ def test_overrides_by_name_and_pattern_leave_the_original_alone():
     ({"FL_*": {"effort": -1.0}}, "effort must be a positive number"),
     ({"FL_calf_joint": {"lower": 1.0, "upper": 0.0}}, "lower 1.0 is above upper 0.0"),
     ({"FL_calf_joint": {"lower": 10.0}}, "lower above upper"),
+    ({"root*": {"velocity": 3.0}}, "'root\\*' matches only the floating base 'root_joint' of robot 'go2', which has no limits"),
 ])
 def test_bad_overrides_are_refused(overrides, message):
     with pytest.raises(ValueError, match=message):
         load_robot("go2", overrides)
+
+
+def test_every_joint_pattern_leaves_the_floating_base_alone():
+    """``"*"`` matches the root joint's name too, but the root (the floating base) has no limits: it takes
+    every joint after it, and the base keeps Pinocchio's unbounded free-flyer limits."""
+    go2 = load_robot("go2")
+    changed = with_joint_limits(go2, {"*": JointLimits(effort=10.0, velocity=3.0, lower=-0.5, upper=0.5)})
+    model, stock = changed.model, go2.model
+    assert np.all(model.effortLimit[6:] == 10.0) and np.all(model.velocityLimit[6:] == 3.0)
+    assert np.all(model.lowerPositionLimit[7:] == -0.5) and np.all(model.upperPositionLimit[7:] == 0.5)
+    for limits in ("effortLimit", "velocityLimit"):
+        assert np.array_equal(getattr(model, limits)[:6], getattr(stock, limits)[:6])
+    for limits in ("lowerPositionLimit", "upperPositionLimit"):
+        assert np.array_equal(getattr(model, limits)[:7], getattr(stock, limits)[:7])
 
 
 def test_task_file_limits(tmp_path):

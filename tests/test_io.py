@@ -138,3 +138,39 @@ def test_trajectory_file_errors_are_named(tmp_path):
     with pytest.raises(ValueError, match="unknown trajectory format '.txt'"):
         (tmp_path / "x.txt").write_text("1")
         load_trajectory(tmp_path / "x.txt")
+
+
+def _without_column(lines: list[str], name: str) -> list[str]:
+    """The CSV's lines with one column dropped from the header and every row."""
+    header = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+    index = lines[header].split(",").index(name)
+    return lines[:header] + [",".join(v for j, v in enumerate(line.split(",")) if j != index) for line in lines[header:]]
+
+
+CSV_DAMAGE = {
+    "a dropped joint column": (lambda lines: _without_column(lines, "q_FL_hip_joint"), "missing column(s) q_FL_hip_joint"),
+    "a dropped force column": (lambda lines: _without_column(lines, "FL_contact_fz"), "missing column(s) FL_contact_fz"),
+    "a dropped name": (lambda lines: [line.replace(",v_RR_calf_joint,", ",", 1) for line in lines], "missing column(s) v_RR_calf_joint"),
+    "a short row": (lambda lines: lines[:-1] + [lines[-1].rpartition(",")[0]], "line 25 has 83 values, but the header names 84 columns"),
+    "a long row": (lambda lines: lines[:-2] + [lines[-2] + ",0", lines[-1]], "line 24 has 85 values, but the header names 84 columns"),
+    "text for a number": (lambda lines: lines[:-1] + ["fast," + lines[-1].partition(",")[2]], "line 25, column time: 'fast' is not a number"),
+    "an unknown column": (lambda lines: [lines[i] + (",colour" if i == 3 else ",1" if i > 3 else "") for i in range(len(lines))],
+                          "unknown column(s) colour"),
+    "a bad metadata line": (lambda lines: lines[:1] + ["# robot = go2"] + lines[2:], "line 2 is not a '# key = JSON value' metadata line"),
+}
+
+
+@pytest.mark.parametrize("damage", list(CSV_DAMAGE))
+def test_a_damaged_csv_is_named_in_lietraj_s_words(synthetic_result, tmp_path, damage):
+    """Each damage gets one message that names the file and what is wrong (the column, the line), not
+    numpy's parser hints ("use `usecols`") nor only the sizes it leads to ("nq=18 against 19")."""
+    lines = export_csv(synthetic_result, tmp_path / "good.csv").read_text().splitlines()
+    assert lines[3].startswith("time,") and len(lines) == 4 + 21
+    change, message = CSV_DAMAGE[damage]
+    path = tmp_path / "damaged.csv"
+    path.write_text("\n".join(change(lines)) + "\n")
+    with pytest.raises(ValueError) as error:
+        load_trajectory(path)
+    text = str(error.value)
+    assert text.startswith(f"{path} is not a readable trajectory: ") and message in text, text
+    assert "usecols" not in text and "\n" not in text
