@@ -153,6 +153,27 @@ def test_fabricated_trajectory_fails_for_its_own_reason(hop, fabricate, key):
     assert report[key] > TOLERANCES[key] >= sound[key]
 
 
+def creep(r, per_node=0.09e-3):
+    """Over the landing stance the whole robot creeps sideways ``per_node`` m per node, its feet with it
+    (the configurations and the recorded contact positions; no velocity or force shows it)."""
+    landed = np.arange(flight_nodes(r)[-1] + 1, len(r.times))
+    shift = per_node * np.arange(len(landed))
+    r.q[landed, 1] += shift
+    r.positions[landed, :, 1] += shift[:, None]
+    return r
+
+
+def test_a_creep_within_the_slip_per_step_fails_over_the_stance(hop):
+    """0.09 mm per node passes every per-step check (slip's 0.1 mm among them) and every other check: the
+    verifier before the creep check passed it. Over the 11 nodes of the landing it adds up to 0.9 mm."""
+    landed = len(hop.times) - 1 - flight_nodes(hop)[-1]
+    assert landed == 11
+    report = verify(creep(copy(hop)), go2())
+    assert report["failed"] == ["creep"]
+    assert report["slip"] == pytest.approx(0.09e-3, rel=1e-3) and report["creep"] == pytest.approx(0.09e-3 * (landed - 1), rel=1e-3)
+    assert verify(creep(copy(hop), per_node=0.9e-5), go2())["passed"]  # 0.09 mm in all: within the creep tolerance
+
+
 def test_teleport_and_over_high_hop_are_caught_beyond_the_grid(hop):
     """Neither needs the node-by-node equations: the CoM from q alone and the rollout see them."""
     report = verify(teleport(copy(hop)), go2())

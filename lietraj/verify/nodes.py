@@ -44,6 +44,7 @@ def node_checks(ctx: Context) -> dict[str, float]:
     out["joint_velocity_excess"] = max(0.0, float(np.max(np.abs(r.v[:, 6:]) - model.velocityLimit[6:])))
     out["penetration"] = max(0.0, float(-gap.min()))
     out["slip"] = _max_slip(ctx.positions, ctx.contact)
+    out["creep"] = _max_creep(ctx.positions, ctx.contact)
     off = np.linalg.norm(np.asarray(r.forces, dtype=float), axis=-1)[~ctx.contact]
     out["force_off_contact"] = float(off.max(initial=0.0))
     recorded = np.asarray(r.positions, dtype=float)
@@ -71,3 +72,13 @@ def _max_slip(positions: np.ndarray, in_contact: np.ndarray) -> float:
         return 0.0
     step = np.abs(positions[1:, :, :2] - positions[:-1, :, :2])
     return float(step[both].max())
+
+
+def _max_creep(positions: np.ndarray, in_contact: np.ndarray) -> float:
+    """Largest horizontal distance of a contact point from where it touched down, over each of its stances
+    (a run of nodes it is in contact at): a slip below the per-step bound at every node adds up here."""
+    nodes = np.arange(len(in_contact))[:, None]
+    touchdown = in_contact & ~np.vstack([np.zeros_like(in_contact[:1]), in_contact[:-1]])
+    anchor = np.maximum.accumulate(np.where(touchdown, nodes, 0), axis=0)  # (N+1, P) the node of the last touch-down
+    start = positions[anchor, np.arange(in_contact.shape[1]), :2]
+    return float(np.linalg.norm(positions[..., :2] - start, axis=-1)[in_contact].max(initial=0.0))

@@ -15,6 +15,7 @@ TOLERANCES = {
     "force_bound_excess": 1e-2,  # N beyond the force limit
     "contact_height": 1e-4,  # m off the ground (the terrain) for a point in contact
     "slip": 1e-4,  # m of horizontal move of a point in contact between two nodes
+    "creep": 1e-4,  # m of horizontal move of a point in contact from where it touched down, over its stance
     "force_off_contact": 1e-2,  # N of a recorded force on a point at a node it is not in contact at
     "position_mismatch": 1e-4,  # m between a recorded contact-point position and where q puts the point
     "penetration": 1e-4,  # m of a contact point below the ground
