@@ -46,6 +46,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     commands.add_parser("tasks", help="list the tasks: the study's six, then the other examples")
 
+    task_check = commands.add_parser("check", help="read a task file and build its problem without solving it: the NLP's size and the warnings",
+                                     description="Check a task as lietraj solve does before its first iteration, build its NLP (no Ipopt), "
+                                                 "and print its size and every warning (an angle that looks like degrees). "
+                                                 "Exit 0 when it builds (warnings allowed), 2 on an error.")
+    task_check.add_argument("task", help="a task's name (see: lietraj tasks) or a .toml task file")
+    task_check.add_argument("--repr", default="se3", choices=list(REPRESENTATIONS), help="floating-base representation")
+    task_check.add_argument("--json", action="store_true", help="print the size and the warnings as JSON on standard output")
+
     show = commands.add_parser("show", help="open a result in the 3D viewer, or write a self-contained HTML player")
     show.add_argument("result", type=Path, help="a result .npz (lietraj solve's result.npz)")
     show.add_argument("--html", type=Path, default=None, metavar="FILE", help="write the player to FILE instead of opening the viewer")
@@ -84,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     handlers = {"solve": run_solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
-                "verify": _verify, "simulate": run_simulate_command, "study": run_study_command}
+                "verify": _verify, "check": _check, "simulate": run_simulate_command, "study": run_study_command}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
@@ -112,6 +120,19 @@ def _tasks(args) -> int:
             spec = read_task(name)
             print(f"{name:<{width}} {spec.robot_name:<7} {spec.duration_s:8.2f}s {spec.n_nodes:6d}  {spec.formulation.dynamics:<8}  "
                   f"{spec.description}")
+    return 0
+
+
+def _check(args) -> int:
+    from .task_check import check_task, format_check
+
+    record = check_task(args.task, args.repr)
+    if args.json:
+        print(json.dumps(record, indent=1))
+        return 0
+    count = len(record["warnings"])
+    print(format_check(record))
+    print(verdict_line(0, "the task builds its problem" + (f"; {count} warning{'s' * (count > 1)}" if count else "")))
     return 0
 
 

@@ -119,6 +119,39 @@ def test_a_group_twice_or_the_root_s_limits_stop_before_the_solve(tmp_path, no_s
     assert not (tmp_path / "out" / "result.npz").exists()
 
 
+def test_check_prints_the_solve_s_size_without_solving(go2_hop, task, no_solve, capsys):
+    """`lietraj check` builds the same NLP as the solve of the same hop (tests/conftest.py's): its size is
+    the one the solve recorded, and no solve starts."""
+    assert main(["check", str(task)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == (f"size: {go2_hop.n_nodes} nodes, {go2_hop.n_variables} variables, {go2_hop.n_constraints} constraint rows, "
+                      f"{go2_hop.jac_nnz} Jacobian non-zeros")
+    assert out[-1] == "verdict: done (the task builds its problem), exit 0" and not any(line.startswith("warning") for line in out)
+    assert main(["check", str(task), "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["constraint_rows"] == sum(record["rows"].values()) == go2_hop.n_constraints and record["warnings"] == []
+
+
+def test_check_warns_of_angles_in_degrees_and_stops_on_errors(task, no_solve, capsys):
+    text = task.read_text()
+    task.write_text(text.replace("[[phases]]", "target_yaw = 90\n[joint_limits]\n\"*_calf_joint\" = { lower = -150.0 }\n[[phases]]", 1))
+    assert main(["check", str(task)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line for line in out if line.startswith("warning")] == [
+        "warning: target_yaw = 90 rad is 14.3 turns: in degrees? (90 deg = 1.5708 rad)",
+        "warning: joint_limits.*_calf_joint.lower = -150 rad is 23.9 turns: in degrees? (-150 deg = -2.6180 rad)"]
+    assert out[-1] == "verdict: done (the task builds its problem; 2 warnings), exit 0"
+    task.write_text(text.replace("[[phases]]", "target_yaw = 1.5707963267948966\n[[phases]]", 1))
+    assert main(["check", str(task)]) == 0  # 90 degrees in rad
+    out = capsys.readouterr().out
+    assert "warning" not in out and out.endswith("(the task builds its problem), exit 0\n")
+    task.write_text(text.replace('"FR_foot"', '"FL_foot"', 1))
+    assert main(["check", str(task)]) == 2
+    assert "phase 0 lists contact group(s) ['FL_foot'] more than once" in one_line(capsys)
+    assert main(["check", str(task.with_name("none.toml"))]) == 2
+    assert "no task file" in one_line(capsys)
+
+
 def fake_run(monkeypatch, result):
     monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: result)
 

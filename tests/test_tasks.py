@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 
 import numpy as np
 import pinocchio as pin
@@ -10,6 +11,7 @@ import pytest
 from lietraj.formulation import Costs
 from lietraj.representations import REPRESENTATIONS
 from lietraj.run import run_task, summary
+from lietraj.task_check import angle_warnings
 from lietraj.tasks import STUDY_TASKS, available_tasks, load_problem, read_task
 from lietraj.transcription import Transcription
 from lietraj.verify import TOLERANCES, accumulated_rotation, task_outcome
@@ -29,10 +31,13 @@ def test_study_tasks_ship_and_parse():
 
 
 def test_every_shipped_task_file_builds_its_problem():
-    """Each file in problems/ (the study's six and the examples) parses and builds, robot and rows included."""
+    """Each file in problems/ (the study's six and the examples) parses and builds, robot and rows included,
+    and has no angle that `lietraj check` takes for degrees."""
     for task in available_tasks():
         problem = load_problem(task)
-        assert problem.n_nodes == read_task(task).n_nodes, task
+        spec = read_task(task)
+        assert problem.n_nodes == spec.n_nodes, task
+        assert angle_warnings(tomllib.loads(spec.path.read_text()), problem.robot.model) == [], task
     fine = load_problem("g1-backflip-fine")
     assert fine.upside_down_nodes == (96,) and len(fine.clearance_points) == 8 and fine.force_rate == 5.0
 
