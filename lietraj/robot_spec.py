@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from .robots import (ROBOTS, ContactPoint, JointLimits, Robot, custom_robot, lower_to_ground, reduced_model, robots_directory,
                      urdf_model, with_joint_limits)
+from .urdf import PARENT_TYPES, find_frame
 
 _KEYS = {"name", "urdf", "package_dir", "locked_joints", "stance", "ground_groups", "contacts"}
 _REQUIRED = ("urdf", "stance", "contacts")
@@ -155,7 +156,7 @@ def build_robot(spec: RobotSpec, joint_limits: Mapping[str, JointLimits] | None 
     model = reduced_model(full, spec.locked_joints)
     for group, points in spec.contacts.items():
         for i, point in enumerate(points):
-            if not model.existFrame(point.parent_frame):
+            if find_frame(model, point.parent_frame, PARENT_TYPES) is None:
                 fail(f"contacts.{group}[{i}].parent", f"{spec.urdf.name} has no frame {point.parent_frame!r}")
             if model.existFrame(point.name):
                 fail(f"contacts.{group}[{i}].frame", f"{spec.urdf.name} has a frame {point.name!r} already; name the point otherwise")

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .urdf import (ContactPoint, add_contact_points, lower_to_ground, reduced_model, robots_directory, snap_to_ground,
-                   urdf_model, urdf_root_joint)
+from .urdf import (POINT_TYPES, ContactPoint, add_contact_points, find_frame, lower_to_ground, reduced_model, robots_directory,
+                   snap_to_ground, urdf_model, urdf_root_joint)
 
 __all__ = ["GRAVITY", "ROBOTS", "ContactPoint", "JointLimits", "Robot", "add_contact_points", "custom_robot", "g1", "go2",
            "load_robot", "lower_to_ground", "reduced_model", "robot_from_spec", "robot_from_urdf", "robot_of",
@@ -115,8 +115,8 @@ class Robot:
             if patterns is not None and not any(fnmatch.fnmatch(joint, pattern) for pattern in patterns):
                 continue
             name = f"{joint}_origin"
-            if not self.model.existFrame(name):
-                parent = self.model.getFrameId(joint) if self.model.existFrame(joint) else 0
+            if not self.model.existFrame(name, pin.FrameType.OP_FRAME):
+                parent = find_frame(self.model, joint, (pin.FrameType.JOINT,)) or 0
                 self.model.addFrame(pin.Frame(name, joint_id, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
             names.append(name)
         return tuple(names)
@@ -131,9 +131,11 @@ class Robot:
         return out
 
     def frame_id(self, name: str) -> int:
-        if not self.model.existFrame(name):
+        """The id of a point's frame (:data:`~lietraj.urdf.POINT_TYPES`: lietraj's operational frame first)."""
+        frame_id = find_frame(self.model, name, POINT_TYPES)
+        if frame_id is None:
             raise ValueError(f"robot {self.name!r} has no frame {name!r}")
-        return self.model.getFrameId(name)
+        return frame_id
 
 
 def custom_robot(

@@ -38,12 +38,34 @@ def robots_directory() -> Path:
     raise RuntimeError("example-robot-data is installed but ships no robots/ folder")
 
 
+#: The frame types a name is looked up in, in order: a point's parent frame (a link, else a frame on one,
+#: else a joint), and a point itself (lietraj's operational frames, else a frame of the URDF).
+PARENT_TYPES = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT, pin.FrameType.SENSOR)
+POINT_TYPES = (pin.FrameType.OP_FRAME, pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT, pin.FrameType.SENSOR)
+
+
+def find_frame(model: pin.Model, name: str, types: tuple[pin.FrameType, ...]) -> int | None:
+    """The id of the frame named ``name`` of the first of ``types`` that has one, else None. A URDF may
+    name a link and a joint alike (ANYmal C's ``LF_KFE``): Pinocchio's look-up without a type then raises
+    "Several frames match the filter"."""
+    for frame_type in types:
+        if model.existFrame(name, frame_type):
+            return model.getFrameId(name, frame_type)
+    return None
+
+
+def parent_frame_id(model: pin.Model, point: ContactPoint) -> int:
+    """The id of a contact point's parent frame (:data:`PARENT_TYPES`); ValueError if the model has none."""
+    parent_id = find_frame(model, point.parent_frame, PARENT_TYPES)
+    if parent_id is None:
+        raise ValueError(f"contact point {point.name!r}: the model has no frame {point.parent_frame!r}")
+    return parent_id
+
+
 def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
     """Add each point as an OP_FRAME on its parent frame's joint, offset in the parent frame."""
     for point in points:
-        if not model.existFrame(point.parent_frame):
-            raise ValueError(f"contact point {point.name!r}: the model has no frame {point.parent_frame!r}")
-        parent_id = model.getFrameId(point.parent_frame)
+        parent_id = parent_frame_id(model, point)
         parent = model.frames[parent_id]
         placement = parent.placement * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))
         model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
@@ -51,7 +73,7 @@ def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
 
 def _point_height(model: pin.Model, data: pin.Data, point: ContactPoint) -> tuple[float, pin.SE3]:
     """The point's height and its parent frame's placement (``data`` after frame kinematics)."""
-    parent = data.oMf[model.getFrameId(point.parent_frame)]
+    parent = data.oMf[parent_frame_id(model, point)]
     return float((parent * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))).translation[2]), parent
 
 

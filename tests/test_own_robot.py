@@ -96,6 +96,55 @@ def test_own_floating_joint_is_used_not_doubled(tmp_path):
     assert visual_model.nq == 19 and len(visual.geometryObjects) > 0
 
 
+ANYMAL = "package://example-robot-data/robots/anymal_c_simple_description"
+
+
+def anymal_task(tmp_path, extra: str = "") -> os.PathLike:
+    """ANYmal C standing for 0.2 s, its [robot] table on example-robot-data's files. Its URDF names each
+    link after the joint it hangs from (LF_KFE is both)."""
+    contacts = "\n".join(f'{leg} = [{{ frame = "{leg}_contact", parent = "{leg}_FOOT" }}]' for leg in ("LF", "RF", "LH", "RH"))
+    path = tmp_path / "anymal.toml"
+    path.write_text(f"""h = 0.05
+{extra}
+[robot]
+name = "anymal_c"
+urdf = "{ANYMAL}/urdf/anymal.urdf"
+stance = {{ srdf = "{ANYMAL}/srdf/anymal.srdf", state = "standing" }}
+[robot.contacts]
+{contacts}
+[[phases]]
+contacts = ["LF", "RF", "LH", "RH"]
+duration = 0.2
+""")
+    return path
+
+
+def test_a_urdf_that_names_a_link_and_a_joint_alike(tmp_path, capsys):
+    """Each frame look-up takes the type it means: ``body_clearance = ["*_KFE"]`` keeps the knee joints'
+    origins above the ground (the joint frames LF_KFE ...), and a contact point on "LF_KFE" hangs from the
+    link. Pinocchio's look-up without a type raised "Several frames match the filter"."""
+    path = anymal_task(tmp_path, extra='body_clearance = ["*_KFE"]')
+    assert main(["check", str(path)]) == 0
+    capsys.readouterr()
+    problem = load_problem(path)
+    robot, model = problem.robot, problem.robot.model
+    assert {frame.type for frame in model.frames if frame.name == "LF_KFE"} == {pin.FrameType.BODY, pin.FrameType.JOINT}
+    assert problem.clearance_points == ("LF_KFE_origin", "LH_KFE_origin", "RF_KFE_origin", "RH_KFE_origin")  # the model's order
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, robot.stance_q)
+    for name in problem.clearance_points:
+        origin = model.frames[robot.frame_id(name)]
+        joint = name.removesuffix("_origin")
+        assert (model.frames[origin.parentFrame].name, model.frames[origin.parentFrame].type) == (joint, pin.FrameType.JOINT)
+        np.testing.assert_allclose(data.oMf[robot.frame_id(name)].translation, data.oMi[model.getJointId(joint)].translation, atol=1e-12)
+    urdf = robots_directory() / ANYMAL.removeprefix("package://example-robot-data/robots/") / "urdf/anymal.urdf"
+    knee = robot_from_urdf(urdf, {"LF_shin": ["LF_KFE", [0.0, 0.0, -0.2]]})
+    point = knee.model.frames[knee.frame_id("LF_shin")]
+    link = knee.model.frames[point.parentFrame]
+    assert (link.name, link.type) == ("LF_KFE", pin.FrameType.BODY)
+    np.testing.assert_allclose(point.placement.translation, (link.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.2]))).translation)
+
+
 def test_meshes_not_found_name_the_package_folder(tmp_path):
     from lietraj.viz.player import visual_models
 
