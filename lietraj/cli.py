@@ -172,7 +172,7 @@ def _export(args) -> int:
     for path, write in ((args.csv, export_csv), (args.json, export_json)):
         if path == STDOUT:
             with tempfile.TemporaryDirectory() as folder:
-                print(write(result, Path(folder) / "trajectory").read_text(), end="")
+                print(write(result, Path(folder) / "trajectory", relative_to=Path.cwd()).read_text(), end="")
         elif path is not None:
             write(result, path)
             print(f"wrote {path}", file=sys.stderr if STDOUT in (args.csv, args.json) else sys.stdout)

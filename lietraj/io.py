@@ -18,6 +18,7 @@ import json
 import os
 import zipfile
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ import pinocchio as pin
 
 from ._version import __version__
 from .result import Result
+from .urdf import installed_path, portable_path
 
 FORMAT = "lietraj-result"
 FORMAT_VERSION = 1
@@ -73,7 +75,7 @@ def save_result(result: Result, path: str | os.PathLike) -> Path:
         The path written.
     """
     path = Path(path)
-    meta = {name: getattr(result, name) for name in SCALAR_FIELDS}
+    meta = robot_paths({name: getattr(result, name) for name in SCALAR_FIELDS}, path.parent, portable_path)
     meta["contact_names"] = list(result.contact_names)
     meta |= {
         "format": FORMAT,
@@ -105,6 +107,20 @@ def atomic_write(path: str | os.PathLike, mode: str = "wb"):
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def robot_paths(meta: dict[str, Any], folder: Path, convert: Callable[[str, Path], Any]) -> dict[str, Any]:
+    """``meta`` with the paths that rebuild its robot (``robot_urdf``, and ``robot_spec``'s ``urdf_path`` and
+    ``package_dir``) passed through ``convert(path, folder)``: :func:`~lietraj.urdf.portable_path` when a file
+    in ``folder`` is written, so that it names no path of this install, :func:`~lietraj.urdf.installed_path` when
+    it is read."""
+    meta = dict(meta)
+    if meta.get("robot_urdf"):
+        meta["robot_urdf"] = str(convert(meta["robot_urdf"], folder))
+    spec = meta.get("robot_spec")
+    if spec:
+        meta["robot_spec"] = {**spec, **{key: str(convert(spec[key], folder)) for key in ("urdf_path", "package_dir") if spec.get(key)}}
+    return meta
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
@@ -147,6 +163,7 @@ def _read(path: Path, arrays: bool) -> tuple[dict[str, Any], dict[str, np.ndarra
             meta = json.loads(str(npz["metadata"]))
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise ValueError(f"{path} is an .npz file but not a lietraj result: its metadata is not {FORMAT!r}")
+            meta = robot_paths(meta, path.parent, installed_path)
             if meta.get("format_version", 0) > FORMAT_VERSION:
                 raise ValueError(
                     f"{path} has result format version {meta['format_version']}; "
@@ -227,7 +244,7 @@ def trajectory_metadata(result: Result) -> dict[str, Any]:
     return meta
 
 
-def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
+def export_csv(result: Result, path: str | os.PathLike, robot=None, relative_to: str | os.PathLike | None = None) -> Path:
     """Write the trajectory as CSV, one row per node, after ``# key = value`` metadata lines and a header row.
 
     Columns: ``time`` (s); base pose ``base_x, base_y, base_z`` (m) and
@@ -237,7 +254,9 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     joint torques ``tau_<joint>`` (N m or N); world-frame contact forces
     ``<contact>_fx, _fy, _fz`` (N); the contact schedule ``<contact>_active``
     (1 in contact, 0 not). Joint names are the model's: ``robot``'s, or the study
-    robot named ``result.robot``. :func:`load_trajectory` reads it back.
+    robot named ``result.robot``. The robot's files are named as :func:`robot_paths` writes them, relative
+    to ``relative_to`` (default: the file's folder) where not in example-robot-data. :func:`load_trajectory`
+    reads it back.
     """
     from .robots import robot_of
 
@@ -253,17 +272,19 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
          np.asarray(result.in_contact, dtype=float)]
     )
     lines = [f"# format = {json.dumps(TRAJECTORY_FORMAT)}"]
-    lines += [f"# {key} = {json.dumps(value, default=_json_default)}" for key, value in trajectory_metadata(result).items()]
+    meta = robot_paths(trajectory_metadata(result), Path(relative_to or Path(path).parent), portable_path)
+    lines += [f"# {key} = {json.dumps(value, default=_json_default)}" for key, value in meta.items()]
     header = "\n".join(lines + [",".join(csv_header(result, model))])
     with atomic_write(path, "w") as file:
         np.savetxt(file, table, delimiter=",", header=header, comments="", fmt="%.17g")
     return Path(path)
 
 
-def export_json(result: Result, path: str | os.PathLike) -> Path:
-    """Write the trajectory as one JSON object (the layout of docs/verification.md)."""
-    record = {"format": TRAJECTORY_FORMAT, "format_version": 1, **trajectory_metadata(result),
-              "contact_names": list(result.contact_names)}
+def export_json(result: Result, path: str | os.PathLike, relative_to: str | os.PathLike | None = None) -> Path:
+    """Write the trajectory as one JSON object (the layout of docs/verification.md; the robot's files as
+    :func:`export_csv` names them)."""
+    meta = robot_paths(trajectory_metadata(result), Path(relative_to or Path(path).parent), portable_path)
+    record = {"format": TRAJECTORY_FORMAT, "format_version": 1, **meta, "contact_names": list(result.contact_names)}
     for name in ("times", "q", "v", "a", "tau", "forces", "in_contact"):
         record[name] = np.asarray(getattr(result, name)).tolist()
     with atomic_write(path, "w") as file:
@@ -315,7 +336,7 @@ def load_trajectory(path: str | os.PathLike) -> Result:
             missing = [k for k in ("times", "q", "v", "a", "tau", "contact_names", "forces", "in_contact") if k not in record]
             if missing:
                 raise ValueError(f"missing {', '.join(missing)}")
-            return trajectory_result(record, record, str(path))
+            return trajectory_result(record, robot_paths(record, path.parent, installed_path), str(path))
         if suffix == ".csv":
             return _read_csv(path)
     except (ValueError, KeyError, TypeError, json.JSONDecodeError) as error:
@@ -363,7 +384,7 @@ def _read_csv(path: Path) -> Result:
         "in_contact": table[:, [column[f"{c}_active"] for c in contacts]] > 0.5,
     }
     meta["contact_names"] = contacts
-    return trajectory_result(arrays, meta, str(path))
+    return trajectory_result(arrays, robot_paths(meta, path.parent, installed_path), str(path))
 
 
 def _is_float(text: str) -> bool:

@@ -35,6 +35,7 @@ class Result:
     ``robot_urdf`` is the robot's URDF path: with them ``lietraj verify`` rebuilds a robot of your own.
     ``robot_spec`` is the robot's :attr:`~lietraj.robots.Robot.spec` (URDF, package folder, contact
     points, stance, locked joints), from which ``show``, ``plot``, ``export`` and ``verify`` rebuild it.
+    Their paths are this install's in memory, portable in files (:func:`lietraj.io.robot_paths`).
 
     ``terrain`` is the ground's description (:meth:`lietraj.terrain.Terrain.to_dict`; None: flat
     ground), which the verifier, the player and the plots read with :meth:`Terrain.from_dict`.

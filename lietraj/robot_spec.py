@@ -32,15 +32,12 @@ import pinocchio as pin
 
 from .robots import (ROBOTS, ContactPoint, JointLimits, Robot, custom_robot, lower_to_ground, reduced_model, robots_directory,
                      urdf_model, with_joint_limits)
-from .urdf import PARENT_TYPES, find_frame
+from .urdf import PACKAGE, PARENT_TYPES, find_frame, installed_path
 
 _KEYS = {"name", "urdf", "package_dir", "locked_joints", "stance", "ground_groups", "contacts"}
 _REQUIRED = ("urdf", "stance", "contacts")
 _POINT_KEYS = {"frame", "parent", "offset"}
 _STANCE_KEYS = {"srdf", "state"}
-_PACKAGE = "package://example-robot-data/"
-
-
 def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
@@ -77,7 +74,7 @@ def read_robot_table(table: Mapping, task_path: Path) -> RobotSpec:
     def file(key: str, value, folder: bool = False) -> Path:
         if not isinstance(value, str) or not value:
             fail(key, f"must be a path, got {value!r}")
-        path = (robots_directory().parent / value[len(_PACKAGE):] if value.startswith(_PACKAGE) else task_path.parent / value).resolve()
+        path = installed_path(value, task_path.parent).resolve()
         if not (path.is_dir() if folder else path.is_file()):
             fail(key, f"no {'folder' if folder else 'file'} {path}")
         return path
@@ -92,7 +89,7 @@ def read_robot_table(table: Mapping, task_path: Path) -> RobotSpec:
     if "package_dir" in table:
         package_dir = file("package_dir", table["package_dir"], folder=True)
     else:
-        package_dir = robots_directory().parent.parent if table["urdf"].startswith(_PACKAGE) else None
+        package_dir = robots_directory().parent.parent if table["urdf"].startswith(PACKAGE) else None
     name = table.get("name", urdf.stem)
     if not isinstance(name, str) or not name:
         fail("name", f"must be a name, got {name!r}")

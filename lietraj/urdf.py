@@ -8,6 +8,7 @@ robots from.
 from __future__ import annotations
 
 import importlib.metadata
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +37,34 @@ def robots_directory() -> Path:
             i = parts.index("robots")
             return Path(dist.locate_file(Path(*parts[: i + 1])))
     raise RuntimeError("example-robot-data is installed but ships no robots/ folder")
+
+
+#: How a file names a file of the installed example-robot-data, wherever it is installed (a task file's
+#: ``[robot]`` table, a result file): ``package://example-robot-data/robots/...``; and ``package://`` alone
+#: names the folder that holds it (where its meshes' ``package://`` URIs resolve).
+PACKAGE = "package://example-robot-data/"
+PACKAGES_FOLDER = "package://"
+
+
+def portable_path(path: str | Path, folder: str | Path) -> str:
+    """``path`` as a file in ``folder`` names it: within the installed example-robot-data by ``package://``
+    (:data:`PACKAGE`, :data:`PACKAGES_FOLDER`), else relative to ``folder``; never this install's prefix."""
+    path, share = Path(path).resolve(), robots_directory().parent.resolve()
+    if path == share.parent:
+        return PACKAGES_FOLDER
+    if path.is_relative_to(share):
+        return PACKAGE + path.relative_to(share).as_posix()
+    return Path(os.path.relpath(path, Path(folder).resolve())).as_posix()
+
+
+def installed_path(text: str, folder: str | Path) -> Path:
+    """The path that ``text`` (:func:`portable_path`'s, or absolute, as older files hold) names in a file in
+    ``folder``, on this install."""
+    if text == PACKAGES_FOLDER:
+        return robots_directory().parent.parent
+    if text.startswith(PACKAGE):
+        return robots_directory().parent / text[len(PACKAGE):]
+    return Path(folder) / text
 
 
 #: The frame types a name is looked up in, in order: a point's parent frame (a link, else a frame on one,

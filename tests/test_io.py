@@ -1,15 +1,22 @@
-"""Result files: exact round trip, clear errors on bad files, CSV export."""
+"""Result files: exact round trip, clear errors on bad files, CSV export, files that name no path of this install."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import json
+import shutil
 import zipfile
 
 import numpy as np
 import pytest
 
+import lietraj
+import lietraj.robot_spec
+import lietraj.robots
+import lietraj.urdf
 from lietraj.io import ARRAY_FIELDS, export_csv, export_json, load_result, load_trajectory, read_metadata, save_result
+from lietraj.robots import robot_of, robots_directory
 
 
 def test_round_trip_is_exact(synthetic_result, tmp_path):
@@ -174,3 +181,65 @@ def test_a_damaged_csv_is_named_in_lietraj_s_words(synthetic_result, tmp_path, d
     text = str(error.value)
     assert text.startswith(f"{path} is not a readable trajectory: ") and message in text, text
     assert "usecols" not in text and "\n" not in text
+
+
+@pytest.fixture
+def another_install(tmp_path, monkeypatch):
+    """example-robot-data as another install has it: under another prefix (a link to this one's files)."""
+    share = robots_directory().parent
+    prefix = tmp_path / "other-prefix" / "share"
+    prefix.mkdir(parents=True)
+    (prefix / share.name).symlink_to(share, target_is_directory=True)
+
+    def install():
+        for module in (lietraj.urdf, lietraj.robots, lietraj.robot_spec):
+            monkeypatch.setattr(module, "robots_directory", lambda: prefix / share.name / "robots")
+        return prefix
+    return install
+
+
+def _recorded_text(path) -> str:
+    """What a file records, as written: a result's metadata JSON, or a trajectory file's text."""
+    return str(np.load(path)["metadata"]) if path.suffix == ".npz" else path.read_text()
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv", ".json"])
+@pytest.mark.parametrize("robot", ["go2", "my-dog"])
+def test_a_file_moved_to_another_folder_and_install_still_verifies(go2_hop, tmp_path, another_install, suffix, robot):
+    """A built-in robot by its name, a robot of your own by its spec, its files by package:// (none of this
+    install's paths): the file moved to another folder, under another prefix of example-robot-data, verifies."""
+    result = dataclasses.replace(go2_hop, robot=robot)
+    (tmp_path / "a").mkdir()
+    written = {".npz": save_result, ".csv": export_csv, ".json": export_json}[suffix](result, tmp_path / "a" / f"hop{suffix}")
+    text = _recorded_text(written)
+    assert str(robots_directory().parent.parent) not in text and "site-packages" not in text
+    assert "package://example-robot-data/robots/go2_description/urdf/go2.urdf" in text
+    moved = tmp_path / "b" / "c" / written.name
+    moved.parent.mkdir(parents=True)
+    written.rename(moved)
+    prefix = another_install()
+    trajectory = load_trajectory(moved)
+    assert trajectory.robot_spec["urdf_path"] == str(prefix / "example-robot-data/robots/go2_description/urdf/go2.urdf")
+    robot_model = robot_of(trajectory)
+    assert robot_model.urdf_path.is_relative_to(prefix)
+    assert lietraj.verify(trajectory, robot_model)["passed"]
+
+
+def test_a_urdf_of_your_own_is_named_relative_to_the_file(go2_hop, tmp_path):
+    """A URDF outside example-robot-data: the result names it relative to its own folder, and a project
+    folder moved whole (the URDF, the result) still verifies."""
+    project = tmp_path / "project"
+    (project / "robot").mkdir(parents=True)
+    urdf = project / "robot" / "dog.urdf"
+    shutil.copy(go2_hop.robot_urdf, urdf)
+    spec = {**go2_hop.robot_spec, "name": "dog", "urdf_path": str(urdf), "package_dir": None}
+    (project / "runs").mkdir()
+    saved = save_result(dataclasses.replace(go2_hop, robot="dog", robot_spec=spec, robot_urdf=str(urdf)), project / "runs" / "result.npz")
+    meta = json.loads(_recorded_text(saved))
+    assert meta["robot_spec"]["urdf_path"] == meta["robot_urdf"] == "../robot/dog.urdf"
+    moved = tmp_path / "elsewhere" / "project"
+    moved.parent.mkdir()
+    project.rename(moved)
+    loaded = load_result(moved / "runs" / "result.npz")
+    assert loaded.robot_spec["urdf_path"] == str(moved / "runs" / "../robot/dog.urdf")
+    assert lietraj.verify(loaded)["passed"]
