@@ -38,6 +38,8 @@ _KEYS = {"name", "urdf", "package_dir", "locked_joints", "stance", "ground_group
 _REQUIRED = ("urdf", "stance", "contacts")
 _POINT_KEYS = {"frame", "parent", "offset"}
 _STANCE_KEYS = {"srdf", "state"}
+
+
 def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 

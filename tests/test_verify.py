@@ -261,3 +261,19 @@ def test_a_trajectory_file_records_no_positions_to_compare(hop, tmp_path):
     report = verify(back, go2())
     assert np.isnan(report["position_mismatch"]) and "position_mismatch" in report["not_checked"]
     assert report["force_off_contact"] == 0.0 and report["passed"]
+
+
+def test_creep_is_measured_from_each_touch_down():
+    """A point that lands 0.5 m further for its second stance creeps only what it moves within each stance
+    (here 0.3 mm in the first, 0.1 mm in the second); the other point never touches."""
+    from lietraj.verify.nodes import _max_creep
+
+    in_contact = np.array([[1, 0], [1, 0], [1, 0], [0, 0], [1, 0], [1, 0]], dtype=bool)
+    positions = np.zeros((6, 2, 3))
+    positions[:, 0, 0] = [0.0, 0.1e-3, 0.3e-3, 0.25, 0.5, 0.5]
+    positions[:, 0, 1] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.1e-3]
+    positions[:, 1, 2] = 1.0  # in the air, far from anything: not a contact's creep
+    assert _max_creep(positions, in_contact) == pytest.approx(0.3e-3, abs=1e-15)
+    positions[2, 0, 0] = 0.0
+    assert _max_creep(positions, in_contact) == pytest.approx(0.1e-3, abs=1e-15)
+    assert _max_creep(positions, np.zeros_like(in_contact)) == 0.0
