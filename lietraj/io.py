@@ -336,12 +336,31 @@ def load_trajectory(path: str | os.PathLike) -> Result:
             missing = [k for k in ("times", "q", "v", "a", "tau", "contact_names", "forces", "in_contact") if k not in record]
             if missing:
                 raise ValueError(f"missing {', '.join(missing)}")
+            _check_json_shapes(record)
             return trajectory_result(record, robot_paths(record, path.parent, installed_path), str(path))
         if suffix == ".csv":
             return _read_csv(path)
     except (ValueError, KeyError, TypeError, json.JSONDecodeError) as error:
         raise ValueError(f"{path} is not a readable trajectory: {error}") from None
     raise ValueError(f"{path}: unknown trajectory format {suffix!r} (.npz, .csv or .json)")
+
+
+def _check_json_shapes(record: dict[str, Any]) -> None:
+    """Raise ValueError naming the first array of a trajectory JSON that is not numbers of the layout's shape:
+    times (N+1), q, v, a, tau (N+1 rows each, of equal length), forces (N+1 x P x 3), in_contact (N+1 x P)."""
+    if not isinstance(record["times"], list) or not isinstance(record["contact_names"], list):
+        raise ValueError("times and contact_names must be lists")
+    n, points = len(record["times"]), len(record["contact_names"])
+    shapes = {"times": (n,), "q": (n, None), "v": (n, None), "a": (n, None), "tau": (n, None), "forces": (n, points, 3),
+              "in_contact": (n, points)}
+    for name, shape in shapes.items():
+        expected = " x ".join("*" if size is None else str(size) for size in shape)
+        try:
+            array = np.asarray(record[name], dtype=float)
+        except (ValueError, TypeError):
+            raise ValueError(f"{name} must be numbers, {expected} (in rows of equal length)") from None
+        if array.ndim != len(shape) or any(size is not None and size != actual for size, actual in zip(shape, array.shape)):
+            raise ValueError(f"{name} is {' x '.join(map(str, array.shape))}, not {expected} (N+1 = {n} times, P = {points} contact_names)")
 
 
 def _read_csv(path: Path) -> Result:

@@ -243,3 +243,26 @@ def test_a_urdf_of_your_own_is_named_relative_to_the_file(go2_hop, tmp_path):
     loaded = load_result(moved / "runs" / "result.npz")
     assert loaded.robot_spec["urdf_path"] == str(moved / "runs" / "../robot/dog.urdf")
     assert lietraj.verify(loaded)["passed"]
+
+
+JSON_DAMAGE = {
+    "a ragged row": (lambda r: r["q"][3].pop(), "q must be numbers, 21 x * (in rows of equal length)"),
+    "a node short": (lambda r: r["forces"].pop(), "forces is 20 x 4 x 3, not 21 x 4 x 3 (N+1 = 21 times, P = 4 contact_names)"),
+    "a contact name short": (lambda r: r["contact_names"].pop(), "forces is 21 x 4 x 3, not 21 x 3 x 3"),
+    "text for a number": (lambda r: r["times"].__setitem__(2, "soon"), "times must be numbers, 21"),
+    "a number for a list": (lambda r: r.__setitem__("times", 3), "times and contact_names must be lists"),
+}
+
+
+@pytest.mark.parametrize("damage", list(JSON_DAMAGE))
+def test_a_damaged_json_trajectory_is_named_in_lietraj_s_words(synthetic_result, tmp_path, damage):
+    record = json.loads(export_json(synthetic_result, tmp_path / "good.json").read_text())
+    change, message = JSON_DAMAGE[damage]
+    change(record)
+    path = tmp_path / "damaged.json"
+    path.write_text(json.dumps(record))
+    with pytest.raises(ValueError) as error:
+        load_trajectory(path)
+    text = str(error.value)
+    assert text.startswith(f"{path} is not a readable trajectory: ") and message in text, text
+    assert "reshape" not in text and "inhomogeneous" not in text
