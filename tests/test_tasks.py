@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 
 import numpy as np
 import pinocchio as pin
@@ -10,6 +11,7 @@ import pytest
 from lietraj.formulation import Costs
 from lietraj.representations import REPRESENTATIONS
 from lietraj.run import run_task, summary
+from lietraj.task_check import angle_warnings
 from lietraj.tasks import STUDY_TASKS, available_tasks, load_problem, read_task
 from lietraj.transcription import Transcription
 from lietraj.verify import TOLERANCES, accumulated_rotation, task_outcome
@@ -29,10 +31,13 @@ def test_study_tasks_ship_and_parse():
 
 
 def test_every_shipped_task_file_builds_its_problem():
-    """Each file in problems/ (the study's six and the examples) parses and builds, robot and rows included."""
+    """Each file in problems/ (the study's six and the examples) parses and builds, robot and rows included,
+    and has no angle that `lietraj check` takes for degrees."""
     for task in available_tasks():
         problem = load_problem(task)
-        assert problem.n_nodes == read_task(task).n_nodes, task
+        spec = read_task(task)
+        assert problem.n_nodes == spec.n_nodes, task
+        assert angle_warnings(tomllib.loads(spec.path.read_text()), problem.robot.model) == [], task
     fine = load_problem("g1-backflip-fine")
     assert fine.upside_down_nodes == (96,) and len(fine.clearance_points) == 8 and fine.force_rate == 5.0
 
@@ -50,6 +55,7 @@ BAD_FILES = {
     "missing field": ('robot = "go2"\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "missing key 'h'"),
     "bad duration": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0\n', "phases\\[0\\].duration must be positive"),
     "unknown group": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = ["hoof"]\nduration = 0.1\n', "unknown contact group.*'hoof'"),
+    "group twice": ('robot = "go2"\nh = 0.02\n[[phases]]\ncontacts = ["FL_foot", "FL_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n', "phase 0 lists contact group\\(s\\) \\['FL_foot'\\] more than once"),
     "unknown robot": ('robot = "atlas"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "robot: unknown robot 'atlas'"),
     "phase key": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\nspeed = 2\n', "phases\\[0\\]: unknown key 'speed'"),
     "not toml": ("robot = \n", "not valid TOML"),

@@ -153,6 +153,27 @@ def test_fabricated_trajectory_fails_for_its_own_reason(hop, fabricate, key):
     assert report[key] > TOLERANCES[key] >= sound[key]
 
 
+def creep(r, per_node=0.09e-3):
+    """Over the landing stance the whole robot creeps sideways ``per_node`` m per node, its feet with it
+    (the configurations and the recorded contact positions; no velocity or force shows it)."""
+    landed = np.arange(flight_nodes(r)[-1] + 1, len(r.times))
+    shift = per_node * np.arange(len(landed))
+    r.q[landed, 1] += shift
+    r.positions[landed, :, 1] += shift[:, None]
+    return r
+
+
+def test_a_creep_within_the_slip_per_step_fails_over_the_stance(hop):
+    """0.09 mm per node passes every per-step check (slip's 0.1 mm among them) and every other check: the
+    verifier before the creep check passed it. Over the 11 nodes of the landing it adds up to 0.9 mm."""
+    landed = len(hop.times) - 1 - flight_nodes(hop)[-1]
+    assert landed == 11
+    report = verify(creep(copy(hop)), go2())
+    assert report["failed"] == ["creep"]
+    assert report["slip"] == pytest.approx(0.09e-3, rel=1e-3) and report["creep"] == pytest.approx(0.09e-3 * (landed - 1), rel=1e-3)
+    assert verify(creep(copy(hop), per_node=0.9e-5), go2())["passed"]  # 0.09 mm in all: within the creep tolerance
+
+
 def test_teleport_and_over_high_hop_are_caught_beyond_the_grid(hop):
     """Neither needs the node-by-node equations: the CoM from q alone and the rollout see them."""
     report = verify(teleport(copy(hop)), go2())
@@ -240,3 +261,19 @@ def test_a_trajectory_file_records_no_positions_to_compare(hop, tmp_path):
     report = verify(back, go2())
     assert np.isnan(report["position_mismatch"]) and "position_mismatch" in report["not_checked"]
     assert report["force_off_contact"] == 0.0 and report["passed"]
+
+
+def test_creep_is_measured_from_each_touch_down():
+    """A point that lands 0.5 m further for its second stance creeps only what it moves within each stance
+    (here 0.3 mm in the first, 0.1 mm in the second); the other point never touches."""
+    from lietraj.verify.nodes import _max_creep
+
+    in_contact = np.array([[1, 0], [1, 0], [1, 0], [0, 0], [1, 0], [1, 0]], dtype=bool)
+    positions = np.zeros((6, 2, 3))
+    positions[:, 0, 0] = [0.0, 0.1e-3, 0.3e-3, 0.25, 0.5, 0.5]
+    positions[:, 0, 1] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.1e-3]
+    positions[:, 1, 2] = 1.0  # in the air, far from anything: not a contact's creep
+    assert _max_creep(positions, in_contact) == pytest.approx(0.3e-3, abs=1e-15)
+    positions[2, 0, 0] = 0.0
+    assert _max_creep(positions, in_contact) == pytest.approx(0.1e-3, abs=1e-15)
+    assert _max_creep(positions, np.zeros_like(in_contact)) == 0.0
