@@ -79,14 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
     from .study import add_study_parser
 
     add_study_parser(commands)
-    from .sim.cli import add_simulate_parser
+    from .simulate_cli import add_simulate_parser
 
     add_simulate_parser(commands)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .sim.cli import run_simulate_command
+    from .simulate_cli import run_simulate_command
     from .study import run_study_command
 
     parser = build_parser()

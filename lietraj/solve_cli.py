@@ -97,7 +97,7 @@ def run_solve(args: argparse.Namespace) -> int:
     record = summary(result)
     report = None
     if args.simulate and not result.interrupted:
-        from .sim.cli import simulation_summary
+        from .sim import simulation_summary
 
         report, record["simulation"] = simulation_summary(result)
     with atomic_write(out / "summary.json", "w") as file:
@@ -113,7 +113,7 @@ def run_solve(args: argparse.Namespace) -> int:
             replace_into(out / "sim.png", lambda path: plot_simulation(result, report, path))
     print(format_summary(record, flight=has_flight(result.in_contact)))
     if "simulation" in record:
-        from .sim.cli import format_report
+        from .simulate_cli import format_report
 
         print("simulation (MuJoCo, lietraj simulate's defaults):\n"
               + (format_report(report) if report else f"simulate -> NOT executed: {record['simulation']['error']}"))
@@ -131,7 +131,7 @@ def run_solve(args: argparse.Namespace) -> int:
 
 def solve_exit(result, simulation: dict | None = None) -> tuple[int, str]:
     """(exit code, why) of a finished solve: the first of interrupted, not converged, task not done, not verified,
-    and (with a ``simulation`` summary, :func:`lietraj.sim.cli.simulation_summary`) not executed."""
+    and (with a ``simulation`` summary, :func:`lietraj.sim.simulation_summary`) not executed."""
     if result.interrupted:
         return 130, f"stopped by Ctrl-C after {result.iterations} iterations; the last iterate is written"
     if not result.converged:

@@ -355,3 +355,12 @@ def test_verify_table_has_units_and_n_a_where_a_check_does_not_apply(go2_hop, tm
     lines = table_lines(capsys.readouterr().out)
     assert all("n/a (no flight phase)" in lines[key] and " ok" not in lines[key] for key in FLIGHT_CHECKS)
     assert not any("n/a" in lines[key] for key in TOLERANCES if key not in FLIGHT_CHECKS)
+
+
+def test_simulate_help_describes_the_command_and_its_exit_codes(capsys):
+    """`lietraj simulate --help`: what it does and the exit codes, 5 for not executed as in solve --simulate."""
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = capsys.readouterr().out
+    assert "Run a plan in MuJoCo" in text and "exit codes" in text
+    assert "  5    not executed: " in text and "  2    bad input: " in text

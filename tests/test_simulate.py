@@ -338,10 +338,10 @@ def test_a_small_go2_hop_executes(go2_hop, tmp_path, capsys):
 
 def test_a_plan_whose_base_does_not_follow_from_its_torques_is_not_executed(go2_hop, tmp_path, capsys):
     """The hop's base moved 0.3 m further from take-off on, joints and torques kept: the robot lands where its
-    torques take it, 0.3 m short of that plan's end; exit 4, naming the final position."""
+    torques take it, 0.3 m short of that plan's end; exit 5 (not executed, as in solve --simulate), naming the final position."""
     path = tmp_path / "farther.npz"
     save_result(_farther(go2_hop), path)
-    assert main(["simulate", str(path)]) == 4
+    assert main(["simulate", str(path)]) == 5
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("simulate -> NOT executed: ") and "final_position_m" in last
 

@@ -247,7 +247,7 @@ def test_study_simulate_runs_the_simulation_per_run(tmp_path, monkeypatch, go2_h
     import importlib
 
     import lietraj.run
-    import lietraj.sim.cli
+    import lietraj.sim
 
     sweep_module = importlib.import_module("lietraj.study.sweep")  # the package's name "sweep" is the function
 
@@ -258,7 +258,7 @@ def test_study_simulate_runs_the_simulation_per_run(tmp_path, monkeypatch, go2_h
         return go2_hop
 
     monkeypatch.setattr(lietraj.run, "run_task", fake_run_task)
-    monkeypatch.setattr(lietraj.sim.cli, "simulation_summary", lambda result: (None, {"executed": result is go2_hop}))
+    monkeypatch.setattr(lietraj.sim, "simulation_summary", lambda result: (None, {"executed": result is go2_hop}))
     record = sweep_module.solve_summary("walk", "se3", 0.0, 0, {"max_iter": 3, "simulate": True})
     assert record["simulation"] == {"executed": True} and "simulate" not in seen
     assert "simulation" not in sweep_module.solve_summary("walk", "se3", 0.0, 0, {"max_iter": 3})

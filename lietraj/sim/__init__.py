@@ -9,6 +9,6 @@ never inside the NLP.
 from .balance import BalanceController
 from .control import PlanReference, TrackingController
 from .model import SimModel, build_model
-from .run import EXECUTED, FALL, SimulationReport, simulate
+from .run import EXECUTED, FALL, SimulationReport, simulate, simulation_summary
 
-__all__ = ["EXECUTED", "FALL", "BalanceController", "PlanReference", "SimModel", "SimulationReport", "TrackingController", "build_model", "simulate"]
+__all__ = ["EXECUTED", "FALL", "BalanceController", "PlanReference", "SimModel", "SimulationReport", "TrackingController", "build_model", "simulate", "simulation_summary"]

@@ -292,3 +292,14 @@ def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
     up = pin.Quaternion(*q[3:7][[3, 0, 1, 2]]).matrix()[:, 2]
     planned = pin.Quaternion(*plan_q[3:7][[3, 0, 1, 2]]).matrix()[:, 2]
     return float(np.arccos(np.clip(up @ planned, -1.0, 1.0)))
+
+
+def simulation_summary(result: Result) -> tuple[SimulationReport | None, dict[str, Any]]:
+    """The default simulation of ``result`` (``lietraj simulate``'s, ``solve --simulate``'s, a study sweep's):
+    (the report, :meth:`SimulationReport.summary`), or (None, ``{"executed": False, "error": why}``) when the
+    simulation stops with an error (it diverged)."""
+    try:
+        report = simulate(result)
+    except ValueError as error:
+        return None, {"executed": False, "error": str(error)}
+    return report, report.summary()

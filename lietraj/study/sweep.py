@@ -66,7 +66,7 @@ def solve_summary(task: str, representation: str, sigma: float, seed: int, optio
     """The real runner: :func:`lietraj.run.run_task` then :func:`lietraj.run.summary`; with ``keep``, the
     result file goes there too (:func:`result_file`), so that it can be checked again later. With
     ``options["simulate"]`` (hashed with the options, so such runs are rows of their own), the plan is run in
-    MuJoCo too and the summary gets its figures as ``"simulation"`` (:func:`lietraj.sim.cli.simulation_summary`)."""
+    MuJoCo too and the summary gets its figures as ``"simulation"`` (:func:`lietraj.sim.simulation_summary`)."""
     from ..io import save_result
     from ..nlp import STUDY_OPTIONS
     from ..run import run_task, summary
@@ -80,7 +80,7 @@ def solve_summary(task: str, representation: str, sigma: float, seed: int, optio
         save_result(result, path)
     record = summary(result)
     if simulate and not result.interrupted:
-        from ..sim.cli import simulation_summary
+        from ..sim import simulation_summary
 
         record["simulation"] = simulation_summary(result)[1]
     return record

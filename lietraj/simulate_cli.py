@@ -1,22 +1,29 @@
-"""The ``lietraj simulate`` subcommand, and the simulation ``lietraj solve --simulate`` and the study's sweeps run
-(MuJoCo is loaded only when a simulation runs)."""
+"""The ``lietraj simulate`` subcommand, and the simulation report's table that ``lietraj solve --simulate`` prints
+too (MuJoCo is loaded only when a simulation runs)."""
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from .balance import CONTROLLERS, DEFAULT_CONTROLLER
+from .sim.balance import CONTROLLERS, DEFAULT_CONTROLLER
+from .verdicts import SIMULATE_EXITS, exit_codes_help
 
 if TYPE_CHECKING:
-    from ..result import Result
-    from .run import SimulationReport
+    from .sim.run import SimulationReport
 
 
 def add_simulate_parser(commands) -> None:
     """The ``simulate`` subcommand's arguments (docs/simulation.md)."""
-    simulate = commands.add_parser("simulate", help="run a plan in MuJoCo under a controller: executed or not (docs/simulation.md)")
+    simulate = commands.add_parser(
+        "simulate", help="run a plan in MuJoCo under a controller: executed or not (docs/simulation.md)",
+        description="Run a plan in MuJoCo from its first state, the robot built from its Pinocchio model, under a "
+                    "controller that commands only the joint torques, and judge it: executed when the robot did not "
+                    "fall, ended near the plan's last pose, made and broke each planned contact on time, and kept its "
+                    "joints within 1.2 times their velocity limits (every figure and its limit: docs/simulation.md).",
+        epilog=exit_codes_help(SIMULATE_EXITS), formatter_class=argparse.RawDescriptionHelpFormatter)
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
     simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
                           help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics (default {DEFAULT_CONTROLLER})")
@@ -33,7 +40,7 @@ def add_simulate_parser(commands) -> None:
 def format_report(report: SimulationReport) -> str:
     """The report's figures, one a line with their limits, the fall and what went beyond the limits if any, and the
     verdict last."""
-    from .run import EXECUTED
+    from .sim.run import EXECUTED
 
     lines = [f"  {key:<30} {value:12.4g}  {f'(limit {EXECUTED[key]:g})' if key in EXECUTED else ''}"
              for key, value in report.figures.items()]
@@ -44,27 +51,27 @@ def format_report(report: SimulationReport) -> str:
 
 def run_simulate_command(args) -> int:
     """``lietraj simulate``: a table of the figures and the verdict last (or the report as JSON); exit 0 executed,
-    4 not executed, 2 bad input."""
-    from ..io import load_trajectory
-    from . import simulate
-    from .control import PD_DAMPING_RATIO
+    5 not executed, 2 bad input (:data:`~lietraj.verdicts.SIMULATE_EXITS`)."""
+    from .io import load_trajectory
+    from .sim import simulate
+    from .sim.control import PD_DAMPING_RATIO
 
     damping = PD_DAMPING_RATIO if args.damping is None else args.damping
     controller = args.controller or DEFAULT_CONTROLLER
     result = load_trajectory(args.trajectory)
     if args.html is not None:  # before the simulation
-        from ..preflight import check_output_dir
+        from .preflight import check_output_dir
 
         if args.html.is_dir():
             raise ValueError(f"--html {args.html} is a folder; give a file")
         check_output_dir(args.html.parent)
     report = simulate(result, controller=controller, frequency_hz=args.frequency, damping_ratio=damping, dt=args.dt)
     if args.png:
-        from ..viz.plots import plot_simulation
+        from .viz.plots import plot_simulation
 
         plot_simulation(result, report, args.png)
     if args.html:
-        from ..viz import write_html
+        from .viz import write_html
 
         write_html(result, args.html, simulated=report)
     for path in (args.png, args.html):
@@ -76,16 +83,5 @@ def run_simulate_command(args) -> int:
         print(f"{args.trajectory}: controller every {args.dt * 1e3:g} ms, MuJoCo every {report.figures['dt_s'] / report.figures['substeps'] * 1e3:g} ms, "
               f"{controller} controller, PD at {'its default' if args.frequency is None else f'{args.frequency:g} Hz'}, damping ratio {damping:g}")
         print(format_report(report))
-    return 0 if report.executed else 4
+    return 0 if report.executed else 5
 
-
-def simulation_summary(result: Result) -> tuple[SimulationReport | None, dict[str, Any]]:
-    """``lietraj simulate``'s defaults run on ``result``: (the report, :meth:`SimulationReport.summary`), or
-    (None, ``{"executed": False, "error": why}``) when the simulation stops with an error (it diverged)."""
-    from . import simulate
-
-    try:
-        report = simulate(result)
-    except ValueError as error:
-        return None, {"executed": False, "error": str(error)}
-    return report, report.summary()
