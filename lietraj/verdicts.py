@@ -15,8 +15,8 @@ SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not con
                130: "stopped by Ctrl-C; the last iterate is written"}
 
 #: The exit codes of ``lietraj simulate`` explained, for its --help (5 as in ``lietraj solve --simulate``).
-SIMULATE_EXITS = {0: "executed: within every limit of docs/simulation.md", 2: "nothing simulated (unreadable file, unknown robot, bad option)",
-                  5: "not executed: fell, or beyond a limit (the table says which)", 130: "stopped by Ctrl-C"}
+SIMULATE_EXITS = {0: "executed, within every limit of docs/simulation.md", 2: "nothing simulated (unreadable file, unknown robot, bad option)",
+                  5: "fell, or beyond a limit (the table says which)", 130: "stopped by Ctrl-C"}
 
 #: The exit codes of ``lietraj verify`` explained, for its --help.
 VERIFY_EXITS = {0: "every check within its tolerance", 2: "nothing verified (unreadable file, unknown robot)",

@@ -363,4 +363,4 @@ def test_simulate_help_describes_the_command_and_its_exit_codes(capsys):
         main(["simulate", "--help"])
     text = capsys.readouterr().out
     assert "Run a plan in MuJoCo" in text and "exit codes" in text
-    assert "  5    not executed: " in text and "  2    bad input: " in text
+    assert "  5    not executed: fell" in text and "  2    bad input: " in text
