@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 import threading
 import time
@@ -249,7 +250,7 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         contact_names=problem.robot.contact_points,
         in_contact=transcription.layout.active[:, : transcription.layout.n_contact_points].copy(),
         decision=np.array(z),
-        options={k: v for k, v in options.items()},
+        options={**options, **dataclasses.asdict(problem.formulation)},  # Ipopt's options and the NLP's forms
         interrupted=nlp.stop_requested,
         joint_limits=dict(problem.robot.joint_limits),
         diagnostics={name: np.array(values) for name, values in nlp.diagnostics.items()},

@@ -93,13 +93,14 @@ def run_task(
 
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
 #: option existed (those runs used it).
-FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "stock_limits": False, "quaternion_sign": "hemisphere",
-                        "free_durations": None}
+FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "contact_rows": "all", "stock_limits": False,
+                        "quaternion_sign": "hemisphere", "free_durations": None}
 
 
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
-    the formulation options, ``warm_start`` (the trajectory it started from, or None), ``refinement``
+    the formulation options, ``warm_start`` (the trajectory it started from, or None), ``joint_limit_overrides``
+    (the keys of the task file's ``[joint_limits]``, joint names or patterns, in its order), ``refinement``
     (the grid's levels, or None), ``phase_durations`` (s), ``environment`` (this machine's CPU, BLAS and versions:
     :func:`lietraj.environment.environment`), and the representation's chart diagnostics: at the solution
     (``diagnostics``), and the worst over the iterations with the iteration that reached it
@@ -110,6 +111,7 @@ def summary(result: Result) -> dict[str, Any]:
     for key, default in FORMULATION_DEFAULTS.items():
         out[key] = result.options.get(key, default)
     out["warm_start"] = result.options.get("warm_start")
+    out["joint_limit_overrides"] = list(result.joint_limits)
     out["refinement"] = result.options.get("refinement")
     out["phase_durations"] = result.phase_durations
     out["verify"] = dict(result.verify)

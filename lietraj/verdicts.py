@@ -78,13 +78,24 @@ def format_verify(report: dict, flight: bool = True) -> str:
     return "\n".join(lines + [f"verify -> {verdict}"])
 
 
+def _limits_phrase(record: dict) -> str:
+    """Which joint limits a run had: the URDF's (--stock-limits, or a task file without [joint_limits]), or the
+    URDF's with the task file's [joint_limits] keys named."""
+    overrides = [] if record["stock_limits"] else record.get("joint_limit_overrides")
+    if overrides is None:  # a summary written before the key existed
+        return "joint limits with the task file's [joint_limits], if any"
+    if not overrides:
+        return "the URDF's joint limits" + (" (--stock-limits)" if record["stock_limits"] else "")
+    return f"the URDF's joint limits with the task file's [joint_limits] for {', '.join(overrides)}"
+
+
 def format_summary(record: dict, flight: bool = True) -> str:
     """A human-readable block of a run's summary (``flight``: whether the motion has a flight phase)."""
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
         f"formulation: {record['dynamics']} dynamics, {record.get('integration', 'euler')} integration, "
-        f"force bound {record['force_bound']}, "
-        + ("the URDF's joint limits" if record["stock_limits"] else "joint limits with the task file's overrides")
+        f"force bound {record['force_bound']}, {record.get('contact_rows', 'all')} contact rows, "
+        + _limits_phrase(record)
         + (f"; warm start from {record['warm_start']}" if record.get("warm_start") else ""),
         *([] if not record.get("refinement") else ["grid refinement: " + " -> ".join(
             f"h {level['h']:g} s ({level['iterations']} iterations{'' if level['converged'] else ', not converged'})"

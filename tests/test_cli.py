@@ -364,3 +364,19 @@ def test_simulate_help_describes_the_command_and_its_exit_codes(capsys):
     text = capsys.readouterr().out
     assert "Run a plan in MuJoCo" in text and "exit codes" in text
     assert "  5    not executed: fell" in text and "  2    bad input: " in text
+
+
+def test_the_summary_names_the_joint_limits_a_run_had(go2_hop):
+    """No [joint_limits]: the URDF's, said so (not "the task file's overrides"); with some, their keys; --stock-limits."""
+    import dataclasses
+
+    from lietraj.run import summary
+    from lietraj.verdicts import format_summary
+
+    formulation_line = format_summary(summary(go2_hop)).splitlines()[1]
+    assert formulation_line.endswith("average dynamics, euler integration, force bound norm, all contact rows, the URDF's joint limits")
+    limited = dataclasses.replace(go2_hop, joint_limits={"*_calf_joint": {"velocity": 20.0}})
+    record = summary(limited)
+    assert record["joint_limit_overrides"] == ["*_calf_joint"]
+    assert "the URDF's joint limits with the task file's [joint_limits] for *_calf_joint" in format_summary(record)
+    assert "(--stock-limits)" in format_summary({**record, "stock_limits": True})
