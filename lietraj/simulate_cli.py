@@ -53,27 +53,27 @@ def run_simulate_command(args) -> int:
     """``lietraj simulate``: a table of the figures and the verdict last (or the report as JSON); exit 0 executed,
     5 not executed, 2 bad input (:data:`~lietraj.verdicts.SIMULATE_EXITS`)."""
     from .io import load_trajectory
+    from .preflight import check_output_dir, replace_into
     from .sim import simulate
     from .sim.control import PD_DAMPING_RATIO
 
     damping = PD_DAMPING_RATIO if args.damping is None else args.damping
     controller = args.controller or DEFAULT_CONTROLLER
     result = load_trajectory(args.trajectory)
-    if args.html is not None:  # before the simulation
-        from .preflight import check_output_dir
-
-        if args.html.is_dir():
-            raise ValueError(f"--html {args.html} is a folder; give a file")
-        check_output_dir(args.html.parent)
+    for flag, path in (("--png", args.png), ("--html", args.html)):  # before the simulation
+        if path is not None:
+            if path.is_dir():
+                raise ValueError(f"{flag} {path} is a folder; give a file")
+            check_output_dir(path.parent)
     report = simulate(result, controller=controller, frequency_hz=args.frequency, damping_ratio=damping, dt=args.dt)
     if args.png:
         from .viz.plots import plot_simulation
 
-        plot_simulation(result, report, args.png)
+        replace_into(args.png, lambda path: plot_simulation(result, report, path))  # whole or not at all
     if args.html:
         from .viz import write_html
 
-        write_html(result, args.html, simulated=report)
+        replace_into(args.html, lambda path: write_html(result, path, simulated=report))
     for path in (args.png, args.html):
         if path and not args.json:  # the JSON alone on standard output
             print(f"wrote {path}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import functools
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -531,3 +532,17 @@ def test_solve_simulate_refuses_a_height_map_with_blocks_before_the_solve(tmp_pa
     assert main(["solve", str(task), "--simulate", "--out", str(tmp_path / "out")]) == 2
     assert "a height map or blocks, not both" in one_line_error(capsys)
     assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_while_simulate_writes_its_player_leaves_no_half_file(go2_hop, tmp_path, monkeypatch):
+    """Ctrl-C in the middle of writing --html: exit 130, and the file is not there at all (not half written)."""
+    import lietraj.viz
+
+    def interrupted_write(result, path, simulated=None):
+        Path(path).write_text("<html>half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lietraj.viz, "write_html", interrupted_write)
+    save_result(go2_hop, tmp_path / "hop.npz")
+    assert main(["simulate", str(tmp_path / "hop.npz"), "--html", str(tmp_path / "sim.html")]) == 130
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hop.npz"]
