@@ -123,6 +123,15 @@ def test_blocks_and_pits_become_the_ground_the_plan_had():
     assert np.all(sim.model.geom_priority[sim.ground_geoms] > sim.model.geom_priority[robot_geoms].max())
 
 
+def test_touching_blocks_share_one_edge():
+    """Two stairs whose common edge is 0.425 + 0.175 and 1.35 - 0.75 (0.6 a rounding apart) build, each at its height."""
+    terrain = Terrain([Block((0.425, 0.0), (0.35, 2.0), 0.15), Block((1.35, 0.0), (1.5, 2.0), 0.3)])
+    assert terrain.blocks[0].bounds[0, 1] != terrain.blocks[1].bounds[0, 0]
+    sim = build_model(robot("g1"), terrain)
+    for x, height in ((0.4, 0.15), (0.599, 0.15), (0.601, 0.3), (1.0, 0.3)):
+        assert ground_height(sim, np.array([x, 0.0]))[0] == pytest.approx(height, abs=1e-9)
+
+
 def hilly(friction: float = 0.7) -> Terrain:
     """A non-square, asymmetric map over [-1.2, 1.2] x [-0.9, 0.9]: hills of 8 cm on a 7 cm rise, slopes up to 0.43."""
     i, j = np.meshgrid(np.arange(13), np.arange(10), indexing="ij")

@@ -172,7 +172,7 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
                             friction=[terrain.friction, 0.005, 0.0001], rgba=[0.8, 0.8, 0.8, 1], **ground)
     if not blocks:
         return
-    edges = [np.unique(np.concatenate([[-_GROUND_EXTENT, _GROUND_EXTENT]] + [b.bounds[a] for b in blocks])) for a in range(2)]
+    edges = [_distinct(np.concatenate([[-_GROUND_EXTENT, _GROUND_EXTENT]] + [b.bounds[a] for b in blocks])) for a in range(2)]
     for x0, x1 in zip(edges[0][:-1], edges[0][1:]):
         for y0, y1 in zip(edges[1][:-1], edges[1][1:]):
             middle = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
@@ -185,6 +185,13 @@ def _add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
             spec.worldbody.add_geom(name=f"ground_box_{x0:g}_{y0:g}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                                     pos=[middle[0], middle[1], (height + floor) / 2], friction=[friction, 0.005, 0.0001],
                                     rgba=[0.7, 0.7, 0.6, 1], **ground)
+
+
+def _distinct(values: np.ndarray, tolerance: float = 1e-9) -> np.ndarray:
+    """The sorted values, those within ``tolerance`` of the one before dropped: two blocks that touch (0.425 + 0.175
+    and 1.35 - 0.75) share one edge, not two a rounding apart with an empty cell between them."""
+    values = np.sort(values)
+    return values[np.r_[True, np.diff(values) > tolerance]]
 
 
 def _add_height_map(spec: mujoco.MjSpec, terrain: Terrain, ground: dict) -> None:
