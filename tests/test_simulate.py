@@ -17,7 +17,7 @@ from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import build_model, simulate
 from lietraj.sim.control import PlanReference
-from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
+from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, LINK_RADIUS, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
 from lietraj.terrain import Block, HeightMap, Terrain
 from test_own_robot import solo_task
@@ -121,6 +121,21 @@ def test_blocks_and_pits_become_the_ground_the_plan_had():
     assert checked > 30
     robot_geoms = np.r_[sim.contact_geoms, sim.link_geoms]  # the ground's friction is the one a contact takes
     assert np.all(sim.model.geom_priority[sim.ground_geoms] > sim.model.geom_priority[robot_geoms].max())
+
+
+@pytest.mark.parametrize("name", ["g1", "talos", "go2"])
+def test_no_capsule_inside_a_foot(name):
+    """Every segment of 1 mm or more gets a capsule but the G1's ankles' (pitch to roll joint, 3 cm above the sole at
+    the stance): each capsule built clears the soles by a capsule radius or more there."""
+    sim, model = build_model(robot(name)), robot(name).model
+    data = mujoco.MjData(sim.model)
+    data.qpos[:] = to_mujoco(robot(name).stance_q, np.zeros(model.nv))[0]
+    mujoco.mj_kinematics(sim.model, data)
+    lowest = [data.geom_xpos[g][2] - abs(sim.model.geom_size[g][1] * data.geom_xmat[g][8]) for g in sim.link_geoms]
+    assert min(lowest) - LINK_RADIUS >= LINK_RADIUS - 1e-9
+    built = {sim.model.geom(g).name[5:] for g in sim.link_geoms}
+    segments = {model.names[j] for j in range(2, model.njoints) if np.linalg.norm(model.jointPlacements[j].translation) > 1e-3}
+    assert segments - built == ({"left_ankle_roll_joint", "right_ankle_roll_joint"} if name == "g1" else set())
 
 
 def test_touching_blocks_share_one_edge():

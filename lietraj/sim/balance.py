@@ -9,20 +9,23 @@ f (3P,)
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
          f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
-         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits (every joint's in flight)
+         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits (every joint's in flight and
+                                                over the last hold before a take-off)
 
 with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
 (v_plan - v) the base's SE(3) PD (the plan's velocity and acceleration carried into the base frame); a_j*
 the same PD on the plan's joints (the base's and the support joints' tasks nearly off over the last hold before
-a take-off, :data:`TAKE_OFF_SHARE`); a_s* the world-frame PD of the unheld points the plan lands later (swing
-feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robot's mass, s :data:`LEAST_FORCE`. It applies
-tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
+a take-off, :data:`TAKE_OFF_SHARE`, the other joints' at :data:`TAKE_OFF_SHARE_OTHERS`); a_s* the world-frame PD of
+the unheld points the plan lands later (swing feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`);
+m the robot's mass, s :data:`LEAST_FORCE`. It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
 tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
 handstand). In stance the others' torque limits are left to MuJoCo's clipping: held in the problem, a wrist's
 limit stopped the hopscotch's push. In flight every joint's limit is a row: a clipped arm torque leaves the arms
-to be whipped about by the legs' motion (the big jump's wrists at 180 rad/s; docs/simulation.md). The
+to be whipped about by the legs' motion (the big jump's wrists at 180 rad/s; docs/simulation.md). So it is over
+the last hold before a take-off, the other joints' tasks relaxed too: the G1's push needs its upper body to move
+otherwise than planned, and its waist, held to the plan, was clipped (docs/simulation.md, "The G1"). The
 inequalities are solved exactly
 (null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
 limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
@@ -54,6 +57,10 @@ LEAST_FORCE = 0.3
 #: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
 TAKE_OFF_SHARE = 7e-5
+#: The other joints' task weights over that hold, as a share of their own; every joint's torque limit is then a row,
+#: as in flight. The plan's push is within the limits with held feet only if the upper body moves otherwise than
+#: planned: held to its plan, the G1's waist was asked for 140 to 840 N m (limit 50) and clipped (docs/simulation.md).
+TAKE_OFF_SHARE_OTHERS = 1e-3
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -257,13 +264,13 @@ class BalanceController:
             jacobian_s, drift_s = self._point_rows(swing)
             rows.append(np.sqrt(w["swing"]) * np.hstack([jacobian_s, np.zeros((3 * len(swing), nf))]))
             targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
-        joints = w["joints"] * np.where(self.supports, share, 1.0)
+        joints = w["joints"] * np.where(self.supports, share, TAKE_OFF_SHARE_OTHERS if share < 1 else 1.0)
         rows.append(np.sqrt(joints)[:, None] * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
         # inequalities: friction polygons, then the torque limits (tau = torque x + bias_j): the support joints' in
-        # stance, every joint's in flight
+        # stance, every joint's over the last hold before a take-off and in flight
         sides = len(self.cone)
         friction = np.zeros((sides * len(held), nv + nf))
         if held:
@@ -271,7 +278,7 @@ class BalanceController:
             for i, p in enumerate(held):
                 friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
         torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
-        limits = self.supports if held else np.ones_like(self.supports)
+        limits = self.supports if held and share == 1 else np.ones_like(self.supports)
         limited, effort, bias_j = torque[limits], self.effort[limits], bias[6:][limits]
         inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))

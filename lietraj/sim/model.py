@@ -103,6 +103,7 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     robot_geom = dict(contype=1, conaffinity=0, condim=3)  # touches the ground only; the ground's friction holds
 
     bodies = {0: spec.worldbody}
+    in_foot = _segments_in_feet(robot)
     for j in range(1, model.njoints):
         placement, inertia = model.jointPlacements[j], model.inertias[j]
         body = bodies[model.parents[j]].add_body(name=model.names[j], pos=placement.translation,
@@ -130,7 +131,7 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
             motor.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             motor.forcerange = [-effort, effort]
         segment = placement.translation
-        if np.linalg.norm(segment) > 1e-3:
+        if np.linalg.norm(segment) > 1e-3 and j not in in_foot:
             bodies[model.parents[j]].add_geom(name=f"link_{model.names[j]}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                                               fromto=np.concatenate([np.zeros(3), segment]), size=[LINK_RADIUS, 0, 0],
                                               rgba=[0.6, 0.6, 0.7, 1], **robot_geom)
@@ -149,6 +150,25 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     ids = lambda prefix: np.array([g for g in range(compiled.ngeom) if (compiled.geom(g).name or "").startswith(prefix)], dtype=int)
     contact_geoms = np.array([mujoco.mj_name2id(compiled, mujoco.mjtObj.mjOBJ_GEOM, f"contact_{n}") for n in contact_names], dtype=int)
     return SimModel(compiled, contact_names, contact_geoms, ids("link_"), ids("ground"))
+
+
+def _segments_in_feet(robot: Robot) -> set[int]:
+    """The joints whose segment from their parent joint lies within 2 :data:`LINK_RADIUS` above the sole of a foot
+    on that joint's body at the stance (the robot's contact points on the ground there): its capsule would be inside
+    the foot, and touch the ground whenever the contact spheres sink a centimetre (G1's ankle, pitch to roll joint:
+    its capsule ended 0.99 cm above the sole, and touched at landings, docs/simulation.md)."""
+    model, data = robot.model, robot.model.createData()
+    pin.forwardKinematics(model, data, robot.stance_q)
+    pin.updateFramePlacements(model, data)
+    soles: dict[int, float] = {}
+    for name in robot.contact_points:
+        frame = robot.frame_id(name)
+        height = data.oMf[frame].translation[2]
+        if abs(height) < 1e-3:  # on the ground at the stance
+            joint = model.frames[frame].parentJoint
+            soles[joint] = min(soles.get(joint, np.inf), height)
+    return {j for j, sole in soles.items() if j > 1 and
+            min(data.oMi[j].translation[2], data.oMi[model.parents[j]].translation[2]) - sole < 2 * LINK_RADIUS}
 
 
 def check_terrain(terrain: Terrain) -> None:
