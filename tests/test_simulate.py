@@ -21,7 +21,7 @@ from lietraj.robots import with_joint_limits
 from lietraj.sim import balance
 from lietraj.sim.control import PlanReference
 from lietraj.sim.run import _speed_figures, _unplanned_touches
-from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
+from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, LINK_RADIUS, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
 from lietraj.terrain import Block, HeightMap, Terrain
 from test_own_robot import solo_task
@@ -125,6 +125,30 @@ def test_blocks_and_pits_become_the_ground_the_plan_had():
     assert checked > 30
     robot_geoms = np.r_[sim.contact_geoms, sim.link_geoms]  # the ground's friction is the one a contact takes
     assert np.all(sim.model.geom_priority[sim.ground_geoms] > sim.model.geom_priority[robot_geoms].max())
+
+
+@pytest.mark.parametrize("name", ["g1", "talos", "go2"])
+def test_no_capsule_inside_a_foot(name):
+    """Every segment of 1 mm or more gets a capsule but the G1's ankles' (pitch to roll joint, 3 cm above the sole at
+    the stance): each capsule built clears the soles by a capsule radius or more there."""
+    sim, model = build_model(robot(name)), robot(name).model
+    data = mujoco.MjData(sim.model)
+    data.qpos[:] = to_mujoco(robot(name).stance_q, np.zeros(model.nv))[0]
+    mujoco.mj_kinematics(sim.model, data)
+    lowest = [data.geom_xpos[g][2] - abs(sim.model.geom_size[g][1] * data.geom_xmat[g][8]) for g in sim.link_geoms]
+    assert min(lowest) - LINK_RADIUS >= LINK_RADIUS - 1e-9
+    built = {sim.model.geom(g).name[5:] for g in sim.link_geoms}
+    segments = {model.names[j] for j in range(2, model.njoints) if np.linalg.norm(model.jointPlacements[j].translation) > 1e-3}
+    assert segments - built == ({"left_ankle_roll_joint", "right_ankle_roll_joint"} if name == "g1" else set())
+
+
+def test_touching_blocks_share_one_edge():
+    """Two stairs whose common edge is 0.425 + 0.175 and 1.35 - 0.75 (0.6 a rounding apart) build, each at its height."""
+    terrain = Terrain([Block((0.425, 0.0), (0.35, 2.0), 0.15), Block((1.35, 0.0), (1.5, 2.0), 0.3)])
+    assert terrain.blocks[0].bounds[0, 1] != terrain.blocks[1].bounds[0, 0]
+    sim = build_model(robot("g1"), terrain)
+    for x, height in ((0.4, 0.15), (0.599, 0.15), (0.601, 0.3), (1.0, 0.3)):
+        assert ground_height(sim, np.array([x, 0.0]))[0] == pytest.approx(height, abs=1e-9)
 
 
 def hilly(friction: float = 0.7) -> Terrain:
