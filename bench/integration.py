@@ -36,9 +36,10 @@ SHOWN = ("angular_momentum", "linear_momentum", "com_acceleration", "rollout_bas
 
 
 def uniform_text(text: str, h: float) -> str:
-    """The task file's text with every phase's own step removed and the task's step ``h``."""
+    """The task file's text with every phase's own step removed and the task's step ``h`` (a [flip]'s too)."""
     head, _, phases = text.partition("[[phases]]")
-    return with_keys(head, {"h": repr(h)}) + "[[phases]]" + re.sub(r"^h = .*\n", "", phases, flags=re.M)
+    phases = re.sub(r"^h = .*\n", "", phases, flags=re.M).replace("[flip]\n", f"[flip]\nflight_step = {h!r}\naround_steps = []\n")
+    return with_keys(head, {"h": repr(h)}) + "[[phases]]" + phases
 
 
 def variants(task: str, uniform: float, folder: Path) -> list[tuple[str, Path]]:

@@ -48,6 +48,7 @@ import numpy as np
 
 import pinocchio as pin
 
+from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import HintSpec, Problem, SuccessSpec, build_problem
@@ -59,7 +60,7 @@ from .terrain import FLAT, Terrain
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
 _TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "upside_down_phase", "flip_tilt", "joint_limits", "total_duration",
-             "target_yaw", "target_rpy", "target_quaternion", "terrain"}
+             "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
@@ -113,12 +114,13 @@ class TaskSpec:
     force_rate: float | None
     hint: HintSpec | None
     success: SuccessSpec
-    body_clearance: bool | tuple[str, ...]
+    body_clearance: bool | tuple[str, ...] | None
     upside_down_phase: int | None
     flip_tilt: float | None
     joint_limits: dict[str, JointLimits] | None
     terrain: Terrain
     total_duration: tuple[float, float] | None
+    flip: Flip | None = None
 
     @property
     def robot_name(self) -> str:
@@ -141,6 +143,8 @@ def read_task(task: str | Path) -> TaskSpec:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{path}: not valid TOML: {error}") from None
+    if "flip" in raw:
+        raw = {"h": FAR_STEP, **raw}
 
     def fail(message: str):
         raise ValueError(f"{path}: {message}")
@@ -194,6 +198,18 @@ def read_task(task: str | Path) -> TaskSpec:
         else:
             duration = number(duration, f"phases[{i}].duration", positive=True)
         phases.append(Phase(tuple(phase["contacts"]), duration, step))
+    file_phases, pieces = len(phases), [[i] for i in range(len(phases))]
+    flip = None
+    if "flip" in raw:
+        flip = read_flip_table(raw["flip"], phases, fail, check_keys, number)
+        raw = flip_keys(flip, raw)
+        phases, pieces = split_phases(phases, flip, number(raw["h"], "h", positive=True), fail)
+
+    def piece(index: int, key: str) -> int:
+        """The split phase of the file's phase ``index`` (one piece: a phase [flip] splits cannot be named)."""
+        if len(pieces[index]) != 1:
+            fail(f"{key} names phase {index}, which [flip] splits where its step changes: give that phase its own h")
+        return pieces[index][0]
     total_duration = None
     if "total_duration" in raw:
         total_duration = tuple(number(d, "total_duration") for d in range_of(raw["total_duration"], "total_duration"))
@@ -205,17 +221,22 @@ def read_task(task: str | Path) -> TaskSpec:
         if "ramp" in hint:
             given["ramp"] = bool(hint["ramp"])
         hint = HintSpec(int(hint["phase"]), number(hint["angle"], "orientation_hint.angle"), **given)
-        if not 0 <= hint.phase < len(phases):
-            fail(f"orientation_hint.phase {hint.phase} is not a phase index (0..{len(phases) - 1})")
+        if not 0 <= hint.phase < file_phases:
+            fail(f"orientation_hint.phase {hint.phase} is not a phase index (0..{file_phases - 1})")
+        hint = dataclasses.replace(hint, phase=piece(hint.phase, "orientation_hint.phase"))
     success = raw.get("success", {})
     check_keys(success, _SUCCESS_KEYS, (), "success: ")
     flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
     inverted_phase, upside_down_phase = success.get("inverted_phase"), raw.get("upside_down_phase")
     for key, index in (("success.inverted_phase", inverted_phase), ("upside_down_phase", upside_down_phase)):
-        if index is not None and (isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(phases)):
-            fail(f"{key} must be a phase index (0..{len(phases) - 1}), got {index!r}")
-    body_clearance = raw.get("body_clearance", _DEFAULTS["body_clearance"])
-    if isinstance(body_clearance, list) and body_clearance and all(isinstance(p, str) for p in body_clearance):
+        if index is not None and (isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < file_phases):
+            fail(f"{key} must be a phase index (0..{file_phases - 1}), got {index!r}")
+    inverted_phase, upside_down_phase = (None if index is None else piece(index, key) for key, index in
+                                         (("success.inverted_phase", inverted_phase), ("upside_down_phase", upside_down_phase)))
+    body_clearance = raw.get("body_clearance", None if flip else _DEFAULTS["body_clearance"])
+    if body_clearance is None:
+        pass  # a flip's, chosen by the robot (load_problem: flip_clearance)
+    elif isinstance(body_clearance, list) and body_clearance and all(isinstance(p, str) for p in body_clearance):
         body_clearance = tuple(body_clearance)
     elif not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true, false or a list of joint-name patterns, got {body_clearance!r}")
@@ -284,6 +305,7 @@ def read_task(task: str | Path) -> TaskSpec:
         joint_limits=joint_limits,
         terrain=FLAT if terrain is None else terrain,
         total_duration=total_duration,
+        flip=flip,
     )
 
 
@@ -340,7 +362,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             force_rate=force_rate,
             hint=spec.hint,
             success=spec.success,
-            body_clearance=spec.body_clearance,
+            body_clearance=flip_clearance(robot) if spec.body_clearance is None else spec.body_clearance,
             terrain=spec.terrain,
             upside_down_phase=spec.upside_down_phase,
             flip_tilt=spec.flip_tilt,

@@ -18,6 +18,7 @@ SECTIONS = {
     ("lietraj/tasks.py", "_HINT_KEYS"): "`[orientation_hint]`",
     ("lietraj/tasks.py", "_SUCCESS_KEYS"): "`[success]`",
     ("lietraj/tasks.py", "_LIMIT_KEYS"): "`[joint_limits]`",
+    ("lietraj/flip.py", "_FLIP_KEYS"): "`[flip]`",
     ("lietraj/task_terrain.py", "_TERRAIN_KEYS"): "`[terrain]`",
     ("lietraj/task_terrain.py", "_BLOCK_KEYS"): "`[[terrain.blocks]]`",
     ("lietraj/task_terrain.py", "_MAP_KEYS"): "`[terrain.height_map]`",

@@ -1,0 +1,150 @@
+"""A flip as one table: ``[flip]`` in a task file -> the keys and steps per phase of a flip that verifies.
+
+``[flip]`` names the flight phase, the axis (``"pitch"``, ``"roll"`` or a vector, world frame) and the
+signed turns. :func:`flip_keys` gives the task file's keys that make the flip (the upside-down row, the
+flip plane, the success check, the warm start's turn, the clearance, the costs), each used only where the
+file leaves the key out; :func:`split_phases` gives every phase without its own ``h`` its steps: fine in
+the flight, finer near take-off and touch-down, the task's ``h`` further out, splitting a phase where its
+step changes. The defaults are the three verified flips' (docs/guide/task-files.md, ``[flip]``, says why).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .phases import Phase
+from .robots import Robot
+
+_FLIP_KEYS = {"phase", "axis", "turns", "flight_step", "around_steps"}
+AXES = {"pitch": (0.0, 1.0, 0.0), "roll": (1.0, 0.0, 0.0)}
+#: s: the flight's step, the steps' bands ([seconds, step] outward from take-off and touch-down), the task's h.
+FLIGHT_STEP = 0.0125
+AROUND_STEPS = ((0.3, 0.025),)
+FAR_STEP = 0.05
+#: The top-level keys a flip sets where the file does not (the index keys are filled in by :func:`flip_keys`).
+TASK_DEFAULTS = {"h": FAR_STEP, "flip_tilt": 0.26, "w_a": 1e-6, "contact_rows": "independent"}
+
+
+@dataclass(frozen=True)
+class Flip:
+    """One turn (``turns`` +-1, by the right-hand rule) about the world ``axis`` (unit) over the flight
+    phase ``phase`` (an index of the file's phases), with the step ``flight_step`` in it and the
+    ``around_steps`` bands (seconds, step) on either side."""
+
+    phase: int
+    axis: tuple[float, float, float]
+    turns: int
+    flight_step: float = FLIGHT_STEP
+    around_steps: tuple[tuple[float, float], ...] = AROUND_STEPS
+
+    @property
+    def angle(self) -> float:
+        """The turn, rad."""
+        return 2.0 * math.pi * self.turns
+
+
+def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], None], check_keys: Callable,
+                    number: Callable) -> Flip:
+    """The ``[flip]`` table, checked against the file's phases; errors go through ``fail`` (one line each)."""
+    if not isinstance(table, dict):
+        fail("flip must be a table ([flip])")
+    check_keys(table, _FLIP_KEYS, ("axis", "turns"), "flip: ")
+    flights = [i for i, phase in enumerate(phases) if not phase.contacts]
+    if "phase" in table:
+        index = table["phase"]
+        if isinstance(index, bool) or not isinstance(index, int) or index not in flights:
+            fail(f"flip.phase must be the index of a flight phase (contacts = []): {flights}, got {index!r}")
+    elif len(flights) != 1:
+        fail(f"flip.phase: give the flight phase's index; the phases have {len(flights)} flights {flights}")
+    else:
+        index = flights[0]
+    axis = table["axis"]
+    if isinstance(axis, str):
+        if axis not in AXES:
+            fail(f"flip.axis must be \"pitch\", \"roll\" or a vector [x, y, z], got {axis!r}")
+        axis = AXES[axis]
+    elif isinstance(axis, list) and len(axis) == 3:
+        axis = tuple(number(a, "flip.axis") for a in axis)
+        norm = math.sqrt(sum(a * a for a in axis))
+        if not norm > 1e-9:
+            fail("flip.axis must not be zero")
+        axis = tuple(a / norm for a in axis)
+        if abs(axis[2]) > math.sqrt(0.5):
+            fail(f"flip.axis {list(table['axis'])} is within 45 degrees of the vertical: a half turn about it does not turn the base upside down")
+    else:
+        fail(f"flip.axis must be \"pitch\", \"roll\" or a vector [x, y, z], got {axis!r}")
+    turns = table["turns"]
+    if turns not in (1, -1) or isinstance(turns, bool):
+        fail(f"flip.turns must be 1 or -1 (one turn, its sign by the right-hand rule about the axis), got {turns!r}")
+    flight_step = number(table.get("flight_step", FLIGHT_STEP), "flip.flight_step", positive=True)
+    around = table.get("around_steps", [list(band) for band in AROUND_STEPS])
+    if not isinstance(around, list) or not all(isinstance(band, list) and len(band) == 2 for band in around):
+        fail(f"flip.around_steps must be a list of [seconds, step] pairs, got {around!r}")
+    around = tuple((number(s, "flip.around_steps", positive=True), number(h, "flip.around_steps", positive=True)) for s, h in around)
+    return Flip(index, axis, int(turns), flight_step, around)
+
+
+def flip_keys(flip: Flip, raw: dict) -> dict:
+    """The task file's top-level keys with the flip's where the file leaves them out (indices: the file's phases)."""
+    success = raw.get("success", {})
+    if isinstance(success, dict) and "flip_axis" not in success:
+        success = {**success, "flip_axis": list(flip.axis)}
+    generated = {**TASK_DEFAULTS, "upside_down_phase": flip.phase,
+                 "orientation_hint": {"phase": flip.phase, "axis": list(flip.axis), "angle": flip.angle}}
+    return {**generated, **raw, "success": success}
+
+
+def flip_clearance(robot: Robot) -> tuple[str, ...]:
+    """The joints whose origins a flip keeps above the ground where the file sets no ``body_clearance``: every
+    joint but those of a leg that ends in a flat foot (a contact group of more than one point), whose
+    corners' own rows keep it up."""
+    model = robot.model
+    flat_feet = [model.frames[model.getFrameId(point)].parentJoint for points in robot.contact_groups.values() if len(points) > 1
+                 for point in points]
+    return tuple(model.names[j] for j in range(1, model.njoints)
+                 if j == 1 or not any(foot in model.subtrees[j] for foot in flat_feet))
+
+
+def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str], None]) -> tuple[list[Phase], list[list[int]]]:
+    """The phases with the flip's steps, and for each of the file's phases the indices of its pieces.
+
+    A phase with its own ``h`` keeps it; the flight gets ``flight_step``; another phase gets, over each
+    part of it at a distance in time from the flight within a band of ``around_steps``, that band's step,
+    and ``h`` beyond the last band, split where the step changes. A phase whose duration is a range is not
+    split: it gets the step of the band at its edge nearest the flight."""
+    starts = [0.0]
+    for phase in phases:
+        starts.append(starts[-1] + phase.nominal_duration)
+    take_off, touch_down = starts[flip.phase], starts[flip.phase + 1]
+    edges = [0.0]
+    for seconds, _ in flip.around_steps:
+        edges.append(edges[-1] + seconds)
+    bands = [(edges[b], edges[b + 1], step) for b, (_, step) in enumerate(flip.around_steps)] + [(edges[-1], math.inf, h)]
+    split: list[Phase] = []
+    pieces: list[list[int]] = []
+    for i, phase in enumerate(phases):
+        if phase.h is not None or i == flip.phase:
+            pieces.append([len(split)])
+            split.append(phase if phase.h is not None else Phase(phase.contacts, phase.duration, flip.flight_step))
+            continue
+        before = i < flip.phase
+        near, far = (take_off - starts[i + 1], take_off - starts[i]) if before else (starts[i] - touch_down, starts[i + 1] - touch_down)
+        if phase.duration_range is not None:
+            pieces.append([len(split)])
+            split.append(Phase(phase.contacts, phase.duration, next(step for _, end, step in bands if near < end)))
+            continue
+        parts = []
+        for low, high, step in bands:
+            length = min(far, high) - max(near, low)
+            if length > 1e-9:
+                count = length / step
+                if abs(count - round(count)) > 1e-6 * max(1.0, count):
+                    fail(f"phases[{i}]: its {length:g} s from {max(near, low):g} to {min(far, high):g} s {'before' if before else 'after'} "
+                         f"the flight take [flip]'s step {step:g} s, not a whole number of steps: change its duration or give it its own h")
+                parts.append(Phase(phase.contacts, round(round(count) * step, 12), step))
+        parts = parts[::-1] if before else parts
+        pieces.append(list(range(len(split), len(split) + len(parts))))
+        split += parts
+    return split, pieces

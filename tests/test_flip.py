@@ -1,0 +1,121 @@
+"""A flip as one table: ``[flip]`` generates the keys and steps of the verified flips; the file's keys win."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lietraj.formulation import Costs
+from lietraj.problem import HintSpec
+from lietraj.tasks import load_problem, read_task
+
+FEET = '["left_foot", "right_foot"]'
+
+
+def flip_file(tmp_path, flip='axis = "pitch"\nturns = -1', top="", stance=1.0, flight=0.4, robot="tiny", feet=FEET, extra=""):
+    """A stance, a flight and a stance, with a [flip] table: a flip in as few lines as a user writes it."""
+    path = tmp_path / "flip.toml"
+    path.write_text(f'robot = "{robot}"\ntarget_displacement = [-0.5, 0.0, 0.0]\n{top}\n'
+                    f"[[phases]]\ncontacts = {feet}\nduration = {stance}\n[[phases]]\ncontacts = []\nduration = {flight}\n"
+                    f"[[phases]]\ncontacts = {feet}\nduration = {stance}\n[flip]\n{flip}\n{extra}")
+    return path
+
+
+def test_flip_table_generates_the_rows_steps_hint_and_success(tmp_path):
+    """The defaults: steps 0.05 / 0.025 (0.3 s on either side) / 0.0125 in flight, the stances split where the
+    step changes, the upside-down row at the flight's middle node, the flip plane, the success check and a
+    turn of -2 pi over the flight in the warm start, every joint origin but a flat foot's leg's above the ground,
+    w_a = 1e-6."""
+    spec = read_task(flip_file(tmp_path))
+    assert [(bool(p.contacts), p.duration, p.h) for p in spec.phases] == [
+        (True, 0.7, 0.05), (True, 0.3, 0.025), (False, 0.4, 0.0125), (True, 0.3, 0.025), (True, 0.7, 0.05)]
+    assert spec.h == 0.05 and spec.upside_down_phase == 2 and spec.flip_tilt == 0.26
+    assert spec.hint == HintSpec(2, -2 * np.pi, (0.0, 1.0, 0.0)) and spec.success.flip_axis == (0.0, 1.0, 0.0)
+    assert spec.body_clearance is None and spec.costs == Costs(w_a=1e-6) and spec.formulation.contact_rows == "independent"
+    problem = load_problem(flip_file(tmp_path))
+    flight = [k for k, active in enumerate(problem.schedule) if not active]
+    assert flight == list(range(26, 58)) and problem.upside_down_nodes == (42,)
+    assert np.allclose(problem.steps, [0.05] * 14 + [0.025] * 12 + [0.0125] * 32 + [0.025] * 12 + [0.05] * 14)
+    assert problem.flip_plane == ((0.0, 1.0, 0.0), 0.26) and problem.orientation_hint.first == 26
+    assert problem.clearance_points == ("root_joint_origin", "shoulder_origin")  # not the legs of the flat feet (toe, heel)
+
+
+def test_flip_table_builds_the_hand_written_g1_back_flip(tmp_path):
+    """With the old file's own w_q and clearance, the table builds the problem the hand-written
+    g1-backflip-verified (before [flip]) stated: its steps, schedule, rows and hint."""
+    limits = ('[joint_limits]\n"*_ankle_*_joint" = { effort = 50.0, velocity = 37.0 }\n'
+              '"waist_roll_joint" = { effort = 50.0, velocity = 37.0 }\n"waist_pitch_joint" = { effort = 50.0, velocity = 37.0 }\n')
+    table = load_problem(flip_file(tmp_path, robot="g1", top='w_q = 1e-9\nbody_clearance = ["*_elbow_joint", "*_wrist_*"]', extra=limits))
+    phases = "".join(f"[[phases]]\ncontacts = {FEET if contact else '[]'}\nduration = {duration}\nh = {h}\n" for contact, duration, h in
+                     ((1, 0.5, 0.05), (1, 0.2, 0.05), (1, 0.3, 0.025), (0, 0.4, 0.0125), (1, 0.3, 0.025), (1, 0.7, 0.05)))
+    old = tmp_path / "old.toml"
+    old.write_text('robot = "g1"\nh = 0.05\ntarget_displacement = [-0.5, 0.0, 0.0]\nw_q = 1e-9\nw_a = 1e-6\n'
+                   'body_clearance = ["*_elbow_joint", "*_wrist_*"]\nupside_down_phase = 3\ncontact_rows = "independent"\n'
+                   'flip_tilt = 0.26\n' + phases + '[orientation_hint]\nphase = 3\naxis = [0.0, 1.0, 0.0]\nangle = -6.283185307179586\n'
+                   '[success]\nflip_axis = [0.0, 1.0, 0.0]\n' + limits)
+    hand = load_problem(old)
+    assert np.allclose(table.steps, hand.steps) and table.schedule == hand.schedule
+    for field in ("upside_down_nodes", "flip_plane", "orientation_hint", "clearance_points", "costs", "formulation"):
+        assert getattr(table, field) == getattr(hand, field), field
+    assert np.array_equal(table.flip_axis, hand.flip_axis) and np.array_equal(table.robot.model.effortLimit, hand.robot.model.effortLimit)
+
+
+def test_keys_the_file_sets_override_the_flip(tmp_path):
+    top = ('h = 0.04\nflip_tilt = 0.2\nw_a = 1e-4\nbody_clearance = false\ncontact_rows = "all"\nupside_down_phase = 0\n'
+           '[orientation_hint]\nphase = 1\nangle = 1.0\n[success]\nflip_axis = [1.0, 0.0, 0.0]\n')
+    path = flip_file(tmp_path, flip='axis = [0.0, 2.0, 0.0]\nturns = 1\nflight_step = 0.02\naround_steps = [[0.12, 0.01], [0.2, 0.02]]',
+                     stance=0.4)
+    text = path.read_text().replace("[[phases]]", top + "[[phases]]", 1)
+    path.write_text(text.replace("duration = 0.4\n[[phases]]", "duration = 0.4\nh = 0.1\n[[phases]]", 1))
+    spec = read_task(path)
+    assert [(p.duration, p.h) for p in spec.phases] == [(0.4, 0.1), (0.4, 0.02), (0.12, 0.01), (0.2, 0.02), (0.08, 0.04)]
+    assert (spec.h, spec.flip_tilt, spec.costs.w_a, spec.body_clearance, spec.formulation.contact_rows) == (0.04, 0.2, 1e-4, False, "all")
+    assert spec.upside_down_phase == 0 and spec.hint == HintSpec(1, 1.0) and spec.success.flip_axis == (1.0, 0.0, 0.0)
+    assert spec.flip.axis == (0.0, 1.0, 0.0) and spec.flip.angle == 2 * np.pi
+
+
+def test_no_bands_around_the_flight_make_one_step_outside_it(tmp_path):
+    spec = read_task(flip_file(tmp_path, flip='axis = "roll"\nturns = -1\nflight_step = 0.05\naround_steps = []'))
+    assert [(p.duration, p.h) for p in spec.phases] == [(1.0, 0.05), (0.4, 0.05), (1.0, 0.05)]
+    assert spec.hint == HintSpec(1, -2 * np.pi, (1.0, 0.0, 0.0))
+
+
+BAD_FLIPS = {
+    "yaw axis": ('axis = "yaw"\nturns = -1', 'flip.axis must be "pitch", "roll" or a vector'),
+    "vertical axis": ("axis = [0.1, 0.0, 1.0]\nturns = -1", "within 45 degrees of the vertical"),
+    "two turns": ('axis = "pitch"\nturns = 2', "flip.turns must be 1 or -1"),
+    "no turns": ('axis = "pitch"', r"flip: missing key 'turns'"),
+    "unknown key": ('axis = "pitch"\nturns = 1\nheight = 1', r"flip: unknown key 'height'"),
+    "a stance": ('axis = "pitch"\nturns = 1\nphase = 0', r"flip.phase must be the index of a flight phase \(contacts = \[\]\): \[1\], got 0"),
+    "bad bands": ('axis = "pitch"\nturns = 1\naround_steps = [0.3, 0.025]', r"flip.around_steps must be a list of \[seconds, step\] pairs"),
+    "not whole": ('axis = "pitch"\nturns = 1\naround_steps = [[0.31, 0.025]]', r"phases\[0\]: its 0.31 s from 0 to 0.31 s before the flight take \[flip\]'s step 0.025 s, not a whole number"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_FLIPS))
+def test_a_bad_flip_table_gives_one_clear_error(tmp_path, case):
+    flip, message = BAD_FLIPS[case]
+    with pytest.raises(ValueError, match=message) as error:
+        read_task(flip_file(tmp_path, flip=flip))
+    assert "flip.toml" in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_key_cannot_name_a_phase_the_flip_splits(tmp_path):
+    with pytest.raises(ValueError, match="success.inverted_phase names phase 0, which \\[flip\\] splits"):
+        read_task(flip_file(tmp_path, extra="[success]\ninverted_phase = 0\n"))
+    path = flip_file(tmp_path, flip='axis = "pitch"\nturns = -1')
+    path.write_text(path.read_text().replace("duration = 0.4\n", "duration = 0.4\n[[phases]]\ncontacts = []\nduration = 0.2\n", 1))
+    with pytest.raises(ValueError, match=r"flip.phase: give the flight phase's index; the phases have 2 flights \[1, 2\]"):
+        read_task(path)
+
+
+def test_a_flip_keeps_every_joint_but_a_flat_foot_s_leg_above_the_ground():
+    """The G1 (four-corner feet): the base, the waist and the arms; the Go2 (point feet): every joint."""
+    from lietraj.flip import flip_clearance
+    from lietraj.robots import load_robot
+
+    g1 = flip_clearance(load_robot("g1"))
+    assert g1[:4] == ("root_joint", "waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint") and len(g1) == 18
+    assert not [joint for joint in g1 if "hip" in joint or "knee" in joint or "ankle" in joint]
+    go2 = load_robot("go2")
+    assert flip_clearance(go2) == tuple(go2.model.names)[1:]
