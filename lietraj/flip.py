@@ -2,10 +2,12 @@
 
 ``[flip]`` names the flight phase, the axis (``"pitch"``, ``"roll"`` or a vector, world frame) and the
 signed turns. :func:`flip_keys` gives the task file's keys that make the flip (the upside-down row, the
-flip plane, the success check, the warm start's turn, the clearance, the costs), each used only where the
-file leaves the key out; :func:`split_phases` gives every phase without its own ``h`` its steps: fine in
-the flight, finer near take-off and touch-down, the task's ``h`` further out, splitting a phase where its
-step changes. The defaults are the three verified flips' (docs/guide/task-files.md, ``[flip]``, says why).
+flip plane, the success check, the warm start's turn, the cost, the contact rows), each used only where
+the file leaves the key out, and :func:`flip_clearance` the joints kept above the ground;
+:func:`split_phases` gives every phase without its own ``h`` its steps: fine in the flight, finer near
+take-off and touch-down, the task's ``h`` (default :data:`FAR_STEP`) further out, splitting a phase where
+its step changes. The defaults are the three verified flips' (docs/guide/task-files.md, ``[flip]``, says
+why).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ FLIGHT_STEP = 0.0125
 AROUND_STEPS = ((0.3, 0.025),)
 FAR_STEP = 0.05
 #: The top-level keys a flip sets where the file does not (the index keys are filled in by :func:`flip_keys`).
-TASK_DEFAULTS = {"h": FAR_STEP, "flip_tilt": 0.26, "w_a": 1e-6, "contact_rows": "independent"}
+TASK_DEFAULTS = {"flip_tilt": 0.26, "w_a": 1e-6, "contact_rows": "independent"}
 
 
 @dataclass(frozen=True)

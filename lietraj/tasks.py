@@ -17,7 +17,9 @@ optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
 ``inverted_phase`` (the base upside down over most of that phase), an optional
 ``upside_down_phase`` (a constraint: the base upside down at that phase's middle node), an optional
 ``flip_tilt`` (rad, with ``success.flip_axis``: the base's axis along the flip axis within that angle of
-it at every node, so that the turn stays about that axis), and an
+it at every node, so that the turn stays about that axis), an
+optional ``[flip]`` table (:mod:`lietraj.flip`: a flip's rows, hint, success check, steps and clearance,
+where the file sets none; ``h`` then defaults to 0.05), and an
 optional ``[terrain]`` table (:mod:`lietraj.terrain`; flat ground without it):
 ``friction`` (the ground's, default 0.9), ``edge`` (m, the width of a block
 edge's smooth band, default 0.02), ``[[terrain.blocks]]`` with ``center`` and
