@@ -58,7 +58,9 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
         index = table["phase"]
         if isinstance(index, bool) or not isinstance(index, int) or index not in flights:
             fail(f"flip.phase must be the index of a flight phase (contacts = []): {flights}, got {index!r}")
-    elif len(flights) != 1:
+    elif not flights:
+        fail("flip needs a flight phase (contacts = [])")
+    elif len(flights) > 1:
         fail(f"flip.phase: give the flight phase's index; the phases have {len(flights)} flights {flights}")
     else:
         index = flights[0]
@@ -99,9 +101,9 @@ def flip_keys(flip: Flip, raw: dict) -> dict:
 
 
 def flip_clearance(robot: Robot) -> tuple[str, ...]:
-    """The joints whose origins a flip keeps above the ground where the file sets no ``body_clearance``: every
-    joint but those of a leg that ends in a flat foot (a contact group of more than one point), whose
-    corners' own rows keep it up."""
+    """The joints whose origins a flip keeps above the ground where the file sets no ``body_clearance``: the
+    base's and every joint but those of a leg that ends in a flat foot (a contact group of more than one
+    point), whose corners' own rows keep it up."""
     model = robot.model
     flat_feet = [model.frames[model.getFrameId(point)].parentJoint for points in robot.contact_groups.values() if len(points) > 1
                  for point in points]

@@ -235,12 +235,11 @@ def read_task(task: str | Path) -> TaskSpec:
             fail(f"{key} must be a phase index (0..{file_phases - 1}), got {index!r}")
     inverted_phase, upside_down_phase = (None if index is None else piece(index, key) for key, index in
                                          (("success.inverted_phase", inverted_phase), ("upside_down_phase", upside_down_phase)))
+    # None: a flip's, chosen by the robot (load_problem: flip_clearance)
     body_clearance = raw.get("body_clearance", None if flip else _DEFAULTS["body_clearance"])
-    if body_clearance is None:
-        pass  # a flip's, chosen by the robot (load_problem: flip_clearance)
-    elif isinstance(body_clearance, list) and body_clearance and all(isinstance(p, str) for p in body_clearance):
+    if isinstance(body_clearance, list) and body_clearance and all(isinstance(p, str) for p in body_clearance):
         body_clearance = tuple(body_clearance)
-    elif not isinstance(body_clearance, bool):
+    elif body_clearance is not None and not isinstance(body_clearance, bool):
         fail(f"body_clearance must be true, false or a list of joint-name patterns, got {body_clearance!r}")
     force_rate = raw.get("force_rate", _DEFAULTS["force_rate"])
     formulation = made(lambda: Formulation(**{key: raw[key] for key in _FORMULATION_KEYS if key in raw}))

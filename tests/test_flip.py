@@ -107,6 +107,9 @@ def test_a_key_cannot_name_a_phase_the_flip_splits(tmp_path):
     path.write_text(path.read_text().replace("duration = 0.4\n", "duration = 0.4\n[[phases]]\ncontacts = []\nduration = 0.2\n", 1))
     with pytest.raises(ValueError, match=r"flip.phase: give the flight phase's index; the phases have 2 flights \[1, 2\]"):
         read_task(path)
+    path.write_text(flip_file(tmp_path).read_text().replace("contacts = []", 'contacts = ["left_foot"]'))
+    with pytest.raises(ValueError, match=r"flip needs a flight phase \(contacts = \[\]\)"):
+        read_task(path)
 
 
 def test_a_flip_keeps_every_joint_but_a_flat_foot_s_leg_above_the_ground():
