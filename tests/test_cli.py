@@ -12,6 +12,7 @@ import pytest
 
 import lietraj
 import lietraj.io
+import lietraj.io.results
 import lietraj.robots
 import lietraj.run
 import lietraj.tasks
@@ -192,7 +193,7 @@ def test_ctrl_c_while_writing_leaves_no_partial_file(go2_hop, task, tmp_path, mo
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(lietraj.io.np, "savez_compressed", interrupted)
+    monkeypatch.setattr(lietraj.io.results.np, "savez_compressed", interrupted)
     out = tmp_path / "out"
     assert main(["solve", str(task), "--out", str(out), "--no-viz", "--quiet"]) == 130
     assert one_line(capsys) == "lietraj: interrupted"
