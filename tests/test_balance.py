@@ -15,6 +15,7 @@ from lietraj import Phase, build_problem
 from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import simulate
+from lietraj.sim import balance
 from lietraj.sim.balance import BalanceController, least_squares, support_joints
 from lietraj.sim.control import PlanReference
 from test_simulate import one_line_error, robot, standing_plan
@@ -140,3 +141,21 @@ def test_bad_balance_gains_are_one_line_and_exit_2(go2_hop, tmp_path, capsys):
     path = save_result(go2_hop, tmp_path / "hop.npz")
     assert main(["simulate", str(path), "--controller", "balance", "--damping", "0"]) == 2
     assert "must be positive" in one_line_error(capsys)
+
+
+def test_the_joints_are_held_to_their_speed_limits():
+    """A joint at its velocity limit with its plan far ahead: the PD would carry it past (main's controller did);
+    the speed rows keep v_j + a_j T within the limit, a = the free-floating dynamics' under the torques."""
+    talos = robot("talos")
+    plan = talos_standing(0.2, verify=False)
+    flight = dataclasses.replace(plan, in_contact=np.zeros_like(plan.in_contact), forces=np.zeros_like(plan.forces))
+    model = talos.model
+    knees = np.array([model.names[j] in ("leg_left_4_joint", "leg_right_4_joint") for j in range(2, model.njoints)])
+    q, v = plan.q[2].copy(), plan.v[2].copy()
+    limit = model.velocityLimit[6:]
+    v[6:][knees] = limit[knees]
+    q[7:][knees] -= 0.5  # the plan 0.5 rad ahead: the PD accelerates the knees on
+    tau = BalanceController(flight, talos)(0.1, q, v, flight)
+    a = pin.aba(model, model.createData(), q, v, np.r_[np.zeros(6), tau])
+    speed = v[6:] + a[6:] * balance.SPEED_HORIZON_S
+    assert np.all(np.abs(speed[knees]) <= limit[knees] * (1 + 1e-6))

@@ -55,6 +55,15 @@ LEAST_FORCE = 0.3
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
 TAKE_OFF_SHARE = 7e-5
 
+# -- joint speed limits (rows |v_j + a_j T| <= SPEED_SHARE vmax_j, every joint, in stance and in flight) --
+#: s, the horizon T over which the joints' accelerations may carry their speeds (a few control periods).
+SPEED_HORIZON_S = 0.005
+#: The share of each joint's velocity limit (the URDF's) its speed is held to.
+SPEED_SHARE = 1.0
+#: m, the height above the ground within which a point the plan lands over the current hold is held (touch-down
+#: on the event, not on the clock): 0.5 mm, within MuJoCo's soft contact.
+TOUCH_DOWN_HEIGHT_M = 5e-4
+
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
                   inequality: np.ndarray, bound: np.ndarray) -> np.ndarray | None:
@@ -116,6 +125,7 @@ class BalanceController:
         self.terrain = plan_terrain(plan)
         self.mass = robot.mass
         self.effort = self.model.effortLimit[6:]
+        self.speed_limit = np.where(np.isfinite(self.model.velocityLimit[6:]), self.model.velocityLimit[6:], 0.0)
         later = np.asarray(plan.in_contact, dtype=bool)[::-1]
         self.lands = (np.cumsum(later, axis=0) > 0)[::-1]  # (N, P) whether a point is in contact at node k or later
         self.reference_data = robot.model.createData()
@@ -219,6 +229,7 @@ class BalanceController:
         pin.forwardKinematics(model, data, q, v, np.zeros(nv))
         pin.updateFramePlacements(model, data)
         schedule, forces = self.reference.contacts(t)
+        schedule = self._touched_down(t, schedule)
         held = [int(p) for p in np.flatnonzero(schedule)]
         planned_f = forces[held]
         jacobian, drift = self._point_rows(held)
@@ -262,8 +273,8 @@ class BalanceController:
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
-        # inequalities: friction polygons, then the torque limits (tau = torque x + bias_j): the support joints' in
-        # stance, every joint's in flight
+        # inequalities: friction polygons, the torque limits (tau = torque x + bias_j: the support joints' in stance,
+        # every joint's in flight), the speed limits
         sides = len(self.cone)
         friction = np.zeros((sides * len(held), nv + nf))
         if held:
@@ -277,13 +288,41 @@ class BalanceController:
         least = np.zeros(len(friction))
         least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
         bound = np.r_[least, -effort - bias_j, -effort + bias_j]
+        speed, speed_bound = self._speed_rows(v, nv + nf)
+        # tried in turn until one holds: the speed limits too; the torque limits (where they cannot hold with the
+        # contacts); the friction cones alone (MuJoCo then clips the torque); none (the Solo-12 back-flip fallen on
+        # its back, 2.2 s)
+        sets = [(np.vstack([inequality, speed]), np.r_[bound, speed_bound]), (inequality, bound), (friction, least),
+                (friction[:0], least[:0])]
         cost, target = np.vstack(rows), np.concatenate(targets)
-        x = least_squares(cost, target, equality, value, inequality, bound)
-        if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones
-            x = least_squares(cost, target, equality, value, friction, least)
-        if x is None:  # nor the cones with the least forces (the Solo-12 back-flip fallen on its back, 2.2 s): the costs
-            x = least_squares(cost, target, equality, value, friction[:0], least[:0])
+        for inequality, bound in sets:
+            x = least_squares(cost, target, equality, value, inequality, bound)
+            if x is not None:
+                break
         return torque @ x + bias[6:]
+
+    def _touched_down(self, t: float, schedule: np.ndarray) -> np.ndarray:
+        """The plan's held points ``schedule`` (P,) less those it lands over t's hold that are still more than
+        :data:`TOUCH_DOWN_HEIGHT_M` above the ground (the data's current kinematics): held in the air, their planned
+        forces would accelerate the legs that nothing pushes back (the walk's ankles at 3 times their limit); until
+        they touch, they are the landing points the swing task tracks."""
+        k = self.reference.node(t)
+        landing = np.flatnonzero(schedule & ~self.reference.in_contact[k - 1]) if k else []
+        if not len(landing):
+            return schedule
+        points = np.array([self.data.oMf[self.frames[p]].translation for p in landing])
+        above = points[:, 2] - self.terrain.height(points[:, :2])[0] > TOUCH_DOWN_HEIGHT_M
+        schedule = schedule.copy()
+        schedule[landing[above]] = False
+        return schedule
+
+    def _speed_rows(self, v: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows on x = (a, f) (2 J, width) and bounds of -s vmax_j <= v_j + a_j T <= s vmax_j for the J joints with
+        a finite positive velocity limit (T :data:`SPEED_HORIZON_S`, s :data:`SPEED_SHARE`)."""
+        limited = self.speed_limit > 0
+        rows = np.eye(self.model.nv - 6, width, 6)[limited]
+        limit, speed = SPEED_SHARE * self.speed_limit[limited], v[6:][limited]
+        return np.vstack([rows, -rows]), np.r_[-limit - speed, speed - limit] / SPEED_HORIZON_S
 
 
 def support_joints(model: pin.Model, frames: list[int]) -> np.ndarray:
