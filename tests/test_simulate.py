@@ -275,15 +275,16 @@ def test_a_foot_on_the_ground_where_the_plan_has_it_in_the_air_is_not_executed()
 
 
 def test_the_balance_controller_gives_torques_where_not_even_its_friction_cones_hold(monkeypatch):
-    """Where neither the torque limits nor the friction cones with their least forces can hold (the Solo-12
-    back-flip fallen on its back, 2.2 s into its simulation), the controller solves its costs alone."""
+    """Where neither the speed limits, the torque limits nor the friction cones with their least forces can hold
+    (the Solo-12 back-flip fallen on its back, 2.2 s into its simulation), the controller solves its costs alone,
+    having dropped the rows in that order."""
     plan = standing_plan()
     controller = balance.BalanceController(plan, robot("go2"))
     solved = balance.least_squares
     calls = []
-    monkeypatch.setattr(balance, "least_squares", lambda *rows: calls.append(len(rows[-1])) or (solved(*rows) if len(calls) == 3 else None))
+    monkeypatch.setattr(balance, "least_squares", lambda *rows: calls.append(len(rows[-1])) or (solved(*rows) if len(calls) == 4 else None))
     tau = controller(0.1, plan.q[2], plan.v[2], plan)
-    assert calls[2] == 0 and calls[1] < calls[0] and np.all(np.isfinite(tau)) and tau.shape == (12,)
+    assert calls[3] == 0 and calls[0] > calls[1] > calls[2] > calls[3] and np.all(np.isfinite(tau)) and tau.shape == (12,)
 
 
 def test_unplanned_touches_allow_the_timing_tolerance():
