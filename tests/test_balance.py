@@ -78,20 +78,19 @@ def talos_standing(duration: float, **options) -> lietraj.Result:
     return lietraj.solve(build_problem(talos, "se3", [Phase(feet, duration)], h=0.05, name="stand"), **options)
 
 
-def test_in_flight_every_joint_is_held_to_its_torque_limit():
-    """In flight the problem holds every joint's torque limit, not only the support joints' (a clipped arm is
-    whipped about by the legs: docs/simulation.md); in stance an arm may ask beyond its limit (MuJoCo clips)."""
+def test_every_joint_is_held_to_its_torque_limit_in_stance_and_in_flight():
+    """Every joint's torque limit is a row, not only the support joints': in flight (a clipped arm is whipped
+    about by the legs: docs/simulation.md) and in stance where it can hold (a clipped stance wrist is dragged past
+    its speed limit by the torso: the walk's)."""
     talos = robot("talos")
     plan = talos_standing(0.2, verify=False)
     flight = dataclasses.replace(plan, in_contact=np.zeros_like(plan.in_contact), forces=np.zeros_like(plan.forces))
     q, v = plan.q[2].copy(), plan.v[2].copy()
     arms = np.array([talos.model.names[j].startswith("arm") for j in range(2, talos.model.njoints)])
-    v[6:][arms] += 3.0  # every arm joint 3 rad/s off its plan: the PD asks beyond the wrists' limits
+    v[6:][arms] += 1.0  # every arm joint 1 rad/s off its plan (within its speed limit): the PD asks beyond the wrists' torques
     effort = talos.model.effortLimit[6:]
-    stance_tau = BalanceController(plan, talos)(0.1, q, v, plan)
-    assert np.any(np.abs(stance_tau[arms]) > effort[arms] * 1.01)
-    flight_tau = BalanceController(flight, talos)(0.1, q, v, flight)
-    assert np.all(np.abs(flight_tau) <= effort * (1 + 1e-6))
+    for schedule in (plan, flight):
+        assert np.all(np.abs(BalanceController(schedule, talos)(0.1, q, v, schedule)) <= effort * (1 + 1e-6))
 
 
 def test_a_standing_humanoid_stays_put():

@@ -275,9 +275,9 @@ def test_a_foot_on_the_ground_where_the_plan_has_it_in_the_air_is_not_executed()
 
 
 def test_the_balance_controller_gives_torques_where_not_even_its_friction_cones_hold(monkeypatch):
-    """Where neither the speed limits, the torque limits nor the friction cones with their least forces can hold
-    (the Solo-12 back-flip fallen on its back, 2.2 s into its simulation), the controller solves its costs alone,
-    having dropped the rows in that order."""
+    """Where neither the torque limits with the speed limits, the torque limits alone nor the friction cones with
+    their least forces can hold (the Solo-12 back-flip fallen on its back, 2.2 s into its simulation), the
+    controller solves its costs alone, having dropped the rows in that order (a Go2's joints are all support joints)."""
     plan = standing_plan()
     controller = balance.BalanceController(plan, robot("go2"))
     solved = balance.least_squares

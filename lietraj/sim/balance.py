@@ -63,6 +63,9 @@ SPEED_SHARE = 1.0
 #: m, the height above the ground within which a point the plan lands over the current hold is held (touch-down
 #: on the event, not on the clock): 0.5 mm, within MuJoCo's soft contact.
 TOUCH_DOWN_HEIGHT_M = 5e-4
+#: m, how far below the ground the swing task aims a point the plan has landed that has not touched yet: it lands
+#: rather than creeping down at the swing PD's pace (the walk's touch-downs 98 ms late at 0, 66 at 1 cm, 39 at 2).
+TOUCH_DOWN_PRESS_M = 0.02
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -228,8 +231,8 @@ class BalanceController:
         inertia, bias = np.triu(data.M) + np.triu(data.M, 1).T, data.nle.copy()
         pin.forwardKinematics(model, data, q, v, np.zeros(nv))
         pin.updateFramePlacements(model, data)
-        schedule, forces = self.reference.contacts(t)
-        schedule = self._touched_down(t, schedule)
+        planned_schedule, forces = self.reference.contacts(t)
+        schedule = self._touched_down(t, planned_schedule)
         held = [int(p) for p in np.flatnonzero(schedule)]
         planned_f = forces[held]
         jacobian, drift = self._point_rows(held)
@@ -267,7 +270,9 @@ class BalanceController:
         if swing:
             jacobian_s, drift_s = self._point_rows(swing)
             rows.append(np.sqrt(w["swing"]) * np.hstack([jacobian_s, np.zeros((3 * len(swing), nf))]))
-            targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
+            press = np.zeros((len(swing), 3))
+            press[planned_schedule[swing], 2] = -TOUCH_DOWN_PRESS_M * self.swing_kp
+            targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) + press.reshape(-1) - drift_s))
         joints = w["joints"] * np.where(self.supports, share, 1.0)
         rows.append(np.sqrt(joints)[:, None] * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
@@ -289,11 +294,15 @@ class BalanceController:
         least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
         bound = np.r_[least, -effort - bias_j, -effort + bias_j]
         speed, speed_bound = self._speed_rows(v, nv + nf)
-        # tried in turn until one holds: the speed limits too; the torque limits (where they cannot hold with the
-        # contacts); the friction cones alone (MuJoCo then clips the torque); none (the Solo-12 back-flip fallen on
-        # its back, 2.2 s)
+        # tried in turn until one holds: in stance every joint's torque limit with the speed limits (a clipped
+        # stance arm is dragged past its speed limit by the torso: the walk's wrist at 5.9 times it); the support
+        # joints' with the speeds; without the speeds; the friction cones alone (MuJoCo then clips the torque); none
+        # (the Solo-12 back-flip fallen on its back, 2.2 s)
         sets = [(np.vstack([inequality, speed]), np.r_[bound, speed_bound]), (inequality, bound), (friction, least),
                 (friction[:0], least[:0])]
+        if held and not self.supports.all():
+            sets.insert(0, (np.vstack([friction, torque, -torque, speed]),
+                            np.r_[least, -self.effort - bias[6:], -self.effort + bias[6:], speed_bound]))
         cost, target = np.vstack(rows), np.concatenate(targets)
         for inequality, bound in sets:
             x = least_squares(cost, target, equality, value, inequality, bound)
