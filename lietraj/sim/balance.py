@@ -9,7 +9,8 @@ f (3P,)
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
          f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
-         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits (every joint's in flight)
+         |M_j a + h_j - J_j^T f| <= tau_max     every joint's torque limits (in stance where they can hold)
+         |v_j + a_j T| <= v_max                 every joint's speed limits (T :data:`SPEED_HORIZON_S`)
 
 with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
@@ -20,12 +21,12 @@ feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robo
 tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
 tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
-handstand). In stance the others' torque limits are left to MuJoCo's clipping: held in the problem, a wrist's
-limit stopped the hopscotch's push. In flight every joint's limit is a row: a clipped arm torque leaves the arms
-to be whipped about by the legs' motion (the big jump's wrists at 180 rad/s; docs/simulation.md). The
-inequalities are solved exactly
-(null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
-limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
+handstand). In stance, where the other joints' torque limits cannot hold with the rest, they are left to MuJoCo's
+clipping (a wrist's limit stopped the hopscotch's push), then the speed limits, then the support joints' torque
+limits, then the friction cones. A point the plan lands over the current hold is held once it is within
+:data:`TOUCH_DOWN_HEIGHT_M` of the ground; until then the swing task aims it :data:`TOUCH_DOWN_PRESS_M` below
+(docs/simulation.md). The inequalities are solved exactly (null space of the equalities, then Lawson and Hanson's
+least-distance problem by NNLS).
 """
 
 from __future__ import annotations
