@@ -18,6 +18,7 @@ import json
 import os
 import zipfile
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ import pinocchio as pin
 
 from ._version import __version__
 from .result import Result
+from .urdf import installed_path, portable_path
 
 FORMAT = "lietraj-result"
 FORMAT_VERSION = 1
@@ -73,7 +75,7 @@ def save_result(result: Result, path: str | os.PathLike) -> Path:
         The path written.
     """
     path = Path(path)
-    meta = {name: getattr(result, name) for name in SCALAR_FIELDS}
+    meta = robot_paths({name: getattr(result, name) for name in SCALAR_FIELDS}, path.parent, portable_path)
     meta["contact_names"] = list(result.contact_names)
     meta |= {
         "format": FORMAT,
@@ -105,6 +107,20 @@ def atomic_write(path: str | os.PathLike, mode: str = "wb"):
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def robot_paths(meta: dict[str, Any], folder: Path, convert: Callable[[str, Path], Any]) -> dict[str, Any]:
+    """``meta`` with the paths that rebuild its robot (``robot_urdf``, and ``robot_spec``'s ``urdf_path`` and
+    ``package_dir``) passed through ``convert(path, folder)``: :func:`~lietraj.urdf.portable_path` when a file
+    in ``folder`` is written, so that it names no path of this install, :func:`~lietraj.urdf.installed_path` when
+    it is read."""
+    meta = dict(meta)
+    if meta.get("robot_urdf"):
+        meta["robot_urdf"] = str(convert(meta["robot_urdf"], folder))
+    spec = meta.get("robot_spec")
+    if spec:
+        meta["robot_spec"] = {**spec, **{key: str(convert(spec[key], folder)) for key in ("urdf_path", "package_dir") if spec.get(key)}}
+    return meta
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
@@ -147,6 +163,7 @@ def _read(path: Path, arrays: bool) -> tuple[dict[str, Any], dict[str, np.ndarra
             meta = json.loads(str(npz["metadata"]))
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise ValueError(f"{path} is an .npz file but not a lietraj result: its metadata is not {FORMAT!r}")
+            meta = robot_paths(meta, path.parent, installed_path)
             if meta.get("format_version", 0) > FORMAT_VERSION:
                 raise ValueError(
                     f"{path} has result format version {meta['format_version']}; "
@@ -227,7 +244,7 @@ def trajectory_metadata(result: Result) -> dict[str, Any]:
     return meta
 
 
-def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
+def export_csv(result: Result, path: str | os.PathLike, robot=None, relative_to: str | os.PathLike | None = None) -> Path:
     """Write the trajectory as CSV, one row per node, after ``# key = value`` metadata lines and a header row.
 
     Columns: ``time`` (s); base pose ``base_x, base_y, base_z`` (m) and
@@ -237,7 +254,9 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
     joint torques ``tau_<joint>`` (N m or N); world-frame contact forces
     ``<contact>_fx, _fy, _fz`` (N); the contact schedule ``<contact>_active``
     (1 in contact, 0 not). Joint names are the model's: ``robot``'s, or the study
-    robot named ``result.robot``. :func:`load_trajectory` reads it back.
+    robot named ``result.robot``. The robot's files are named as :func:`robot_paths` writes them, relative
+    to ``relative_to`` (default: the file's folder) where not in example-robot-data. :func:`load_trajectory`
+    reads it back.
     """
     from .robots import robot_of
 
@@ -253,17 +272,19 @@ def export_csv(result: Result, path: str | os.PathLike, robot=None) -> Path:
          np.asarray(result.in_contact, dtype=float)]
     )
     lines = [f"# format = {json.dumps(TRAJECTORY_FORMAT)}"]
-    lines += [f"# {key} = {json.dumps(value, default=_json_default)}" for key, value in trajectory_metadata(result).items()]
+    meta = robot_paths(trajectory_metadata(result), Path(relative_to or Path(path).parent), portable_path)
+    lines += [f"# {key} = {json.dumps(value, default=_json_default)}" for key, value in meta.items()]
     header = "\n".join(lines + [",".join(csv_header(result, model))])
     with atomic_write(path, "w") as file:
         np.savetxt(file, table, delimiter=",", header=header, comments="", fmt="%.17g")
     return Path(path)
 
 
-def export_json(result: Result, path: str | os.PathLike) -> Path:
-    """Write the trajectory as one JSON object (the layout of docs/verification.md)."""
-    record = {"format": TRAJECTORY_FORMAT, "format_version": 1, **trajectory_metadata(result),
-              "contact_names": list(result.contact_names)}
+def export_json(result: Result, path: str | os.PathLike, relative_to: str | os.PathLike | None = None) -> Path:
+    """Write the trajectory as one JSON object (the layout of docs/verification.md; the robot's files as
+    :func:`export_csv` names them)."""
+    meta = robot_paths(trajectory_metadata(result), Path(relative_to or Path(path).parent), portable_path)
+    record = {"format": TRAJECTORY_FORMAT, "format_version": 1, **meta, "contact_names": list(result.contact_names)}
     for name in ("times", "q", "v", "a", "tau", "forces", "in_contact"):
         record[name] = np.asarray(getattr(result, name)).tolist()
     with atomic_write(path, "w") as file:
@@ -315,7 +336,8 @@ def load_trajectory(path: str | os.PathLike) -> Result:
             missing = [k for k in ("times", "q", "v", "a", "tau", "contact_names", "forces", "in_contact") if k not in record]
             if missing:
                 raise ValueError(f"missing {', '.join(missing)}")
-            return trajectory_result(record, record, str(path))
+            _check_json_shapes(record)
+            return trajectory_result(record, robot_paths(record, path.parent, installed_path), str(path))
         if suffix == ".csv":
             return _read_csv(path)
     except (ValueError, KeyError, TypeError, json.JSONDecodeError) as error:
@@ -323,18 +345,50 @@ def load_trajectory(path: str | os.PathLike) -> Result:
     raise ValueError(f"{path}: unknown trajectory format {suffix!r} (.npz, .csv or .json)")
 
 
+def _check_json_shapes(record: dict[str, Any]) -> None:
+    """Raise ValueError naming the first array of a trajectory JSON that is not numbers of the layout's shape:
+    times (N+1), q, v, a, tau (N+1 rows each, of equal length), forces (N+1 x P x 3), in_contact (N+1 x P)."""
+    if not isinstance(record["times"], list) or not isinstance(record["contact_names"], list):
+        raise ValueError("times and contact_names must be lists")
+    n, points = len(record["times"]), len(record["contact_names"])
+    shapes = {"times": (n,), "q": (n, None), "v": (n, None), "a": (n, None), "tau": (n, None), "forces": (n, points, 3),
+              "in_contact": (n, points)}
+    for name, shape in shapes.items():
+        expected = " x ".join("*" if size is None else str(size) for size in shape)
+        try:
+            array = np.asarray(record[name], dtype=float)
+        except (ValueError, TypeError):
+            raise ValueError(f"{name} must be numbers, {expected} (in rows of equal length)") from None
+        if array.ndim != len(shape) or any(size is not None and size != actual for size, actual in zip(shape, array.shape)):
+            raise ValueError(f"{name} is {' x '.join(map(str, array.shape))}, not {expected} (N+1 = {n} times, P = {points} contact_names)")
+
+
 def _read_csv(path: Path) -> Result:
     meta: dict[str, Any] = {}
-    with open(path) as file:
-        line = file.readline()
-        while line.startswith("#"):
-            key, _, value = line[1:].partition("=")
+    lines = path.read_text().splitlines()
+    first = 0
+    while first < len(lines) and lines[first].startswith("#"):
+        key, _, value = lines[first][1:].partition("=")
+        try:
             meta[key.strip()] = json.loads(value)
-            line = file.readline()
-        header = line.strip().split(",")
-        table = np.loadtxt(file, delimiter=",", ndmin=2)
-    if table.shape[1] != len(header):
-        raise ValueError(f"{table.shape[1]} columns but {len(header)} names in the header")
+        except json.JSONDecodeError:
+            raise ValueError(f"line {first + 1} is not a '# key = JSON value' metadata line: {lines[first]!r}") from None
+        first += 1
+    if first == len(lines):
+        raise ValueError("no header row of column names")
+    header = [name.strip() for name in lines[first].split(",")]
+    check_csv_columns(header)
+    rows = [(number, line) for number, line in enumerate(lines[first + 1 :], start=first + 2) if line.strip()]
+    table = np.empty((len(rows), len(header)))
+    for i, (number, line) in enumerate(rows):
+        values = line.split(",")
+        if len(values) != len(header):
+            raise ValueError(f"line {number} has {len(values)} values, but the header names {len(header)} columns")
+        try:
+            table[i] = [float(value) for value in values]
+        except ValueError:
+            bad = next(j for j, value in enumerate(values) if not _is_float(value))
+            raise ValueError(f"line {number}, column {header[bad]}: {values[bad].strip()!r} is not a number") from None
     column = {name: i for i, name in enumerate(header)}
     contacts = [name[: -len("_active")] for name in header if name.endswith("_active")]
     pick = lambda prefix: [i for name, i in column.items() if name.startswith(prefix)]
@@ -349,4 +403,47 @@ def _read_csv(path: Path) -> Result:
         "in_contact": table[:, [column[f"{c}_active"] for c in contacts]] > 0.5,
     }
     meta["contact_names"] = contacts
-    return trajectory_result(arrays, meta, str(path))
+    return trajectory_result(arrays, robot_paths(meta, path.parent, installed_path), str(path))
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def check_csv_columns(header: list[str]) -> None:
+    """Raise ValueError naming the columns a trajectory CSV's header lacks, repeats or does not know, judged
+    from the columns it has (:func:`csv_header`'s layout): each joint velocity ``v_<dof>`` comes with
+    ``a_<dof>``, ``tau_<dof>`` and a coordinate ``q_<dof>`` (or ``q_<dof>_0``: a joint with more
+    coordinates than velocities), each coordinate with a velocity, each contact with its three force
+    components and its ``_active`` flag."""
+    repeated = sorted({name for name in header if header.count(name) > 1})
+    if repeated:
+        raise ValueError(f"repeated column(s) {', '.join(repeated)}")
+    fixed = ["time", *(f"base_{c}" for c in ("x", "y", "z", "qx", "qy", "qz", "qw")), *(f"{r}_base_{c}" for r in "va" for c in _TWIST)]
+    rates = ("v_", "a_", "tau_")
+
+    def dofs(*prefixes: str) -> list[str]:
+        return list(dict.fromkeys(name[len(p):] for p in prefixes for name in header if name.startswith(p) and name not in fixed))
+
+    def stem(coordinate: str) -> str:  # "j_2" -> "j"
+        head, _, index = coordinate.rpartition("_")
+        return head if index.isdigit() else coordinate
+
+    velocities, coordinates = dofs(*rates), dofs("q_")
+    joint_columns = set(fixed) | {f"q_{c}" for c in coordinates} | {f"{r}{d}" for r in rates for d in velocities}
+    contacts = dict.fromkeys(name.rpartition("_")[0] for name in header
+                             if name not in joint_columns and name.rpartition("_")[2] in ("fx", "fy", "fz", "active"))
+    needed = fixed + [f"{r}{d}" for d in velocities for r in rates]
+    needed += [f"q_{d}" for d in velocities if f"q_{d}" not in header and f"q_{d}_0" not in header]
+    needed += [f"{r}{c}" for c in coordinates if not {c, stem(c), f"{stem(c)}_0"} & set(velocities) for r in rates]
+    needed += [f"{c}_{end}" for c in contacts for end in ("fx", "fy", "fz", "active")]
+    missing = [name for name in dict.fromkeys(needed) if name not in header]
+    if missing:
+        raise ValueError(f"missing column(s) {', '.join(missing)}")
+    unknown = [name for name in header if name not in set(needed) | joint_columns]
+    if unknown:
+        raise ValueError(f"unknown column(s) {', '.join(unknown)} (the layout: docs/verification.md)")

@@ -8,6 +8,7 @@ robots from.
 from __future__ import annotations
 
 import importlib.metadata
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,12 +39,62 @@ def robots_directory() -> Path:
     raise RuntimeError("example-robot-data is installed but ships no robots/ folder")
 
 
+#: How a file names a file of the installed example-robot-data, wherever it is installed (a task file's
+#: ``[robot]`` table, a result file): ``package://example-robot-data/robots/...``; and ``package://`` alone
+#: names the folder that holds it (where its meshes' ``package://`` URIs resolve).
+PACKAGE = "package://example-robot-data/"
+PACKAGES_FOLDER = "package://"
+
+
+def portable_path(path: str | Path, folder: str | Path) -> str:
+    """``path`` as a file in ``folder`` names it: within the installed example-robot-data by ``package://``
+    (:data:`PACKAGE`, :data:`PACKAGES_FOLDER`), else relative to ``folder``; never this install's prefix."""
+    path, share = Path(path).resolve(), robots_directory().parent.resolve()
+    if path == share.parent:
+        return PACKAGES_FOLDER
+    if path.is_relative_to(share):
+        return PACKAGE + path.relative_to(share).as_posix()
+    return Path(os.path.relpath(path, Path(folder).resolve())).as_posix()
+
+
+def installed_path(text: str, folder: str | Path) -> Path:
+    """The path that ``text`` (:func:`portable_path`'s, or absolute, as older files hold) names in a file in
+    ``folder``, on this install."""
+    if text == PACKAGES_FOLDER:
+        return robots_directory().parent.parent
+    if text.startswith(PACKAGE):
+        return robots_directory().parent / text[len(PACKAGE):]
+    return Path(folder) / text
+
+
+#: The frame types a name is looked up in, in order: a point's parent frame (a link, else a frame on one,
+#: else a joint), and a point itself (lietraj's operational frames, else a frame of the URDF).
+PARENT_TYPES = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT, pin.FrameType.SENSOR)
+POINT_TYPES = (pin.FrameType.OP_FRAME, pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT, pin.FrameType.SENSOR)
+
+
+def find_frame(model: pin.Model, name: str, types: tuple[pin.FrameType, ...]) -> int | None:
+    """The id of the frame named ``name`` of the first of ``types`` that has one, else None. A URDF may
+    name a link and a joint alike (ANYmal C's ``LF_KFE``): Pinocchio's look-up without a type then raises
+    "Several frames match the filter"."""
+    for frame_type in types:
+        if model.existFrame(name, frame_type):
+            return model.getFrameId(name, frame_type)
+    return None
+
+
+def parent_frame_id(model: pin.Model, point: ContactPoint) -> int:
+    """The id of a contact point's parent frame (:data:`PARENT_TYPES`); ValueError if the model has none."""
+    parent_id = find_frame(model, point.parent_frame, PARENT_TYPES)
+    if parent_id is None:
+        raise ValueError(f"contact point {point.name!r}: the model has no frame {point.parent_frame!r}")
+    return parent_id
+
+
 def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
     """Add each point as an OP_FRAME on its parent frame's joint, offset in the parent frame."""
     for point in points:
-        if not model.existFrame(point.parent_frame):
-            raise ValueError(f"contact point {point.name!r}: the model has no frame {point.parent_frame!r}")
-        parent_id = model.getFrameId(point.parent_frame)
+        parent_id = parent_frame_id(model, point)
         parent = model.frames[parent_id]
         placement = parent.placement * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))
         model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
@@ -51,7 +102,7 @@ def add_contact_points(model: pin.Model, points: list[ContactPoint]) -> None:
 
 def _point_height(model: pin.Model, data: pin.Data, point: ContactPoint) -> tuple[float, pin.SE3]:
     """The point's height and its parent frame's placement (``data`` after frame kinematics)."""
-    parent = data.oMf[model.getFrameId(point.parent_frame)]
+    parent = data.oMf[parent_frame_id(model, point)]
     return float((parent * pin.SE3(np.eye(3), np.asarray(point.offset, dtype=float))).translation[2]), parent
 
 

@@ -14,6 +14,10 @@ SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not con
                5: "converged, task done and verified, but not executed in MuJoCo (--simulate)",
                130: "stopped by Ctrl-C; the last iterate is written"}
 
+#: The exit codes of ``lietraj simulate`` explained, for its --help (5 as in ``lietraj solve --simulate``).
+SIMULATE_EXITS = {0: "executed, within every limit of docs/simulation.md", 2: "nothing simulated (unreadable file, unknown robot, bad option)",
+                  5: "fell, or beyond a limit (the table says which)", 130: "stopped by Ctrl-C"}
+
 #: The exit codes of ``lietraj verify`` explained, for its --help.
 VERIFY_EXITS = {0: "every check within its tolerance", 2: "nothing verified (unreadable file, unknown robot)",
                 4: "a check beyond its tolerance", 130: "stopped by Ctrl-C"}
@@ -21,7 +25,7 @@ VERIFY_EXITS = {0: "every check within its tolerance", 2: "nothing verified (unr
 #: The unit of each figure of the verify table (a check of lietraj.verify.TOLERANCES, the drift, the feedback torque).
 UNITS = {
     "base_wrench": "N, N m", "torque_excess": "N m", "torque_mismatch": "N m", "friction_excess": "N", "force_bound_excess": "N",
-    "contact_height": "m", "slip": "m", "force_off_contact": "N", "position_mismatch": "m", "penetration": "m", "body_below_ground": "m", "joint_position_excess": "rad",
+    "contact_height": "m", "slip": "m", "creep": "m", "force_off_contact": "N", "position_mismatch": "m", "penetration": "m", "body_below_ground": "m", "joint_position_excess": "rad",
     "joint_velocity_excess": "rad/s", "velocity_integration": "m/s, rad/s", "joint_integration": "rad", "start_position": "m",
     "start_rotation": "rad", "target_position": "m", "target_rotation": "rad", "end_velocity": "m/s, rad/s",
     "linear_momentum": "m/s", "angular_momentum": "rad/s", "com_acceleration": "m/s^2", "ballistic_flight": "m",
@@ -74,13 +78,24 @@ def format_verify(report: dict, flight: bool = True) -> str:
     return "\n".join(lines + [f"verify -> {verdict}"])
 
 
+def _limits_phrase(record: dict) -> str:
+    """Which joint limits a run had: the URDF's (--stock-limits, or a task file without [joint_limits]), or the
+    URDF's with the task file's [joint_limits] keys named."""
+    overrides = [] if record["stock_limits"] else record.get("joint_limit_overrides")
+    if overrides is None:  # a summary written before the key existed
+        return "joint limits with the task file's [joint_limits], if any"
+    if not overrides:
+        return "the URDF's joint limits" + (" (--stock-limits)" if record["stock_limits"] else "")
+    return f"the URDF's joint limits with the task file's [joint_limits] for {', '.join(overrides)}"
+
+
 def format_summary(record: dict, flight: bool = True) -> str:
     """A human-readable block of a run's summary (``flight``: whether the motion has a flight phase)."""
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
         f"formulation: {record['dynamics']} dynamics, {record.get('integration', 'euler')} integration, "
-        f"force bound {record['force_bound']}, "
-        + ("the URDF's joint limits" if record["stock_limits"] else "joint limits with the task file's overrides")
+        f"force bound {record['force_bound']}, {record.get('contact_rows', 'all')} contact rows, "
+        + _limits_phrase(record)
         + (f"; warm start from {record['warm_start']}" if record.get("warm_start") else ""),
         *([] if not record.get("refinement") else ["grid refinement: " + " -> ".join(
             f"h {level['h']:g} s ({level['iterations']} iterations{'' if level['converged'] else ', not converged'})"

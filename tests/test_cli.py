@@ -105,6 +105,53 @@ def test_target_below_the_ground_stops_before_the_solve(tmp_path, no_solve, caps
     assert "the target pose puts" in line and "below the ground" in line
 
 
+@pytest.mark.parametrize("change, message", [
+    (("contacts = [\"FL_foot\", \"FR_foot\"", "contacts = [\"FL_foot\", \"FL_foot\""), "phase 0 lists contact group(s) ['FL_foot'] more than once"),
+    (("[[phases]]", "[joint_limits]\n\"root_joint\" = { velocity = 3.0 }\n[[phases]]"), "matches only the floating base 'root_joint'"),
+])
+def test_a_group_twice_or_the_root_s_limits_stop_before_the_solve(tmp_path, no_solve, capsys, change, message):
+    """A group listed twice in a phase (a typo for another: the Go2 would stand on three feet) and a limit on
+    the floating base are bad input: one line, exit 2, nothing written."""
+    path = tmp_path / "typo.toml"
+    path.write_text(HOP_TOML.format(dz=0.0).replace(*change, 1))
+    assert main(["solve", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert message in one_line(capsys)
+    assert not (tmp_path / "out" / "result.npz").exists()
+
+
+def test_check_prints_the_solve_s_size_without_solving(go2_hop, task, no_solve, capsys):
+    """`lietraj check` builds the same NLP as the solve of the same hop (tests/conftest.py's): its size is
+    the one the solve recorded, and no solve starts."""
+    assert main(["check", str(task)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == (f"size: {go2_hop.n_nodes} nodes, {go2_hop.n_variables} variables, {go2_hop.n_constraints} constraint rows, "
+                      f"{go2_hop.jac_nnz} Jacobian non-zeros")
+    assert out[-1] == "verdict: done (the task builds its problem), exit 0" and not any(line.startswith("warning") for line in out)
+    assert main(["check", str(task), "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["constraint_rows"] == sum(record["rows"].values()) == go2_hop.n_constraints and record["warnings"] == []
+
+
+def test_check_warns_of_angles_in_degrees_and_stops_on_errors(task, no_solve, capsys):
+    text = task.read_text()
+    task.write_text(text.replace("[[phases]]", "target_yaw = 90\n[joint_limits]\n\"*_calf_joint\" = { lower = -150.0 }\n[[phases]]", 1))
+    assert main(["check", str(task)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line for line in out if line.startswith("warning")] == [
+        "warning: target_yaw = 90 rad is 14.3 turns: in degrees? (90 deg = 1.5708 rad)",
+        "warning: joint_limits.*_calf_joint.lower = -150 rad is 23.9 turns: in degrees? (-150 deg = -2.6180 rad)"]
+    assert out[-1] == "verdict: done (the task builds its problem; 2 warnings), exit 0"
+    task.write_text(text.replace("[[phases]]", "target_yaw = 1.5707963267948966\n[[phases]]", 1))
+    assert main(["check", str(task)]) == 0  # 90 degrees in rad
+    out = capsys.readouterr().out
+    assert "warning" not in out and out.endswith("(the task builds its problem), exit 0\n")
+    task.write_text(text.replace('"FR_foot"', '"FL_foot"', 1))
+    assert main(["check", str(task)]) == 2
+    assert "phase 0 lists contact group(s) ['FL_foot'] more than once" in one_line(capsys)
+    assert main(["check", str(task.with_name("none.toml"))]) == 2
+    assert "no task file" in one_line(capsys)
+
+
 def fake_run(monkeypatch, result):
     monkeypatch.setattr(lietraj.run, "run_task", lambda *args, **kwargs: result)
 
@@ -174,6 +221,13 @@ def test_export_then_verify_round_trip(go2_hop, tmp_path, capsys, form):
     report = json.loads(capsys.readouterr().out)
     assert report["passed"] and report["not_checked"] == ["position_mismatch"]  # the trajectory layout has no positions
     assert report["target_position"] == pytest.approx(go2_hop.verify["target_position"], abs=1e-12)
+
+
+def test_verify_of_a_csv_with_a_dropped_column_names_it(go2_hop, tmp_path, capsys):
+    path = lietraj.io.export_csv(go2_hop, tmp_path / "trajectory.csv")
+    path.write_text(path.read_text().replace(",q_FR_calf_joint,", ",", 1))  # the header only: the rows keep their values
+    assert main(["verify", str(path)]) == 2
+    assert one_line(capsys) == f"lietraj: error: {path} is not a readable trajectory: missing column(s) q_FR_calf_joint"
 
 
 def test_verify_names_the_failed_check(go2_hop, tmp_path, capsys):
@@ -301,3 +355,28 @@ def test_verify_table_has_units_and_n_a_where_a_check_does_not_apply(go2_hop, tm
     lines = table_lines(capsys.readouterr().out)
     assert all("n/a (no flight phase)" in lines[key] and " ok" not in lines[key] for key in FLIGHT_CHECKS)
     assert not any("n/a" in lines[key] for key in TOLERANCES if key not in FLIGHT_CHECKS)
+
+
+def test_simulate_help_describes_the_command_and_its_exit_codes(capsys):
+    """`lietraj simulate --help`: what it does and the exit codes, 5 for not executed as in solve --simulate."""
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = capsys.readouterr().out
+    assert "Run a plan in MuJoCo" in text and "exit codes" in text
+    assert "  5    not executed: fell" in text and "  2    bad input: " in text
+
+
+def test_the_summary_names_the_joint_limits_a_run_had(go2_hop):
+    """No [joint_limits]: the URDF's, said so (not "the task file's overrides"); with some, their keys; --stock-limits."""
+    import dataclasses
+
+    from lietraj.run import summary
+    from lietraj.verdicts import format_summary
+
+    formulation_line = format_summary(summary(go2_hop)).splitlines()[1]
+    assert formulation_line.endswith("average dynamics, euler integration, force bound norm, all contact rows, the URDF's joint limits")
+    limited = dataclasses.replace(go2_hop, joint_limits={"*_calf_joint": {"velocity": 20.0}})
+    record = summary(limited)
+    assert record["joint_limit_overrides"] == ["*_calf_joint"]
+    assert "the URDF's joint limits with the task file's [joint_limits] for *_calf_joint" in format_summary(record)
+    assert "(--stock-limits)" in format_summary({**record, "stock_limits": True})

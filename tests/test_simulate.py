@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import functools
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -20,7 +21,7 @@ from lietraj.robots import with_joint_limits
 from lietraj.sim import balance
 from lietraj.sim.control import PlanReference
 from lietraj.sim.run import _speed_figures, _unplanned_touches
-from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
+from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, LINK_RADIUS, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
 from lietraj.terrain import Block, HeightMap, Terrain
 from test_own_robot import solo_task
@@ -124,6 +125,30 @@ def test_blocks_and_pits_become_the_ground_the_plan_had():
     assert checked > 30
     robot_geoms = np.r_[sim.contact_geoms, sim.link_geoms]  # the ground's friction is the one a contact takes
     assert np.all(sim.model.geom_priority[sim.ground_geoms] > sim.model.geom_priority[robot_geoms].max())
+
+
+@pytest.mark.parametrize("name", ["g1", "talos", "go2"])
+def test_no_capsule_inside_a_foot(name):
+    """Every segment of 1 mm or more gets a capsule but the G1's ankles' (pitch to roll joint, 3 cm above the sole at
+    the stance): each capsule built clears the soles by a capsule radius or more there."""
+    sim, model = build_model(robot(name)), robot(name).model
+    data = mujoco.MjData(sim.model)
+    data.qpos[:] = to_mujoco(robot(name).stance_q, np.zeros(model.nv))[0]
+    mujoco.mj_kinematics(sim.model, data)
+    lowest = [data.geom_xpos[g][2] - abs(sim.model.geom_size[g][1] * data.geom_xmat[g][8]) for g in sim.link_geoms]
+    assert min(lowest) - LINK_RADIUS >= LINK_RADIUS - 1e-9
+    built = {sim.model.geom(g).name[5:] for g in sim.link_geoms}
+    segments = {model.names[j] for j in range(2, model.njoints) if np.linalg.norm(model.jointPlacements[j].translation) > 1e-3}
+    assert segments - built == ({"left_ankle_roll_joint", "right_ankle_roll_joint"} if name == "g1" else set())
+
+
+def test_touching_blocks_share_one_edge():
+    """Two stairs whose common edge is 0.425 + 0.175 and 1.35 - 0.75 (0.6 a rounding apart) build, each at its height."""
+    terrain = Terrain([Block((0.425, 0.0), (0.35, 2.0), 0.15), Block((1.35, 0.0), (1.5, 2.0), 0.3)])
+    assert terrain.blocks[0].bounds[0, 1] != terrain.blocks[1].bounds[0, 0]
+    sim = build_model(robot("g1"), terrain)
+    for x, height in ((0.4, 0.15), (0.599, 0.15), (0.601, 0.3), (1.0, 0.3)):
+        assert ground_height(sim, np.array([x, 0.0]))[0] == pytest.approx(height, abs=1e-9)
 
 
 def hilly(friction: float = 0.7) -> Terrain:
@@ -339,10 +364,10 @@ def test_a_small_go2_hop_executes(go2_hop, tmp_path, capsys):
 
 def test_a_plan_whose_base_does_not_follow_from_its_torques_is_not_executed(go2_hop, tmp_path, capsys):
     """The hop's base moved 0.3 m further from take-off on, joints and torques kept: the robot lands where its
-    torques take it, 0.3 m short of that plan's end; exit 4, naming the final position."""
+    torques take it, 0.3 m short of that plan's end; exit 5 (not executed, as in solve --simulate), naming the final position."""
     path = tmp_path / "farther.npz"
     save_result(_farther(go2_hop), path)
-    assert main(["simulate", str(path)]) == 4
+    assert main(["simulate", str(path)]) == 5
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("simulate -> NOT executed: ") and "final_position_m" in last
 
@@ -532,3 +557,17 @@ def test_solve_simulate_refuses_a_height_map_with_blocks_before_the_solve(tmp_pa
     assert main(["solve", str(task), "--simulate", "--out", str(tmp_path / "out")]) == 2
     assert "a height map or blocks, not both" in one_line_error(capsys)
     assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_while_simulate_writes_its_player_leaves_no_half_file(go2_hop, tmp_path, monkeypatch):
+    """Ctrl-C in the middle of writing --html: exit 130, and the file is not there at all (not half written)."""
+    import lietraj.viz
+
+    def interrupted_write(result, path, simulated=None):
+        Path(path).write_text("<html>half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lietraj.viz, "write_html", interrupted_write)
+    save_result(go2_hop, tmp_path / "hop.npz")
+    assert main(["simulate", str(tmp_path / "hop.npz"), "--html", str(tmp_path / "sim.html")]) == 130
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hop.npz"]

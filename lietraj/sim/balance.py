@@ -16,17 +16,20 @@ with W f the held forces' wrench about the CoM (the centroidal momentum's rate, 
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
 (v_plan - v) the base's SE(3) PD (the plan's velocity and acceleration carried into the base frame); a_j*
 the same PD on the plan's joints (the base's and the support joints' tasks nearly off over the last hold before
-a take-off, :data:`TAKE_OFF_SHARE`); a_s* the world-frame PD of the unheld points the plan lands later (swing
-feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robot's mass, s :data:`LEAST_FORCE`. It applies
-tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
+a take-off, :data:`TAKE_OFF_SHARE`, the other joints' at :data:`TAKE_OFF_SHARE_OTHERS`); a_s* the world-frame PD of
+the unheld points the plan lands later (swing feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`);
+m the robot's mass, s :data:`LEAST_FORCE`. It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
 tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
 handstand). In stance, where the other joints' torque limits cannot hold with the rest, they are left to MuJoCo's
 clipping (a wrist's limit stopped the hopscotch's push), then the speed limits, then the support joints' torque
-limits, then the friction cones. A point the plan lands over the current hold is held once it is within
-:data:`TOUCH_DOWN_HEIGHT_M` of the ground; until then the swing task aims it :data:`TOUCH_DOWN_PRESS_M` below
-(docs/simulation.md). The inequalities are solved exactly (null space of the equalities, then Lawson and Hanson's
-least-distance problem by NNLS).
+limits, then the friction cones. In flight and over the last hold before a take-off every joint's torque limit is
+kept (a clipped arm is whipped about by the legs: the big jump's wrists at 180 rad/s), the other joints' tasks
+relaxed there too: the G1's push needs its upper body to move otherwise than planned, and its waist, held to the
+plan, was clipped (docs/simulation.md, "The G1"). A point the plan lands over the current hold is held once it is
+within :data:`TOUCH_DOWN_HEIGHT_M` of the ground; until then the swing task aims it :data:`TOUCH_DOWN_PRESS_M`
+below (docs/simulation.md). The inequalities are solved exactly (null space of the equalities, then Lawson and
+Hanson's least-distance problem by NNLS).
 """
 
 from __future__ import annotations
@@ -55,6 +58,10 @@ LEAST_FORCE = 0.3
 #: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
 TAKE_OFF_SHARE = 7e-5
+#: The other joints' task weights over that hold, as a share of their own; every joint's torque limit is then a row,
+#: as in flight. The plan's push is within the limits with held feet only if the upper body moves otherwise than
+#: planned: held to its plan, the G1's waist was asked for 140 to 840 N m (limit 50) and clipped (docs/simulation.md).
+TAKE_OFF_SHARE_OTHERS = 1e-3
 
 # -- joint speed limits (rows |v_j + a_j T| <= SPEED_SHARE vmax_j, every joint, in stance and in flight) --
 #: s, the horizon T over which the joints' accelerations may carry their speeds (a few control periods).
@@ -274,13 +281,13 @@ class BalanceController:
             press = np.zeros((len(swing), 3))
             press[planned_schedule[swing], 2] = -TOUCH_DOWN_PRESS_M * self.swing_kp
             targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) + press.reshape(-1) - drift_s))
-        joints = w["joints"] * np.where(self.supports, share, 1.0)
+        joints = w["joints"] * np.where(self.supports, share, TAKE_OFF_SHARE_OTHERS if share < 1 else 1.0)
         rows.append(np.sqrt(joints)[:, None] * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
         # inequalities: friction polygons, the torque limits (tau = torque x + bias_j: the support joints' in stance,
-        # every joint's in flight), the speed limits
+        # every joint's over the last hold before a take-off and in flight), the speed limits
         sides = len(self.cone)
         friction = np.zeros((sides * len(held), nv + nf))
         if held:
@@ -288,7 +295,7 @@ class BalanceController:
             for i, p in enumerate(held):
                 friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
         torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
-        limits = self.supports if held else np.ones_like(self.supports)
+        limits = self.supports if held and share == 1 else np.ones_like(self.supports)
         limited, effort, bias_j = torque[limits], self.effort[limits], bias[6:][limits]
         inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))
@@ -301,7 +308,7 @@ class BalanceController:
         # (the Solo-12 back-flip fallen on its back, 2.2 s)
         sets = [(np.vstack([inequality, speed]), np.r_[bound, speed_bound]), (inequality, bound), (friction, least),
                 (friction[:0], least[:0])]
-        if held and not self.supports.all():
+        if not limits.all():
             sets.insert(0, (np.vstack([friction, torque, -torque, speed]),
                             np.r_[least, -self.effort - bias[6:], -self.effort + bias[6:], speed_bound]))
         cost, target = np.vstack(rows), np.concatenate(targets)
