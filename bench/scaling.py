@@ -4,7 +4,7 @@
                                              [--contact-rows independent all] [--others]
 
 Under each form of the contact rows in turn (:data:`lietraj.problem.CONTACT_ROW_FORMS`; by default
-``independent`` and ``all``, the paper's and lietraj's default). ``--others`` then
+``independent`` and ``all``, the paper's; lietraj's default ``auto`` is one of them by horizon). ``--others`` then
 times the other long horizons the same way: the back-flip at h = 0.0125 (193 nodes), the hopscotch,
 and the walk three times as long (12 steps, 6 m).
 
@@ -81,7 +81,7 @@ def main() -> None:
     parser.add_argument("--h", type=float, nargs="+", default=[0.05, 0.025, 0.0125, 0.00625])
     parser.add_argument("--max-iter", type=int, default=10)
     parser.add_argument("--profiles", nargs="+", default=["default"], choices=list(PROFILES))
-    parser.add_argument("--contact-rows", nargs="+", default=list(reversed(CONTACT_ROW_FORMS)), choices=CONTACT_ROW_FORMS)
+    parser.add_argument("--contact-rows", nargs="+", default=["independent", "all"], choices=CONTACT_ROW_FORMS)
     parser.add_argument("--others", action="store_true", help="also the back-flip at h = 0.0125, the hopscotch, the walk x3")
     args = parser.parse_args()
     profiles = [(f"{name}/{form}", PROFILES[name], form) for form in args.contact_rows for name in args.profiles]

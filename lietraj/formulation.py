@@ -33,8 +33,21 @@ DYNAMICS_FORMS = ("node", "average")
 #: rows (one point's x and y, a second point's move across the line between them), and drops the
 #: rest, which follow from the others and make the equality Jacobian rank-deficient
 #: (docs/performance.md, "Cost against the horizon": an iteration's cost about linear in the horizon, but
-#: more iterations on some tasks, so it is an option, not the default).
-CONTACT_ROW_FORMS = ("all", "independent")
+#: more iterations on some short tasks); ``auto``, the default, is ``all`` up to
+#: :data:`INDEPENDENT_ROWS_FROM_NODES` nodes and ``independent`` from there on (:func:`resolve_contact_rows`).
+CONTACT_ROW_FORMS = ("auto", "all", "independent")
+
+#: The node count from which ``contact_rows = "auto"`` means ``independent`` (docs/performance.md, "Cost against
+#: the horizon": below it the per-iteration saving is small and some tasks take more iterations; above it the
+#: saving grows with the horizon).
+INDEPENDENT_ROWS_FROM_NODES = 100
+
+
+def resolve_contact_rows(form: str, n_nodes: int) -> str:
+    """The contact rows a problem of ``n_nodes`` nodes gets under ``form``: ``all`` or ``independent``."""
+    if form != "auto":
+        return form
+    return "independent" if n_nodes >= INDEPENDENT_ROWS_FROM_NODES else "all"
 
 
 #: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, SPEC.md's (each
@@ -42,6 +55,13 @@ CONTACT_ROW_FORMS = ("all", "independent")
 #: ``frame``, the paper's reference code's (every position at the world's origin, each force m g / n along
 #: its contact frame's own z axis at the node's warm-start pose).
 WARM_START_CONTACTS = ("stance", "frame")
+
+#: The warm start's flights (nodes with no contact; :func:`lietraj.warmstart.initial_guess`): ``still``,
+#: SPEC.md's (the base where the stance puts it, v = 0); ``ballistic``, the base on the parabola of a free fall
+#: from lift-off to touch-down at the same height, with that fall's velocity and the orientation hint's turn
+#: rate (:func:`lietraj.warmstart.ballistic_flights`; docs/performance.md, "The flips' warm start": about half
+#: the iterations on the verified flips).
+WARM_START_FLIGHTS = ("still", "ballistic")
 
 #: The integration between nodes k and k + 1 over interval k's step h_k: ``euler`` semi-implicit Euler,
 #: v_{k+1} = v_k + hbar_k a_k, x_{k+1} = x_k (+) h_k V_{k+1}, s_{k+1} = s_k + h_k v_{k+1} (the paper's:
@@ -54,7 +74,7 @@ INTEGRATION_FORMS = ("euler", "trapezoid")
 
 #: Each option of a :class:`Formulation`, and its forms.
 FORMS = {"force_bound": FORCE_BOUND_FORMS, "dynamics": DYNAMICS_FORMS, "contact_rows": CONTACT_ROW_FORMS,
-         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS}
+         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS, "warm_start_flight": WARM_START_FLIGHTS}
 
 
 def check_form(option: str, value: str) -> str:
@@ -68,13 +88,14 @@ def check_form(option: str, value: str) -> str:
 class Formulation:
     """How the NLP is written (the task is the same): the forms of its rows and of its warm start, each
     one of its tuple's names (:data:`FORCE_BOUND_FORMS`, :data:`DYNAMICS_FORMS`, :data:`CONTACT_ROW_FORMS`,
-    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`); ``trapezoid`` needs ``dynamics = "node"``."""
+    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`WARM_START_FLIGHTS`); ``trapezoid`` needs ``dynamics = "node"``."""
 
     force_bound: str = "norm"
     dynamics: str = "average"
-    contact_rows: str = "all"
+    contact_rows: str = "auto"
     integration: str = "euler"
     warm_start_contacts: str = "stance"
+    warm_start_flight: str = "still"
 
     def __post_init__(self) -> None:
         for field in fields(self):

@@ -187,7 +187,7 @@ class Layout:
         turn = np.zeros(stays, dtype=bool)
         direction = np.zeros((stays, 2))
         implied = np.zeros(len(self.pair_node), dtype=bool)
-        if problem.formulation.contact_rows == "independent":
+        if problem.contact_rows == "independent":
             model, data = self.model, self.model.createData()
             pin.framesForwardKinematics(model, data, problem.start_q)
             stay_point = self.pair_point[self.stay_from]

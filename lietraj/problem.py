@@ -18,7 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING,  # noqa: F401 (lietraj.problem's names)
-                          INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target)
+                          INDEPENDENT_ROWS_FROM_NODES, INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target,
+                          resolve_contact_rows)
 from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
 from .representations import Representation, get_representation
 from .boundary_checks import check_configuration, check_stance
@@ -127,6 +128,12 @@ class Problem:
     @property
     def n_nodes(self) -> int:
         return len(self.schedule)
+
+    @property
+    def contact_rows(self) -> str:
+        """The contact rows this problem's NLP has, ``all`` or ``independent``: its formulation's form, ``auto`` resolved
+        at its node count (:func:`~lietraj.formulation.resolve_contact_rows`)."""
+        return resolve_contact_rows(self.formulation.contact_rows, self.n_nodes)
 
     @property
     def mu(self) -> float:

@@ -20,6 +20,36 @@ from .result import Result
 QUATERNION_SIGNS = ("hemisphere", "continuous")
 
 
+def ballistic_flights(problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per node: the base's lift (N+1,) over a flight's free-fall parabola, and the world linear (N+1, 3) and
+    angular (N+1, 3) velocity of the interval ending at the node (semi-implicit Euler's v_{k+1}): the fall's
+    mean vertical velocity over it, and the orientation hint's turn over it divided by its step."""
+    n, times, g = problem.n_nodes, problem.times, 9.81
+    lift, linear, angular = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))
+    airborne = ~problem.in_contact().any(axis=1)
+    k = 1
+    while k < n - 1:
+        if not airborne[k]:
+            k += 1
+            continue
+        last = k
+        while last + 1 < n and airborne[last + 1]:
+            last += 1
+        off, down = k - 1, min(last + 1, n - 1)
+        duration = times[down] - times[off]
+        tau = times[off:down + 1] - times[off]
+        lift[off:down + 1] = 0.5 * g * tau * (duration - tau)
+        middle = 0.5 * (tau[1:] + tau[:-1])
+        linear[off + 1:down + 1, 2] = g * (0.5 * duration - middle)
+        k = last + 1
+    hint = problem.orientation_hint
+    if hint is not None and hint.ramp and hint.last > hint.first:
+        turn = hint.angle / (hint.last - hint.first)
+        for k in range(hint.first + 1, hint.last + 1):
+            angular[k] = np.asarray(hint.axis) * turn / (times[k] - times[k - 1])
+    return lift, linear, angular
+
+
 def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, quaternion_sign: str = "hemisphere") -> np.ndarray:
     """The decision vector (n,) of the warm start of ``layout``'s problem, plus N(0, sigma^2) noise drawn
     from ``seed``. The layout is a transcription's (``Transcription(problem).layout``).
@@ -37,6 +67,9 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     With ``problem.formulation.warm_start_contacts == "frame"`` (the paper's reference code's) instead: each force
     m g / (points in contact) along its contact frame's own z axis at the node's warm-start pose, and
     every contact position at the world's origin (:data:`lietraj.problem.WARM_START_CONTACTS`).
+    With ``problem.formulation.warm_start_flight == "ballistic"`` (:data:`lietraj.formulation.WARM_START_FLIGHTS`)
+    the base is lifted over each flight and given the flight's velocities (:func:`ballistic_flights`), in the
+    base frame of the interval's first node, and the accelerations between them (v_{k+1} = v_k + hbar_k a_k).
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
@@ -54,8 +87,12 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         displacement = problem.target_q[:3] - problem.start_q[:3]
     frame_contacts, frame_data = problem.formulation.warm_start_contacts == "frame", model.createData()
     previous = None
+    ballistic = problem.formulation.warm_start_flight == "ballistic"
+    lift, linear, angular = ballistic_flights(problem) if ballistic else (np.zeros(problem.n_nodes), None, None)
+    rotations = []
     for k in range(problem.n_nodes):
         pose = start if base_share is None else pin.SE3(start.rotation, start.translation + base_share[k] * displacement)
+        pose = pin.SE3(pose.rotation, pose.translation + [0.0, 0.0, lift[k]])
         angle = None if problem.orientation_hint is None else problem.orientation_hint.angle_at(k)
         hinted = angle is not None
         if hinted:
@@ -63,6 +100,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
             pose = pin.SE3(turn @ start.rotation, pose.translation)
         x = rep.from_pose(pose, previous=previous if hinted and continuous else None)
         previous = x
+        rotations.append(pose.rotation)
         z[t.base_idx[k]] = x
         z[t.joint_idx[k]] = problem.start_q[7:]
         n_contacts = len(t.force_idx[k])
@@ -81,6 +119,12 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
                 position = on_terrain[k, j]
             z[t.pos_idx[k][j]] = position
     z[t.step_idx] = problem.steps[problem.free_intervals]
+    if ballistic:
+        v = np.zeros((problem.n_nodes, model.nv))
+        for k in range(1, problem.n_nodes):  # interval k - 1's velocity, in its first node's base frame
+            v[k, :3], v[k, 3:6] = rotations[k - 1].T @ linear[k], rotations[k - 1].T @ angular[k]
+        a = np.vstack([np.diff(v, axis=0) / node_steps(problem.steps)[:-1, None], np.zeros((1, model.nv))])
+        z[t.vel_idx], z[t.acc_idx] = v, a
     return with_noise(z, sigma, seed)
 
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from cases import random_state, robot
 
-from lietraj import Formulation, Phase, build_problem
+from lietraj import Formulation, Phase, build_problem, solve
+from lietraj.formulation import INDEPENDENT_ROWS_FROM_NODES, resolve_contact_rows
 from lietraj.tasks import STUDY_TASKS, load_problem
 from lietraj.transcription import Transcription
 
@@ -60,11 +61,35 @@ def test_independent_rows_per_flat_foot():
     assert t.layout.height_implied.sum() == problem.n_nodes * feet  # one corner of four per foot
 
 
-def test_study_tasks_and_the_default_keep_every_contact_row():
+def test_study_tasks_keep_every_contact_row():
     for task in STUDY_TASKS:
         assert load_problem(task).formulation.contact_rows == "all"
+        assert load_problem(task, h=0.0125).contact_rows == "all"  # pinned: also at a long horizon
+
+
+def test_auto_rows_are_all_below_the_threshold_and_independent_from_it():
+    """The default, ``auto``: ``all`` on a short horizon, ``independent`` from INDEPENDENT_ROWS_FROM_NODES nodes on,
+    and the NLP is the resolved form's (the same rows as asking for it)."""
     r = robot("g1")
-    assert build_problem(r, "se3", [Phase(("left_foot", "right_foot"), 0.1)], h=0.05).formulation.contact_rows == "all"
+    feet = ("left_foot", "right_foot")
+    h = 0.01
+    for n_nodes, form in ((INDEPENDENT_ROWS_FROM_NODES - 1, "all"), (INDEPENDENT_ROWS_FROM_NODES, "independent")):
+        problem = build_problem(r, "se3", [Phase(feet, h * (n_nodes - 1))], h=h)
+        assert (problem.n_nodes, problem.formulation.contact_rows, problem.contact_rows) == (n_nodes, "auto", form)
+        asked = problem.with_formulation(contact_rows=form)
+        assert np.array_equal(Transcription(problem).constraint_lower, Transcription(asked).constraint_lower)
+        assert Transcription(problem).n_constraints == Transcription(asked).n_constraints
+    assert resolve_contact_rows("all", 10_000) == "all"
+    assert resolve_contact_rows("independent", 2) == "independent"
+
+
+def test_result_records_the_resolved_contact_rows():
+    """result.options names the rows the NLP had, so that the run can be rebuilt whatever the threshold becomes."""
+    r = robot("go2")
+    problem = build_problem(r, "se3", [Phase(tuple(r.contact_groups), 0.1)], h=0.05)
+    result = solve(problem, max_iter=1, verify=False)
+    assert problem.formulation.contact_rows == "auto"
+    assert result.options["contact_rows"] == "all"
 
 
 def test_contact_rows_form_is_validated():

@@ -1,0 +1,53 @@
+"""warm_start_flight = ballistic: the warm start's flights on a free fall's parabola, turning at the hint's rate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lietraj import Formulation
+from lietraj.phases import node_steps
+from lietraj.tasks import load_problem
+from lietraj.transcription import Transcription
+from lietraj.warmstart import ballistic_flights, initial_guess
+
+
+@pytest.fixture(scope="module")
+def sideflip():
+    return load_problem("go2-sideflip-verified")
+
+
+def test_ballistic_flight_is_a_free_fall_that_turns_as_the_hint(sideflip):
+    """Lifted only off the ground, the lift's Euler steps are the intervals' velocities (exact on a parabola:
+    each is the fall's mean velocity over its interval), falling at g, and the turns add up to the hint's."""
+    lift, linear, angular = ballistic_flights(sideflip)
+    airborne = ~sideflip.in_contact().any(axis=1)
+    assert np.all(lift[~airborne] == 0) and np.all(lift[airborne] > 0)
+    steps = np.diff(sideflip.times)
+    assert np.allclose(np.diff(lift), steps * linear[1:, 2], atol=1e-12)
+    falling = airborne[1:] & airborne[:-1]  # intervals k-1, k both in flight
+    assert np.allclose(np.diff(linear[1:, 2])[falling[1:]] / (0.5 * (steps[1:] + steps[:-1]))[falling[1:]], -9.81)
+    hint = sideflip.orientation_hint
+    assert np.allclose((steps[:, None] * angular[1:]).sum(axis=0), np.asarray(hint.axis) * hint.angle)
+
+
+def test_ballistic_warm_start_has_the_flights_velocities_and_their_accelerations(sideflip):
+    ballistic = sideflip.with_formulation(warm_start_flight="ballistic")
+    layout = Transcription(ballistic).layout
+    still_z, z = initial_guess(Transcription(sideflip).layout), initial_guess(layout)
+    assert not np.any(still_z[layout.vel_idx])  # the default keeps SPEC.md's warm start
+    lift, linear, angular = ballistic_flights(ballistic)
+    base = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(ballistic).trajectory(z)["q"]]
+    still = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(sideflip).trajectory(still_z)["q"]]
+    assert np.allclose([b.translation - s.translation for b, s in zip(base, still)], np.outer(lift, [0, 0, 1]), atol=1e-9)
+    v, a = z[layout.vel_idx], z[layout.acc_idx]
+    for k in range(1, ballistic.n_nodes):
+        assert np.allclose(base[k - 1].rotation @ v[k, :3], linear[k], atol=1e-9)
+        assert np.allclose(base[k - 1].rotation @ v[k, 3:6], angular[k], atol=1e-9)
+    assert np.allclose(np.diff(v, axis=0), node_steps(ballistic.steps)[:-1, None] * a[:-1], atol=1e-9)
+
+
+def test_warm_start_flight_form_is_validated():
+    with pytest.raises(ValueError, match="warm_start_flight must be one of still, ballistic"):
+        Formulation(warm_start_flight="thrown")
