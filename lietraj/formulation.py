@@ -57,11 +57,11 @@ def resolve_contact_rows(form: str, n_nodes: int) -> str:
 WARM_START_CONTACTS = ("stance", "frame")
 
 #: The warm start's flights (nodes with no contact; :func:`lietraj.warmstart.initial_guess`): ``still``,
-#: SPEC.md's (the base where the stance puts it, v = 0); ``ballistic``, the base on the parabola of a free fall
-#: from lift-off to touch-down at the same height, with that fall's velocity and the orientation hint's turn
-#: rate (:func:`lietraj.warmstart.ballistic_flights`; docs/performance.md, "The flips' warm start": about half
-#: the iterations on the verified flips).
-WARM_START_FLIGHTS = ("still", "ballistic")
+#: SPEC.md's (the base where the stance puts it, v = 0); ``turning``, the base turning at the orientation
+#: hint's rate (its angular velocity); ``ballistic``, that and the base on the parabola of a free fall from
+#: lift-off to touch-down at the same height, with that fall's velocity (:func:`lietraj.warmstart.ballistic_flights`;
+#: docs/performance.md, "The flips' warm start": ``turning`` takes fewer iterations on the three verified flips).
+WARM_START_FLIGHTS = ("still", "turning", "ballistic")
 
 #: The integration between nodes k and k + 1 over interval k's step h_k: ``euler`` semi-implicit Euler,
 #: v_{k+1} = v_k + hbar_k a_k, x_{k+1} = x_k (+) h_k V_{k+1}, s_{k+1} = s_k + h_k v_{k+1} (the paper's:

@@ -67,9 +67,10 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     With ``problem.formulation.warm_start_contacts == "frame"`` (the paper's reference code's) instead: each force
     m g / (points in contact) along its contact frame's own z axis at the node's warm-start pose, and
     every contact position at the world's origin (:data:`lietraj.problem.WARM_START_CONTACTS`).
-    With ``problem.formulation.warm_start_flight == "ballistic"`` (:data:`lietraj.formulation.WARM_START_FLIGHTS`)
-    the base is lifted over each flight and given the flight's velocities (:func:`ballistic_flights`), in the
-    base frame of the interval's first node, and the accelerations between them (v_{k+1} = v_k + hbar_k a_k).
+    With ``problem.formulation.warm_start_flight`` (:data:`lietraj.formulation.WARM_START_FLIGHTS`) ``turning`` the
+    base gets the hint's angular velocity, with ``ballistic`` also each flight's lift and vertical velocity
+    (:func:`ballistic_flights`), in the base frame of the interval's first node, and the accelerations
+    between those velocities (v_{k+1} = v_k + hbar_k a_k).
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
@@ -87,8 +88,10 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
         displacement = problem.target_q[:3] - problem.start_q[:3]
     frame_contacts, frame_data = problem.formulation.warm_start_contacts == "frame", model.createData()
     previous = None
-    ballistic = problem.formulation.warm_start_flight == "ballistic"
-    lift, linear, angular = ballistic_flights(problem) if ballistic else (np.zeros(problem.n_nodes), None, None)
+    flight = problem.formulation.warm_start_flight
+    lift, linear, angular = ballistic_flights(problem)
+    if flight != "ballistic":
+        lift[:], linear[:] = 0.0, 0.0
     rotations = []
     for k in range(problem.n_nodes):
         pose = start if base_share is None else pin.SE3(start.rotation, start.translation + base_share[k] * displacement)
@@ -119,7 +122,7 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
                 position = on_terrain[k, j]
             z[t.pos_idx[k][j]] = position
     z[t.step_idx] = problem.steps[problem.free_intervals]
-    if ballistic:
+    if flight != "still":
         v = np.zeros((problem.n_nodes, model.nv))
         for k in range(1, problem.n_nodes):  # interval k - 1's velocity, in its first node's base frame
             v[k, :3], v[k, 3:6] = rotations[k - 1].T @ linear[k], rotations[k - 1].T @ angular[k]

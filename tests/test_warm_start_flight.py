@@ -1,4 +1,5 @@
-"""warm_start_flight = ballistic: the warm start's flights on a free fall's parabola, turning at the hint's rate."""
+"""warm_start_flight = turning / ballistic: the warm start's base turning at the hint's rate, and for ballistic
+its flights on a free fall's parabola."""
 
 from __future__ import annotations
 
@@ -48,6 +49,17 @@ def test_ballistic_warm_start_has_the_flights_velocities_and_their_accelerations
     assert np.allclose(np.diff(v, axis=0), node_steps(ballistic.steps)[:-1, None] * a[:-1], atol=1e-9)
 
 
+def test_turning_warm_start_has_the_hints_angular_velocity_only(sideflip):
+    turning = sideflip.with_formulation(warm_start_flight="turning")
+    layout = Transcription(turning).layout
+    z, still_z = initial_guess(layout), initial_guess(Transcription(sideflip).layout)
+    assert np.array_equal(z[layout.base_idx], still_z[layout.base_idx])  # not lifted
+    ballistic = initial_guess(Transcription(sideflip.with_formulation(warm_start_flight="ballistic")).layout)
+    v = z[layout.vel_idx]
+    assert not np.any(v[:, :3]) and np.any(v[:, 3:6])
+    assert np.allclose(v[:, 3:6], ballistic[layout.vel_idx][:, 3:6], atol=1e-12)
+
+
 def test_warm_start_flight_form_is_validated():
-    with pytest.raises(ValueError, match="warm_start_flight must be one of still, ballistic"):
+    with pytest.raises(ValueError, match="warm_start_flight must be one of still, turning, ballistic"):
         Formulation(warm_start_flight="thrown")
