@@ -5,7 +5,7 @@
 Solves each task (se3, its file's formulation) under lietraj's DEFAULT_OPTIONS plus each profile's
 options, one solve at a time, profile after profile for a task, so that the wall times of one task
 are measured back to back. Iterations are the figure to compare; wall times only within one run.
-``--flight`` sets the warm start's flights (``warm_start_flight``; default: the task file's).
+``--flight`` sets the warm start's flights (``solve(warm_start_flight=...)``; default: still, SPEC.md's).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import platform
 import time
 
 from lietraj import load_problem, solve
-from lietraj.formulation import WARM_START_FLIGHTS
+from lietraj.warmstart import WARM_START_FLIGHTS
 
 FLIPS = ("g1-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verified")
 
@@ -45,15 +45,12 @@ def main() -> None:
     parser.add_argument("--flight", choices=WARM_START_FLIGHTS)
     args = parser.parse_args()
     print(f"# {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()}, representation {args.repr}, DEFAULT_OPTIONS + profile, "
-          f"flights {args.flight or 'as the task file'}")
+          f"flights {args.flight or 'still'}")
     print(f"{'task':<26} {'profile':<18} {'conv':>4} {'done':>4} {'verif':>5} {'iter':>4} {'wall s':>7} {'x default':>9}")
     for task in args.tasks:
         base = None
         for name in args.profiles:
-            problem = load_problem(task, args.repr)
-            if args.flight:
-                problem = problem.with_formulation(warm_start_flight=args.flight)
-            r = solve(problem, **PROFILES[name])
+            r = solve(load_problem(task, args.repr), warm_start_flight=args.flight or "still", **PROFILES[name])
             base = r.wall_time_s if base is None else base
             verified = bool(r.verify.get("passed"))
             print(f"{task:<26} {name:<18} {str(r.converged)[0]:>4} {str(r.task_done)[0]:>4} {str(verified)[0]:>5} "

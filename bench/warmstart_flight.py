@@ -3,7 +3,7 @@
     pip install . && python bench/warmstart_flight.py [--tasks g1-backflip-verified ...]
 
 Each task (se3, its file's formulation, lietraj's DEFAULT_OPTIONS) from each warm start in turn
-(``warm_start_flight``, :data:`lietraj.formulation.WARM_START_FLIGHTS`), one solve at a time: compare the iterations; the wall times only
+(``solve(warm_start_flight=...)``, :data:`lietraj.warmstart.WARM_START_FLIGHTS`), one solve at a time: compare the iterations; the wall times only
 within one run.
 """
 
@@ -13,7 +13,7 @@ import argparse
 import time
 
 from lietraj import load_problem, solve
-from lietraj.formulation import WARM_START_FLIGHTS
+from lietraj.warmstart import WARM_START_FLIGHTS
 
 FLIPS = ("go2-sideflip-verified", "solo12-backflip-verified", "g1-backflip-verified")
 
@@ -27,7 +27,7 @@ def main() -> None:
     print(f"{'task':<26} {'flight':<10} {'conv':>4} {'done':>4} {'verif':>5} {'iter':>4} {'wall s':>7}")
     for task in args.tasks:
         for flight in args.flights:
-            r = solve(load_problem(task).with_formulation(warm_start_flight=flight))
+            r = solve(load_problem(task), warm_start_flight=flight)
             print(f"{task:<26} {flight:<10} {str(r.converged)[0]:>4} {str(r.task_done)[0]:>4} "
                   f"{str(bool(r.verify.get('passed')))[0]:>5} {r.iterations:4d} {r.wall_time_s:7.2f}", flush=True)
 

@@ -130,6 +130,7 @@ def solve(
     print_level: int = 0,
     defaults: dict[str, Any] | None = None,
     verify: bool = True,
+    warm_start_flight: str = "still",
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start``: a decision vector, or a trajectory of the same robot
@@ -151,7 +152,7 @@ def solve(
     elif transcription.problem is not problem:
         raise ValueError("the transcription given is not of this problem")
     if warm_start is None:
-        z0 = initial_guess(transcription.layout)
+        z0 = initial_guess(transcription.layout, flight=warm_start_flight)
     elif isinstance(warm_start, Result):
         z0 = guess_from_trajectory(transcription.layout, warm_start)
     else:
@@ -191,7 +192,8 @@ def solve(
         if previous_handler is not None:
             signal.signal(signal.SIGINT, previous_handler)
     wall = time.perf_counter() - started
-    return judge(make_result(transcription, nlp, z, info, wall, options), problem, verify=verify)
+    result = make_result(transcription, nlp, z, info, wall, {**options, "warm_start_flight": warm_start_flight})
+    return judge(result, problem, verify=verify)
 
 
 def judge(result: Result, problem: Problem, *, verify: bool = True) -> Result:

@@ -1,4 +1,4 @@
-"""warm_start_flight = turning / ballistic: the warm start's base turning at the hint's rate, and for ballistic
+"""solve(warm_start_flight=turning / ballistic): the warm start's base turning at the hint's rate, and for ballistic
 its flights on a free fall's parabola."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lietraj import Formulation
+from lietraj import Phase, build_problem, load_robot, solve
 from lietraj.phases import node_steps
 from lietraj.tasks import load_problem
 from lietraj.transcription import Transcription
@@ -34,32 +34,33 @@ def test_ballistic_flight_is_a_free_fall_that_turns_as_the_hint(sideflip):
 
 
 def test_ballistic_warm_start_has_the_flights_velocities_and_their_accelerations(sideflip):
-    ballistic = sideflip.with_formulation(warm_start_flight="ballistic")
-    layout = Transcription(ballistic).layout
-    still_z, z = initial_guess(Transcription(sideflip).layout), initial_guess(layout)
+    layout = Transcription(sideflip).layout
+    still_z, z = initial_guess(layout), initial_guess(layout, flight="ballistic")
     assert not np.any(still_z[layout.vel_idx])  # the default keeps SPEC.md's warm start
-    lift, linear, angular = ballistic_flights(ballistic)
-    base = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(ballistic).trajectory(z)["q"]]
+    lift, linear, angular = ballistic_flights(sideflip)
+    base = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(sideflip).trajectory(z)["q"]]
     still = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(sideflip).trajectory(still_z)["q"]]
     assert np.allclose([b.translation - s.translation for b, s in zip(base, still)], np.outer(lift, [0, 0, 1]), atol=1e-9)
     v, a = z[layout.vel_idx], z[layout.acc_idx]
-    for k in range(1, ballistic.n_nodes):
+    for k in range(1, sideflip.n_nodes):
         assert np.allclose(base[k - 1].rotation @ v[k, :3], linear[k], atol=1e-9)
         assert np.allclose(base[k - 1].rotation @ v[k, 3:6], angular[k], atol=1e-9)
-    assert np.allclose(np.diff(v, axis=0), node_steps(ballistic.steps)[:-1, None] * a[:-1], atol=1e-9)
+    assert np.allclose(np.diff(v, axis=0), node_steps(sideflip.steps)[:-1, None] * a[:-1], atol=1e-9)
 
 
 def test_turning_warm_start_has_the_hints_angular_velocity_only(sideflip):
-    turning = sideflip.with_formulation(warm_start_flight="turning")
-    layout = Transcription(turning).layout
-    z, still_z = initial_guess(layout), initial_guess(Transcription(sideflip).layout)
+    layout = Transcription(sideflip).layout
+    z, still_z = initial_guess(layout, flight="turning"), initial_guess(layout)
     assert np.array_equal(z[layout.base_idx], still_z[layout.base_idx])  # not lifted
-    ballistic = initial_guess(Transcription(sideflip.with_formulation(warm_start_flight="ballistic")).layout)
+    ballistic = initial_guess(layout, flight="ballistic")
     v = z[layout.vel_idx]
     assert not np.any(v[:, :3]) and np.any(v[:, 3:6])
     assert np.allclose(v[:, 3:6], ballistic[layout.vel_idx][:, 3:6], atol=1e-12)
 
 
-def test_warm_start_flight_form_is_validated():
-    with pytest.raises(ValueError, match="warm_start_flight must be one of still, turning, ballistic"):
-        Formulation(warm_start_flight="thrown")
+def test_flight_is_validated_and_recorded():
+    problem = build_problem(load_robot("go2"), "se3", [Phase(("FL_foot", "FR_foot", "RL_foot", "RR_foot"), 0.1), Phase((), 0.1),
+                                                      Phase(("FL_foot", "FR_foot", "RL_foot", "RR_foot"), 0.1)], h=0.05)
+    with pytest.raises(ValueError, match="flight must be one of still, turning, ballistic"):
+        solve(problem, warm_start_flight="thrown")
+    assert solve(problem, warm_start_flight="ballistic", max_iter=1, verify=False).options["warm_start_flight"] == "ballistic"
