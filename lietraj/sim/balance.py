@@ -9,23 +9,27 @@ f (3P,)
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
          f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
-         |M_j a + h_j - J_j^T f| <= tau_max     the support joints' torque limits (every joint's in flight)
+         |M_j a + h_j - J_j^T f| <= tau_max     every joint's torque limits (in stance where they can hold)
+         |v_j + a_j T| <= v_max                 every joint's speed limits (T :data:`SPEED_HORIZON_S`)
 
 with W f the held forces' wrench about the CoM (the centroidal momentum's rate, gravity aside) and dh* the
 plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M^-1 M_plan) + 2 zeta omega
 (v_plan - v) the base's SE(3) PD (the plan's velocity and acceleration carried into the base frame); a_j*
 the same PD on the plan's joints (the base's and the support joints' tasks nearly off over the last hold before
-a take-off, :data:`TAKE_OFF_SHARE`); a_s* the world-frame PD of the unheld points the plan lands later (swing
-feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`); m the robot's mass, s :data:`LEAST_FORCE`. It applies
-tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
+a take-off, :data:`TAKE_OFF_SHARE`, the other joints' at :data:`TAKE_OFF_SHARE_OTHERS`); a_s* the world-frame PD of
+the unheld points the plan lands later (swing feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`);
+m the robot's mass, s :data:`LEAST_FORCE`. It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
 tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
-handstand). In stance the others' torque limits are left to MuJoCo's clipping: held in the problem, a wrist's
-limit stopped the hopscotch's push. In flight every joint's limit is a row: a clipped arm torque leaves the arms
-to be whipped about by the legs' motion (the big jump's wrists at 180 rad/s; docs/simulation.md). The
-inequalities are solved exactly
-(null space of the equalities, then Lawson and Hanson's least-distance problem by NNLS); where the torque
-limits cannot hold with the contacts, the friction rows alone are kept (MuJoCo then clips the torque).
+handstand). In stance, where the other joints' torque limits cannot hold with the rest, they are left to MuJoCo's
+clipping (a wrist's limit stopped the hopscotch's push), then the speed limits, then the support joints' torque
+limits, then the friction cones. In flight and over the last hold before a take-off every joint's torque limit is
+kept (a clipped arm is whipped about by the legs: the big jump's wrists at 180 rad/s), the other joints' tasks
+relaxed there too: the G1's push needs its upper body to move otherwise than planned, and its waist, held to the
+plan, was clipped (docs/simulation.md, "The G1"). A point the plan lands over the current hold is held once it is
+within :data:`TOUCH_DOWN_HEIGHT_M` of the ground; until then the swing task aims it :data:`TOUCH_DOWN_PRESS_M`
+below (docs/simulation.md). The inequalities are solved exactly (null space of the equalities, then Lawson and
+Hanson's least-distance problem by NNLS).
 """
 
 from __future__ import annotations
@@ -54,6 +58,22 @@ LEAST_FORCE = 0.3
 #: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
 TAKE_OFF_SHARE = 7e-5
+#: The other joints' task weights over that hold, as a share of their own; every joint's torque limit is then a row,
+#: as in flight. The plan's push is within the limits with held feet only if the upper body moves otherwise than
+#: planned: held to its plan, the G1's waist was asked for 140 to 840 N m (limit 50) and clipped (docs/simulation.md).
+TAKE_OFF_SHARE_OTHERS = 1e-3
+
+# -- joint speed limits (rows |v_j + a_j T| <= SPEED_SHARE vmax_j, every joint, in stance and in flight) --
+#: s, the horizon T over which the joints' accelerations may carry their speeds (a few control periods).
+SPEED_HORIZON_S = 0.005
+#: The share of each joint's velocity limit (the URDF's) its speed is held to.
+SPEED_SHARE = 1.0
+#: m, the height above the ground within which a point the plan lands over the current hold is held (touch-down
+#: on the event, not on the clock): 0.5 mm, within MuJoCo's soft contact.
+TOUCH_DOWN_HEIGHT_M = 5e-4
+#: m, how far below the ground the swing task aims a point the plan has landed that has not touched yet: it lands
+#: rather than creeping down at the swing PD's pace (the walk's touch-downs 98 ms late at 0, 66 at 1 cm, 39 at 2).
+TOUCH_DOWN_PRESS_M = 0.02
 
 
 def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, value: np.ndarray,
@@ -116,6 +136,7 @@ class BalanceController:
         self.terrain = plan_terrain(plan)
         self.mass = robot.mass
         self.effort = self.model.effortLimit[6:]
+        self.speed_limit = np.where(np.isfinite(self.model.velocityLimit[6:]), self.model.velocityLimit[6:], 0.0)
         later = np.asarray(plan.in_contact, dtype=bool)[::-1]
         self.lands = (np.cumsum(later, axis=0) > 0)[::-1]  # (N, P) whether a point is in contact at node k or later
         self.reference_data = robot.model.createData()
@@ -218,7 +239,8 @@ class BalanceController:
         inertia, bias = np.triu(data.M) + np.triu(data.M, 1).T, data.nle.copy()
         pin.forwardKinematics(model, data, q, v, np.zeros(nv))
         pin.updateFramePlacements(model, data)
-        schedule, forces = self.reference.contacts(t)
+        planned_schedule, forces = self.reference.contacts(t)
+        schedule = self._touched_down(t, planned_schedule)
         held = [int(p) for p in np.flatnonzero(schedule)]
         planned_f = forces[held]
         jacobian, drift = self._point_rows(held)
@@ -256,14 +278,16 @@ class BalanceController:
         if swing:
             jacobian_s, drift_s = self._point_rows(swing)
             rows.append(np.sqrt(w["swing"]) * np.hstack([jacobian_s, np.zeros((3 * len(swing), nf))]))
-            targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) - drift_s))
-        joints = w["joints"] * np.where(self.supports, share, 1.0)
+            press = np.zeros((len(swing), 3))
+            press[planned_schedule[swing], 2] = -TOUCH_DOWN_PRESS_M * self.swing_kp
+            targets.append(np.sqrt(w["swing"]) * (self._swing_targets(t, swing) + press.reshape(-1) - drift_s))
+        joints = w["joints"] * np.where(self.supports, share, TAKE_OFF_SHARE_OTHERS if share < 1 else 1.0)
         rows.append(np.sqrt(joints)[:, None] * np.eye(nv - 6, nv + nf, 6))
         targets.append(np.sqrt(joints) * joint_target)
         rows.append(np.sqrt(w["regularisation"]) * np.diag(np.r_[np.ones(nv), np.full(nf, scale)]))
         targets.append(np.zeros(nv + nf))
-        # inequalities: friction polygons, then the torque limits (tau = torque x + bias_j): the support joints' in
-        # stance, every joint's in flight
+        # inequalities: friction polygons, the torque limits (tau = torque x + bias_j: the support joints' in stance,
+        # every joint's over the last hold before a take-off and in flight), the speed limits
         sides = len(self.cone)
         friction = np.zeros((sides * len(held), nv + nf))
         if held:
@@ -271,19 +295,51 @@ class BalanceController:
             for i, p in enumerate(held):
                 friction[sides * i:sides * (i + 1), nv + 3 * i:nv + 3 * i + 3] = self.cone * np.array([1.0, 1.0, mu[i]])
         torque = np.hstack([inertia[6:], -jacobian[:, 6:].T])
-        limits = self.supports if held else np.ones_like(self.supports)
+        limits = self.supports if held and share == 1 else np.ones_like(self.supports)
         limited, effort, bias_j = torque[limits], self.effort[limits], bias[6:][limits]
         inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))
         least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
         bound = np.r_[least, -effort - bias_j, -effort + bias_j]
+        speed, speed_bound = self._speed_rows(v, nv + nf)
+        # tried in turn until one holds: in stance every joint's torque limit with the speed limits (a clipped
+        # stance arm is dragged past its speed limit by the torso: the walk's wrist at 5.9 times it); the support
+        # joints' with the speeds; without the speeds; the friction cones alone (MuJoCo then clips the torque); none
+        # (the Solo-12 back-flip fallen on its back, 2.2 s)
+        sets = [(np.vstack([inequality, speed]), np.r_[bound, speed_bound]), (inequality, bound), (friction, least),
+                (friction[:0], least[:0])]
+        if not limits.all():
+            sets.insert(0, (np.vstack([friction, torque, -torque, speed]),
+                            np.r_[least, -self.effort - bias[6:], -self.effort + bias[6:], speed_bound]))
         cost, target = np.vstack(rows), np.concatenate(targets)
-        x = least_squares(cost, target, equality, value, inequality, bound)
-        if x is None:  # the torque limits cannot hold with the contacts: keep the friction cones
-            x = least_squares(cost, target, equality, value, friction, least)
-        if x is None:  # nor the cones with the least forces (the Solo-12 back-flip fallen on its back, 2.2 s): the costs
-            x = least_squares(cost, target, equality, value, friction[:0], least[:0])
+        for inequality, bound in sets:
+            x = least_squares(cost, target, equality, value, inequality, bound)
+            if x is not None:
+                break
         return torque @ x + bias[6:]
+
+    def _touched_down(self, t: float, schedule: np.ndarray) -> np.ndarray:
+        """The plan's held points ``schedule`` (P,) less those it lands over t's hold that are still more than
+        :data:`TOUCH_DOWN_HEIGHT_M` above the ground (the data's current kinematics): held in the air, their planned
+        forces would accelerate the legs that nothing pushes back (the walk's ankles at 3 times their limit); until
+        they touch, they are the landing points the swing task tracks."""
+        k = self.reference.node(t)
+        landing = np.flatnonzero(schedule & ~self.reference.in_contact[k - 1]) if k else []
+        if not len(landing):
+            return schedule
+        points = np.array([self.data.oMf[self.frames[p]].translation for p in landing])
+        above = points[:, 2] - self.terrain.height(points[:, :2])[0] > TOUCH_DOWN_HEIGHT_M
+        schedule = schedule.copy()
+        schedule[landing[above]] = False
+        return schedule
+
+    def _speed_rows(self, v: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows on x = (a, f) (2 J, width) and bounds of -s vmax_j <= v_j + a_j T <= s vmax_j for the J joints with
+        a finite positive velocity limit (T :data:`SPEED_HORIZON_S`, s :data:`SPEED_SHARE`)."""
+        limited = self.speed_limit > 0
+        rows = np.eye(self.model.nv - 6, width, 6)[limited]
+        limit, speed = SPEED_SHARE * self.speed_limit[limited], v[6:][limited]
+        return np.vstack([rows, -rows]), np.r_[-limit - speed, speed - limit] / SPEED_HORIZON_S
 
 
 def support_joints(model: pin.Model, frames: list[int]) -> np.ndarray:
