@@ -33,8 +33,21 @@ DYNAMICS_FORMS = ("node", "average")
 #: rows (one point's x and y, a second point's move across the line between them), and drops the
 #: rest, which follow from the others and make the equality Jacobian rank-deficient
 #: (docs/performance.md, "Cost against the horizon": an iteration's cost about linear in the horizon, but
-#: more iterations on some tasks, so it is an option, not the default).
-CONTACT_ROW_FORMS = ("all", "independent")
+#: more iterations on some short tasks); ``auto``, the default, is ``all`` up to
+#: :data:`INDEPENDENT_ROWS_FROM_NODES` nodes and ``independent`` from there on (:func:`resolve_contact_rows`).
+CONTACT_ROW_FORMS = ("auto", "all", "independent")
+
+#: The node count from which ``contact_rows = "auto"`` means ``independent`` (docs/performance.md, "Cost against
+#: the horizon": below it the per-iteration saving is small and some tasks take more iterations; above it the
+#: saving grows with the horizon).
+INDEPENDENT_ROWS_FROM_NODES = 100
+
+
+def resolve_contact_rows(form: str, n_nodes: int) -> str:
+    """The contact rows a problem of ``n_nodes`` nodes gets under ``form``: ``all`` or ``independent``."""
+    if form != "auto":
+        return form
+    return "independent" if n_nodes >= INDEPENDENT_ROWS_FROM_NODES else "all"
 
 
 #: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, SPEC.md's (each
@@ -72,7 +85,7 @@ class Formulation:
 
     force_bound: str = "norm"
     dynamics: str = "average"
-    contact_rows: str = "all"
+    contact_rows: str = "auto"
     integration: str = "euler"
     warm_start_contacts: str = "stance"
 

@@ -130,6 +130,7 @@ def solve(
     print_level: int = 0,
     defaults: dict[str, Any] | None = None,
     verify: bool = True,
+    warm_start_flight: str = "still",
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start``: a decision vector, or a trajectory of the same robot
@@ -151,7 +152,7 @@ def solve(
     elif transcription.problem is not problem:
         raise ValueError("the transcription given is not of this problem")
     if warm_start is None:
-        z0 = initial_guess(transcription.layout)
+        z0 = initial_guess(transcription.layout, flight=warm_start_flight)
     elif isinstance(warm_start, Result):
         z0 = guess_from_trajectory(transcription.layout, warm_start)
     else:
@@ -191,7 +192,8 @@ def solve(
         if previous_handler is not None:
             signal.signal(signal.SIGINT, previous_handler)
     wall = time.perf_counter() - started
-    return judge(make_result(transcription, nlp, z, info, wall, options), problem, verify=verify)
+    result = make_result(transcription, nlp, z, info, wall, {**options, "warm_start_flight": warm_start_flight})
+    return judge(result, problem, verify=verify)
 
 
 def judge(result: Result, problem: Problem, *, verify: bool = True) -> Result:
@@ -250,7 +252,7 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         contact_names=problem.robot.contact_points,
         in_contact=transcription.layout.active[:, : transcription.layout.n_contact_points].copy(),
         decision=np.array(z),
-        options={**options, **dataclasses.asdict(problem.formulation)},  # Ipopt's options and the NLP's forms
+        options={**options, **dataclasses.asdict(problem.formulation), "contact_rows": problem.contact_rows},  # Ipopt's options, the NLP's forms
         interrupted=nlp.stop_requested,
         joint_limits=dict(problem.robot.joint_limits),
         diagnostics={name: np.array(values) for name, values in nlp.diagnostics.items()},
