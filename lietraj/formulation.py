@@ -65,9 +65,19 @@ WARM_START_CONTACTS = ("stance", "frame")
 #: (docs/verification.md, "The integration").
 INTEGRATION_FORMS = ("euler", "trapezoid")
 
+#: A contact point's take-off, at the first node it is off the ground: ``free`` anywhere above the ground (the
+#: paper's: its velocity over the take-off interval jumps from rest to the flight's, its legs pulled up with the
+#: ground still pushing, a push no simulator can give: the Go2 side-flip's feet 3 to 15 cm up 25 ms after their
+#: last contact node, at 2 to 6 m/s); ``on_ground`` still within :data:`TAKE_OFF_RISE` of the ground there
+#: (clearance rows bounded above too): it leaves the ground at rest, as a rigid contact does (docs/simulation.md).
+TAKE_OFF_FORMS = ("free", "on_ground")
+
+#: m, how high above the ground a point may be at its first node off it under ``take_off = "on_ground"``.
+TAKE_OFF_RISE = 1e-3
+
 #: Each option of a :class:`Formulation`, and its forms.
 FORMS = {"force_bound": FORCE_BOUND_FORMS, "dynamics": DYNAMICS_FORMS, "contact_rows": CONTACT_ROW_FORMS,
-         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS}
+         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS, "take_off": TAKE_OFF_FORMS}
 
 
 def check_form(option: str, value: str) -> str:
@@ -81,13 +91,15 @@ def check_form(option: str, value: str) -> str:
 class Formulation:
     """How the NLP is written (the task is the same): the forms of its rows and of its warm start, each
     one of its tuple's names (:data:`FORCE_BOUND_FORMS`, :data:`DYNAMICS_FORMS`, :data:`CONTACT_ROW_FORMS`,
-    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`); ``trapezoid`` needs ``dynamics = "node"``."""
+    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`TAKE_OFF_FORMS`); ``trapezoid`` needs
+    ``dynamics = "node"``."""
 
     force_bound: str = "norm"
     dynamics: str = "average"
     contact_rows: str = "auto"
     integration: str = "euler"
     warm_start_contacts: str = "stance"
+    take_off: str = "free"
 
     def __post_init__(self) -> None:
         for field in fields(self):

@@ -20,6 +20,7 @@ import pinocchio as pin
 from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING,  # noqa: F401 (lietraj.problem's names)
                           INDEPENDENT_ROWS_FROM_NODES, INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target,
                           resolve_contact_rows)
+from .links import clearance_heights
 from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
 from .representations import Representation, get_representation
 from .boundary_checks import check_configuration, check_stance
@@ -84,11 +85,12 @@ class Problem:
     of the warm start (:class:`~lietraj.formulation.Formulation`); ``force_rate`` (N per node of step h) bounds each
     force component's change between nodes (None: unbounded).
     ``clearance_points`` are frames that never touch the ground and stay above
-    it at every node; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
+    it at every node, each ``clearance_heights`` (m, default 0) above it; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
     its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
     for the base upside down; at ``upside_down_nodes`` a constraint row holds the base's up axis below
     the horizon (:mod:`lietraj.constraints.upside_down`); ``flip_plane`` (axis, tilt) holds the base's axis
-    along the flip axis within ``tilt`` (rad) of it at every node.
+    along the flip axis within ``tilt`` (rad) of it at every node. ``limit_share`` is the share of each
+    joint's torque and velocity limit the plan may use (1: all of it): the rest is a controller's headroom.
     """
 
     name: str
@@ -112,8 +114,17 @@ class Problem:
     phase_intervals: tuple[tuple[int, int], ...] = ()
     free_durations: tuple[FreeDuration, ...] = ()
     total_duration: tuple[float, float] | None = None
+    clearance_heights: tuple[float, ...] = ()
+    limit_share: float = 1.0
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.limit_share <= 1.0:
+            raise ValueError(f"limit_share must be in (0, 1], got {self.limit_share}")
+        if not self.clearance_heights:
+            self.clearance_heights = (0.0,) * len(self.clearance_points)
+        if len(self.clearance_heights) != len(self.clearance_points):
+            raise ValueError(f"clearance_heights must hold one height per clearance point ({len(self.clearance_points)}), "
+                             f"got {len(self.clearance_heights)}")
         if self.steps is None:
             self.steps = np.full(len(self.schedule) - 1, self.h)
         if not self.phase_intervals:
@@ -217,6 +228,11 @@ class Problem:
         """The robot's contact points, then the clearance points: every point kept above the ground."""
         return self.robot.contact_points + self.clearance_points
 
+    @property
+    def point_heights(self) -> np.ndarray:
+        """(len(points),) m, how high each point keeps above the ground when it is not in contact."""
+        return np.array((0.0,) * len(self.robot.contact_points) + tuple(self.clearance_heights))
+
     def in_contact(self) -> np.ndarray:
         """(N+1, P) bool: point j (:attr:`points` order) in contact at node k."""
         return np.array([[p in active for p in self.points] for active in self.schedule], dtype=bool)
@@ -241,6 +257,7 @@ def build_problem(
     upside_down_phase: int | None = None,
     flip_tilt: float | None = None,
     total_duration: tuple[float, float] | None = None,
+    limit_share: float = 1.0,
 ) -> Problem:
     """A problem from a phase list at step ``h`` (s): start at the stance pose (or ``start_q``), end at
     the ``target`` pose (:class:`~lietraj.formulation.Target`), with the cost's weights ``costs`` and the
@@ -253,12 +270,14 @@ def build_problem(
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points (a list of joint-name patterns:
-    those joints' origins, e.g. ``["*_wrist_*"]``). ``upside_down_phase``
+    those joints' origins, e.g. ``["*_wrist_*"]``), by the radius of the link capsules they end
+    (:func:`~lietraj.links.clearance_heights`): on flat ground the links then clear it. ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
     base's axis along the flip axis within that angle of it at every node: the turn stays about that
     axis (a pitch flip for a back-flip). A phase's duration may be a range (:class:`Phase`): the NLP
     then chooses it; ``total_duration`` (lower, upper) s bounds the sum of all phases' durations.
+    ``limit_share`` (0 < s <= 1) keeps each joint's torque and speed within that share of its limit.
     ``terrain`` is the ground; the contact points
     in contact at the first and last node must lie on it at the start and target poses
     (:func:`check_stance`). A task file left without a key gets these defaults (:mod:`lietraj.tasks`).
@@ -334,4 +353,4 @@ def build_problem(
     return Problem(name, robot, rep, float(h), schedule, start, target_q, costs, formulation, force_rate, orientation, flip,
                    clearance_points=clearance, inverted_nodes=inverted, terrain=terrain, upside_down_nodes=upside_down,
                    steps=np.array(steps), flip_plane=plane, phase_intervals=tuple(intervals), free_durations=tuple(free),
-                   total_duration=total)
+                   total_duration=total, clearance_heights=clearance_heights(robot, clearance), limit_share=float(limit_share))

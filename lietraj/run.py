@@ -32,6 +32,7 @@ def run_task(
     force_bound: str | None = None,
     dynamics: str | None = None,
     integration: str | None = None,
+    take_off: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
     warm_start: Result | None = None,
@@ -46,7 +47,8 @@ def run_task(
     vector for the same seed. The formulation options (kept in ``result.options``):
     ``force_bound`` replaces the task file's form of the force bound, ``dynamics`` its
     form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`), ``integration`` its scheme between the nodes
-    (:data:`lietraj.problem.INTEGRATION_FORMS`),
+    (:data:`lietraj.problem.INTEGRATION_FORMS`), ``take_off`` its form of a point's take-off
+    (:data:`lietraj.formulation.TAKE_OFF_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
     (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
@@ -65,7 +67,7 @@ def run_task(
     if refine < 0:
         raise ValueError(f"refine must be >= 0, got {refine}")
     formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, integration=integration,
-                       free_durations=free_durations)
+                       take_off=take_off, free_durations=free_durations)
     problem = load_problem(task, representation, h=h, **formulation)
     source, levels = warm_start, []
     for level in range(refine + 1):
@@ -83,7 +85,7 @@ def run_task(
         warm_start = result
     forms = problem.formulation
     result.options.update(sigma=sigma, seed=seed, force_bound=forms.force_bound, dynamics=forms.dynamics,
-                          integration=forms.integration, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
+                          integration=forms.integration, take_off=forms.take_off, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
                           free_durations=free_durations,
                           warm_start=None if source is None else source.task)
     if refine:
@@ -93,7 +95,8 @@ def run_task(
 
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
 #: option existed (those runs used it).
-FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "contact_rows": "all", "stock_limits": False,
+FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "contact_rows": "all", "take_off": "free",
+                        "stock_limits": False,
                         "quaternion_sign": "hemisphere", "free_durations": None}
 
 

@@ -17,7 +17,8 @@ optional ``[success]`` table with ``flip_axis`` (a full turn about it) or
 ``inverted_phase`` (the base upside down over most of that phase), an optional
 ``upside_down_phase`` (a constraint: the base upside down at that phase's middle node), an optional
 ``flip_tilt`` (rad, with ``success.flip_axis``: the base's axis along the flip axis within that angle of
-it at every node, so that the turn stays about that axis), an
+it at every node, so that the turn stays about that axis), an optional ``limit_share`` (the share of each
+joint's torque and velocity limit the plan may use, default 1: the rest is a controller's headroom), an
 optional ``[flip]`` table (:mod:`lietraj.flip`: a flip's rows, hint, success check, steps and clearance,
 where the file sets none; ``h`` then defaults to 0.05), and an
 optional ``[terrain]`` table (:mod:`lietraj.terrain`; flat ground without it):
@@ -61,7 +62,7 @@ from .terrain import FLAT, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "upside_down_phase", "flip_tilt", "joint_limits", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "take_off", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -122,6 +123,7 @@ class TaskSpec:
     joint_limits: dict[str, JointLimits] | None
     terrain: Terrain
     total_duration: tuple[float, float] | None
+    limit_share: float
     flip: Flip | None = None
 
     @property
@@ -306,19 +308,21 @@ def read_task(task: str | Path) -> TaskSpec:
         joint_limits=joint_limits,
         terrain=FLAT if terrain is None else terrain,
         total_duration=total_duration,
+        limit_share=number(raw.get("limit_share", 1.0), "limit_share", positive=True),
         flip=flip,
     )
 
 
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
                  force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
-                 h: float | None = None,
+                 take_off: str | None = None, h: float | None = None,
                  free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
-    the node dynamics, ``integration`` its scheme between the nodes. ``h`` replaces the file's step and
+    the node dynamics, ``integration`` its scheme between the nodes, ``take_off`` its form of a contact point's
+    take-off (:data:`~lietraj.formulation.TAKE_OFF_FORMS`). ``h`` replaces the file's step and
     scales the phases' own steps alike (the phase durations must be multiples of them); the
     force-rate bound, given per node, is scaled with it, so
     that the bound per second is the file's. ``free_durations`` (a fraction, 0 < f < 1) makes every
@@ -348,8 +352,8 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         if str(spec.path) in str(error):
             raise
         raise ValueError(f"{spec.path}: robot: {error}") from None
-    overrides = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration))
-                 if value is not None}
+    overrides = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration),
+                                               ("take_off", take_off)) if value is not None}
     try:
         return build_problem(
             robot,
@@ -368,6 +372,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             upside_down_phase=spec.upside_down_phase,
             flip_tilt=spec.flip_tilt,
             total_duration=spec.total_duration,
+            limit_share=spec.limit_share,
         )
     except ValueError as error:
         if "representation" in str(error):

@@ -113,8 +113,8 @@ class Transcription:
         last = lay.n_nodes - 1
         low[lay.joint_idx] = model.lowerPositionLimit[7:]
         high[lay.joint_idx] = model.upperPositionLimit[7:]
-        low[lay.vel_idx[:, 6:]] = -model.velocityLimit[6:]
-        high[lay.vel_idx[:, 6:]] = model.velocityLimit[6:]
+        low[lay.vel_idx[:, 6:]] = -problem.limit_share * model.velocityLimit[6:]
+        high[lay.vel_idx[:, 6:]] = problem.limit_share * model.velocityLimit[6:]
         low[lay.force_cols[:, 2]] = 0.0
         if problem.terrain.flat:  # elsewhere the surface rows hold the contact points on it
             held = lay.pos_cols[~lay.height_implied, 2]  # the others' heights follow (Layout._contact_roles)

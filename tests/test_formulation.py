@@ -158,3 +158,32 @@ def test_ablation_report_and_the_study_tables_keep_to_the_study_formulation(tmp_
     assert "| big-jump | quat2 | 14 ✓ | – | – | 200 ✗ | – |" in text
     assert "| big-jump | 10–25 (x2.5) | 14 | 11–14 (x1.3) |" in text
     assert variant_of({}) == ("norm", False, "node")  # rows that do not say are the study's
+
+
+def test_on_ground_take_off_keeps_each_foot_on_the_ground_at_its_first_node_off_it():
+    """Under take_off = "on_ground" the Go2 hop's feet are within TAKE_OFF_RISE of the ground at the first flight
+    node (bounded rows there, unbounded elsewhere); under "free", the paper's, they are centimetres up."""
+    import dataclasses
+
+    import lietraj
+    from lietraj.formulation import TAKE_OFF_RISE
+
+    from conftest import go2_hop_problem
+
+    free = go2_hop_problem()
+    first = int(np.flatnonzero(~free.in_contact().any(axis=1))[0])
+    heights = {}
+    for form in ("free", "on_ground"):
+        problem = free.with_formulation(take_off=form)
+        t = Transcription(problem)
+        upper = {(label.node, label.point): t.constraint_upper[label.start] for label in t.rows_of("clearance")}
+        feet = problem.robot.contact_points
+        expected = TAKE_OFF_RISE if form == "on_ground" else np.inf
+        assert [upper[(first, p)] for p in feet] == [expected] * 4
+        assert all(np.isinf(upper[(first + 1, p)]) for p in feet)
+        result = lietraj.solve(problem)
+        assert result.converged and result.verify["passed"], result.verify["failed"]
+        model, data = problem.robot.model, problem.robot.model.createData()
+        pin.framesForwardKinematics(model, data, result.q[first])
+        heights[form] = max(data.oMf[problem.robot.frame_id(p)].translation[2] for p in feet)
+    assert heights["on_ground"] <= TAKE_OFF_RISE + 1e-6 < 0.005 < heights["free"], heights

@@ -21,7 +21,8 @@ from lietraj.robots import with_joint_limits
 from lietraj.sim import balance
 from lietraj.sim.control import PlanReference
 from lietraj.sim.run import _speed_figures, _unplanned_touches
-from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, LINK_RADIUS, _add_ground, to_mujoco, to_pinocchio
+from lietraj.links import LINK_RADIUS
+from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
 from lietraj.tasks import load_problem
 from lietraj.terrain import Block, HeightMap, Terrain
 from test_own_robot import solo_task

@@ -11,6 +11,8 @@ import pytest
 
 import lietraj
 from lietraj import load_robot
+from lietraj.links import CLEARANCE_MARGIN, LINK_RADIUS, clearance_heights, link_ends
+from lietraj.transcription import Transcription
 from lietraj.verify import DRIFT_THRESHOLD, TOLERANCES, verify
 
 from conftest import go2_hop_problem
@@ -172,6 +174,43 @@ def test_a_creep_within_the_slip_per_step_fails_over_the_stance(hop):
     assert report["failed"] == ["creep"]
     assert report["slip"] == pytest.approx(0.09e-3, rel=1e-3) and report["creep"] == pytest.approx(0.09e-3 * (landed - 1), rel=1e-3)
     assert verify(creep(copy(hop), per_node=0.9e-5), go2())["passed"]  # 0.09 mm in all: within the creep tolerance
+
+
+def lowest_link_end(q):
+    """m, the lowest origin of a joint that ends a link capsule (:func:`lietraj.links.link_ends`), at q."""
+    model, data = go2().model, go2().model.createData()
+    pin.forwardKinematics(model, data, q)
+    return min(data.oMi[j].translation[2] for j in link_ends(go2()))
+
+
+def test_a_link_in_the_ground_fails_where_every_joint_origin_is_above_it(hop):
+    """Over the flight the whole robot is lowered until a link end is 1 cm above the ground: every joint
+    origin is above it, but that link's 2 cm capsule (the simulator's) is 1 cm in it."""
+    flight = flight_nodes(hop)
+    lowest = min(lowest_link_end(q) for q in hop.q[flight])
+    lowered = copy(hop)
+    lowered.q[flight, 2] -= lowest - 0.01
+    report = verify(lowered, go2())
+    assert "link_below_ground" in report["failed"] and report["link_below_ground"] == pytest.approx(LINK_RADIUS - 0.01)
+    assert report["body_below_ground"] == 0.0
+    assert verify(hop, go2())["link_below_ground"] <= 0.0
+
+
+def test_clearance_rows_keep_link_ends_a_capsule_radius_up():
+    """A body clearance bounds each joint origin that ends a link at LINK_RADIUS + CLEARANCE_MARGIN, and the G1's ankle roll
+    joint (inside the foot, no capsule) at the ground; free contact points stay at 0."""
+    g1 = load_robot("g1")
+    points = g1.joint_origin_points()
+    heights = dict(zip(points, clearance_heights(g1, points)))
+    assert heights["left_knee_joint_origin"] == heights["root_joint_origin"] == LINK_RADIUS + CLEARANCE_MARGIN
+    assert heights["left_ankle_roll_joint_origin"] == 0.0
+    feet = tuple(go2().contact_groups)
+    problem = lietraj.build_problem(go2(), "se3", [lietraj.Phase(feet, 0.1), lietraj.Phase((), 0.1), lietraj.Phase(feet, 0.1)],
+                                    h=0.05, body_clearance=["*_calf_joint"])
+    t = Transcription(problem)
+    bounds = {label.point: t.constraint_lower[label.start] for label in t.rows_of("clearance", node=3)}
+    assert {name: bounds[name] for name in problem.clearance_points} == dict.fromkeys(problem.clearance_points, LINK_RADIUS + CLEARANCE_MARGIN)
+    assert [bounds[name] for name in go2().contact_points] == [0.0] * 4
 
 
 def test_teleport_and_over_high_hop_are_caught_beyond_the_grid(hop):

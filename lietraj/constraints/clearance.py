@@ -1,10 +1,12 @@
-"""Clearance: a point not in contact stays above the ground, FK_z(q) >= 0, one row per free (node, point).
+"""Clearance: a point not in contact stays above the ground, FK_z(q) >= d, one row per free (node, point).
 
-The points are the robot's contact points where they are not in contact, and
-the problem's clearance points (e.g. every joint origin) at every node. Blocks:
+The points are the robot's contact points where they are not in contact (d = 0), and
+the problem's clearance points (e.g. every joint origin, d its link capsule's radius) at every node.
+Under ``take_off = "on_ground"`` a contact point's row at its first node off the ground is also bounded
+above, FK_z <= :data:`~lietraj.formulation.TAKE_OFF_RISE`: it leaves the ground at rest. Blocks:
 the height row of the point's Jacobian over its joint's support (one gather
 per joint), and the base coordinates (dense (1, nx)). On flat ground only; other terrain has
-FK_z - h(FK_x, FK_y) >= 0 instead (:mod:`lietraj.constraints.terrain`).
+FK_z - h(FK_x, FK_y) >= d instead (:mod:`lietraj.constraints.terrain`).
 """
 
 from __future__ import annotations
@@ -12,9 +14,20 @@ from __future__ import annotations
 import numpy as np
 
 from ..assembly import SparsePattern
+from ..formulation import TAKE_OFF_RISE
 from ..layout import Layout, Rows
 from ..workspace import Workspace
 from .base import Constraint, no_rows, per_joint_gather
+
+
+def clearance_rows(layout: Layout) -> Rows:
+    """One row per free (node, point), height above the ground >= the point's own (0 for a contact point);
+    under ``take_off = "on_ground"`` <= :data:`~lietraj.formulation.TAKE_OFF_RISE` at a point's first node off it."""
+    node, point = layout.free_node, layout.free_point
+    upper = np.full((len(node), 1), np.inf)
+    if layout.problem.formulation.take_off == "on_ground":
+        upper[(node > 0) & layout.active[np.maximum(node - 1, 0), point]] = TAKE_OFF_RISE
+    return Rows(node, 1, layout.problem.point_heights[point, None], upper, point=point, place="point")
 
 
 class Clearance(Constraint):
@@ -22,9 +35,7 @@ class Clearance(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        if not layout.problem.terrain.flat:
-            return no_rows(1)
-        return Rows(layout.free_node, 1, 0.0, np.inf, point=layout.free_point, place="point")
+        return clearance_rows(layout) if layout.problem.terrain.flat else no_rows(1)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)

@@ -29,7 +29,7 @@ class Dynamics(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        effort = layout.model.effortLimit[6:]
+        effort = layout.model.effortLimit[6:] * layout.problem.limit_share
         low, high = np.concatenate([np.zeros(6), -effort]), np.concatenate([np.zeros(6), effort])
         return Rows(np.arange(layout.n_nodes), layout.nv, low, high)
 

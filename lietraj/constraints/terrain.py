@@ -1,7 +1,7 @@
 """Terrain rows: contact on the surface, its friction pyramid, and clearance above it (terrain that is not flat).
 
 On flat ground the contact height is a variable bound (c_z = 0), the pyramid
-is constant (:mod:`.friction`) and the clearance is FK_z >= 0 (:mod:`.clearance`);
+is constant (:mod:`.friction`) and the clearance is FK_z >= d (:mod:`.clearance`);
 with a :class:`~lietraj.terrain.Terrain` of blocks or a height map h(x, y)
 those have no rows and these kinds take their place:
 
@@ -12,7 +12,7 @@ those have no rows and these kinds take their place:
   (mu n +- t2) . f >= 0 with mu = mu(c_x, c_y) (4 rows per pair; blocks against
   f, dense, and against c_x, c_y, through h's second derivatives and mu's gradient);
 * ``surface_clearance``: a free point stays above the surface,
-  FK_z - h(FK_x, FK_y) >= 0 (1 row per free point; its Jacobian is
+  FK_z - h(FK_x, FK_y) >= d (d as in :mod:`.clearance`; 1 row per free point; its Jacobian is
   (-h_x, -h_y, 1) . J_lin = [w, p x w] . J over the point's joint support, with
   w = (-h_x, -h_y, 1) and J Pinocchio's world-frame joint Jacobian).
 """
@@ -26,6 +26,7 @@ from ..layout import Layout, Rows
 from ..terrain import surface_frame
 from ..workspace import Workspace
 from .base import Constraint, no_rows, pair_rows, per_joint_gather
+from .clearance import clearance_rows
 
 #: The pyramid's faces: (sign of the tangent term, which tangent: 1 = t1, 2 = t2); flat: the order of :mod:`.friction`.
 FACES = ((1.0, 1), (-1.0, 1), (1.0, 2), (-1.0, 2))
@@ -99,9 +100,7 @@ class SurfaceClearance(Constraint):
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        if layout.problem.terrain.flat:
-            return no_rows(1)
-        return Rows(layout.free_node, 1, 0.0, np.inf, point=layout.free_point, place="point")
+        return no_rows(1) if layout.problem.terrain.flat else clearance_rows(layout)
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)

@@ -5,10 +5,10 @@ touching: docs/simulation.md), it solves for the generalized acceleration a (nv,
 f (3P,)
 
     min  w_h |W f - dh*|^2 + w_b |a_b - a_b*|^2 + w_j |a_j - a_j*|^2 + w_f |f - f_plan|^2 / m^2
-         + w_s |J_s a + dJ_s v - a_s*|^2 + w_r |(a, f / m)|^2
+         + w_s |J_s a + dJ_s v - a_s*|^2 + w_t |a_b,rot - a_b,rot*|^2 (in flight) + w_r |(a, f / m)|^2
     s.t. M_b a + h_b = J_b^T f                 the floating base's rows of the dynamics
          J a + dJ v = -k_c J v                  the held points stop (k_c = 2 zeta omega)
-         f_z >= s m g / P, f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
+         f_z >= min(s m g / P, f_z,plan), f_t in the octagon inscribed in MuJoCo's cone |f_t| <= mu f_z
          |M_j a + h_j - J_j^T f| <= tau_max     every joint's torque limits (in stance where they can hold)
          |v_j + a_j T| <= v_max                 every joint's speed limits (T :data:`SPEED_HORIZON_S`)
 
@@ -19,7 +19,9 @@ the same PD on the plan's joints (the base's and the support joints' tasks nearl
 a take-off, :data:`TAKE_OFF_SHARE`, the other joints' at :data:`TAKE_OFF_SHARE_OTHERS`); a_s* the world-frame PD of
 the unheld points the plan lands later (swing feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`);
 m the robot's mass, s :data:`LEAST_FORCE`. It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
-tracking and landing-point tracking under the free-floating dynamics (the base cannot be steered). The support
+tracking and landing-point tracking under the free-floating dynamics, and the base's rotation task w_t: its
+momentum fixed, the base still turns as the joints move, and the task moves them to bring it to the plan's (a
+take-off short of the plan's spin lands later than planned; docs/simulation.md). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
 handstand). In stance, where the other joints' torque limits cannot hold with the rest, they are left to MuJoCo's
 clipping (a wrist's limit stopped the hopscotch's push), then the speed limits, then the support joints' torque
@@ -46,14 +48,15 @@ from .model import plan_terrain
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
 BALANCE_FREQUENCY_HZ = 5.0
 #: The default weights (module docstring).
-WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "swing": 1.0, "regularisation": 1e-6}
+WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "swing": 1.0, "flight_turn": 1.0, "regularisation": 1e-6}
 #: Hz, the bandwidth of the unheld points' world-frame PD (the points the plan lands later).
 SWING_FREQUENCY_HZ = 10.0
 #: Sides of the polygon inscribed in MuJoCo's elliptic friction cone (8: within 8 % of it, and holding a force
 #: along x or y up to 0.92 mu f_z, which the plan's pyramid allows up to mu f_z).
 CONE_SIDES = 8
 #: The least normal force of each held point, as a share of the robot's weight over the held points: keeps the
-#: centre of pressure off a foot's edge, about which it would roll.
+#: centre of pressure off a foot's edge, about which it would roll. Never more than the plan's own force there: a
+#: plan that leans on two feet (the Go2 side-flip's crouch, 5 N on the others) cannot be followed with 11 N on each.
 LEAST_FORCE = 0.3
 #: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
@@ -274,6 +277,10 @@ class BalanceController:
             targets.append(base * self._base_target(t, q, v, acceleration))
             rows.append(np.sqrt(w["forces"]) * scale * np.eye(nf, nv + nf, nv))
             targets.append(np.sqrt(w["forces"]) * scale * planned_f.reshape(-1))
+        else:  # in flight the joints can still turn the base (its momentum fixed): toward the plan's orientation
+            turn = np.sqrt(w["flight_turn"])
+            rows.append(turn * np.eye(6, nv + nf)[3:])
+            targets.append(turn * self._base_target(t, q, v, acceleration)[3:])
         swing = [p for p in np.flatnonzero(~schedule & self.lands[self.reference.node(t)])]
         if swing:
             jacobian_s, drift_s = self._point_rows(swing)
@@ -299,7 +306,8 @@ class BalanceController:
         limited, effort, bias_j = torque[limits], self.effort[limits], bias[6:][limits]
         inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))
-        least[::sides] = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
+        share_of_weight = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
+        least[::sides] = np.minimum(share_of_weight, np.maximum(planned_f[:, 2], 0.0)) if held else share_of_weight
         bound = np.r_[least, -effort - bias_j, -effort + bias_j]
         speed, speed_bound = self._speed_rows(v, nv + nf)
         # tried in turn until one holds: in stance every joint's torque limit with the speed limits (a clipped

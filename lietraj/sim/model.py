@@ -7,9 +7,9 @@ position limits are Pinocchio's, and each joint gets a motor whose force range i
 limit (the force is the control plus an optional PD term, see :func:`set_gains`). The root is a free joint. MuJoCo has no velocity limits: the simulation reports them.
 
 Collision geometry: each contact point is a sphere of :data:`CONTACT_RADIUS` whose lowest point is
-the contact point when it first touches in the plan; each segment between a joint and a child joint
-is a capsule of :data:`LINK_RADIUS` (what lets a knee, an elbow or the base hit the ground; a link
-beyond the last joint of a chain, a foot or a hand, has only its contact spheres). The robot does
+the contact point when it first touches in the plan; each of the robot's links
+(:func:`~lietraj.links.link_segments`) is a capsule of :data:`~lietraj.links.LINK_RADIUS` between
+a joint and its child joint (what lets a knee, an elbow or the base hit the ground). The robot does
 not collide with itself. The ground is a plane with the terrain's friction, blocks are boxes (sharp
 edges, where the plan's terrain blends over ``Terrain.edge``), a height map a MuJoCo heightfield
 sampled from ``Terrain.height`` (see :func:`_add_height_map`).
@@ -28,13 +28,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..result import Result
+from ..links import LINK_RADIUS, link_segments
 from ..robots import Robot
 from ..terrain import FLAT, Terrain
 
 #: m, the radius of each contact point's collision sphere.
 CONTACT_RADIUS = 0.01
-#: m, the radius of the capsules between joints (links that are not planned contacts).
-LINK_RADIUS = 0.02
 #: Pinocchio's one-dof joints -> (MuJoCo type, axis).
 _AXES = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (0, 0, 1),
          "JointModelPX": (1, 0, 0), "JointModelPY": (0, 1, 0), "JointModelPZ": (0, 0, 1)}
@@ -103,7 +102,7 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     robot_geom = dict(contype=1, conaffinity=0, condim=3)  # touches the ground only; the ground's friction holds
 
     bodies = {0: spec.worldbody}
-    in_foot = _segments_in_feet(robot)
+    links = {j for _, j in link_segments(robot)}
     for j in range(1, model.njoints):
         placement, inertia = model.jointPlacements[j], model.inertias[j]
         body = bodies[model.parents[j]].add_body(name=model.names[j], pos=placement.translation,
@@ -131,7 +130,7 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
             motor.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             motor.forcerange = [-effort, effort]
         segment = placement.translation
-        if np.linalg.norm(segment) > 1e-3 and j not in in_foot:
+        if j in links:
             bodies[model.parents[j]].add_geom(name=f"link_{model.names[j]}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                                               fromto=np.concatenate([np.zeros(3), segment]), size=[LINK_RADIUS, 0, 0],
                                               rgba=[0.6, 0.6, 0.7, 1], **robot_geom)
@@ -150,25 +149,6 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     ids = lambda prefix: np.array([g for g in range(compiled.ngeom) if (compiled.geom(g).name or "").startswith(prefix)], dtype=int)
     contact_geoms = np.array([mujoco.mj_name2id(compiled, mujoco.mjtObj.mjOBJ_GEOM, f"contact_{n}") for n in contact_names], dtype=int)
     return SimModel(compiled, contact_names, contact_geoms, ids("link_"), ids("ground"))
-
-
-def _segments_in_feet(robot: Robot) -> set[int]:
-    """The joints whose segment from their parent joint lies within 2 :data:`LINK_RADIUS` above the sole of a foot
-    on that joint's body at the stance (the robot's contact points on the ground there): its capsule would be inside
-    the foot, and touch the ground whenever the contact spheres sink a centimetre (G1's ankle, pitch to roll joint:
-    its capsule ended 0.99 cm above the sole, and touched at landings, docs/simulation.md)."""
-    model, data = robot.model, robot.model.createData()
-    pin.forwardKinematics(model, data, robot.stance_q)
-    pin.updateFramePlacements(model, data)
-    soles: dict[int, float] = {}
-    for name in robot.contact_points:
-        frame = robot.frame_id(name)
-        height = data.oMf[frame].translation[2]
-        if abs(height) < 1e-3:  # on the ground at the stance
-            joint = model.frames[frame].parentJoint
-            soles[joint] = min(soles.get(joint, np.inf), height)
-    return {j for j, sole in soles.items() if j > 1 and
-            min(data.oMi[j].translation[2], data.oMi[model.parents[j]].translation[2]) - sole < 2 * LINK_RADIUS}
 
 
 def check_terrain(terrain: Terrain) -> None:

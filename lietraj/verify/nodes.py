@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..links import LINK_RADIUS, link_ends
 from ..terrain import Terrain, surface_frame
 from .context import Context
 
@@ -13,7 +14,8 @@ def node_checks(ctx: Context) -> dict[str, float]:
     model, data, r = ctx.model, ctx.data, ctx.result
     effort = model.effortLimit[6:]
     out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
-                         "contact_height", "body_below_ground"), 0.0)
+                         "contact_height", "body_below_ground", "link_below_ground"), 0.0)
+    ends = link_ends(ctx.robot)
     gap = ctx.positions[..., 2] - ctx.terrain.height(ctx.positions[..., :2])[0].reshape(ctx.positions.shape[:2])
     for k in range(ctx.n):
         q, v, a = r.q[k], r.v[k], r.a[k]
@@ -32,9 +34,11 @@ def node_checks(ctx: Context) -> dict[str, float]:
             out["friction_excess"] = max(out["friction_excess"], float((_outward_faces(ctx.terrain, ctx.positions[k, j]) @ force).max()))
             out["force_bound_excess"] = max(out["force_bound_excess"], float(np.linalg.norm(force)) - ctx.force_limit)
             out["contact_height"] = max(out["contact_height"], abs(gap[k, j]))
-        origins = np.array([data.oMi[joint].translation for joint in range(1, model.njoints)])
-        lowest_joint = float(np.min(origins[:, 2] - ctx.terrain.height(origins[:, :2])[0]))
-        out["body_below_ground"] = max(out["body_below_ground"], -lowest_joint)
+        origins = np.array([data.oMi[joint].translation for joint in range(model.njoints)])
+        heights = origins[:, 2] - ctx.terrain.height(origins[:, :2])[0]
+        out["body_below_ground"] = max(out["body_below_ground"], -float(np.min(heights[1:])))
+        if ends:  # on flat ground a capsule's lowest point is at one of its ends
+            out["link_below_ground"] = max(out["link_below_ground"], LINK_RADIUS - float(np.min(heights[ends])))
         out["base_wrench"] = max(out["base_wrench"], float(np.abs(generalized[:6]).max()))
         out["torque_excess"] = max(out["torque_excess"], float((np.abs(generalized[6:]) - effort).max()))
         out["torque_mismatch"] = max(out["torque_mismatch"], float(np.abs(generalized[6:] - r.tau[k]).max()))

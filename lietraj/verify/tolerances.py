@@ -20,6 +20,7 @@ TOLERANCES = {
     "position_mismatch": 1e-4,  # m between a recorded contact-point position and where q puts the point
     "penetration": 1e-4,  # m of a contact point below the ground
     "body_below_ground": 1e-4,  # m of a joint origin below the ground
+    "link_below_ground": 1e-4,  # m of a link's capsule (LINK_RADIUS about its joint origins) below the ground
     "joint_position_excess": 1e-3,  # rad (or m) beyond a joint position limit
     "joint_velocity_excess": 1e-3,  # rad/s (or m/s) beyond a joint velocity limit
     "velocity_integration": 1e-4,  # m/s or rad/s: v_{k+1} - v_k - h a_k
