@@ -82,17 +82,22 @@ def build_parser() -> argparse.ArgumentParser:
     from .simulate_cli import add_simulate_parser
 
     add_simulate_parser(commands)
+    from .init_cli import add_init_parsers
+
+    add_init_parsers(commands)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .init_cli import run_init, run_robots
     from .simulate_cli import run_simulate_command
     from .study import run_study_command
 
     parser = build_parser()
     args = parser.parse_args(argv)
     handlers = {"solve": run_solve, "tasks": _tasks, "show": _show, "plot": _plot, "export": _export, "profile": _profile,
-                "verify": _verify, "check": _check, "simulate": run_simulate_command, "study": run_study_command}
+                "verify": _verify, "check": _check, "simulate": run_simulate_command, "study": run_study_command,
+                "robots": run_robots, "init": run_init}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as error:
@@ -111,7 +116,7 @@ def _tasks(args) -> int:
 
     names = available_tasks()
     width = max(len("task"), *map(len, names))
-    sections = (("The study's six tasks (the paper's):", [n for n in STUDY_TASKS if n in names]),
+    sections = (("The study's six tasks (the paper's; their settings: docs/study-settings.md):", [n for n in STUDY_TASKS if n in names]),
                 ("Other examples:", [n for n in names if n not in STUDY_TASKS]))
     for i, (title, section) in enumerate(sections):
         print(("\n" if i else "") + title)

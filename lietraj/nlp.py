@@ -28,7 +28,7 @@ except ImportError as error:  # pragma: no cover - depends on the machine
         "`conda install -c conda-forge cyipopt`, or install a system Ipopt and `pip install cyipopt`."
     ) from error
 
-#: The study's Ipopt settings (SPEC.md): identical for every run.
+#: The study's Ipopt settings (docs/study-settings.md): identical for every run.
 STUDY_OPTIONS: dict[str, Any] = {
     "tol": 1e-3,
     "max_iter": 200,
@@ -147,6 +147,8 @@ def solve(
     :func:`judge`: ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and, unless
     ``verify`` is False, ``verify`` (the verifier's report).
     """
+    if "repr" in ipopt_options or "representation" in ipopt_options:
+        raise TypeError("solve() takes the problem's representation: give representation= to load_problem or build_problem")
     if transcription is None:
         transcription = Transcription(problem)
     elif transcription.problem is not problem:

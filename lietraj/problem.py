@@ -21,7 +21,7 @@ from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, 
                           INDEPENDENT_ROWS_FROM_NODES, INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target,
                           resolve_contact_rows)
 from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
-from .representations import Representation, get_representation
+from .representations import Representation, get_representation, takes_representation
 from .boundary_checks import check_configuration, check_stance
 from .robots import Robot
 from .terrain import FLAT, Terrain
@@ -222,6 +222,7 @@ class Problem:
         return np.array([[p in active for p in self.points] for active in self.schedule], dtype=bool)
 
 
+@takes_representation
 def build_problem(
     robot: Robot,
     representation: str | Representation,

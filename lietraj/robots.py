@@ -145,18 +145,20 @@ def custom_robot(
     contact_groups: dict[str, list[ContactPoint]],
     package_dir: str | Path | None = None,
     locked_joints: tuple[str, ...] = (),
-    ground_groups: tuple[str, ...] = (),
+    ground_groups: tuple[str, ...] | None = None,
 ) -> Robot:
     """Bring your own robot: a URDF, a stance pose and contact points.
 
     The model's root is a free-flyer, added unless the URDF declares its own
     floating joint. ``stance_q`` is in Pinocchio format for the reduced model
     (after locking ``locked_joints`` at neutral). ``contact_groups`` maps a group
-    name to the points it holds. The points of ``ground_groups`` touch the ground
-    at the stance pose: each is moved along the world vertical onto z = 0 (at most
-    1 mm, else ValueError), so that a motion can start and end exactly at the
-    stance pose with its feet on the ground.
+    name to the points it holds. The points of ``ground_groups`` (default every group,
+    as a task file's ``[robot]`` table; ``()`` for none) touch the ground at the
+    stance pose: each is moved along the world vertical onto z = 0 (at most 1 mm,
+    else ValueError), so that a motion can start and end exactly at the stance
+    pose with its feet on the ground.
     """
+    ground_groups = tuple(contact_groups) if ground_groups is None else tuple(ground_groups)
     model = reduced_model(urdf_model(urdf_path), tuple(locked_joints), name)
     all_points = [p for points in contact_groups.values() for p in points]
     unique = {p.name: p for p in all_points}
@@ -238,7 +240,7 @@ def talos() -> Robot:
 
 
 def g1() -> Robot:
-    """Unitree G1 29-dof rev 1.0 (nq 36, nv 35), knees bent as in SPEC.md."""
+    """Unitree G1 29-dof rev 1.0 (nq 36, nv 35), knees bent as in the study (docs/study-settings.md)."""
     robots = robots_directory()
     urdf = robots / "g1_description/urdf/g1_29dof_rev_1_0.urdf"
     groups = {

@@ -8,7 +8,7 @@ from typing import Any
 
 from .environment import environment
 from .nlp import Iteration, judge, solve
-from .representations import get_representation
+from .representations import get_representation, takes_representation
 from .result import Result
 from .tasks import load_problem
 from .transcription import Transcription
@@ -22,6 +22,7 @@ SUMMARY_KEYS = (
 )
 
 
+@takes_representation
 def run_task(
     task: str | Path,
     representation: str = "se3",

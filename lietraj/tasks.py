@@ -54,6 +54,7 @@ from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, read_flip_table, sp
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import HintSpec, Problem, SuccessSpec, build_problem
+from .representations import takes_representation
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .task_terrain import read_terrain_table
@@ -310,6 +311,7 @@ def read_task(task: str | Path) -> TaskSpec:
     )
 
 
+@takes_representation
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
                  force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
                  h: float | None = None,

@@ -270,7 +270,7 @@ def test_exported_trajectory_keeps_the_joint_limit_overrides(go2_hop, tmp_path, 
 def test_tasks_lists_the_study_apart_from_the_examples_with_their_dynamics(capsys):
     assert main(["tasks"]) == 0
     study, examples = capsys.readouterr().out.strip().split("\n\n")
-    assert study.splitlines()[0] == "The study's six tasks (the paper's):" and examples.splitlines()[0] == "Other examples:"
+    assert study.splitlines()[0] == "The study's six tasks (the paper's; their settings: docs/study-settings.md):" and examples.splitlines()[0] == "Other examples:"
     study_rows = {line.split()[0]: line.split() for line in study.splitlines()[2:]}
     example_rows = {line.split()[0]: line.split() for line in examples.splitlines()[2:]}
     assert tuple(study_rows) == lietraj.tasks.STUDY_TASKS
