@@ -5,7 +5,7 @@
 Solves each task (se3, its file's formulation) under lietraj's DEFAULT_OPTIONS plus each profile's
 options, one solve at a time, profile after profile for a task, so that the wall times of one task
 are measured back to back. Iterations are the figure to compare; wall times only within one run.
-``--flight`` sets the warm start's flights (``solve(warm_start_flight=...)``; default: still, SPEC.md's).
+``--flight`` sets the warm start's flights (``solve(warm_start_flight=...)``; default: still, the study's).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The warm start's flights, still (SPEC.md's) or ballistic: iterations, verdicts and wall time of the flips.
+"""The warm start's flights, still (the study's) or ballistic: iterations, verdicts and wall time of the flips.
 
     pip install . && python bench/warmstart_flight.py [--tasks g1-backflip-verified ...]
 

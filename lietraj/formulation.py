@@ -50,7 +50,7 @@ def resolve_contact_rows(form: str, n_nodes: int) -> str:
     return "independent" if n_nodes >= INDEPENDENT_ROWS_FROM_NODES else "all"
 
 
-#: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, SPEC.md's (each
+#: The warm start's contact variables (:func:`lietraj.warmstart.initial_guess`): ``stance``, the study's (docs/study-settings.md) (each
 #: point's position where the start stance puts it on the ground, its force m g / n along the world's z);
 #: ``frame``, the paper's reference code's (every position at the world's origin, each force m g / n along
 #: its contact frame's own z axis at the node's warm-start pose).

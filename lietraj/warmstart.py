@@ -1,4 +1,4 @@
-"""Warm starts (SPEC.md): every node at the start pose, v = a = 0, weight shared by the contacts.
+"""Warm starts (the study's: docs/study-settings.md): every node at the start pose, v = a = 0, weight shared by the contacts.
 
 An optional orientation hint turns the base over one phase, and Gaussian noise
 can be added reproducibly.
@@ -20,7 +20,7 @@ from .result import Result
 QUATERNION_SIGNS = ("hemisphere", "continuous")
 
 #: The warm start's flights (nodes with no contact; :func:`initial_guess`'s ``flight``): ``still``,
-#: SPEC.md's (the base where the stance puts it, v = 0); ``turning``, the base turning at the orientation
+#: the study's (the base where the stance puts it, v = 0); ``turning``, the base turning at the orientation
 #: hint's rate (its angular velocity); ``ballistic``, that and the base on the parabola of a free fall from
 #: lift-off to touch-down at the same height, with that fall's velocity (:func:`ballistic_flights`;
 #: docs/performance.md, "The flips' warm start": ``turning`` takes fewer iterations on the three verified flips).

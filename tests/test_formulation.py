@@ -111,7 +111,7 @@ def test_quaternion_warm_start_sign(name):
 
 def test_warm_start_contacts(tmp_path):
     """"frame" (the reference code's): each force m g / n along its contact frame's z at the node's
-    warm-start pose, every contact position at 0; "stance" (SPEC.md's): along the world's z, at the points."""
+    warm-start pose, every contact position at 0; "stance" (the study's, docs/study-settings.md): along the world's z, at the points."""
     frame = load_problem("handstand", "se3")
     assert frame.formulation.warm_start_contacts == "frame" and frame.orientation_hint is not None
     stance = frame.with_formulation(warm_start_contacts="stance")

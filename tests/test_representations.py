@@ -1,4 +1,4 @@
-"""Property-based tests of the five floating-base representations (SPEC.md, Table I).
+"""Property-based tests of the five floating-base representations (docs/study-settings.md, Table I).
 
 Every analytic Jacobian is compared with central finite differences (tests/fd.py)
 at relative error max|A - N| / max(1, max|N|) <= 1e-6. The step is EPS = 1e-5: truncation
@@ -197,7 +197,7 @@ def test_tangent_map(name, data):
 @FAST
 @given(data=st.data(), twist=twists, h=steps)
 def test_integrate_value(name, data, twist, h):
-    """se3/quat2/quat3: pose(integrate) == pose(x) exp6(V h), as pin.integrate; quat1/rpy: SPEC's first-order formulas."""
+    """se3/quat2/quat3: pose(integrate) == pose(x) exp6(V h), as pin.integrate; quat1/rpy: the study's first-order formulas."""
     rep = get_representation(name)
     x = data.draw(states(name))
     moved = rep.integrate(x, twist, h)[0]
@@ -241,7 +241,7 @@ def test_integrate_jacobians(name, data, twist, h):
 @FAST
 @given(data=st.data())
 def test_difference_value(name, data):
-    """difference(x, x) == 0; se3/quat3: log6(pose(x1)^-1 pose(x2)); quat1/quat2/rpy: plain x2 - x1 (SPEC)."""
+    """difference(x, x) == 0; se3/quat3: log6(pose(x1)^-1 pose(x2)); quat1/quat2/rpy: plain x2 - x1 (the study's)."""
     rep = get_representation(name)
     x1, x2 = data.draw(states(name)), data.draw(states(name))
     np.testing.assert_allclose(rep.difference(x1, x1)[0], np.zeros(rep.ndiff), atol=1e-12)

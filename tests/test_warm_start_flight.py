@@ -36,7 +36,7 @@ def test_ballistic_flight_is_a_free_fall_that_turns_as_the_hint(sideflip):
 def test_ballistic_warm_start_has_the_flights_velocities_and_their_accelerations(sideflip):
     layout = Transcription(sideflip).layout
     still_z, z = initial_guess(layout), initial_guess(layout, flight="ballistic")
-    assert not np.any(still_z[layout.vel_idx])  # the default keeps SPEC.md's warm start
+    assert not np.any(still_z[layout.vel_idx])  # the default keeps the study's warm start (docs/study-settings.md)
     lift, linear, angular = ballistic_flights(sideflip)
     base = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(sideflip).trajectory(z)["q"]]
     still = [pin.XYZQUATToSE3(q[:7]) for q in Transcription(sideflip).trajectory(still_z)["q"]]

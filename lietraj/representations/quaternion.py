@@ -1,6 +1,6 @@
 """The three quaternion representations: x = (p, rho) (7,), rho = (x, y, z, w), normalised when used.
 
-They share coordinates and differ (SPEC.md, Table I) in their difference and integration:
+They share coordinates and differ (docs/study-settings.md, Table I) in their difference and integration:
 
 * ``quat1``: plain difference (p2 - p1, rho2 - rho1); integration
   (p + R v_lin h, rho^ + 1/2 L(rho^) H omega h), rho^ = rho / |rho|.
