@@ -95,13 +95,19 @@ def standing_state(urdf: Path, model: pin.Model) -> tuple[Path, str] | None:
 
 
 def reference_pose(model: pin.Model, urdf: Path) -> tuple[np.ndarray, tuple[Path, str] | None]:
-    """The pose to find the feet at: the SRDF's standing state if there is one, else the zero pose."""
+    """The pose to find the feet at: the SRDF's standing state if there is one, else the zero pose with each
+    one-coordinate joint moved into its limits (Laikago's calves cannot be straight)."""
     standing = standing_state(urdf, model)
-    if standing is None:
-        return pin.neutral(model), None
-    model = model.copy()
-    pin.loadReferenceConfigurations(model, str(standing[0]), False)
-    return np.array(model.referenceConfigurations[standing[1]]), standing
+    if standing is not None:
+        with_states = model.copy()
+        pin.loadReferenceConfigurations(with_states, str(standing[0]), False)
+        return np.array(with_states.referenceConfigurations[standing[1]]), standing
+    q = pin.neutral(model)
+    for joint in range(2, model.njoints):
+        if model.nqs[joint] == 1:
+            i = model.idx_qs[joint]
+            q[i] = np.clip(q[i], model.lowerPositionLimit[i], model.upperPositionLimit[i])
+    return q, None
 
 
 def find_feet(model: pin.Model, q: np.ndarray) -> Feet:
@@ -172,9 +178,8 @@ def format_robots(robots: tuple[InstalledRobot, ...]) -> str:
 
 
 def _number(x: float) -> str:
-    """A float for TOML, short and exact to 1e-9."""
-    text = f"{x:.9f}".rstrip("0")
-    return text + "0" if text.endswith(".") else text
+    """A float for TOML, exactly (a rounded joint at its limit would leave it)."""
+    return repr(float(x))
 
 
 def _stance_lines(model: pin.Model, q: np.ndarray) -> list[str]:
@@ -251,7 +256,8 @@ def init_task(urdf: Path, out: Path, name: str | None = None, feet: list[str] | 
         srdf_text = portable_path(standing[0], folder)
         lines.append(f'stance = {{ srdf = "{srdf_text}", state = "{standing[1]}" }}   # lowered onto the ground by lietraj')
     else:
-        lines.append("# the URDF's zero pose, lowered onto the ground (Pinocchio's order; the feet's points on z = 0):")
+        lines.append("# the URDF's zero pose (each joint within its limits), lowered onto the ground (Pinocchio's order;")
+        lines.append("# the feet's points on z = 0):")
         lines += _stance_lines(model, stance)
     lines += ["", "# The contact groups, one per foot: a point on each foot link (offset [x, y, z] m in the link's frame).",
               "[robot.contacts]"]

@@ -126,3 +126,14 @@ def test_repr_keyword_names_representation():
     with pytest.raises(TypeError, match=r"solve\(\) takes the problem's representation"):
         lietraj.solve(go2_hop_problem(), repr="rpy")
     assert "representation" in __import__("inspect").signature(lietraj.build_problem).parameters
+
+
+def test_init_moves_a_zero_pose_into_the_joint_limits(tmp_path):
+    """Laikago's calves cannot be straight (its URDF has no SRDF): the stance holds them at their nearest limit."""
+    out = tmp_path / "laikago-hop.toml"
+    assert main(["init", "--robot", "laikago", "--out", str(out)]) == 0
+    problem = load_problem(out)
+    model, stance = problem.robot.model, problem.robot.stance_q
+    calf = model.idx_qs[model.getJointId("FL_calf_joint")]
+    assert stance[calf] == pytest.approx(model.upperPositionLimit[calf]) and stance[calf] < 0.0
+    assert np.all(stance[7:] >= model.lowerPositionLimit[7:]) and np.all(stance[7:] <= model.upperPositionLimit[7:])
