@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .robots import GRAVITY
 from .urdf import PACKAGE, PARENT_TYPES, ContactPoint, find_frame, lower_to_ground, portable_path, robots_directory, urdf_model, urdf_root_joint
 
 #: A leaf link whose name matches is a foot candidate (case-insensitive).
@@ -42,7 +43,8 @@ PLACEHOLDER_LIMIT = 1000.0
 @dataclass(frozen=True)
 class Feet:
     """The feet found in a URDF: ``feet`` stand on the ground at the reference pose; ``candidates`` are
-    every foot-like leaf link with its height (m) there, lowest first."""
+    every foot-like leaf link with its height (m) there, lowest first; ``named``: whether any leaf link's
+    name looks like a foot's (if none does, the candidates are every leaf link)."""
 
     feet: tuple[str, ...]
     candidates: tuple[tuple[str, float], ...]
@@ -225,14 +227,18 @@ def init_task(urdf: Path, out: Path, name: str | None = None, feet: list[str] | 
     points = [ContactPoint(f"{foot}_contact", foot, (0.0, 0.0, 0.0)) for foot in feet]
     stance = lower_to_ground(model, q, points)
     _check_level(model, stance, points)
-    folder = out.resolve().parent
-    urdf_text = portable_path(urdf, folder)
-    mass = pin.computeTotalMass(model)
-    n_steps = [round(d / HOP_STEP) for d in HOP_DURATIONS]
-    force_rate = HOP_FORCE_RATE * mass * 9.81 / len(feet) * HOP_STEP
     name = name or urdf.stem
-    groups = "[" + ", ".join(f'"{f}"' for f in feet) + "]"
-    lines = [
+    lines = _hop_header(name, urdf, out, pin.computeTotalMass(model) * GRAVITY / len(feet))
+    lines += _robot_table(model, name, urdf, out.resolve().parent, standing, stance, feet, found)
+    lines += _limit_comments(model)
+    lines += _hop_phases(feet)
+    return "\n".join(lines) + "\n"
+
+
+def _hop_header(name: str, urdf: Path, out: Path, weight_share: float) -> list[str]:
+    """The file's opening comment and the hop's top-level keys; ``weight_share`` (N): m g over the feet."""
+    n_steps = [round(d / HOP_STEP) for d in HOP_DURATIONS]
+    return [
         f"# A first hop for {name} ({urdf.name}), written by lietraj init. Check it with `lietraj check {out.name}`,",
         f"# solve it with `lietraj solve {out.name} --simulate`. Every key: docs/guide/task-files.md; how to choose",
         "# the step, the durations and the costs: docs/guide/own-robot.md.",
@@ -242,36 +248,49 @@ def init_task(urdf: Path, out: Path, name: str | None = None, feet: list[str] | 
         f"target_displacement = [{HOP_FORWARD}, 0.0, 0.0]   # m, world x y z: where the base lands, from its start",
         "w_q = 0.0   # 1/rad^2: the cost of the joints' distance to the stance (0: none)",
         f"w_a = {HOP_W_A!r}   # s^4/rad^2: the cost of the joints' accelerations (0: none; 0 and w_q = 0: a feasibility problem)",
-        f"force_rate = {force_rate:.4g}   # N per node step: how much a foot's force may change from a node to the next, and",
-        f"    # its last force before it lifts off: {HOP_FORCE_RATE:g} times its share of the weight "
-        f"({mass * 9.81 / len(feet):.4g} N) per second at h = {HOP_STEP} s",
-        "",
-        "[robot]",
-        f'name = "{name}"',
-        f'urdf = "{urdf_text}"   # a free-flyer root is added unless the URDF declares its own floating joint',
+        f"force_rate = {HOP_FORCE_RATE * weight_share * HOP_STEP:.4g}   # N per node step: how much a foot's force may change "
+        "from a node to the next, and",
+        f"    # its last force before it lifts off: {HOP_FORCE_RATE:g} times its share of the weight ({weight_share:.4g} N) "
+        f"per second at h = {HOP_STEP} s",
     ]
+
+
+def _robot_table(model: pin.Model, name: str, urdf: Path, folder: Path, standing: tuple[Path, str] | None,
+                 stance: np.ndarray, feet: list[str], found: Feet) -> list[str]:
+    """The ``[robot]`` table, its paths as a file in ``folder`` names them."""
+    urdf_text = portable_path(urdf, folder)
+    lines = ["", "[robot]", f'name = "{name}"',
+             f'urdf = "{urdf_text}"   # a free-flyer root is added unless the URDF declares its own floating joint']
     if not urdf_text.startswith(PACKAGE):
         lines.append('# package_dir = "meshes"   # where the URDF\'s package:// meshes are (for lietraj show)')
     if standing is not None:
         srdf_text = portable_path(standing[0], folder)
         lines.append(f'stance = {{ srdf = "{srdf_text}", state = "{standing[1]}" }}   # lowered onto the ground by lietraj')
     else:
-        lines.append("# the URDF's zero pose (each joint within its limits), lowered onto the ground (Pinocchio's order;")
-        lines.append("# the feet's points on z = 0):")
+        lines += ["# the URDF's zero pose (each joint within its limits), lowered onto the ground (Pinocchio's order;",
+                  "# the feet's points on z = 0):"]
         lines += _stance_lines(model, stance)
     lines += ["", "# The contact groups, one per foot: a point on each foot link (offset [x, y, z] m in the link's frame).",
               "[robot.contacts]"]
     lines += [f'{foot} = [{{ frame = "{foot}_contact", parent = "{foot}" }}]' for foot in feet]
+    if len(feet) < 3:
+        lines += ["# Two points cannot hold a moment about the line between them: give each flat foot its four corners",
+                  "# (one group of four points; docs/guide/own-robot.md, \"The robots tried\")."]
     others = [(c, z) for c, z in found.candidates if c not in feet]
     if others:
         lines.append("# Other foot-like leaf links (height at the reference pose): name them with lietraj init --feet")
         lines += [f"#   {c}: {z - found.candidates[0][1]:+.3f} m from the lowest" for c, z in others]
-    lines += _limit_comments(model)
-    for i, (title, duration) in enumerate(zip(("stance: the push-off", "flight: no foot on the ground",
-                                                 "stance: the landing"), HOP_DURATIONS)):
-        lines += ["", f"[[phases]]   # {title}", f"contacts = {groups if i != 1 else '[]'}",
-                  f"duration = {duration}   # s, a whole number of steps h"]
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def _hop_phases(feet: list[str]) -> list[str]:
+    """The hop's three ``[[phases]]``: stance, flight, stance."""
+    groups = "[" + ", ".join(f'"{f}"' for f in feet) + "]"
+    lines = []
+    for title, contacts, duration in zip(("stance: the push-off", "flight: no foot on the ground", "stance: the landing"),
+                                         (groups, "[]", groups), HOP_DURATIONS):
+        lines += ["", f"[[phases]]   # {title}", f"contacts = {contacts}", f"duration = {duration}   # s, a whole number of steps h"]
+    return lines
 
 
 def _check_level(model: pin.Model, q: np.ndarray, points: list[ContactPoint]) -> None:

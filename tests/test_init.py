@@ -3,6 +3,7 @@ the task file's (``ground_groups``) and name their keywords (``representation=``
 
 from __future__ import annotations
 
+import json
 import shutil
 import tomllib
 
@@ -35,6 +36,9 @@ def test_robots_command_prints_the_table(capsys):
     assert lines[0].split() == ["name", "joints", "root", "feet", "urdf"]
     solo = next(line.split() for line in lines if line.startswith("solo12 "))
     assert solo[1] == "12" and solo[-2] == "4" and solo[-1].endswith("solo_description/robots/solo12.urdf")
+    assert main(["robots", "--all", "--json"]) == 0
+    listed = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert listed["solo12"]["feet"] == ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"] and "panda" in listed
 
 
 def test_feet_are_the_lowest_foot_named_leaf_links():
