@@ -20,8 +20,15 @@ import pinocchio as pin
 from .robots import GRAVITY
 from .urdf import PACKAGE, PARENT_TYPES, ContactPoint, find_frame, lower_to_ground, portable_path, robots_directory, urdf_model, urdf_root_joint
 
-#: A leaf link whose name matches is a foot candidate (case-insensitive).
-FOOT_NAME = re.compile(r"foot|toe|sole|ankle|contact", re.IGNORECASE)
+#: A leaf link with one of these words in its name is a foot candidate (any case; words split at
+#: non-letters and at camel case: ``LFoot`` and ``FL_FOOT`` are feet, ``TorsoLeft`` is not a sole).
+FOOT_WORDS = frozenset({"foot", "feet", "toe", "toes", "sole", "ankle", "heel", "contact"})
+_WORD = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+")
+
+
+def looks_like_a_foot(name: str) -> bool:
+    """Whether a link's name has a word of :data:`FOOT_WORDS`."""
+    return any(word.lower() in FOOT_WORDS for word in _WORD.findall(name))
 #: m: candidates this close to the lowest one stand on the ground at the reference pose.
 FOOT_HEIGHT_TOLERANCE = 0.02
 #: The SRDF states that are a robot standing, in order of preference.
@@ -113,14 +120,14 @@ def reference_pose(model: pin.Model, urdf: Path) -> tuple[np.ndarray, tuple[Path
 
 
 def find_feet(model: pin.Model, q: np.ndarray) -> Feet:
-    """The leaf links (no joint hangs from them) whose names look like feet (:data:`FOOT_NAME`; every leaf
+    """The leaf links (no joint hangs from them) whose names look like feet (:func:`looks_like_a_foot`; every leaf
     link if none does), and of those the ones within :data:`FOOT_HEIGHT_TOLERANCE` of the lowest at ``q``."""
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
     parents = {f.parentFrame for f in model.frames if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)}
     leaves = [(f.name, float(data.oMf[i].translation[2])) for i, f in enumerate(model.frames)
               if f.type == pin.FrameType.BODY and i not in parents and i > 0]
-    named = [leaf for leaf in leaves if FOOT_NAME.search(leaf[0])]
+    named = [leaf for leaf in leaves if looks_like_a_foot(leaf[0])]
     candidates = sorted(named or leaves, key=lambda leaf: leaf[1])
     if not candidates:
         return Feet((), (), False)

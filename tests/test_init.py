@@ -13,7 +13,7 @@ import pytest
 
 import lietraj
 from lietraj.cli import main
-from lietraj.robot_init import find_feet, init_task, installed_robot, installed_robots
+from lietraj.robot_init import find_feet, init_task, installed_robot, installed_robots, looks_like_a_foot
 from lietraj.robots import ContactPoint, custom_robot, robots_directory, urdf_model
 from lietraj.tasks import load_problem, read_task
 from tests.conftest import go2_hop_problem
@@ -141,3 +141,10 @@ def test_init_moves_a_zero_pose_into_the_joint_limits(tmp_path):
     calf = model.idx_qs[model.getJointId("FL_calf_joint")]
     assert stance[calf] == pytest.approx(model.upperPositionLimit[calf]) and stance[calf] < 0.0
     assert np.all(stance[7:] >= model.lowerPositionLimit[7:]) and np.all(stance[7:] <= model.upperPositionLimit[7:])
+
+
+@pytest.mark.parametrize("name, foot", [("FL_FOOT", True), ("lf_foot", True), ("LFoot/FSR/HeelLeft_sensor", True),
+                                        ("left_sole_link", True), ("left_ankle_roll_link", True), ("BL_contact", True),
+                                        ("TorsoLeftIMULink", False), ("FL_calf_rotor", False), ("footprint_x", False)])
+def test_a_foot_is_a_word_of_the_links_name(name, foot):
+    assert looks_like_a_foot(name) is foot
