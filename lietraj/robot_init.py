@@ -83,6 +83,23 @@ def _readable_urdf(path: Path) -> bool:
     return root.tag == "robot" and bool(root.get("name"))
 
 
+def mesh_package_dir(urdf: Path) -> Path | None:
+    """The folder that holds the packages the URDF's ``package://PACKAGE/...`` meshes name: the parent of
+    a folder of that name above the URDF, or, for ``example-robot-data``, the installed one's. None if the
+    URDF names no package, or not all of them are found in one folder."""
+    uris = [e.get("filename", "") for e in ElementTree.parse(urdf).getroot().iter("mesh")]
+    packages = {uri[len("package://"):].split("/")[0] for uri in uris if uri.startswith("package://")}
+    if not packages:
+        return None
+    folders = set()
+    for package in packages:
+        above = [folder.parent for folder in urdf.resolve().parents if folder.name == package]
+        if not above and package == PACKAGE.removeprefix("package://").rstrip("/"):
+            above = [robots_directory().parent.parent]
+        folders.add(above[0] if above else None)
+    return folders.pop() if len(folders) == 1 and None not in folders else None
+
+
 def standing_state(urdf: Path, model: pin.Model) -> tuple[Path, str] | None:
     """The SRDF beside the URDF's package (``<package>/srdf/``) and its standing state, if it ships one:
     the SRDF named as the URDF, else the one whose name is the longest start of the URDF's (``solo`` for
@@ -268,8 +285,12 @@ def _robot_table(model: pin.Model, name: str, urdf: Path, folder: Path, standing
     urdf_text = portable_path(urdf, folder)
     lines = ["", "[robot]", f'name = "{name}"',
              f'urdf = "{urdf_text}"   # a free-flyer root is added unless the URDF declares its own floating joint']
-    if not urdf_text.startswith(PACKAGE):
-        lines.append('# package_dir = "meshes"   # where the URDF\'s package:// meshes are (for lietraj show)')
+    package_dir = None if urdf_text.startswith(PACKAGE) else mesh_package_dir(urdf)
+    if package_dir is not None:
+        lines.append(f'package_dir = "{portable_path(package_dir, folder)}"   # where the URDF\'s package:// meshes are')
+    elif not urdf_text.startswith(PACKAGE):
+        lines.append('# package_dir = "FOLDER"   # the folder of the packages its package:// meshes name, if any '
+                     '(for the player; or solve with --no-viz)')
     if standing is not None:
         srdf_text = portable_path(standing[0], folder)
         lines.append(f'stance = {{ srdf = "{srdf_text}", state = "{standing[1]}" }}   # lowered onto the ground by lietraj')

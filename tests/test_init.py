@@ -148,3 +148,18 @@ def test_init_moves_a_zero_pose_into_the_joint_limits(tmp_path):
                                         ("TorsoLeftIMULink", False), ("FL_calf_rotor", False), ("footprint_x", False)])
 def test_a_foot_is_a_word_of_the_links_name(name, foot):
     assert looks_like_a_foot(name) is foot
+
+
+def test_init_finds_the_folder_of_the_meshes_packages(tmp_path):
+    """package://mybot/... meshes under a folder mybot above the URDF, or example-robot-data's installed ones."""
+    urdf = tmp_path / "share" / "mybot" / "urdf" / "mybot.urdf"
+    urdf.parent.mkdir(parents=True)
+    urdf.write_text(SOLO12.read_text().replace("package://example-robot-data/robots/solo_description", "package://mybot"))
+    out = tmp_path / "tasks" / "hop.toml"
+    out.parent.mkdir()
+    robot = tomllib.loads(init_task(urdf, out))["robot"]
+    assert robot["package_dir"] == "../share" and robot["urdf"] == "../share/mybot/urdf/mybot.urdf"
+    shutil.copy(SOLO12, urdf)  # its meshes: package://example-robot-data/...
+    assert tomllib.loads(init_task(urdf, out))["robot"]["package_dir"] == "package://"
+    urdf.write_text(SOLO12.read_text().replace("package://example-robot-data/", "package://elsewhere/"))
+    assert "package_dir" not in tomllib.loads(init_task(urdf, out))["robot"]
