@@ -96,10 +96,11 @@ def test_init_refuses_bad_input_in_one_line(tmp_path, capsys):
     assert not (tmp_path / "a.toml").exists() and not (tmp_path / "b.toml").exists()
 
 
-def test_inits_solo12_hop_solves_to_a_verified_plan(tmp_path):
-    """The first hop as written, solved as `lietraj solve FILE` does (about 6 s here)."""
-    out = tmp_path / "solo12-hop.toml"
-    assert main(["init", "--robot", "solo12", "--out", str(out)]) == 0
+@pytest.mark.parametrize("robot", ["solo12", "anymal_c_simple"])
+def test_inits_hop_solves_to_a_verified_plan(robot, tmp_path):
+    """The first hop as written, solved as `lietraj solve FILE` does (about a second each here: 19 and 15 iterations)."""
+    out = tmp_path / f"{robot}-hop.toml"
+    assert main(["init", "--robot", robot, "--out", str(out)]) == 0
     result = lietraj.solve(load_problem(out))
     assert result.converged and result.task_done and result.verify["passed"], (result.message, result.verify["failed"])
 
