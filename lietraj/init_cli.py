@@ -25,7 +25,7 @@ def add_init_parsers(commands) -> None:
                     "flight 0.15 s, stance 0.3 s, 0.1 m forward), every key with a comment. Exit 0 when written, "
                     "2 on bad input (nothing is written).")
     source = init.add_mutually_exclusive_group(required=True)
-    source.add_argument("--urdf", type=Path, help="the robot's URDF")
+    source.add_argument("--urdf", type=Path, metavar="FILE", help="the robot's URDF")
     source.add_argument("--robot", help="an installed robot by name (see: lietraj robots), e.g. solo12, anymal_c_simple")
     init.add_argument("--out", type=Path, default=None, metavar="FILE", help="the task file to write (default: NAME-hop.toml)")
     init.add_argument("--name", default=None, help="the robot's name in the task and its results (default: the robot's or the URDF's)")
