@@ -1,4 +1,5 @@
-"""The lietraj command: solve tasks, list them, start one for your own robot, look at results, verify trajectories, run the study, profile.
+"""The lietraj command: solve tasks, list them, start one for your own robot, look at results, verify
+trajectories, run the study, profile.
 
 Each command's --help lists its options; 'lietraj solve --help' and 'lietraj verify --help' also list
 their exit codes. --json prints JSON on standard output instead of text, in every command that has it.
