@@ -38,7 +38,8 @@ HOP_DURATIONS = (0.3, 0.15, 0.3)
 HOP_STEP = 0.025
 HOP_FORWARD = 0.1
 #: The first hop's acceleration cost (s^4/rad^2): none. On ANYmal C, 1e-6 and 1e-4 drove the knees to their torque
-#: limit and, with a force-rate bound, 1e-4 did not converge in 200 iterations (docs/guide/own-robot.md).
+#: limit and, with a force-rate bound of 20 per second or more, 1e-4 did not converge in 200 iterations
+#: (docs/guide/own-robot.md, docs/bench-own-robot.txt).
 HOP_W_A = 0.0
 #: The first hop's force-rate bound, per second, as a share of the robot's weight per foot: a foot's force may
 #: change by at most this many times its share of m g in one second (Solo-12 fell at 20, executed at 40).
