@@ -117,7 +117,8 @@ def _tasks(args) -> int:
 
     names = available_tasks()
     width = max(len("task"), *map(len, names))
-    sections = (("The study's six tasks (the paper's; their settings: docs/study-settings.md):", [n for n in STUDY_TASKS if n in names]),
+    sections = (("The study's six tasks (the paper's; their settings: docs/study-settings.md):",
+                 [n for n in STUDY_TASKS if n in names]),
                 ("Other examples:", [n for n in names if n not in STUDY_TASKS]))
     for i, (title, section) in enumerate(sections):
         print(("\n" if i else "") + title)
