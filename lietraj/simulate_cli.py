@@ -31,6 +31,11 @@ def add_simulate_parser(commands) -> None:
                           help="bandwidth of the PD loops (default: track 10 Hz on the joints, balance 5 Hz on the base and joints)")
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the PD loops (default 1)")
     simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
+    simulate.add_argument("--trials", type=int, default=None, metavar="N",
+                          help="instead, N perturbed trials: every link's mass within +-5 %%, friction 0.7, a 0.2 m/s push in "
+                               "a random direction at the middle of a random stance, 2 ms of sensing delay; a line each and the "
+                               "share executed (exit 0 when at least 90 %% execute)")
+    simulate.add_argument("--seed", type=int, default=0, help="the first trial's seed (--trials; default 0)")
     simulate.add_argument("--json", action="store_true", help="print the report's figures as JSON")
     simulate.add_argument("--png", type=Path, default=None, metavar="FILE", help="also plot the simulated base beside the plan's into FILE")
     simulate.add_argument("--html", type=Path, default=None, metavar="FILE",
@@ -65,6 +70,8 @@ def run_simulate_command(args) -> int:
             if path.is_dir():
                 raise ValueError(f"{flag} {path} is a folder; give a file")
             check_output_dir(path.parent)
+    if args.trials is not None:
+        return run_trials_command(args, result, dict(controller=controller, frequency_hz=args.frequency, damping_ratio=damping, dt=args.dt))
     report = simulate(result, controller=controller, frequency_hz=args.frequency, damping_ratio=damping, dt=args.dt)
     if args.png:
         from .viz.plots import plot_simulation
@@ -85,3 +92,25 @@ def run_simulate_command(args) -> int:
         print(format_report(report))
     return 0 if report.executed else 5
 
+
+
+def run_trials_command(args, result, options: dict) -> int:
+    """``lietraj simulate --trials N``: a line per trial (its push, verdict, first failure, final error) and the
+    share executed; exit 0 when at least :data:`~lietraj.sim.trials.TRIALS_PASS_SHARE` of them execute, else 5."""
+    from .sim.trials import TRIALS_PASS_SHARE, run_trials
+
+    if args.png or args.html:
+        raise ValueError("--trials writes no plot or player: leave out --png and --html")
+    reports = run_trials(result, args.trials, args.seed, **options)
+    rows = [{"seed": args.seed + i, "perturbation": r.perturbation.label, "executed": r.executed, "failed": r.failed,
+             "fall_reason": r.fall_reason, "final_position_m": r.figures["final_position_m"]} for i, r in enumerate(reports)]
+    share = sum(r.executed for r in reports) / len(reports)
+    if args.json:
+        print(json.dumps({"trials": rows, "executed_share": share}, indent=1))
+    else:
+        for row in rows:
+            verdict = "executed" if row["executed"] else "NOT executed: " + ", ".join(row["failed"])
+            print(f"  seed {row['seed']:3d}  {row['perturbation']:<32} final {row['final_position_m']:.3f} m  {verdict}"
+                  + (f" ({row['fall_reason']})" if row["fall_reason"] else ""))
+        print(f"trials -> {sum(r.executed for r in reports)} of {len(reports)} executed ({share:.0%})")
+    return 0 if share >= TRIALS_PASS_SHARE else 5

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import functools
+import tempfile
 from pathlib import Path
 
 import mujoco
@@ -572,3 +573,54 @@ def test_ctrl_c_while_simulate_writes_its_player_leaves_no_half_file(go2_hop, tm
     save_result(go2_hop, tmp_path / "hop.npz")
     assert main(["simulate", str(tmp_path / "hop.npz"), "--html", str(tmp_path / "sim.html")]) == 130
     assert sorted(p.name for p in tmp_path.iterdir()) == ["hop.npz"]
+
+
+def test_a_perturbation_scales_the_masses_and_sets_the_ground_friction():
+    from lietraj.sim.model import build_model
+    from lietraj.sim.trials import Perturbation
+
+    sim = build_model(robot("go2"))
+    mass, inertia = sim.model.body_mass.copy(), sim.model.body_inertia.copy()
+    scale = np.linspace(0.95, 1.05, sim.model.nbody)
+    Perturbation(mass_scale=scale, friction=0.7).apply(sim.model, sim.ground_geoms)
+    np.testing.assert_allclose(sim.model.body_mass, mass * scale)
+    np.testing.assert_allclose(sim.model.body_inertia, inertia * scale[:, None])
+    assert np.all(sim.model.geom_friction[sim.ground_geoms, 0] == 0.7)
+    with pytest.raises(ValueError, match="one factor per MuJoCo body"):
+        Perturbation(mass_scale=scale[:-1]).apply(sim.model, sim.ground_geoms)
+
+
+def test_a_push_moves_the_standing_robot_and_a_delay_hands_the_controller_older_states():
+    """A 0.2 m/s push along x at 0.2 s: the base moves about 0.2 m/s x 1 ms a step at once (the controller then brings
+    it back). With 2 ms of delay the controller at step i is given the state after step i - 3."""
+    from lietraj.sim.trials import Perturbation
+
+    plan = standing_plan()
+    still = lietraj.simulate(plan, settle_s=0.0)
+    pushed = lietraj.simulate(plan, settle_s=0.0, perturbation=Perturbation(push=(0.2, (0.2, 0.0, 0.0))))
+    at = int(np.searchsorted(still.times, 0.2))
+    assert np.allclose(pushed.q[: at - 1], still.q[: at - 1])
+    moved = pushed.q[at + 5, 0] - still.q[at + 5, 0]
+    assert 0.5 * 0.2 * 0.006 < moved < 1.5 * 0.2 * 0.006 and pushed.perturbation.push[0] == 0.2
+    seen = []
+    controller = balance.make_controller("balance", plan, robot("go2"))
+    recording = lambda t, q, v, plan: seen.append(q.copy()) or controller(t, q, v, plan)
+    delayed = lietraj.simulate(plan, controller=recording, settle_s=0.0, perturbation=Perturbation(delay_s=0.002))
+    np.testing.assert_array_equal(np.array(seen[10:20]), delayed.q[7:17])
+
+
+def test_trials_draw_their_perturbations_from_the_seed_and_the_cli_reports_the_share(capsys):
+    from lietraj.sim.trials import MASS_SPREAD, PUSH_SPEED, run_trials, stance_middles
+
+    plan = standing_plan()
+    first, again = run_trials(plan, 1, seed=3, settle_s=0.0)[0], run_trials(plan, 1, seed=3, settle_s=0.0)[0]
+    assert first.perturbation.label == again.perturbation.label and np.array_equal(first.q, again.q)
+    scale = first.perturbation.mass_scale
+    assert scale[0] == 1.0 and np.all(np.abs(scale[1:] - 1) <= MASS_SPREAD) and np.ptp(scale[1:]) > 0
+    assert np.isclose(np.linalg.norm(first.perturbation.push[1]), PUSH_SPEED) and first.perturbation.push[0] in stance_middles(plan)
+    path = Path(tempfile.mkdtemp()) / "stand.npz"
+    save_result(plan, path)
+    code = main(["simulate", str(path), "--trials", "2"])
+    out = capsys.readouterr().out
+    assert "trials -> " in out and out.count(" seed ") == 2 and code in (0, 5)
+    assert main(["simulate", str(path), "--trials", "0"]) == 2

@@ -37,6 +37,7 @@ from ..robots import ROBOTS, Robot, robot_of
 from .balance import DEFAULT_CONTROLLER, make_controller
 from .control import PD_DAMPING_RATIO
 from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
+from .trials import Perturbation
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
 #: plan's end, the largest error (s) of a planned take-off or touch-down time, the largest joint speed
@@ -68,7 +69,8 @@ class SimulationReport:
     ``node_rotation_error`` (N+1,) the base's error to the plan at each node time; ``figures`` the
     scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
     (kind, time) pairs; ``gains`` per joint (kp, kd) when a built-in controller ran (its ``stated_gains``);
-    ``limit_reasons`` the worst joint speed beyond its limit and the first unplanned touch, in words."""
+    ``limit_reasons`` the worst joint speed beyond its limit and the first unplanned touch, in words;
+    ``perturbation`` what the simulated world had that the plan's has not (None: nothing)."""
 
     executed: bool
     fell: bool
@@ -82,6 +84,7 @@ class SimulationReport:
     fall_reason: str | None = None
     gains: dict[str, tuple[float, float]] | None = None
     limit_reasons: list[str] = field(default_factory=list)
+    perturbation: Perturbation | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready: the verdict, the scalar figures and the gains (kp, kd per joint, at the first node)."""
@@ -171,7 +174,8 @@ def _unplanned_touches(touching: np.ndarray, planned: np.ndarray, names: tuple[s
 def simulate(result: Result, robot: Robot | None = None, controller: Controller | str | None = None, *,
              frequency_hz: float | None = None, damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
              substeps: int = SUBSTEPS, settle_s: float = SETTLE_S,
-             start: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationReport:
+             start: tuple[np.ndarray, np.ndarray] | None = None,
+             perturbation: Perturbation | None = None) -> SimulationReport:
     """Run ``result``'s plan in MuJoCo and judge it (module docstring).
 
     ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
@@ -180,6 +184,8 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     built with ``frequency_hz`` (None: its own default) and ``damping_ratio``.
     ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
     ``start`` (q, v), Pinocchio's, replaces the plan's first state as the initial state (a push, an offset).
+    ``perturbation`` (:class:`~lietraj.sim.trials.Perturbation`) changes the simulated world: masses, friction,
+    a push, a sensing delay.
     """
     if not (np.isfinite(dt) and 0 < dt <= 1e-3):
         raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
@@ -201,6 +207,8 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
     sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt / substeps)
     m, d = sim.model, mujoco.MjData(sim.model)
+    perturbed, perturbation = perturbation, perturbation or Perturbation()
+    perturbation.apply(m, sim.ground_geoms)
     no_gains = (np.zeros(model.nv - 6), np.zeros(model.nv - 6))
     gains_at = getattr(controller, "gains_at", lambda t: no_gains)
     d.qpos[:], d.qvel[:] = to_mujoco(*(start or (plan_q[0], 0.5 * (plan_v[0] + plan_v[1]))))
@@ -223,9 +231,16 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     wrench = np.zeros(6)
     lowest = float(np.min(plan_q[:, 2] - terrain.height(plan_q[:, :2])[0]))  # the plan's base height above the ground
 
+    delay = int(round(perturbation.delay_s / dt))
+    sensed = [to_pinocchio(d.qpos, d.qvel)] * (delay + 1)  # the states the controller is given, oldest first
+    pushed = perturbation.push is None
     for i in range(steps):
-        q, v = to_pinocchio(d.qpos, d.qvel)
         t = float(d.time + t0)
+        if not pushed and t >= perturbation.push[0]:
+            d.qvel[:3] += perturbation.push[1]  # the free joint's linear velocity, world frame
+            pushed = True
+        sensed = sensed[1:] + [to_pinocchio(d.qpos, d.qvel)]
+        q, v = sensed[0]
         tau = np.asarray(controller(t, q, v, result), dtype=float)
         kp, kd = (np.asarray(g, dtype=float) for g in gains_at(t))
         if tau.shape != effort.shape or not np.all(np.isfinite(tau)):
@@ -236,6 +251,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         over = np.abs(tau) > effort  # at the control steps; MuJoCo clips the motor force, PD included, at every step
         clipped_steps += bool(over.any())
         clipped_joint += over
+        q, v = sensed[-1]
         d.ctrl[:] = tau + kp * q[7:] + kd * v[6:]  # the drive's PD gives tau now and follows the state until the next command
         mujoco.mj_step(m, d, substeps)
         q, v = to_pinocchio(d.qpos, d.qvel)
@@ -284,7 +300,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     failed = (["fell"] if fell else []) + [key for key, limit in EXECUTED.items() if not figures[key] <= limit]
     limit_reasons = [why for why in (speed_reason, touch_reason) if why]
     return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains,
-                            limit_reasons)
+                            limit_reasons, perturbed)
 
 
 def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
