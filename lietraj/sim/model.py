@@ -34,6 +34,10 @@ from ..terrain import FLAT, Terrain
 
 #: m, the radius of each contact point's collision sphere.
 CONTACT_RADIUS = 0.01
+#: MuJoCo's ratio of the friction's to the normal constraint's impedance: friction as hard as the plan's rigid,
+#: non-slipping contacts (with MuJoCo's default 1 the Go2 side-flip's rear feet slid 3 cm apart in its crouch under
+#: forces within 0.67 mu; with 10, 5 mm: docs/simulation.md).
+IMPRATIO = 10.0
 #: Pinocchio's one-dof joints -> (MuJoCo type, axis).
 _AXES = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (0, 0, 1),
          "JointModelPX": (1, 0, 0), "JointModelPY": (0, 1, 0), "JointModelPZ": (0, 0, 1)}
@@ -99,6 +103,7 @@ def build_model(robot: Robot, terrain: Terrain = FLAT, contact_names: tuple[str,
     spec.option.gravity = np.array(model.gravity.linear)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = IMPRATIO
     robot_geom = dict(contype=1, conaffinity=0, condim=3)  # touches the ground only; the ground's friction holds
 
     bodies = {0: spec.worldbody}
