@@ -21,7 +21,8 @@ from lietraj import load_problem, solve
 from lietraj.robots import robot_of
 from lietraj.sim import simulate
 from lietraj.sim.model import build_model
-from lietraj.sim.trials import DELAY_S, TRIAL_FRICTION, Perturbation, random_trial
+from lietraj.sim.perturbation import Perturbation
+from lietraj.sim.trials import DELAY_S, TRIAL_FRICTION, random_trial
 
 TASKS = {"go2-gap-jump": {}, "solo12-turn": {}, "g1-hop": {}, "walk": {"dynamics": "average"}}
 

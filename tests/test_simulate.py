@@ -577,7 +577,7 @@ def test_ctrl_c_while_simulate_writes_its_player_leaves_no_half_file(go2_hop, tm
 
 def test_a_perturbation_scales_the_masses_and_sets_the_ground_friction():
     from lietraj.sim.model import build_model
-    from lietraj.sim.trials import Perturbation
+    from lietraj.sim.perturbation import Perturbation
 
     sim = build_model(robot("go2"))
     mass, inertia = sim.model.body_mass.copy(), sim.model.body_inertia.copy()
@@ -593,7 +593,7 @@ def test_a_perturbation_scales_the_masses_and_sets_the_ground_friction():
 def test_a_push_moves_the_standing_robot_and_a_delay_hands_the_controller_older_states():
     """A 0.2 m/s push along x at 0.2 s: the base moves about 0.2 m/s x 1 ms a step at once (the controller then brings
     it back). With 2 ms of delay the controller at step i is given the state after step i - 3."""
-    from lietraj.sim.trials import Perturbation
+    from lietraj.sim.perturbation import Perturbation
 
     plan = standing_plan()
     still = lietraj.simulate(plan, settle_s=0.0)

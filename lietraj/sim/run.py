@@ -37,7 +37,7 @@ from ..robots import ROBOTS, Robot, robot_of
 from .balance import DEFAULT_CONTROLLER, make_controller
 from .control import PD_DAMPING_RATIO
 from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
-from .trials import Perturbation
+from .perturbation import Perturbation
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
 #: plan's end, the largest error (s) of a planned take-off or touch-down time, the largest joint speed
@@ -184,7 +184,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     built with ``frequency_hz`` (None: its own default) and ``damping_ratio``.
     ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
     ``start`` (q, v), Pinocchio's, replaces the plan's first state as the initial state (a push, an offset).
-    ``perturbation`` (:class:`~lietraj.sim.trials.Perturbation`) changes the simulated world: masses, friction,
+    ``perturbation`` (:class:`~lietraj.sim.perturbation.Perturbation`) changes the simulated world: masses, friction,
     a push, a sensing delay.
     """
     if not (np.isfinite(dt) and 0 < dt <= 1e-3):

@@ -1,9 +1,9 @@
 """Perturbed trials: a plan run in MuJoCo on a world that is not the plan's (``lietraj simulate --trials N``).
 
-A :class:`Perturbation` changes the simulated world, never the plan or the controller's model: every link's mass
-scaled, the ground's friction, a push (a change of the base's velocity) at a time, and a sensing delay (the
-controller is given the state of ``delay_s`` ago). :func:`random_trial` draws the study of robustness's one
-trial: each link's mass scaled within +-:data:`MASS_SPREAD`, the friction :data:`TRIAL_FRICTION`, a
+A :class:`~lietraj.sim.perturbation.Perturbation` changes the simulated world, never the plan or the
+controller's model: every link's mass scaled, the ground's friction, a push (a change of the base's velocity)
+at a time, and a sensing delay (the controller is given the state of ``delay_s`` ago). :func:`random_trial`
+draws one trial: each link's mass scaled within +-:data:`MASS_SPREAD`, the friction :data:`TRIAL_FRICTION`, a
 :data:`PUSH_SPEED` push in a random horizontal direction at the middle of a random stance, and
 :data:`DELAY_S` of delay; :func:`run_trials` runs N of them.
 """
@@ -11,11 +11,13 @@ trial: each link's mass scaled within +-:data:`MASS_SPREAD`, the friction :data:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..result import Result
+from .model import build_model
+from .perturbation import Perturbation
+from .run import _robot, simulate as run
 
 #: The spread of each link's mass in a trial, a share of it (uniform in 1 -+ it).
 MASS_SPREAD = 0.05
@@ -27,38 +29,6 @@ PUSH_SPEED = 0.2
 DELAY_S = 0.002
 #: The share of trials that must execute for ``lietraj simulate --trials`` to exit 0 (18 of 20).
 TRIALS_PASS_SHARE = 0.9
-
-
-@dataclass(frozen=True)
-class Perturbation:
-    """What a trial changes in the simulated world: ``mass_scale`` (one factor per MuJoCo body, the world's
-    first; None: none), the ground's ``friction`` (None: the plan's), a ``push`` (time s, world-frame change
-    of the base's linear velocity m/s; None: none), and ``delay_s`` of sensing delay."""
-
-    mass_scale: np.ndarray | None = None
-    friction: float | None = None
-    push: tuple[float, tuple[float, float, float]] | None = None
-    delay_s: float = 0.0
-    label: str = field(default="", compare=False)
-
-    def __post_init__(self) -> None:
-        if self.friction is not None and not (np.isfinite(self.friction) and self.friction > 0):
-            raise ValueError(f"a trial's friction must be positive, got {self.friction}")
-        if not (np.isfinite(self.delay_s) and self.delay_s >= 0):
-            raise ValueError(f"a trial's delay must be >= 0 s, got {self.delay_s}")
-        if self.mass_scale is not None and not np.all(np.asarray(self.mass_scale) > 0):
-            raise ValueError("a trial's mass factors must be positive")
-
-    def apply(self, model, ground_geoms: np.ndarray) -> None:
-        """Scale the MuJoCo ``model``'s masses and inertias and set its ground's friction, in place."""
-        if self.mass_scale is not None:
-            scale = np.asarray(self.mass_scale, dtype=float)
-            if scale.shape != (model.nbody,):
-                raise ValueError(f"mass_scale must hold one factor per MuJoCo body ({model.nbody}), got {scale.shape}")
-            model.body_mass[:] *= scale
-            model.body_inertia[:] *= scale[:, None]
-        if self.friction is not None:
-            model.geom_friction[ground_geoms, 0] = self.friction
 
 
 def stance_middles(result: Result) -> np.ndarray:
@@ -80,10 +50,6 @@ def random_trial(result: Result, n_bodies: int, rng: np.random.Generator) -> Per
 def run_trials(result: Result, count: int, seed: int = 0, simulate: Callable | None = None, **options) -> list:
     """``count`` random trials of ``result``'s plan (seeds ``seed``, ``seed + 1``, ...): their reports, each with
     its perturbation (``report.perturbation``). ``options`` go to ``simulate`` (default :func:`~lietraj.sim.simulate`)."""
-    from .model import build_model
-    from .run import _robot
-    from .run import simulate as run
-
     if not (isinstance(count, int) and count >= 1):
         raise ValueError(f"the number of trials must be a whole number of at least 1, got {count}")
     simulate = simulate or run
