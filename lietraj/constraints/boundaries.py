@@ -1,7 +1,7 @@
 """Boundaries: the base pose at the first and last node equals the start and target poses.
 
 Rows ``start`` (first in the constraint vector) and ``target`` (last), ndiff
-each: x_target (-) x_k in the representation's difference. Blocks: dense
+each: x_k (-) x_target in the representation's difference. Blocks: dense
 (ndiff, nx) against the node's base coordinates.
 """
 
@@ -17,6 +17,9 @@ from .base import Constraint
 
 
 class Boundaries(Constraint):
+    """x_k (-) x_pose = 0 at k = 0 (x_pose the start pose, rows ``start``) and k = N (the target pose,
+    rows ``target``), ndiff rows each."""
+
     name = "boundaries"
     labels = ("start", "target")
     section = "integration"

@@ -14,6 +14,9 @@ from .base import Constraint, LinearDifference, no_rows
 
 
 class TotalDuration(Constraint):
+    """T_lo <= sum_k h_k <= T_hi (1 row, with the target's), (T_lo, T_hi) the problem's ``total_duration``: the
+    fixed steps' sum plus the free step variables; only where a phase's duration is a decision."""
+
     name = "total_duration"
     section = "integration"
 

@@ -24,6 +24,9 @@ from .base import Constraint, StepColumns, per_joint_gather
 
 
 class Dynamics(Constraint):
+    """tau_k = M(q_k) a_k + b(q_k, .) - J(q_k)^T f_k per node k = 0 .. N (nv rows, b in the problem's
+    ``dynamics`` form): base rows 0, joint rows within +-limit_share * effortLimit."""
+
     name = "dynamics"
     section = "dynamics"
 

@@ -17,6 +17,9 @@ from .base import Constraint, pair_rows
 
 
 class ForceBound(Constraint):
+    """g(f) <= g(F) per pair (1 row), F = 1.5 m g, g the problem's form: sqrt(|f|^2 + eps^2) (``norm``),
+    |f|^2 / F (``scaled``), |f|^2 (``squared``)."""
+
     name = "force_norm"
 
     @classmethod

@@ -35,6 +35,9 @@ def leaving_pairs(layout: Layout) -> np.ndarray:
 
 
 class ForceRate(LinearDifference):
+    """-D_k <= f_{k+1} - f_k <= D_k per point in contact at k and k + 1 over a fixed-step interval k (3 rows),
+    D_k = force_rate h_k / h (``Problem.force_rate_bounds``); free steps' rows: :class:`ForceRatePerSecond`."""
+
     name = "force_rate"
 
     @classmethod

@@ -15,6 +15,9 @@ from .base import Constraint, no_rows, pair_rows
 
 
 class Friction(Constraint):
+    """mu f_z +- f_x >= 0 and mu f_z +- f_y >= 0 per pair (4 rows, F f >= 0; flat ground): f within the
+    friction pyramid."""
+
     name = "friction"
 
     @classmethod

@@ -50,6 +50,9 @@ class IntegrationStep(LinearDifference):
 
 
 class VelocityIntegration(IntegrationStep):
+    """v_{k+1} - v_k - hbar_k a_k = 0 (``euler``, hbar_k = (h_{k-1} + h_k) / 2) or
+    v_{k+1} - v_k - h_k (a_k + a_{k+1}) / 2 = 0 (``trapezoid``) per interval k = 0 .. N - 1 (nv rows)."""
+
     name = "velocity_integration"
 
     def steps(self, steps: np.ndarray, node_steps: np.ndarray) -> np.ndarray:
@@ -61,6 +64,9 @@ class VelocityIntegration(IntegrationStep):
 
 
 class JointIntegration(IntegrationStep):
+    """s_{k+1} - s_k - h_k v_{k+1, joints} = 0 (``euler``) or s_{k+1} - s_k - h_k (v_k + v_{k+1})_joints / 2 = 0
+    (``trapezoid``) per interval k = 0 .. N - 1 (nj rows)."""
+
     name = "joint_integration"
 
     @classmethod
@@ -70,6 +76,9 @@ class JointIntegration(IntegrationStep):
 
 
 class BaseIntegration(Constraint):
+    """x_{k+1} (-) (x_k (+) h_k V) = 0 per interval k = 0 .. N - 1 (ndiff rows), V the base twist
+    V_{k+1} (``euler``) or (V_k + V_{k+1}) / 2 (``trapezoid``)."""
+
     name = "base_integration"
     section = "integration"
 

@@ -16,6 +16,9 @@ from .base import Constraint, add_diagonal, pair_rows, per_joint_gather
 
 
 class Kinematics(Constraint):
+    """FK_j(q_k) - c_{k,j} = 0 per pair (node k, point j in contact) (3 rows): the contact position
+    variable is where the point is."""
+
     name = "kinematics"
 
     @classmethod

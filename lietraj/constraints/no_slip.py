@@ -18,6 +18,9 @@ from .base import Constraint, LinearDifference, stay_rows
 
 
 class NoSlip(LinearDifference):
+    """c_{k+1, xy} - c_{k, xy} = 0 per point in contact at k and k + 1 (2 rows; under
+    ``contact_rows = independent`` one point per rigid group)."""
+
     name = "no_slip"
 
     @classmethod
@@ -31,6 +34,9 @@ class NoSlip(LinearDifference):
 
 
 class NoTurn(Constraint):
+    """d . (c_{k+1, xy} - c_{k, xy}) = 0 per second point of a rigid group in contact at k and k + 1
+    (1 row), d the unit horizontal normal to the line from the group's first point at the start pose."""
+
     name = "no_turn"
 
     @classmethod

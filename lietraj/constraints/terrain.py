@@ -33,6 +33,8 @@ FACES = ((1.0, 1), (-1.0, 1), (1.0, 2), (-1.0, 2))
 
 
 class Surface(Constraint):
+    """c_z - h(c_x, c_y) = 0 per pair (1 row; terrain not flat): the contact point lies on the surface."""
+
     name = "surface"
 
     @classmethod
@@ -57,6 +59,9 @@ class Surface(Constraint):
 
 
 class SurfaceFriction(Constraint):
+    """(mu n +- t1) . f >= 0 and (mu n +- t2) . f >= 0 per pair (4 rows; terrain not flat), [n, t1, t2]
+    the surface frame and mu = mu(c_x, c_y) at the contact."""
+
     name = "surface_friction"
 
     @classmethod
@@ -96,6 +101,9 @@ class SurfaceFriction(Constraint):
 
 
 class SurfaceClearance(Constraint):
+    """FK_z - h(FK_x, FK_y) >= d_j per free (node k, point j) (1 row; terrain not flat), d_j and the
+    ``on_ground`` upper bound TAKE_OFF_RISE as in :class:`~lietraj.constraints.clearance.Clearance`."""
+
     name = "surface_clearance"
 
     @classmethod

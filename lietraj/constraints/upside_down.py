@@ -63,6 +63,9 @@ class AttitudeRow(Constraint):
 
 
 class UpsideDown(AttitudeRow):
+    """z . R_k z = (R_k)_zz <= 0 at each of ``Problem.upside_down_nodes`` (1 row each): the base's up axis
+    below the horizon there, which makes a flip a flip."""
+
     name = "upside_down"
 
     @classmethod
@@ -79,6 +82,9 @@ class UpsideDown(AttitudeRow):
 
 
 class FlipPlane(AttitudeRow):
+    """a . R_k a >= cos(tilt) at every node k = 0 .. N (1 row each), (a, tilt) ``Problem.flip_plane``:
+    the turn stays about the flip axis a."""
+
     name = "flip_plane"
 
     @classmethod
