@@ -271,7 +271,7 @@ def build_problem(
     ``hint`` turns the warm start's base over one phase; ``success`` adds to task
     success (a full turn, the base upside down). ``body_clearance`` keeps every
     joint origin above the ground, not only the free contact points (a list of joint-name patterns:
-    those joints' origins, e.g. ``["*_wrist_*"]``), by the radius of the link capsules they end
+    those joints' origins, e.g. ``["*_wrist_*"]``), by the radius of the link capsules they end plus a margin
     (:func:`~lietraj.links.clearance_heights`): on flat ground the links then clear it. ``upside_down_phase``
     adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
     node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the

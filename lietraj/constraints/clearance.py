@@ -1,7 +1,8 @@
 """Clearance: a point not in contact stays above the ground, FK_z(q) >= d, one row per free (node, point).
 
 The points are the robot's contact points where they are not in contact (d = 0), and
-the problem's clearance points (e.g. every joint origin, d its link capsule's radius) at every node.
+the problem's clearance points (e.g. every joint origin, d its link capsule's radius plus a margin:
+:func:`~lietraj.links.clearance_heights`) at every node.
 Under ``take_off = "on_ground"`` a contact point's row at its first node off the ground is also bounded
 above, FK_z <= :data:`~lietraj.formulation.TAKE_OFF_RISE`: it leaves the ground at rest. Blocks:
 the height row of the point's Jacobian over its joint's support (one gather
