@@ -69,8 +69,13 @@ INTEGRATION_FORMS = ("euler", "trapezoid")
 #: paper's: its velocity over the take-off interval jumps from rest to the flight's, its legs pulled up with the
 #: ground still pushing, a push no simulator can give: the Go2 side-flip's feet 3 to 15 cm up 25 ms after their
 #: last contact node, at 2 to 6 m/s); ``on_ground`` still within :data:`TAKE_OFF_RISE` of the ground there
-#: (clearance rows bounded above too): it leaves the ground at rest, as a rigid contact does (docs/simulation.md).
-TAKE_OFF_FORMS = ("free", "on_ground")
+#: (clearance rows bounded above too); ``at_rest`` exactly where it last touched, on the ground and not slid
+#: (clearance rows bounded above by 0, and :class:`~lietraj.constraints.no_slip.TakeOffSlip`): its position is the
+#: same at three nodes, so it does not accelerate at its last contact node while the ground pushes, as a rigid
+#: contact does. Under ``on_ground`` the Go2 side-flip's feet still slide 11 cm in the take-off interval, at up
+#: to 170 m/s^2 at the last contact node, and MuJoCo, holding them, gives 70 to 80 % of the planned turn's
+#: momentum under the plan's own torques (docs/simulation.md).
+TAKE_OFF_FORMS = ("free", "on_ground", "at_rest")
 
 #: m, how high above the ground a point may be at its first node off it under ``take_off = "on_ground"``.
 TAKE_OFF_RISE = 1e-3

@@ -4,7 +4,8 @@ The points are the robot's contact points where they are not in contact (d = 0),
 the problem's clearance points (e.g. every joint origin, d its link capsule's radius plus a margin:
 :func:`~lietraj.links.clearance_heights`) at every node.
 Under ``take_off = "on_ground"`` a contact point's row at its first node off the ground is also bounded
-above, FK_z <= :data:`~lietraj.formulation.TAKE_OFF_RISE`: it leaves the ground at rest. Blocks:
+above, FK_z <= :data:`~lietraj.formulation.TAKE_OFF_RISE`: it leaves the ground at rest; under ``"at_rest"``
+by 0 (it is still on the ground there). Blocks:
 the height row of the point's Jacobian over its joint's support (one gather
 per joint), and the base coordinates (dense (1, nx)). On flat ground only; other terrain has
 FK_z - h(FK_x, FK_y) >= d instead (:mod:`lietraj.constraints.terrain`).
@@ -23,17 +24,19 @@ from .base import Constraint, no_rows, per_joint_gather
 
 def clearance_rows(layout: Layout) -> Rows:
     """One row per free (node, point), height above the ground >= the point's own (0 for a contact point);
-    under ``take_off = "on_ground"`` <= :data:`~lietraj.formulation.TAKE_OFF_RISE` at a point's first node off it."""
+    under ``take_off = "on_ground"`` <= :data:`~lietraj.formulation.TAKE_OFF_RISE` at a point's first node off it,
+    under ``"at_rest"`` <= 0 there."""
     node, point = layout.free_node, layout.free_point
     upper = np.full((len(node), 1), np.inf)
-    if layout.problem.formulation.take_off == "on_ground":
-        upper[(node > 0) & layout.active[np.maximum(node - 1, 0), point]] = TAKE_OFF_RISE
+    rise = {"on_ground": TAKE_OFF_RISE, "at_rest": 0.0}.get(layout.problem.formulation.take_off)
+    if rise is not None:
+        upper[(node > 0) & layout.active[np.maximum(node - 1, 0), point]] = rise
     return Rows(node, 1, layout.problem.point_heights[point, None], upper, point=point, place="point")
 
 
 class Clearance(Constraint):
     """FK_z(q_k, j) >= d_j per free (node k, point j) (1 row; flat ground), d_j 0 for a contact point; under
-    ``take_off = "on_ground"`` also <= TAKE_OFF_RISE at a contact point's first node off the ground."""
+    ``take_off = "on_ground"`` also <= TAKE_OFF_RISE at a contact point's first node off the ground (``"at_rest"``: <= 0)."""
 
     name = "clearance"
 

@@ -4,7 +4,11 @@
   ``contact_rows = independent`` for one point of a rigid group (:meth:`~lietraj.layout.Layout._contact_roles`);
 * ``no_turn``: d . (c_{k+1, xy} - c_{k, xy}) = 0 (1 row) for a second point of the group, d the
   horizontal normal to the line between the two: with the first point held, the group cannot
-  turn about it. Constant blocks +-d.
+  turn about it. Constant blocks +-d;
+* ``take_off_slip`` (``take_off = "at_rest"``): FK_xy(q_{k+1}) - c_{k, xy} = 0 (2 rows) for a point in contact
+  at k and not at k + 1: it has not slid at its first node off the ground (its clearance row holds it on the
+  ground there). Blocks: the x and y rows of the point's world Jacobian at k + 1 over its joint's support (one
+  gather per joint), the base coordinates (dense (2, nx)), and -I against c_{k, xy}.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, LinearDifference, stay_rows
+from .base import Constraint, LinearDifference, add_diagonal, no_rows, per_joint_gather, stay_rows
 
 
 class NoSlip(LinearDifference):
@@ -54,3 +58,48 @@ class NoTurn(Constraint):
 
     def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
         out[self.rows] = np.sum(self.layout.turn_direction * (z[self.later] - z[self.earlier]), axis=1, keepdims=True)
+
+
+class TakeOffSlip(Constraint):
+    """FK_xy(q_{k+1}, j) - c_{k, j, xy} = 0 per point j in contact at k and not at k + 1, under
+    ``take_off = "at_rest"`` (2 rows): the point leaves the ground where it last touched it."""
+
+    name = "take_off_slip"
+
+    @staticmethod
+    def take_offs(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """(pairs (k, j) in contact at k and not at k + 1, the free points (k + 1, j) on the (node, point) grid)."""
+        node, point = np.nonzero(layout.active[:-1] & ~layout.active[1:])
+        pairs = np.array([layout.pair_of[(k, j)] for k, j in zip(node, point)], dtype=int)
+        return pairs, (node + 1) * len(layout.points) + point
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        if layout.problem.formulation.take_off != "at_rest":
+            return no_rows(2)
+        pairs = cls.take_offs(layout)[0]
+        return Rows(layout.pair_node[pairs], 2, 0.0, 0.0, point=layout.pair_point[pairs], place="interval_point")
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        lay = layout
+        pairs, grid = self.take_offs(lay)
+        self.node, self.point = np.divmod(grid, len(lay.points))
+        self.contact = lay.pos_cols[pairs, :2]
+        self.joint = per_joint_gather(pattern, lay, lay.point_slot[self.point], rows, lay.joint_idx[self.node],
+                                      lambda support: np.tile(support[6:], (2, 1)), (2, lay.nv), (0, 6))
+        self.base = pattern.add(rows, lay.base_idx[self.node])
+        add_diagonal(pattern, rows, self.contact, -1.0)
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        out[self.rows] = ws.point_pos[self.node, self.point, :2] - z[self.contact]
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        lever = np.zeros((len(self.node), 2, 6))  # [I, -[p]x]'s x and y rows: the point's linear Jacobian from its joint's
+        lever[:, :, :2] = np.eye(2)
+        p = ws.point_pos[self.node, self.point]
+        lever[:, 0, 4], lever[:, 0, 5] = p[:, 2], -p[:, 1]
+        lever[:, 1, 3], lever[:, 1, 5] = -p[:, 2], p[:, 0]
+        rows = lever @ ws.world_jac[self.node]
+        self.base.write(data, rows[:, :, :6] @ ws.tangent[self.node])
+        self.joint.write(data, rows)
