@@ -25,7 +25,7 @@ from ._version import __version__
 from .formulation import Costs, Formulation, Target
 from .io import load_result, save_result
 from .nlp import DEFAULT_OPTIONS, STUDY_OPTIONS, solve
-from .problem import HintSpec, Phase, Problem, SuccessSpec, build_problem
+from .problem import HintSpec, Phase, Problem, ProblemSpec, SuccessSpec, build_problem
 from .representations import REPRESENTATIONS, get_representation
 from .result import Result
 from .robots import ContactPoint, Robot, custom_robot, load_robot
@@ -72,6 +72,7 @@ __all__ = [
     "HintSpec",
     "Phase",
     "Problem",
+    "ProblemSpec",
     "Result",
     "Robot",
     "SuccessSpec",

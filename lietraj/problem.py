@@ -1,6 +1,6 @@
 """What a trajectory-optimisation problem is: robot, representation, schedule, boundaries, weights.
 
-A :class:`Problem` is constant; its transcription's layout is
+A :class:`Problem` is its options (:class:`~lietraj.problem_spec.ProblemSpec`) on a robot's nodes. It is constant; its transcription's layout is
 :mod:`lietraj.layout`, and everything an evaluation writes into lives in the
 transcription's workspace (:mod:`lietraj.workspace`). Interval k (node k to
 k + 1) lasts ``steps[k]``: the step of the phase holding it (a phase's own, else
@@ -10,9 +10,11 @@ the problem's h); ``schedule[k]`` is the tuple of contact-point frames in contac
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -20,34 +22,15 @@ import pinocchio as pin
 from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING,  # noqa: F401 (lietraj.problem's names)
                           INDEPENDENT_ROWS_FROM_NODES, INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target,
                           resolve_contact_rows)
+from .flip import flip_clearance
 from .links import clearance_heights
-from .phases import FreeDuration, Phase, check_duration, check_total_duration, node_steps, phase_nodes
+from .phases import FreeDuration, Phase, node_steps, phase_nodes
+from .problem_spec import HintSpec, ProblemSpec, SuccessSpec  # noqa: F401 (lietraj.problem's names)
 from .representations import Representation, get_representation, takes_representation
 from .boundary_checks import check_configuration, check_stance
 from .robots import Robot
-from .terrain import FLAT, Terrain
 
 FORCE_LIMIT_IN_WEIGHTS = 1.5
-
-
-@dataclass(frozen=True)
-class HintSpec:
-    """Warm-start hint of a phase list: over phase ``phase`` (its nodes, to the next phase's first) turn
-    the base about the world ``axis`` by ``angle`` (rad); with ``ramp`` growing from 0, else all at once."""
-
-    phase: int
-    angle: float
-    axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    ramp: bool = True
-
-
-@dataclass(frozen=True)
-class SuccessSpec:
-    """What task success asks beyond converging to the target: a full turn about ``flip_axis`` (world),
-    or the base upside down over most of phase ``inverted_phase``."""
-
-    flip_axis: tuple[float, float, float] | None = None
-    inverted_phase: int | None = None
 
 
 @dataclass(frozen=True)
@@ -70,65 +53,52 @@ class OrientationHint:
         return self.angle * (node - self.first) / max(1, self.last - self.first) if self.ramp else self.angle
 
 
-@dataclass
-class Problem:
-    """One problem: robot, representation, step h (s), contact schedule per node, boundaries, weights.
+@dataclass(frozen=True)
+class Problem(ProblemSpec):
+    """One problem: its options (:class:`ProblemSpec`), its robot and representation, and what the options
+    mean on its nodes. Made by :func:`build_problem`.
 
-    ``steps`` (N,) is each interval's step (s): h, or its phase's own step; for a phase whose duration is
-    a decision (``free_durations``), its nominal step (the warm start's), the step at a decision vector
-    being :meth:`steps_at` its durations. ``phase_intervals`` (first, count) places each phase's
-    intervals; ``total_duration`` (lower, upper) s bounds the sum of the phases' durations.
-
-    Made by :func:`build_problem`.
-    ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's
-    joint posture is the robot's stance, its weights ``costs``; ``formulation`` the forms of the rows and
-    of the warm start (:class:`~lietraj.formulation.Formulation`); ``force_rate`` (N per node of step h) bounds each
-    force component's change between nodes (None: unbounded).
-    ``clearance_points`` are frames that never touch the ground and stay above
-    it at every node, each ``clearance_heights`` (m, default 0) above it; ``terrain`` is the ground (:mod:`lietraj.terrain`), ``mu``
-    its friction coefficient (the ground's); ``inverted_nodes`` (first, last) is where task success asks
-    for the base upside down; at ``upside_down_nodes`` a constraint row holds the base's up axis below
-    the horizon (:mod:`lietraj.constraints.upside_down`); ``flip_plane`` (axis, tilt) holds the base's axis
-    along the flip axis within ``tilt`` (rad) of it at every node. ``limit_share`` is the share of each
-    joint's torque and velocity limit the plan may use (1: all of it): the rest is a controller's headroom.
+    ``schedule[k]`` is the tuple of contact-point frames in contact at node k; ``steps`` (N,) is each
+    interval's step (s): h, or its phase's own step; for a phase whose duration is a decision
+    (``free_durations``), its nominal step (the warm start's), the step at a decision vector being
+    :meth:`steps_at` its durations. ``phase_intervals`` (first, count) places each phase's intervals.
+    ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's joint posture is the
+    robot's stance. ``orientation_hint`` is the ``hint`` on its nodes; ``flip_axis`` the unit
+    ``success.flip_axis``; ``clearance_points`` are frames that never touch the ground and stay above it at
+    every node, each ``clearance_heights`` (m, default 0) above it (from ``body_clearance``); ``mu`` is
+    the ground's friction coefficient; ``inverted_nodes`` (first, last) is where task success asks for the
+    base upside down; at ``upside_down_nodes`` a constraint row holds the base's up axis below the horizon
+    (:mod:`lietraj.constraints.upside_down`); ``flip_plane`` (axis, tilt) holds the base's axis along the
+    flip axis within ``tilt`` (rad) of it at every node.
     """
 
-    name: str
     robot: Robot
     representation: Representation
-    h: float
     schedule: list[tuple[str, ...]]
     start_q: np.ndarray
     target_q: np.ndarray
-    costs: Costs
-    formulation: Formulation
-    force_rate: float | None
     orientation_hint: OrientationHint | None
     flip_axis: np.ndarray | None
     clearance_points: tuple[str, ...]
     inverted_nodes: tuple[int, int] | None
-    terrain: Terrain = FLAT
     upside_down_nodes: tuple[int, ...] = ()
     steps: np.ndarray | None = None
     flip_plane: tuple[tuple[float, float, float], float] | None = None
     phase_intervals: tuple[tuple[int, int], ...] = ()
     free_durations: tuple[FreeDuration, ...] = ()
-    total_duration: tuple[float, float] | None = None
     clearance_heights: tuple[float, ...] = ()
-    limit_share: float = 1.0
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.limit_share <= 1.0:
-            raise ValueError(f"limit_share must be in (0, 1], got {self.limit_share}")
+        super().__post_init__()
         if not self.clearance_heights:
-            self.clearance_heights = (0.0,) * len(self.clearance_points)
+            object.__setattr__(self, "clearance_heights", (0.0,) * len(self.clearance_points))
         if len(self.clearance_heights) != len(self.clearance_points):
             raise ValueError(f"clearance_heights must hold one height per clearance point ({len(self.clearance_points)}), "
                              f"got {len(self.clearance_heights)}")
         if self.steps is None:
-            self.steps = np.full(len(self.schedule) - 1, self.h)
+            object.__setattr__(self, "steps", np.full(len(self.schedule) - 1, self.h))
         if not self.phase_intervals:
-            self.phase_intervals = ((0, len(self.schedule) - 1),)
+            object.__setattr__(self, "phase_intervals", ((0, len(self.schedule) - 1),))
         if self.steps.shape != (len(self.schedule) - 1,):
             raise ValueError(f"steps must hold one step per interval ({len(self.schedule) - 1}), got shape {self.steps.shape}")
 
@@ -239,62 +209,45 @@ class Problem:
 
 
 @takes_representation
-def build_problem(
-    robot: Robot,
-    representation: str | Representation,
-    phases: Sequence[Phase],
-    *,
-    h: float,
-    target: Target = Target(),
-    costs: Costs = Costs(),
-    formulation: Formulation = Formulation(),
-    name: str = "custom",
-    start_q: np.ndarray | None = None,
-    force_rate: float | None = None,
-    hint: HintSpec | None = None,
-    success: SuccessSpec = SuccessSpec(),
-    body_clearance: bool | Sequence[str] = False,
-    terrain: Terrain = FLAT,
-    upside_down_phase: int | None = None,
-    flip_tilt: float | None = None,
-    total_duration: tuple[float, float] | None = None,
-    limit_share: float = 1.0,
-) -> Problem:
+def build_problem(robot: Robot, representation: str | Representation, phases: Sequence[Phase], *, h: float,
+                  start_q: np.ndarray | None = None, **options: Any) -> Problem:
     """A problem from a phase list at step ``h`` (s): start at the stance pose (or ``start_q``), end at
-    the ``target`` pose (:class:`~lietraj.formulation.Target`), with the cost's weights ``costs`` and the
-    rows written in the ``formulation``'s forms.
+    the ``target`` pose; ``options`` are :class:`ProblemSpec`'s (their meanings and defaults there).
 
     Each phase of duration d gets d / h intervals (a whole number; h: the phase's own step if it has
-    one, else the problem's ``h``); node k < N takes the
-    contacts of the phase holding interval k, the last node those of the last phase.
-    ``force_rate`` (N per node of step h) bounds each force component's change between nodes.
-    ``hint`` turns the warm start's base over one phase; ``success`` adds to task
-    success (a full turn, the base upside down). ``body_clearance`` keeps every
-    joint origin above the ground, not only the free contact points (a list of joint-name patterns:
-    those joints' origins, e.g. ``["*_wrist_*"]``), by the radius of the link capsules they end plus a margin
-    (:func:`~lietraj.links.clearance_heights`): on flat ground the links then clear it. ``upside_down_phase``
-    adds a row that holds the base upside down (its up axis below the horizon) at that phase's middle
-    node: what makes a flip a flip for the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the
-    base's axis along the flip axis within that angle of it at every node: the turn stays about that
-    axis (a pitch flip for a back-flip). A phase's duration may be a range (:class:`Phase`): the NLP
-    then chooses it; ``total_duration`` (lower, upper) s bounds the sum of all phases' durations.
-    ``limit_share`` (0 < s <= 1) keeps each joint's torque and speed within that share of its limit.
-    ``terrain`` is the ground; the contact points
-    in contact at the first and last node must lie on it at the start and target poses
-    (:func:`check_stance`). A task file left without a key gets these defaults (:mod:`lietraj.tasks`).
+    one, else the problem's ``h``); node k < N takes the contacts of the phase holding interval k, the
+    last node those of the last phase. The contact points in contact at the first and last node must lie
+    on the ``terrain`` at the start and target poses (:func:`check_stance`).
     """
+    return problem_of(robot, representation, ProblemSpec(phases=phases, h=h, **options), start_q)
+
+
+build_problem.__signature__ = inspect.signature(build_problem).replace(parameters=[  # type: ignore[attr-defined]
+    *(p for p in inspect.signature(build_problem).parameters.values() if p.kind is not p.VAR_KEYWORD),
+    *(inspect.Parameter(field.name, inspect.Parameter.KEYWORD_ONLY, default=field.default, annotation=field.type)
+      for field in dataclasses.fields(ProblemSpec) if field.name not in ("phases", "h"))])  # help() and an IDE show every option
+
+
+def problem_of(robot: Robot, representation: str | Representation, spec: ProblemSpec, start_q: np.ndarray | None = None) -> Problem:
+    """The problem of ``spec`` for ``robot`` in ``representation`` (:func:`build_problem`, from a spec)."""
     rep = get_representation(representation) if isinstance(representation, str) else representation
-    if not (np.isfinite(h) and h > 0):
-        raise ValueError(f"time step h must be positive, got {h}")
-    if not isinstance(phases, Sequence) or not all(isinstance(phase, Phase) for phase in phases):
-        raise TypeError(f"phases must be a list of Phase (the step is the keyword h=), got {phases!r}")
-    if not phases:
-        raise ValueError("a problem needs at least one phase")
-    for i, phase in enumerate(phases):
-        check_duration(phase, i)
-        step = phase.step(h)
-        if not (np.isfinite(step) and step > 0):
-            raise ValueError(f"phase {i} has a non-positive step h = {step}")
+    check_phases(robot, spec)
+    counts = phase_nodes(list(spec.phases), spec.h)
+    start, target_q = boundary_poses(robot, spec.target, start_q)
+    schedule, steps, intervals, free = node_schedule(robot, spec, counts)
+    for what, q, points in (("start", start, schedule[0]), ("target", target_q, schedule[-1])):
+        check_stance(robot, spec.terrain, q, points, what)
+    clearance = clearance_points(robot, spec.body_clearance)
+    return Problem(**spec.options(), robot=robot, representation=rep, schedule=schedule, start_q=start, target_q=target_q,
+                   clearance_points=clearance, clearance_heights=clearance_heights(robot, clearance),
+                   steps=np.array(steps), phase_intervals=intervals, free_durations=free, **node_options(spec, counts))
+
+
+def check_phases(robot: Robot, spec: ProblemSpec) -> None:
+    """ValueError unless each fixed duration is a whole number of its phase's steps and each phase names
+    the robot's contact groups, each once."""
+    for i, phase in enumerate(spec.phases):
+        step = phase.step(spec.h)
         steps = phase.duration / step if phase.duration_range is None else 0.0
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
             raise ValueError(f"phase {i} lasts {phase.duration:g} s, not a whole number of steps h = {step:g} s")
@@ -307,19 +260,10 @@ def build_problem(
         repeated = sorted({g for g in phase.contacts if phase.contacts.count(g) > 1})
         if repeated:
             raise ValueError(f"phase {i} lists contact group(s) {repeated} more than once (a typo for another group?)")
-    counts = phase_nodes(phases, h)
-    schedule: list[tuple[str, ...]] = []
-    steps: list[float] = []
-    intervals, free = [], []
-    for i, (phase, count) in enumerate(zip(phases, counts)):
-        points = tuple(p for g in phase.contacts for p in robot.contact_groups[g])
-        intervals.append((len(steps), count))
-        if phase.duration_range is not None:
-            free.append(FreeDuration(i, len(steps), count, *phase.duration_range))
-        schedule += [points] * count
-        steps += [phase.step(h) if phase.duration_range is None else phase.nominal_duration / count] * count
-    schedule.append(schedule[-1])
-    total = check_total_duration(total_duration, phases)
+
+
+def boundary_poses(robot: Robot, target: Target, start_q: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(start, target) configurations: the stance (or ``start_q``), and it moved and turned by ``target``; checked."""
     start = np.array(robot.stance_q if start_q is None else start_q, dtype=float)
     target_q = start.copy()
     target_q[:3] += np.asarray(target.displacement, dtype=float)
@@ -327,31 +271,49 @@ def build_problem(
         target_q[3:7] = pin.Quaternion(np.asarray(target.rotation) @ pin.Quaternion(start[3:7]).toRotationMatrix()).coeffs()
     check_configuration(robot, start, "start")
     check_configuration(robot, target_q, "target")
-    def phase_span(index: int, what: str) -> tuple[int, int]:
-        if not 0 <= index < len(phases):
-            raise ValueError(f"{what} phase {index} does not exist (phases 0..{len(phases) - 1})")
-        first = sum(counts[:index])
-        return first, first + counts[index]
+    return start, target_q
 
+
+def node_schedule(robot: Robot, spec: ProblemSpec, counts: list[int]) -> tuple[list[tuple[str, ...]], list[float],
+                                                                                tuple[tuple[int, int], ...], tuple[FreeDuration, ...]]:
+    """The phases on the nodes: each node's contact points, each interval's step, each phase's (first
+    interval, count), and the phases whose duration is a decision."""
+    schedule: list[tuple[str, ...]] = []
+    steps: list[float] = []
+    intervals, free = [], []
+    for i, (phase, count) in enumerate(zip(spec.phases, counts)):
+        intervals.append((len(steps), count))
+        if phase.duration_range is not None:
+            free.append(FreeDuration(i, len(steps), count, *phase.duration_range))
+        schedule += [tuple(p for g in phase.contacts for p in robot.contact_groups[g])] * count
+        steps += [phase.step(spec.h) if phase.duration_range is None else phase.nominal_duration / count] * count
+    schedule.append(schedule[-1])
+    return schedule, steps, tuple(intervals), tuple(free)
+
+
+def clearance_points(robot: Robot, body_clearance: bool | tuple[str, ...] | None) -> tuple[str, ...]:
+    """The joint origins ``body_clearance`` keeps above the ground (None: a flip's, :func:`~lietraj.flip.flip_clearance`)."""
+    if body_clearance is None:
+        body_clearance = flip_clearance(robot)
+    return () if not body_clearance else robot.joint_origin_points(None if body_clearance is True else body_clearance)
+
+
+def node_options(spec: ProblemSpec, counts: list[int]) -> dict[str, Any]:
+    """The options that name a phase, on its nodes, and the flip's axis (unit) and plane: :class:`Problem`'s
+    ``orientation_hint``, ``flip_axis``, ``inverted_nodes``, ``upside_down_nodes`` and ``flip_plane``."""
+    hint, success = spec.hint, spec.success
     orientation = None
     if hint is not None:
-        first, last = phase_span(hint.phase, "orientation hint")
         axis = np.asarray(hint.axis, dtype=float)
-        orientation = OrientationHint(first, last, tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint.angle), hint.ramp)
+        orientation = OrientationHint(*phase_span(counts, hint.phase), tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint.angle), hint.ramp)
     flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
-    clearance = () if not body_clearance else robot.joint_origin_points(None if body_clearance is True else body_clearance)
-    inverted = None if success.inverted_phase is None else phase_span(success.inverted_phase, "inverted")
-    plane = None
-    if flip_tilt is not None:
-        if flip is None:
-            raise ValueError("flip_tilt needs a flip axis (success.flip_axis) to hold the turn about")
-        if not 0.0 < flip_tilt < 0.5 * np.pi:
-            raise ValueError(f"flip_tilt must lie strictly between 0 and pi/2 rad, got {flip_tilt}")
-        plane = (tuple(float(a) for a in flip), float(flip_tilt))
-    upside_down = () if upside_down_phase is None else (sum(phase_span(upside_down_phase, "upside-down")) // 2,)
-    for what, q, points in (("start", start, schedule[0]), ("target", target_q, schedule[-1])):
-        check_stance(robot, terrain, q, points, what)
-    return Problem(name, robot, rep, float(h), schedule, start, target_q, costs, formulation, force_rate, orientation, flip,
-                   clearance_points=clearance, inverted_nodes=inverted, terrain=terrain, upside_down_nodes=upside_down,
-                   steps=np.array(steps), flip_plane=plane, phase_intervals=tuple(intervals), free_durations=tuple(free),
-                   total_duration=total, clearance_heights=clearance_heights(robot, clearance), limit_share=float(limit_share))
+    return dict(orientation_hint=orientation, flip_axis=flip,
+                inverted_nodes=None if success.inverted_phase is None else phase_span(counts, success.inverted_phase),
+                upside_down_nodes=() if spec.upside_down_phase is None else (sum(phase_span(counts, spec.upside_down_phase)) // 2,),
+                flip_plane=None if spec.flip_tilt is None else (tuple(float(a) for a in flip), float(spec.flip_tilt)))
+
+
+def phase_span(counts: list[int], index: int) -> tuple[int, int]:
+    """(first, last) node of phase ``index``, given each phase's interval count: its nodes to the next phase's first."""
+    first = sum(counts[:index])
+    return first, first + counts[index]

@@ -30,7 +30,7 @@ relative to the task file) or inline ``heights`` (rows along x), ``origin``
 (m, x y of heights[0][0]) and ``resolution`` (m). The stances at the first and
 last node must stand on the terrain. A key left out takes the default of its field of
 :class:`~lietraj.formulation.Target`, :class:`~lietraj.formulation.Costs`,
-:class:`~lietraj.formulation.Formulation`, :class:`~lietraj.problem.HintSpec` or :func:`~lietraj.problem.build_problem`.
+:class:`~lietraj.formulation.Formulation`, :class:`~lietraj.problem.HintSpec` or :class:`~lietraj.problem.ProblemSpec`.
 
 One reader for one file format, so that every key is validated in one place and every error names
 the file and the key the same way (the ``[terrain]`` table: :mod:`lietraj.task_terrain`).
@@ -40,12 +40,11 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.resources
-import inspect
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -54,12 +53,12 @@ import pinocchio as pin
 from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
-from .problem import HintSpec, Problem, SuccessSpec, build_problem
+from .problem import Problem, problem_of
+from .problem_spec import HintSpec, ProblemSpec, SuccessSpec
 from .representations import takes_representation
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
 from .task_terrain import read_terrain_table
-from .terrain import FLAT, Terrain
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
@@ -70,11 +69,10 @@ _PHASE_KEYS = {"contacts", "duration", "h"}
 _HINT_KEYS = {"phase", "axis", "angle", "ramp"}
 _SUCCESS_KEYS = {"flip_axis", "inverted_phase"}
 _LIMIT_KEYS = {"effort", "velocity", "lower", "upper"}
-#: The keys that are fields of an option object (:mod:`lietraj.formulation`: a key left out gets the field's default);
-#: the defaults of the others, :func:`~lietraj.problem.build_problem`'s.
+#: The keys that are fields of an option object (:mod:`lietraj.formulation`); a key left out gets its field's
+#: default, there or in :class:`~lietraj.problem.ProblemSpec`.
 _FORMULATION_KEYS = tuple(field.name for field in dataclasses.fields(Formulation))
 _COST_KEYS = tuple(field.name for field in dataclasses.fields(Costs))
-_DEFAULTS = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.default is not p.empty}
 
 
 def problems_directory() -> Path:
@@ -102,29 +100,16 @@ def available_tasks() -> list[str]:
     return sorted(p.stem for p in problems_directory().glob("*.toml"))
 
 
-@dataclass(frozen=True)
-class TaskSpec:
-    """A parsed, validated task file."""
+@dataclass(frozen=True, kw_only=True)
+class TaskSpec(ProblemSpec):
+    """A parsed, validated task file: a problem's options (:class:`~lietraj.problem.ProblemSpec`; ``name``
+    the file's stem; ``body_clearance`` None: a flip's, chosen by the robot) and the file's own keys: its
+    ``path``, ``description``, ``robot`` (a name or a ``[robot]`` table), ``joint_limits`` and ``flip``."""
 
-    name: str
     path: Path
-    description: str
     robot: str | RobotSpec
-    h: float
-    phases: tuple[Phase, ...]
-    target: Target
-    costs: Costs
-    formulation: Formulation
-    force_rate: float | None
-    hint: HintSpec | None
-    success: SuccessSpec
-    body_clearance: bool | tuple[str, ...] | None
-    upside_down_phase: int | None
-    flip_tilt: float | None
-    joint_limits: dict[str, JointLimits] | None
-    terrain: Terrain
-    total_duration: tuple[float, float] | None
-    limit_share: float
+    description: str = ""
+    joint_limits: dict[str, JointLimits] | None = None
     flip: Flip | None = None
 
     @property
@@ -141,6 +126,50 @@ class TaskSpec:
         return float(sum(phase.nominal_duration for phase in self.phases))
 
 
+@dataclass(frozen=True)
+class TaskFile:
+    """The checks of one task file's values: each error is one line that names the file and the key."""
+
+    path: Path
+
+    def fail(self, message: str) -> NoReturn:
+        raise ValueError(f"{self.path}: {message}")
+
+    def check_keys(self, table: dict, allowed: set[str], required: Iterable[str], where: str = "") -> None:
+        """Fail on a key of ``table`` not in ``allowed`` or a ``required`` one missing (``where``: the table's prefix)."""
+        for key in table:
+            if key not in allowed:
+                self.fail(f"{where}unknown key {key!r} (allowed: {', '.join(sorted(allowed))})")
+        for key in required:
+            if key not in table:
+                self.fail(f"{where}missing key {key!r}")
+
+    def number(self, value: Any, key: str, positive: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(f"{key} must be a number, got {value!r}")
+        if positive and not value > 0:
+            self.fail(f"{key} must be positive, got {value}")
+        return float(value)
+
+    def pair(self, value: Any, key: str, positive: bool = False) -> tuple[float, float]:
+        """A [lower, upper] list of two numbers."""
+        if not isinstance(value, list) or len(value) != 2:
+            self.fail(f"{key} must be a number or a list [lower, upper], got {value!r}")
+        return self.number(value[0], key, positive), self.number(value[1], key, positive)
+
+    def vector(self, value: Any, key: str) -> tuple[float, float, float]:
+        if not isinstance(value, list) or len(value) != 3:
+            self.fail(f"{key} must be a list of 3 numbers, got {value!r}")
+        return tuple(self.number(v, key) for v in value)
+
+    def made(self, make: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        """``make(*args, **kwargs)``, its ValueError (an option object's check) named with the file."""
+        try:
+            return make(*args, **kwargs)
+        except ValueError as error:
+            self.fail(str(error))
+
+
 def read_task(task: str | Path) -> TaskSpec:
     """Parse and validate a task file; errors name the file and the key."""
     path = task_path(task)
@@ -150,203 +179,190 @@ def read_task(task: str | Path) -> TaskSpec:
         raise ValueError(f"{path}: not valid TOML: {error}") from None
     if "flip" in raw:
         raw = {"h": FAR_STEP, **raw}
-
-    def fail(message: str):
-        raise ValueError(f"{path}: {message}")
-
-    def check_keys(table: dict, allowed: set[str], required, where: str = "") -> None:
-        for key in table:
-            if key not in allowed:
-                fail(f"{where}unknown key {key!r} (allowed: {', '.join(sorted(allowed))})")
-        for key in required:
-            if key not in table:
-                fail(f"{where}missing key {key!r}")
-
-    check_keys(raw, _TOP_KEYS, _REQUIRED)
-
-    def made(make: Callable[[], Any]) -> Any:
-        try:
-            return make()
-        except ValueError as error:
-            fail(str(error))
-
-    def number(value, key, positive=False):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            fail(f"{key} must be a number, got {value!r}")
-        if positive and not value > 0:
-            fail(f"{key} must be positive, got {value}")
-        return float(value)
-
-    def range_of(value, key):
-        if not isinstance(value, list) or len(value) != 2:
-            fail(f"{key} must be a number or a list [lower, upper], got {value!r}")
-        return value
-
-    def vector(value, key):
-        if not isinstance(value, list) or len(value) != 3:
-            fail(f"{key} must be a list of 3 numbers, got {value!r}")
-        return tuple(number(v, key) for v in value)
-
-    phases = []
-    if not isinstance(raw["phases"], list) or not raw["phases"]:
-        fail("phases must be a non-empty list of [[phases]] tables")
-    for i, phase in enumerate(raw["phases"]):
-        check_keys(phase, _PHASE_KEYS, ("contacts", "duration"), f"phases[{i}]: ")
-        if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
-            fail(f"phases[{i}].contacts must be a list of contact group names")
-        step = number(phase["h"], f"phases[{i}].h", positive=True) if "h" in phase else None
-        duration = phase["duration"]
-        if isinstance(duration, list):
-            duration = tuple(number(d, f"phases[{i}].duration", positive=True) for d in range_of(duration, f"phases[{i}].duration"))
-            if not duration[0] < duration[1]:
-                fail(f"phases[{i}].duration: the range's lower bound must be below its upper, got {list(duration)}")
-        else:
-            duration = number(duration, f"phases[{i}].duration", positive=True)
-        phases.append(Phase(tuple(phase["contacts"]), duration, step))
-    file_phases, pieces = len(phases), [[i] for i in range(len(phases))]
-    flip = None
+    file = TaskFile(path)
+    file.check_keys(raw, _TOP_KEYS, _REQUIRED)
+    phases = read_phases(file, raw["phases"])
+    file_phases, pieces, flip = len(phases), [[i] for i in range(len(phases))], None
     if "flip" in raw:
-        flip = read_flip_table(raw["flip"], phases, fail, check_keys, number)
+        flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number)
         raw = flip_keys(flip, raw)
-        phases, pieces = split_phases(phases, flip, number(raw["h"], "h", positive=True), fail)
-
-    def piece(index: int, key: str) -> int:
-        """The split phase of the file's phase ``index`` (one piece: a phase [flip] splits cannot be named)."""
-        if len(pieces[index]) != 1:
-            fail(f"{key} names phase {index}, which [flip] splits where its step changes: give that phase its own h")
-        return pieces[index][0]
-    total_duration = None
+        phases, pieces = split_phases(phases, flip, file.number(raw["h"], "h", positive=True), file.fail)
+    options: dict[str, Any] = {}
     if "total_duration" in raw:
-        total_duration = tuple(number(d, "total_duration") for d in range_of(raw["total_duration"], "total_duration"))
-
-    hint = raw.get("orientation_hint")
-    if hint is not None:
-        check_keys(hint, _HINT_KEYS, ("phase", "angle"), "orientation_hint: ")
-        given = {"axis": vector(hint["axis"], "orientation_hint.axis")} if "axis" in hint else {}
-        if "ramp" in hint:
-            given["ramp"] = bool(hint["ramp"])
-        hint = HintSpec(int(hint["phase"]), number(hint["angle"], "orientation_hint.angle"), **given)
-        if not 0 <= hint.phase < file_phases:
-            fail(f"orientation_hint.phase {hint.phase} is not a phase index (0..{file_phases - 1})")
-        hint = dataclasses.replace(hint, phase=piece(hint.phase, "orientation_hint.phase"))
-    success = raw.get("success", {})
-    check_keys(success, _SUCCESS_KEYS, (), "success: ")
-    flip_axis = vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
-    inverted_phase, upside_down_phase = success.get("inverted_phase"), raw.get("upside_down_phase")
-    for key, index in (("success.inverted_phase", inverted_phase), ("upside_down_phase", upside_down_phase)):
-        if index is not None and (isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < file_phases):
-            fail(f"{key} must be a phase index (0..{file_phases - 1}), got {index!r}")
-    inverted_phase, upside_down_phase = (None if index is None else piece(index, key) for key, index in
-                                         (("success.inverted_phase", inverted_phase), ("upside_down_phase", upside_down_phase)))
-    # None: a flip's, chosen by the robot (load_problem: flip_clearance)
-    body_clearance = raw.get("body_clearance", None if flip else _DEFAULTS["body_clearance"])
-    if isinstance(body_clearance, list) and body_clearance and all(isinstance(p, str) for p in body_clearance):
-        body_clearance = tuple(body_clearance)
-    elif body_clearance is not None and not isinstance(body_clearance, bool):
-        fail(f"body_clearance must be true, false or a list of joint-name patterns, got {body_clearance!r}")
-    force_rate = raw.get("force_rate", _DEFAULTS["force_rate"])
-    formulation = made(lambda: Formulation(**{key: raw[key] for key in _FORMULATION_KEYS if key in raw}))
-    weights = {key: number(raw[key], key) for key in _COST_KEYS if key in raw}
-    costs = made(lambda: Costs(**weights))
-    turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
-    if len(turns) > 1:
-        fail(f"give at most one of {', '.join(turns)}")
-    quaternion = None
-    if "target_yaw" in raw:
-        quaternion = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.0, number(raw["target_yaw"], "target_yaw")))
-    elif "target_rpy" in raw:
-        quaternion = pin.Quaternion(pin.rpy.rpyToMatrix(np.array(vector(raw["target_rpy"], "target_rpy"))))
-    elif "target_quaternion" in raw:
-        value = raw["target_quaternion"]
-        if not isinstance(value, list) or len(value) != 4:
-            fail(f"target_quaternion must be a list of 4 numbers [x, y, z, w], got {value!r}")
-        coeffs = np.array([number(v, "target_quaternion") for v in value])
-        if not np.linalg.norm(coeffs) > 1e-6:
-            fail("target_quaternion must not be zero")
-        quaternion = pin.Quaternion(coeffs / np.linalg.norm(coeffs))
-    displacement = {"displacement": vector(raw["target_displacement"], "target_displacement")} if "target_displacement" in raw else {}
-    target = made(lambda: Target(**displacement, rotation=None if quaternion is None else quaternion.toRotationMatrix()))
-    robot = raw["robot"]
-    if isinstance(robot, dict):
-        robot = read_robot_table(robot, path)
-    elif not isinstance(robot, str):
-        fail(f"robot must be a robot's name or a [robot] table, got {robot!r}")
-    joint_limits = raw.get("joint_limits")
-    if joint_limits is not None:
-        if not isinstance(joint_limits, dict):
-            fail("joint_limits must be a table of joint name (or pattern) = { effort = .., velocity = .., lower = .., upper = .. }")
-        parsed = {}
-        for joint, limits in joint_limits.items():
-            if not isinstance(limits, dict):
-                fail(f"joint_limits.{joint} must be a table of {', '.join(sorted(_LIMIT_KEYS))}")
-            check_keys(limits, _LIMIT_KEYS, (), f"joint_limits.{joint}: ")
-            try:
-                parsed[joint] = JointLimits(**{k: number(v, f"joint_limits.{joint}.{k}") for k, v in limits.items()})
-            except ValueError as error:
-                fail(f"joint_limits.{joint}: {error}")
-        joint_limits = parsed
-    terrain = raw.get("terrain")
-    if terrain is not None:
-        if not isinstance(terrain, dict):
-            fail("terrain must be a table ([terrain])")
-        terrain = read_terrain_table(terrain, path, fail, check_keys, number)
-    return TaskSpec(
+        options["total_duration"] = file.pair(raw["total_duration"], "total_duration")
+    if "orientation_hint" in raw:
+        options["hint"] = read_hint(file, raw["orientation_hint"], pieces)
+    options["success"], upside_down_phase = read_success(file, raw, pieces)
+    if upside_down_phase is not None:
+        options["upside_down_phase"] = upside_down_phase
+    if "body_clearance" in raw or flip:
+        options["body_clearance"] = read_body_clearance(file, raw.get("body_clearance"))
+    if "force_rate" in raw:
+        options["force_rate"] = file.number(raw["force_rate"], "force_rate", positive=True)
+    if "flip_tilt" in raw:
+        options["flip_tilt"] = file.number(raw["flip_tilt"], "flip_tilt", positive=True)
+    if "limit_share" in raw:
+        options["limit_share"] = file.number(raw["limit_share"], "limit_share", positive=True)
+    if "terrain" in raw:
+        if not isinstance(raw["terrain"], dict):
+            file.fail("terrain must be a table ([terrain])")
+        options["terrain"] = read_terrain_table(raw["terrain"], path, file.fail, file.check_keys, file.number)
+    return file.made(
+        TaskSpec,
         name=path.stem,
         path=path,
         description=str(raw.get("description", "")),
-        robot=robot,
-        h=number(raw["h"], "h", positive=True),
+        robot=read_robot(file, raw["robot"]),
+        h=file.number(raw["h"], "h", positive=True),
         phases=tuple(phases),
-        target=target,
-        costs=costs,
-        formulation=formulation,
-        force_rate=None if force_rate is None else number(force_rate, "force_rate", positive=True),
-        hint=hint,
-        success=SuccessSpec(flip_axis, inverted_phase),
-        body_clearance=body_clearance,
-        upside_down_phase=upside_down_phase,
-        flip_tilt=number(raw["flip_tilt"], "flip_tilt", positive=True) if "flip_tilt" in raw else None,
-        joint_limits=joint_limits,
-        terrain=FLAT if terrain is None else terrain,
-        total_duration=total_duration,
-        limit_share=number(raw.get("limit_share", 1.0), "limit_share", positive=True),
+        target=read_target(file, raw),
+        costs=file.made(Costs, **{key: file.number(raw[key], key) for key in _COST_KEYS if key in raw}),
+        formulation=file.made(Formulation, **{key: raw[key] for key in _FORMULATION_KEYS if key in raw}),
+        joint_limits=read_joint_limits(file, raw["joint_limits"]) if "joint_limits" in raw else None,
         flip=flip,
+        **options,
     )
+
+
+def read_phases(file: TaskFile, tables: Any) -> list[Phase]:
+    """The ``[[phases]]`` tables: contacts, a duration (s) or a range of it, an optional own step h (s)."""
+    if not isinstance(tables, list) or not tables:
+        file.fail("phases must be a non-empty list of [[phases]] tables")
+    phases = []
+    for i, phase in enumerate(tables):
+        file.check_keys(phase, _PHASE_KEYS, ("contacts", "duration"), f"phases[{i}]: ")
+        if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
+            file.fail(f"phases[{i}].contacts must be a list of contact group names")
+        step = file.number(phase["h"], f"phases[{i}].h", positive=True) if "h" in phase else None
+        duration = phase["duration"]
+        if isinstance(duration, list):
+            duration = file.pair(duration, f"phases[{i}].duration", positive=True)
+            if not duration[0] < duration[1]:
+                file.fail(f"phases[{i}].duration: the range's lower bound must be below its upper, got {list(duration)}")
+        else:
+            duration = file.number(duration, f"phases[{i}].duration", positive=True)
+        phases.append(Phase(tuple(phase["contacts"]), duration, step))
+    return phases
+
+
+def piece(file: TaskFile, pieces: list[list[int]], index: Any, key: str) -> int:
+    """The phase the file's phase ``index`` became (one piece: a phase that [flip] splits cannot be named)."""
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(pieces):
+        file.fail(f"{key} must be a phase index (0..{len(pieces) - 1}), got {index!r}")
+    if len(pieces[index]) != 1:
+        file.fail(f"{key} names phase {index}, which [flip] splits where its step changes: give that phase its own h")
+    return pieces[index][0]
+
+
+def read_hint(file: TaskFile, table: Any, pieces: list[list[int]]) -> HintSpec:
+    """The ``[orientation_hint]`` table: phase, angle (rad), optional axis and ramp."""
+    file.check_keys(table, _HINT_KEYS, ("phase", "angle"), "orientation_hint: ")
+    given = {"axis": file.vector(table["axis"], "orientation_hint.axis")} if "axis" in table else {}
+    if "ramp" in table:
+        given["ramp"] = bool(table["ramp"])
+    phase = int(table["phase"])
+    if not 0 <= phase < len(pieces):
+        file.fail(f"orientation_hint.phase {phase} is not a phase index (0..{len(pieces) - 1})")
+    return HintSpec(piece(file, pieces, phase, "orientation_hint.phase"), file.number(table["angle"], "orientation_hint.angle"), **given)
+
+
+def read_success(file: TaskFile, raw: dict, pieces: list[list[int]]) -> tuple[SuccessSpec, int | None]:
+    """The ``[success]`` table (flip_axis, inverted_phase) and ``upside_down_phase``."""
+    success = raw.get("success", {})
+    file.check_keys(success, _SUCCESS_KEYS, (), "success: ")
+    flip_axis = file.vector(success["flip_axis"], "success.flip_axis") if "flip_axis" in success else None
+    inverted_phase, upside_down_phase = success.get("inverted_phase"), raw.get("upside_down_phase")
+    inverted_phase = None if inverted_phase is None else piece(file, pieces, inverted_phase, "success.inverted_phase")
+    upside_down_phase = None if upside_down_phase is None else piece(file, pieces, upside_down_phase, "upside_down_phase")
+    return SuccessSpec(flip_axis, inverted_phase), upside_down_phase
+
+
+def read_body_clearance(file: TaskFile, value: Any) -> bool | tuple[str, ...] | None:
+    """true, false or a list of joint-name patterns (None, a [flip]'s without the key: chosen by the robot)."""
+    if isinstance(value, list) and value and all(isinstance(p, str) for p in value):
+        return tuple(value)
+    if value is not None and not isinstance(value, bool):
+        file.fail(f"body_clearance must be true, false or a list of joint-name patterns, got {value!r}")
+    return value
+
+
+def read_target(file: TaskFile, raw: dict) -> Target:
+    """``target_displacement`` and at most one of ``target_yaw``, ``target_rpy``, ``target_quaternion``."""
+    turns = [key for key in ("target_yaw", "target_rpy", "target_quaternion") if key in raw]
+    if len(turns) > 1:
+        file.fail(f"give at most one of {', '.join(turns)}")
+    quaternion = None
+    if "target_yaw" in raw:
+        quaternion = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.0, file.number(raw["target_yaw"], "target_yaw")))
+    elif "target_rpy" in raw:
+        quaternion = pin.Quaternion(pin.rpy.rpyToMatrix(np.array(file.vector(raw["target_rpy"], "target_rpy"))))
+    elif "target_quaternion" in raw:
+        value = raw["target_quaternion"]
+        if not isinstance(value, list) or len(value) != 4:
+            file.fail(f"target_quaternion must be a list of 4 numbers [x, y, z, w], got {value!r}")
+        coeffs = np.array([file.number(v, "target_quaternion") for v in value])
+        if not np.linalg.norm(coeffs) > 1e-6:
+            file.fail("target_quaternion must not be zero")
+        quaternion = pin.Quaternion(coeffs / np.linalg.norm(coeffs))
+    displacement = {"displacement": file.vector(raw["target_displacement"], "target_displacement")} if "target_displacement" in raw else {}
+    return file.made(Target, **displacement, rotation=None if quaternion is None else quaternion.toRotationMatrix())
+
+
+def read_robot(file: TaskFile, value: Any) -> str | RobotSpec:
+    """A robot's name, or a ``[robot]`` table (:mod:`lietraj.robot_spec`)."""
+    if isinstance(value, dict):
+        return read_robot_table(value, file.path)
+    if not isinstance(value, str):
+        file.fail(f"robot must be a robot's name or a [robot] table, got {value!r}")
+    return value
+
+
+def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
+    """The ``[joint_limits]`` table: joint name (or pattern) = { effort, velocity, lower, upper }."""
+    if not isinstance(table, dict):
+        file.fail("joint_limits must be a table of joint name (or pattern) = { effort = .., velocity = .., lower = .., upper = .. }")
+    parsed = {}
+    for joint, limits in table.items():
+        if not isinstance(limits, dict):
+            file.fail(f"joint_limits.{joint} must be a table of {', '.join(sorted(_LIMIT_KEYS))}")
+        file.check_keys(limits, _LIMIT_KEYS, (), f"joint_limits.{joint}: ")
+        values = {k: file.number(v, f"joint_limits.{joint}.{k}") for k, v in limits.items()}
+        try:
+            parsed[joint] = JointLimits(**values)
+        except ValueError as error:
+            file.fail(f"joint_limits.{joint}: {error}")
+    return parsed
 
 
 @takes_representation
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
                  force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
-                 take_off: str | None = None, h: float | None = None,
+                 contact_rows: str | None = None, take_off: str | None = None, h: float | None = None,
                  free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
-    the node dynamics, ``integration`` its scheme between the nodes, ``take_off`` its form of a contact point's
-    take-off (:data:`~lietraj.formulation.TAKE_OFF_FORMS`). ``h`` replaces the file's step and
-    scales the phases' own steps alike (the phase durations must be multiples of them); the
+    the node dynamics, ``integration`` its scheme between the nodes, ``contact_rows`` its contact rows,
+    ``take_off`` its form of a contact point's take-off (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
+    the file's step and scales the phases' own steps alike (the phase durations must be multiples of them); the
     force-rate bound, given per node, is scaled with it, so
     that the bound per second is the file's. ``free_durations`` (a fraction, 0 < f < 1) makes every
     phase of fixed duration d a decision within d (1 -+ f), at the same node count (the phases with a
     range keep theirs).
     """
     spec = read_task(task)
-    force_rate, phases = spec.force_rate, list(spec.phases)
+    changes: dict[str, Any] = {}
     if free_durations is not None:
         if not 0 < free_durations < 1:
             raise ValueError(f"free_durations must be a fraction between 0 and 1, got {free_durations}")
-        phases = [phase if phase.duration_range is not None else
-                  Phase(phase.contacts, (phase.duration * (1 - free_durations), phase.duration * (1 + free_durations)), phase.h)
-                  for phase in phases]
-    if h is None:
-        h = spec.h
-    elif not h > 0:
-        raise ValueError(f"the step h must be > 0, got {h}")
-    else:
-        phases = scale_steps(phases, h / spec.h)
-        if force_rate is not None:
-            force_rate *= h / spec.h
+        changes["phases"] = freed(spec.phases, free_durations)
+    if h is not None:
+        if not h > 0:
+            raise ValueError(f"the step h must be > 0, got {h}")
+        changes.update(h=h, phases=scale_steps(list(changes.get("phases", spec.phases)), h / spec.h))
+        if spec.force_rate is not None:
+            changes["force_rate"] = spec.force_rate * h / spec.h
     limits = None if stock_limits else spec.joint_limits
     try:
         robot = load_robot(spec.robot, limits) if isinstance(spec.robot, str) else build_robot(spec.robot, limits)
@@ -354,29 +370,19 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         if str(spec.path) in str(error):
             raise
         raise ValueError(f"{spec.path}: robot: {error}") from None
-    overrides = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration),
-                                               ("take_off", take_off)) if value is not None}
+    forms = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration),
+                                            ("contact_rows", contact_rows), ("take_off", take_off)) if value is not None}
     try:
-        return build_problem(
-            robot,
-            representation,
-            phases,
-            h=h,
-            target=spec.target,
-            costs=spec.costs,
-            formulation=dataclasses.replace(spec.formulation, **overrides),
-            name=spec.name,
-            force_rate=force_rate,
-            hint=spec.hint,
-            success=spec.success,
-            body_clearance=flip_clearance(robot) if spec.body_clearance is None else spec.body_clearance,
-            terrain=spec.terrain,
-            upside_down_phase=spec.upside_down_phase,
-            flip_tilt=spec.flip_tilt,
-            total_duration=spec.total_duration,
-            limit_share=spec.limit_share,
-        )
+        return problem_of(robot, representation, dataclasses.replace(
+            spec, formulation=dataclasses.replace(spec.formulation, **forms), **changes))
     except ValueError as error:
         if "representation" in str(error):
             raise
         raise ValueError(f"{spec.path}: {error}") from None
+
+
+def freed(phases: Sequence[Phase], fraction: float) -> list[Phase]:
+    """The phases with each fixed duration d made a decision within d (1 -+ ``fraction``) (a range kept as it is)."""
+    return [phase if phase.duration_range is not None else
+            Phase(phase.contacts, (phase.duration * (1 - fraction), phase.duration * (1 + fraction)), phase.h)
+            for phase in phases]

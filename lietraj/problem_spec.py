@@ -1,0 +1,123 @@
+"""What a problem asks, apart from its robot and representation: :class:`ProblemSpec`, the one list of a
+problem's options with their defaults and checks, and the two small specs it holds (:class:`HintSpec`,
+:class:`SuccessSpec`). A task file (:mod:`lietraj.tasks`), :func:`~lietraj.problem.build_problem` and
+:class:`~lietraj.problem.Problem` share it."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .formulation import Costs, Formulation, Target
+from .phases import Phase, check_duration, check_total_duration
+from .terrain import FLAT, Terrain
+
+
+@dataclass(frozen=True)
+class HintSpec:
+    """Warm-start hint of a phase list: over phase ``phase`` (its nodes, to the next phase's first) turn
+    the base about the world ``axis`` by ``angle`` (rad); with ``ramp`` growing from 0, else all at once."""
+
+    phase: int
+    angle: float
+    axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    ramp: bool = True
+
+
+@dataclass(frozen=True)
+class SuccessSpec:
+    """What task success asks beyond converging to the target: a full turn about ``flip_axis`` (world),
+    or the base upside down over most of phase ``inverted_phase``."""
+
+    flip_axis: tuple[float, float, float] | None = None
+    inverted_phase: int | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProblemSpec:
+    """What a problem asks, apart from its robot and representation: the one list of a problem's options,
+    with their defaults and their checks, shared by a task file (:class:`lietraj.tasks.TaskSpec`),
+    :func:`build_problem` (its keywords) and :class:`Problem` (which adds what they mean on the nodes).
+
+    ``phases`` (:class:`Phase`) at step ``h`` (s; a phase's own step where it has one); the ``target`` pose
+    (:class:`~lietraj.formulation.Target`), the cost's weights ``costs``, the rows' forms ``formulation``;
+    ``name`` names the problem. ``force_rate`` (N per node of step h) bounds each force component's change
+    between nodes (None: unbounded). ``hint`` turns the warm start's base over one phase; ``success`` adds
+    to task success (a full turn, the base upside down). ``body_clearance`` keeps every joint origin above
+    the ground, not only the free contact points (a tuple of joint-name patterns: those joints' origins,
+    e.g. ``("*_wrist_*",)``; None: a flip's choice, :func:`~lietraj.flip.flip_clearance`), by the radius of
+    the link capsules they end plus a margin (:func:`~lietraj.links.clearance_heights`): on flat ground the
+    links then clear it. ``terrain`` is the ground. ``upside_down_phase`` adds a row that holds the base
+    upside down (its up axis below the horizon) at that phase's middle node: what makes a flip a flip for
+    the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the base's axis along the flip axis
+    within that angle of it at every node: the turn stays about that axis. A phase's duration may be a
+    range (:class:`Phase`): the NLP then chooses it; ``total_duration`` (lower, upper) s bounds the sum of
+    all phases' durations. ``limit_share`` (0 < s <= 1) keeps each joint's torque and speed within that
+    share of its limit: the rest is a controller's headroom. A task file left without a key gets these
+    defaults (:mod:`lietraj.tasks`).
+    """
+
+    phases: tuple[Phase, ...]
+    h: float
+    name: str = "custom"
+    target: Target = Target()
+    costs: Costs = Costs()
+    formulation: Formulation = Formulation()
+    force_rate: float | None = None
+    hint: HintSpec | None = None
+    success: SuccessSpec = SuccessSpec()
+    body_clearance: bool | tuple[str, ...] | None = False
+    terrain: Terrain = FLAT
+    upside_down_phase: int | None = None
+    flip_tilt: float | None = None
+    total_duration: tuple[float, float] | None = None
+    limit_share: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Check each option (what needs the robot, :func:`build_problem` checks); lists become tuples."""
+        if not (np.isfinite(self.h) and self.h > 0):
+            raise ValueError(f"time step h must be positive, got {self.h}")
+        object.__setattr__(self, "h", float(self.h))
+        if isinstance(self.phases, (str, bytes)) or not isinstance(self.phases, Sequence) \
+                or not all(isinstance(phase, Phase) for phase in self.phases):
+            raise TypeError(f"phases must be a list of Phase (the step is the keyword h=), got {self.phases!r}")
+        if not self.phases:
+            raise ValueError("a problem needs at least one phase")
+        object.__setattr__(self, "phases", tuple(self.phases))
+        for i, phase in enumerate(self.phases):
+            check_duration(phase, i)
+            step = phase.step(self.h)
+            if not (np.isfinite(step) and step > 0):
+                raise ValueError(f"phase {i} has a non-positive step h = {step}")
+        for option, kind in (("target", Target), ("costs", Costs), ("formulation", Formulation), ("success", SuccessSpec),
+                             ("terrain", Terrain)):
+            if not isinstance(getattr(self, option), kind):
+                raise TypeError(f"{option} must be a {kind.__name__}, got {getattr(self, option)!r}")
+        if self.hint is not None and not isinstance(self.hint, HintSpec):
+            raise TypeError(f"hint must be a HintSpec or None, got {self.hint!r}")
+        if self.force_rate is not None and not self.force_rate > 0:
+            raise ValueError(f"force_rate must be positive (N per node) or None, got {self.force_rate}")
+        if not isinstance(self.body_clearance, (bool, type(None))):
+            if isinstance(self.body_clearance, str) or not all(isinstance(p, str) for p in self.body_clearance):
+                raise ValueError(f"body_clearance must be true, false or a list of joint-name patterns, got {self.body_clearance!r}")
+            object.__setattr__(self, "body_clearance", tuple(self.body_clearance))
+        for what, index in (("orientation hint", None if self.hint is None else self.hint.phase),
+                            ("inverted", self.success.inverted_phase), ("upside-down", self.upside_down_phase)):
+            if index is not None and not 0 <= index < len(self.phases):
+                raise ValueError(f"{what} phase {index} does not exist (phases 0..{len(self.phases) - 1})")
+        if self.flip_tilt is not None:
+            if self.success.flip_axis is None:
+                raise ValueError("flip_tilt needs a flip axis (success.flip_axis) to hold the turn about")
+            if not 0.0 < self.flip_tilt < 0.5 * np.pi:
+                raise ValueError(f"flip_tilt must lie strictly between 0 and pi/2 rad, got {self.flip_tilt}")
+        object.__setattr__(self, "total_duration", check_total_duration(self.total_duration, list(self.phases)))
+        if not 0.0 < self.limit_share <= 1.0:
+            raise ValueError(f"limit_share must be in (0, 1], got {self.limit_share}")
+        object.__setattr__(self, "limit_share", float(self.limit_share))
+
+    def options(self) -> dict:
+        """The options by name (:class:`ProblemSpec`'s fields only, also of a subclass such as a task file's)."""
+        return {field.name: getattr(self, field.name) for field in dataclasses.fields(ProblemSpec)}
