@@ -33,6 +33,7 @@ def run_task(
     force_bound: str | None = None,
     dynamics: str | None = None,
     integration: str | None = None,
+    contact_rows: str | None = None,
     take_off: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
@@ -48,8 +49,9 @@ def run_task(
     vector for the same seed. The formulation options (kept in ``result.options``):
     ``force_bound`` replaces the task file's form of the force bound, ``dynamics`` its
     form of the node dynamics (:data:`lietraj.problem.DYNAMICS_FORMS`), ``integration`` its scheme between the nodes
-    (:data:`lietraj.problem.INTEGRATION_FORMS`), ``take_off`` its form of a point's take-off
-    (:data:`lietraj.formulation.TAKE_OFF_FORMS`),
+    (:data:`lietraj.problem.INTEGRATION_FORMS`), ``contact_rows`` its contact rows (:data:`lietraj.formulation.CONTACT_ROW_FORMS`;
+    ``result.options["contact_rows"]`` records the form the NLP had, ``auto`` resolved), ``take_off`` its form of a point's
+    take-off (:data:`lietraj.formulation.TAKE_OFF_FORMS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
     (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
@@ -68,7 +70,7 @@ def run_task(
     if refine < 0:
         raise ValueError(f"refine must be >= 0, got {refine}")
     formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, integration=integration,
-                       take_off=take_off, free_durations=free_durations)
+                       contact_rows=contact_rows, take_off=take_off, free_durations=free_durations)
     problem = load_problem(task, representation, h=h, **formulation)
     source, levels = warm_start, []
     for level in range(refine + 1):
@@ -84,11 +86,9 @@ def run_task(
         if not result.converged:
             break
         warm_start = result
-    forms = problem.formulation
-    result.options.update(sigma=sigma, seed=seed, force_bound=forms.force_bound, dynamics=forms.dynamics,
-                          integration=forms.integration, take_off=forms.take_off, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
-                          free_durations=free_durations,
-                          warm_start=None if source is None else source.task)
+    # (the formulation's forms are there already: lietraj.nlp.make_result)
+    result.options.update(sigma=sigma, seed=seed, stock_limits=stock_limits, quaternion_sign=quaternion_sign,
+                          free_durations=free_durations, warm_start=None if source is None else source.task)
     if refine:
         result.options["refinement"] = levels
     return judge(result, problem)

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from .formulation import TAKE_OFF_FORMS
+from .formulation import CONTACT_ROW_FORMS, TAKE_OFF_FORMS
 from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, INTEGRATION_FORMS
 from .representations import REPRESENTATIONS
 from .verdicts import EXIT_CODES, SOLVE_EXITS, exit_codes_help, format_summary, has_flight, verdict_line
@@ -44,6 +44,9 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
     solve.add_argument("--integration", default=None, choices=list(INTEGRATION_FORMS),
                        help="scheme between the nodes: euler (semi-implicit, the paper's) or trapezoid (second order, "
                             "velocities at the nodes; needs --dynamics node) (default: the task file's, else euler)")
+    solve.add_argument("--contact-rows", default=None, choices=list(CONTACT_ROW_FORMS),
+                       help="contact rows of a group of points on one body: all (every point's, the paper's), independent "
+                            "(only as many as its placement has) or auto (all below 100 nodes) (default: the task file's, else auto)")
     solve.add_argument("--take-off", default=None, choices=list(TAKE_OFF_FORMS),
                        help="a contact point's take-off: free (anywhere above the ground at its first node off it, the paper's) or "
                             "on_ground (still on it there: it leaves at rest, as in a simulator) (default: the task file's, else free)")
@@ -73,7 +76,8 @@ def run_solve(args: argparse.Namespace) -> int:
     options.update(parse_ipopt_option(text) for text in args.ipopt)
     check_ipopt_options(options)
     formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics,
-                       integration=args.integration, take_off=args.take_off, free_durations=args.free_durations)
+                       integration=args.integration, contact_rows=args.contact_rows, take_off=args.take_off,
+                       free_durations=args.free_durations)
     if args.refine < 0:
         raise ValueError(f"--refine must be at least 0, got {args.refine}")
     problem = load_problem(args.task, args.repr, h=args.h, **formulation)

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from cases import random_state, robot
 
-from lietraj import Formulation, Phase, build_problem, solve
+from lietraj import Formulation, Phase, build_problem, run_task, solve, summary
 from lietraj.formulation import INDEPENDENT_ROWS_FROM_NODES, resolve_contact_rows
+from lietraj.cli import main
 from lietraj.tasks import STUDY_TASKS, load_problem
 from lietraj.transcription import Transcription
 
@@ -96,3 +97,40 @@ def test_contact_rows_form_is_validated():
     r = robot("go2")
     with pytest.raises(ValueError, match="contact_rows must be one of"):
         build_problem(r, "se3", [Phase(tuple(r.contact_groups), 0.05)], h=0.05, formulation=Formulation(contact_rows="some"))
+
+
+G1_STAND = 'robot = "g1"\nh = 0.05\ncontact_rows = "all"\n[[phases]]\ncontacts = ["left_foot", "right_foot"]\nduration = 0.1\n'
+
+
+def test_load_problem_and_run_task_replace_the_files_contact_rows(tmp_path):
+    """``contact_rows`` is an override like the other forms: it changes the NLP's rows, and result.options and the
+    summary record it (the file's form without it)."""
+    path = tmp_path / "stand.toml"
+    path.write_text(G1_STAND)
+    kept, replaced = load_problem(path), load_problem(path, contact_rows="independent")
+    assert (kept.contact_rows, replaced.formulation) == ("all", Formulation(contact_rows="independent"))
+    assert not Transcription(kept).rows_of("no_turn") and Transcription(replaced).rows_of("no_turn")
+    with pytest.raises(ValueError, match="stand.toml: contact_rows must be one of auto, all, independent, got 'some'"):
+        load_problem(path, contact_rows="some")
+    result = run_task(path, contact_rows="independent", max_iter=1)
+    assert result.options["contact_rows"] == summary(result)["contact_rows"] == "independent"
+    assert run_task(path, max_iter=1).options["contact_rows"] == "all"
+
+
+def test_solve_command_takes_contact_rows(tmp_path, monkeypatch):
+    """``lietraj solve --contact-rows`` reaches run_task (and a bad form stops with argparse's usage error)."""
+    import lietraj.run
+
+    path = tmp_path / "stand.toml"
+    path.write_text(G1_STAND)
+    asked = {}
+
+    def stop(*args, **kwargs):
+        asked.update(kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lietraj.run, "run_task", stop)
+    assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet", "--contact-rows", "independent"]) == 130
+    assert asked["contact_rows"] == "independent"
+    with pytest.raises(SystemExit):
+        main(["solve", str(path), "--contact-rows", "some"])
