@@ -273,10 +273,9 @@ def sweep(
     runs them again. Ctrl-C stops the sweep; finished runs stay stored.
     """
     options = dict(options or {})
-    key_hash, version = options_hash(options), code_version()
     unique = list(dict.fromkeys(specs))
     with Store(database) as store:
-        stored = store.finished(key_hash, include_failed=not retry_failed)
+        stored = store.finished(options_hash(options), include_failed=not retry_failed)
         pending = deque(s for s in unique if s.key() not in stored)
         stats = SweepStats(total=len(unique), skipped=len(unique) - len(pending))
         bar = Progress(stats.total, stats.skipped, progress)
@@ -284,67 +283,96 @@ def sweep(
             bar.show(new_line=True)
             bar.close()
             return stats
-        executor, close_client = open_executor(workers, scheduler)
-        pooled = close_client is None
-        limit = (workers or os.cpu_count() or 1) if pooled else len(pending)
-        inflight: dict[Future, RunSpec] = {}
-        suspects: set[RunSpec] = set()  # in flight when a pool broke: rerun alone, so a second break is theirs
-
-        def handle(future: Future, spec: RunSpec) -> bool:
-            """Store a finished future's record; False if its pool broke and it was put back in the queue."""
-            try:
-                record = future.result()
-            except BrokenProcessPool:
-                if spec not in suspects:
-                    suspects.add(spec)
-                    pending.appendleft(spec)
-                    return False
-                record = failure(spec, "error", "the worker process died while running this run alone "
-                                                "(killed, out of memory, or a crash in native code)", options)
-            except Exception:  # e.g. Dask's KilledWorker, or a runner that cannot be pickled
-                record = failure(spec, "error", traceback.format_exc(), options)
-            if record.get("interrupted"):  # a Ctrl-C reached the solve: not a finished run
-                return True
-            store.put({**record, "options_hash": key_hash, "code_version": version})
-            stats.finished += 1
-            stats.failed += record["run_status"] != "ok"
-            bar.running = len(inflight)
-            bar.update(record["run_status"] != "ok")
-            return True
-
+        runs = Runs(store, pending, stats, bar, options, timeout_s, runner, workers, scheduler)
         try:
-            while pending or inflight:
-                broken = False
-                while pending and len(inflight) < limit and not suspects.intersection(inflight.values()):
-                    if pending[0] in suspects and inflight:
-                        break
-                    try:
-                        inflight[executor.submit(execute, runner, pending[0], options, timeout_s)] = pending[0]
-                    except BrokenProcessPool:
-                        broken = True
-                        break
-                    pending.popleft()
-                if not broken:
-                    bar.running = len(inflight)
-                    done, _ = wait(list(inflight), timeout=1.0, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        broken |= not handle(future, inflight.pop(future))
-                if broken:  # every run in flight died with the pool: collect them, then start a new pool
-                    rest, _ = wait(list(inflight))
-                    for future in rest:
-                        handle(future, inflight.pop(future))
-                    executor.shutdown(wait=True)
-                    executor, _ = open_executor(workers, None)
-                bar.running = len(inflight)
-                bar.show()
+            runs.run()
         except KeyboardInterrupt:
             stats.interrupted = True
         finally:
             bar.running = 0
             bar.close()
-            if pooled:
-                executor.shutdown(wait=True, cancel_futures=True)
-            else:
-                executor.shutdown(wait=False)
-                close_client()
+            runs.close()
     return stats
+
+
+class Runs:
+    """A sweep's runs on its executor: submitted up to the pool's size, stored as each finishes, and after a
+    pool breaks, the runs that were in flight run again one at a time (so that a second break is theirs)."""
+
+    def __init__(self, store: Store, pending: deque[RunSpec], stats: SweepStats, bar: Progress, options: dict[str, Any],
+                 timeout_s: float, runner: Runner, workers: int | None, scheduler: str | None):
+        self.store, self.pending, self.stats, self.bar = store, pending, stats, bar
+        self.options, self.timeout_s, self.runner, self.workers = options, timeout_s, runner, workers
+        self.key_hash, self.version = options_hash(options), code_version()
+        self.executor, self.close_client = open_executor(workers, scheduler)
+        self.pooled = self.close_client is None
+        self.limit = (workers or os.cpu_count() or 1) if self.pooled else len(pending)
+        self.inflight: dict[Future, RunSpec] = {}
+        self.suspects: set[RunSpec] = set()  # in flight when a pool broke: rerun alone, so a second break is theirs
+
+    def run(self) -> None:
+        """Until every run is stored: submit, collect, and start a new pool when one breaks."""
+        while self.pending or self.inflight:
+            if not (self.submit() and self.collect()):
+                self.renew_pool()
+            self.bar.running = len(self.inflight)
+            self.bar.show()
+
+    def submit(self) -> bool:
+        """Fill the executor up to its limit (a suspect runs alone); False if the pool broke."""
+        while self.pending and len(self.inflight) < self.limit and not self.suspects.intersection(self.inflight.values()):
+            if self.pending[0] in self.suspects and self.inflight:
+                break
+            try:
+                self.inflight[self.executor.submit(execute, self.runner, self.pending[0], self.options, self.timeout_s)] = self.pending[0]
+            except BrokenProcessPool:
+                return False
+            self.pending.popleft()
+        return True
+
+    def collect(self) -> bool:
+        """Store the runs that finish within a second; False if the pool broke."""
+        self.bar.running = len(self.inflight)
+        done, _ = wait(list(self.inflight), timeout=1.0, return_when=FIRST_COMPLETED)
+        broken = False
+        for future in done:
+            broken |= not self.handle(future, self.inflight.pop(future))
+        return not broken
+
+    def renew_pool(self) -> None:
+        """Every run in flight died with the pool: collect them, then start a new pool."""
+        rest, _ = wait(list(self.inflight))
+        for future in rest:
+            self.handle(future, self.inflight.pop(future))
+        self.executor.shutdown(wait=True)
+        self.executor, _ = open_executor(self.workers, None)
+
+    def handle(self, future: Future, spec: RunSpec) -> bool:
+        """Store a finished future's record; False if its pool broke and it was put back in the queue."""
+        try:
+            record = future.result()
+        except BrokenProcessPool:
+            if spec not in self.suspects:
+                self.suspects.add(spec)
+                self.pending.appendleft(spec)
+                return False
+            record = failure(spec, "error", "the worker process died while running this run alone "
+                                            "(killed, out of memory, or a crash in native code)", self.options)
+        except Exception:  # e.g. Dask's KilledWorker, or a runner that cannot be pickled
+            record = failure(spec, "error", traceback.format_exc(), self.options)
+        if record.get("interrupted"):  # a Ctrl-C reached the solve: not a finished run
+            return True
+        self.store.put({**record, "options_hash": self.key_hash, "code_version": self.version})
+        self.stats.finished += 1
+        self.stats.failed += record["run_status"] != "ok"
+        self.bar.running = len(self.inflight)
+        self.bar.update(record["run_status"] != "ok")
+        return True
+
+    def close(self) -> None:
+        """Shut the executor down: a pool's after cancelling what has not started, a Dask client's at once."""
+        if self.pooled:
+            self.executor.shutdown(wait=True, cancel_futures=True)
+        else:
+            self.executor.shutdown(wait=False)
+            self.close_client()
