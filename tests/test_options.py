@@ -10,7 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lietraj import Costs, Formulation, HintSpec, Phase, Target, build_problem, load_robot
+from lietraj import Costs, Formulation, HintSpec, Phase, ProblemSpec, Target, build_problem, load_robot
+from lietraj.flip import flip_clearance
 from lietraj.tasks import TaskSpec, load_problem, read_task
 
 MINIMAL = 'robot = "tiny"\nh = 0.05\n[[phases]]\ncontacts = ["left_foot", "right_foot"]\nduration = 0.1\n'
@@ -87,3 +88,45 @@ def test_the_step_is_a_keyword_and_the_old_flat_keywords_are_gone():
         build_problem(tiny, "se3", phases, h=0.05, w_q=1.0)
     problem = build_problem(tiny, "se3", phases, h=0.05, costs=Costs(w_q=1.0), formulation=Formulation(dynamics="node"))
     assert problem.costs.w_q == 1.0 and problem.formulation.dynamics == "node"
+
+
+def test_one_spec_for_the_task_file_build_problem_and_problem(tmp_path):
+    """ProblemSpec's fields are the one list: a task file's spec and a problem are ProblemSpecs, and
+    build_problem's keywords (as help() shows them) are its fields with its defaults, plus start_q."""
+    spec_fields = {f.name: f.default for f in dataclasses.fields(ProblemSpec)}
+    keywords = {name: p.default for name, p in inspect.signature(build_problem).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    assert keywords.pop("start_q") is None and keywords.pop("h") is inspect.Parameter.empty
+    assert keywords == {name: default for name, default in spec_fields.items() if name not in ("phases", "h")}
+    path = tmp_path / "stand.toml"
+    path.write_text("limit_share = 0.8\nw_a = 1e-4\n" + MINIMAL)
+    spec, problem = read_task(path), load_problem(path)
+    assert isinstance(spec, ProblemSpec) and isinstance(problem, ProblemSpec)
+    assert problem.options() == spec.options() and problem.limit_share == 0.8 and problem.costs == Costs(w_a=1e-4)
+
+
+@pytest.mark.parametrize("options, error, message", [
+    ({"h": 0.0}, ValueError, "time step h must be positive, got 0.0"),
+    ({"limit_share": 1.5}, ValueError, r"limit_share must be in \(0, 1\], got 1.5"),
+    ({"force_rate": -1.0}, ValueError, "force_rate must be positive"),
+    ({"hint": HintSpec(2, 1.0)}, ValueError, r"orientation hint phase 2 does not exist \(phases 0..0\)"),
+    ({"body_clearance": "yes"}, ValueError, "body_clearance must be true, false or a list of joint-name patterns"),
+    ({"costs": {"w_a": 1e-4}}, TypeError, "costs must be a Costs, got"),
+    ({"total_duration": (1.0, 2.0)}, ValueError, r"total_duration \[1, 2\] s cannot be met"),
+])
+def test_the_spec_checks_each_option(options, error, message):
+    with pytest.raises(error, match=message):
+        ProblemSpec(**{"phases": [Phase(("left_foot",), 0.1)], "h": 0.05, **options})
+
+
+def test_a_spec_error_in_a_task_file_names_the_file(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("limit_share = 1.5\n" + MINIMAL)
+    with pytest.raises(ValueError, match=r"bad.toml: limit_share must be in \(0, 1\], got 1.5"):
+        read_task(path)
+
+
+def test_body_clearance_none_is_the_flips_choice():
+    """None (a [flip] file without the key) keeps the joints flip_clearance picks for the robot, in Python too."""
+    go2 = load_robot("go2")
+    problem = build_problem(go2, "se3", [Phase(tuple(go2.contact_groups), 0.1)], h=0.05, body_clearance=None)
+    assert problem.clearance_points == go2.joint_origin_points(flip_clearance(go2)) and problem.clearance_points
