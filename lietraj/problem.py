@@ -1,10 +1,10 @@
 """What a trajectory-optimisation problem is: robot, representation, schedule, boundaries, weights.
 
-A :class:`Problem` is its options (:class:`~lietraj.problem_spec.ProblemSpec`) on a robot's nodes. It is constant; its transcription's layout is
-:mod:`lietraj.layout`, and everything an evaluation writes into lives in the
-transcription's workspace (:mod:`lietraj.workspace`). Interval k (node k to
-k + 1) lasts ``steps[k]``: the step of the phase holding it (a phase's own, else
-the problem's h); ``schedule[k]`` is the tuple of contact-point frames in contact at node k.
+A :class:`Problem` is its options (:class:`~lietraj.problem_spec.ProblemSpec`) on a robot's nodes. It is
+constant; its transcription's layout is :mod:`lietraj.layout`, and everything an evaluation writes into
+lives in the transcription's workspace (:mod:`lietraj.workspace`). Interval k (node k to k + 1) lasts
+``steps[k]``: the step of the phase holding it (a phase's own, else the problem's h); ``schedule[k]`` is
+the tuple of contact-point frames in contact at node k.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ class Problem(ProblemSpec):
     ``start_q`` and ``target_q`` are (nq,) Pinocchio configurations; the cost's joint posture is the
     robot's stance. ``orientation_hint`` is the ``hint`` on its nodes; ``flip_axis`` the unit
     ``success.flip_axis``; ``clearance_points`` are frames that never touch the ground and stay above it at
-    every node, each ``clearance_heights`` (m, default 0) above it (from ``body_clearance``); ``mu`` is
+    every node, each ``clearance_heights`` (m) above it (from ``body_clearance``); ``mu`` is
     the ground's friction coefficient; ``inverted_nodes`` (first, last) is where task success asks for the
     base upside down; at ``upside_down_nodes`` a constraint row holds the base's up axis below the horizon
     (:mod:`lietraj.constraints.upside_down`); ``flip_plane`` (axis, tilt) holds the base's axis along the
@@ -75,30 +75,24 @@ class Problem(ProblemSpec):
     robot: Robot
     representation: Representation
     schedule: list[tuple[str, ...]]
+    steps: np.ndarray
+    phase_intervals: tuple[tuple[int, int], ...]
+    free_durations: tuple[FreeDuration, ...]
     start_q: np.ndarray
     target_q: np.ndarray
     orientation_hint: OrientationHint | None
     flip_axis: np.ndarray | None
     clearance_points: tuple[str, ...]
+    clearance_heights: tuple[float, ...]
     inverted_nodes: tuple[int, int] | None
-    upside_down_nodes: tuple[int, ...] = ()
-    steps: np.ndarray | None = None
-    flip_plane: tuple[tuple[float, float, float], float] | None = None
-    phase_intervals: tuple[tuple[int, int], ...] = ()
-    free_durations: tuple[FreeDuration, ...] = ()
-    clearance_heights: tuple[float, ...] = ()
+    upside_down_nodes: tuple[int, ...]
+    flip_plane: tuple[tuple[float, float, float], float] | None
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not self.clearance_heights:
-            object.__setattr__(self, "clearance_heights", (0.0,) * len(self.clearance_points))
         if len(self.clearance_heights) != len(self.clearance_points):
             raise ValueError(f"clearance_heights must hold one height per clearance point ({len(self.clearance_points)}), "
                              f"got {len(self.clearance_heights)}")
-        if self.steps is None:
-            object.__setattr__(self, "steps", np.full(len(self.schedule) - 1, self.h))
-        if not self.phase_intervals:
-            object.__setattr__(self, "phase_intervals", ((0, len(self.schedule) - 1),))
         if self.steps.shape != (len(self.schedule) - 1,):
             raise ValueError(f"steps must hold one step per interval ({len(self.schedule) - 1}), got shape {self.steps.shape}")
 
@@ -305,7 +299,8 @@ def node_options(spec: ProblemSpec, counts: list[int]) -> dict[str, Any]:
     orientation = None
     if hint is not None:
         axis = np.asarray(hint.axis, dtype=float)
-        orientation = OrientationHint(*phase_span(counts, hint.phase), tuple(float(a) for a in axis / np.linalg.norm(axis)), float(hint.angle), hint.ramp)
+        unit = tuple(float(a) for a in axis / np.linalg.norm(axis))
+        orientation = OrientationHint(*phase_span(counts, hint.phase), unit, float(hint.angle), hint.ramp)
     flip = None if success.flip_axis is None else np.asarray(success.flip_axis, dtype=float) / np.linalg.norm(success.flip_axis)
     return dict(orientation_hint=orientation, flip_axis=flip,
                 inverted_nodes=None if success.inverted_phase is None else phase_span(counts, success.inverted_phase),
