@@ -26,7 +26,7 @@ def add_simulate_parser(commands) -> None:
         epilog=exit_codes_help(SIMULATE_EXITS), formatter_class=argparse.RawDescriptionHelpFormatter)
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
     simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
-                          help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics (default {DEFAULT_CONTROLLER})")
+                          help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics; lqr: plan torques and time-varying LQR feedback along the plan (default {DEFAULT_CONTROLLER})")
     simulate.add_argument("--frequency", type=float, default=None, metavar="HZ",
                           help="bandwidth of the PD loops (default: track 10 Hz on the joints, balance 5 Hz on the base and joints)")
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the PD loops (default 1)")

@@ -43,6 +43,7 @@ from scipy.optimize import nnls
 from ..result import Result
 from ..robots import Robot
 from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, PlanReference, TrackingController
+from .lqr import LQRController
 from .model import plan_terrain
 
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
@@ -362,13 +363,18 @@ def support_joints(model: pin.Model, frames: list[int]) -> np.ndarray:
 
 
 #: The built-in controllers by name (``lietraj simulate --controller``), and the default.
-CONTROLLERS = ("track", "balance")
+CONTROLLERS = ("track", "balance", "lqr")
 DEFAULT_CONTROLLER = "balance"
 
 
 def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,
-                    damping_ratio: float = PD_DAMPING_RATIO) -> TrackingController | BalanceController:
-    """The built-in controller ``name`` (:data:`CONTROLLERS`) on ``plan``; ``frequency_hz`` None: its default."""
+                    damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
+                    substeps: int = 4) -> TrackingController | BalanceController | LQRController:
+    """The built-in controller ``name`` (:data:`CONTROLLERS`) on ``plan``; ``frequency_hz`` None: its default (the
+    LQR has no PD: ``frequency_hz`` and ``damping_ratio`` do not apply to it); ``dt`` and ``substeps`` the
+    simulation's control period and MuJoCo steps in it, for which the LQR computes its gains."""
+    if name == "lqr":
+        return LQRController(plan, robot, dt=dt, substeps=substeps)
     if name == "track":
         return TrackingController.scaled(plan, robot, PD_FREQUENCY_HZ if frequency_hz is None else frequency_hz, damping_ratio)
     if name == "balance":

@@ -200,7 +200,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         raise ValueError(f"start must be (q, v) of shapes ({model.nq},) and ({model.nv},)")
     gains = None
     if controller is None or isinstance(controller, str):
-        controller = make_controller(controller or DEFAULT_CONTROLLER, result, robot, frequency_hz, damping_ratio)
+        controller = make_controller(controller or DEFAULT_CONTROLLER, result, robot, frequency_hz, damping_ratio, dt, substeps)
         gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(*controller.stated_gains()))}
     terrain = plan_terrain(result)
     in_contact = np.asarray(result.in_contact, dtype=bool)

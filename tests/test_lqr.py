@@ -1,0 +1,60 @@
+"""The time-varying LQR controller (lietraj.sim.lqr): its Riccati recursion, its gains, a hop and a push it executes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+
+from lietraj.sim import simulate
+from lietraj.sim.lqr import LQRController, riccati_gains
+from test_simulate import robot, standing_plan
+
+
+def test_riccati_gains_reach_the_infinite_horizon_gain_far_from_the_end():
+    """On a time-invariant unstable system, the first of 400 steps' gains is the discrete algebraic Riccati
+    equation's gain, and the last is the one-step gain from P = Q."""
+    rng = np.random.default_rng(3)
+    A = np.eye(4) + 0.1 * rng.normal(size=(4, 4))
+    B = rng.normal(size=(4, 2))
+    Q, R = np.diag([1.0, 2.0, 3.0, 4.0]), np.diag([0.5, 2.0])
+    gains = riccati_gains([(A, B)] * 400, Q, R)
+    P = solve_discrete_are(A, B, Q, R)
+    np.testing.assert_allclose(gains[0], np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A), rtol=1e-8)
+    np.testing.assert_allclose(gains[-1], np.linalg.solve(R + B.T @ Q @ B, B.T @ Q @ A), rtol=1e-10)
+    assert np.abs(np.linalg.eigvals(A - B @ gains[0])).max() < 1 < np.abs(np.linalg.eigvals(A)).max()
+
+
+def test_a_go2_hop_executes_under_the_lqr(go2_hop):
+    report = simulate(go2_hop, controller="lqr")
+    assert report.executed, (report.failed, report.fall_reason)
+    assert report.figures["contact_timing_s"] < 0.03 and report.figures["clipped_step_fraction"] < 0.05
+
+
+def test_the_lqr_brings_a_pushed_standing_robot_back():
+    """The standing Go2 pushed sideways at 0.1 m/s at the start: the LQR brings it back within 5 mm and 0.005 rad of
+    the plan; under the plan's torques alone it falls."""
+    plan = standing_plan()
+    q, v = plan.q[0].copy(), np.zeros(plan.v.shape[1])
+    v[1] = 0.1
+    controller = LQRController(plan, robot("go2"))
+    report = simulate(plan, controller=controller, start=(q, v), settle_s=1.0)
+    assert report.executed and report.figures["settled_position_m"] < 5e-3, report.figures
+    assert report.figures["settled_rotation_rad"] < 5e-3, report.figures
+    feed_forward = lambda t, q, v, plan: controller.tau[min(int(round((t - controller.t0) / controller.dt)), len(controller.tau) - 1)]
+    assert simulate(plan, controller=feed_forward, start=(q, v), settle_s=1.0).fell
+
+
+def test_the_lqr_states_its_joint_gains_and_runs_no_drive_pd():
+    controller = LQRController(standing_plan(), robot("go2"))
+    kp, kd = controller.stated_gains()
+    assert kp.shape == kd.shape == (12,) and np.all(kp > 0) and np.all(kd > 0)
+    assert not np.any(np.concatenate(controller.gains_at(0.1)))
+
+
+@pytest.mark.parametrize("options, message", [(dict(state_weights={"joints": 0.0}), "state weights must be positive"),
+                                              (dict(state_weights={"knees": 1.0}), "state weights must be positive"),
+                                              (dict(torque_weight=-1.0), "torque weight must be positive")])
+def test_bad_weights_are_one_clear_error(options, message):
+    with pytest.raises(ValueError, match=message):
+        LQRController(standing_plan(), robot("go2"), **options)
