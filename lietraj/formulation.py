@@ -70,19 +70,28 @@ INTEGRATION_FORMS = ("euler", "trapezoid")
 #: ground still pushing, a push no simulator can give: the Go2 side-flip's feet 3 to 15 cm up 25 ms after their
 #: last contact node, at 2 to 6 m/s); ``on_ground`` still within :data:`TAKE_OFF_RISE` of the ground there
 #: (clearance rows bounded above too); ``at_rest`` exactly where it last touched, on the ground and not slid
-#: (clearance rows bounded above by 0, and :class:`~lietraj.constraints.no_slip.TakeOffSlip`): its position is the
+#: (clearance rows bounded above by 0, and :class:`~lietraj.constraints.no_slip.RestSlip`): its position is the
 #: same at three nodes, so it does not accelerate at its last contact node while the ground pushes, as a rigid
 #: contact does. Under ``on_ground`` the Go2 side-flip's feet still slide 11 cm in the take-off interval, at up
 #: to 170 m/s^2 at the last contact node, and MuJoCo, holding them, gives 70 to 80 % of the planned turn's
 #: momentum under the plan's own torques (docs/simulation.md).
 TAKE_OFF_FORMS = ("free", "on_ground", "at_rest")
 
+#: A contact point's touch-down, at its last node before it touches: ``free`` anywhere above the ground (the paper's:
+#: it lands at the flight's speed, the impact stopped within one node: the Go2 side-flip's feet at 2.7 to 3.3 m/s
+#: down and 1 to 2 m/s sideways, whose impact MuJoCo takes in the knees, at twice their speed limit); ``at_rest``
+#: already where it lands, on the ground and not sliding (clearance row bounded above by 0 there, and
+#: :class:`~lietraj.constraints.no_slip.RestSlip`): the leg has met the ground at rest, as ``take_off = "at_rest"``
+#: leaves it.
+TOUCH_DOWN_FORMS = ("free", "at_rest")
+
 #: m, how high above the ground a point may be at its first node off it under ``take_off = "on_ground"``.
 TAKE_OFF_RISE = 1e-3
 
 #: Each option of a :class:`Formulation`, and its forms.
 FORMS = {"force_bound": FORCE_BOUND_FORMS, "dynamics": DYNAMICS_FORMS, "contact_rows": CONTACT_ROW_FORMS,
-         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS, "take_off": TAKE_OFF_FORMS}
+         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS, "take_off": TAKE_OFF_FORMS,
+         "touch_down": TOUCH_DOWN_FORMS}
 
 
 def check_form(option: str, value: str) -> str:
@@ -96,7 +105,8 @@ def check_form(option: str, value: str) -> str:
 class Formulation:
     """How the NLP is written (the task is the same): the forms of its rows and of its warm start, each
     one of its tuple's names (:data:`FORCE_BOUND_FORMS`, :data:`DYNAMICS_FORMS`, :data:`CONTACT_ROW_FORMS`,
-    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`TAKE_OFF_FORMS`); ``trapezoid`` needs
+    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`TAKE_OFF_FORMS`,
+    :data:`TOUCH_DOWN_FORMS`); ``trapezoid`` needs
     ``dynamics = "node"``."""
 
     force_bound: str = "norm"
@@ -105,6 +115,7 @@ class Formulation:
     integration: str = "euler"
     warm_start_contacts: str = "stance"
     take_off: str = "free"
+    touch_down: str = "free"
 
     def __post_init__(self) -> None:
         for field in fields(self):

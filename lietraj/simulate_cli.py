@@ -88,7 +88,7 @@ def run_simulate_command(args) -> int:
         print(json.dumps(report.summary(), indent=1))
     else:
         print(f"{args.trajectory}: controller every {args.dt * 1e3:g} ms, MuJoCo every {report.figures['dt_s'] / report.figures['substeps'] * 1e3:g} ms, "
-              f"{controller} controller, PD at {'its default' if args.frequency is None else f'{args.frequency:g} Hz'}, damping ratio {damping:g}")
+              f"{report.controller or controller} controller, PD at {'its default' if args.frequency is None else f'{args.frequency:g} Hz'}, damping ratio {damping:g}")
         print(format_report(report))
     return 0 if report.executed else 5
 

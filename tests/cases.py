@@ -44,7 +44,7 @@ def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     nominal), so that every row that reads a step reads unequal ones, and the last two phases' durations
     are decisions (a step variable per interval, rows holding them equal, a total-duration row), so that
     every row that reads a step has its columns on them, at a phase's edge on two phases'; its feet keep their independent contact rows (``no_turn``
-    among them), and its points leave the ground at rest (``take_off_slip``). On TEST_TERRAIN the stance is not checked (the rows'
+    among them), and its points leave the ground at rest (``rest_slip``). On TEST_TERRAIN the stance is not checked (the rows'
     derivatives are the point here)."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
@@ -54,6 +54,16 @@ def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
                             upside_down_phase=1, success=SuccessSpec(flip_axis=(0.0, 0.6, 0.8)), flip_tilt=0.3,
                             total_duration=(0.1, 0.14))
     return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
+
+
+def rest_problem(robot_name: str, representation: str):
+    """A short hop whose points leave and meet the ground at rest (``take_off`` and ``touch_down`` "at_rest"): the
+    rest_slip rows of both events, and the clearance rows bounded at 0 on either side of the flight."""
+    r = robot(robot_name)
+    groups = tuple(r.contact_groups)
+    phases = [Phase(groups, 0.05), Phase((), 0.05, h=0.025), Phase(groups, 0.05)]
+    return build_problem(r, representation, phases, h=0.05, target=Target((0.05, 0.0, 0.0)),
+                         formulation=Formulation(take_off="at_rest", touch_down="at_rest"))
 
 
 def trapezoid_problem(robot_name: str, representation: str):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, robot, rows_of_label, small_problem, small_transcription, trapezoid_problem
+from cases import ROBOTS, TERRAINS, fd_jacobian, random_state, rest_problem, robot, rows_of_label, small_problem, small_transcription, trapezoid_problem
 from fd import assert_jacobian_close, jacobian_fd
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -45,6 +45,26 @@ def test_every_constraint_block_matches_finite_differences(robot_name, represent
             assert_jacobian_close(analytic[rows_of_label(t, label)], numeric[rows_of_label(t, label)], rtol=1e-6)
         except AssertionError as error:
             raise AssertionError(f"{label} ({robot_name}, {representation}, {terrain}): {error}") from None
+
+
+@pytest.mark.parametrize("representation", list(REPRESENTATIONS))
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@settings(max_examples=2, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.05, 0.3]))
+def test_rest_rows_at_take_off_and_touch_down_match_finite_differences(robot_name, representation, seed, spread):
+    """A hop leaving and meeting the ground at rest: its rest_slip rows (a take-off's and a touch-down's) and its
+    clearance rows equal central differences; the clearance rows next to the flight are bounded above by 0."""
+    t = Transcription(rest_problem(robot_name, representation))
+    z = random_state(t, seed, spread)
+    analytic, numeric = t.pattern.csr(t.jacobian(z)).toarray(), fd_jacobian(t, z)
+    for label in ("rest_slip", "clearance"):
+        rows = rows_of_label(t, label)
+        assert_jacobian_close(analytic[rows], numeric[rows], rtol=1e-6)
+    slips = t.rows_of("rest_slip")
+    points = len(t.layout.points)
+    assert len(slips) == 2 * points and {row.node for row in slips} == {0, 2}  # each point: take-off 0 -> 1, touch-down 2 -> 3
+    upper = t.constraint_upper[rows_of_label(t, "clearance")]
+    assert np.count_nonzero(upper == 0.0) == 2 * points
 
 
 def test_every_label_has_rows_on_flat_ground_or_on_terrain():

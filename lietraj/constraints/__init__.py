@@ -24,7 +24,7 @@ from .force_rate import ForceRate, ForceRatePerSecond
 from .friction import Friction
 from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
-from .no_slip import NoSlip, NoTurn, TakeOffSlip
+from .no_slip import NoSlip, NoTurn, RestSlip
 from .terrain import Surface, SurfaceClearance, SurfaceFriction
 from .upside_down import FlipPlane, UpsideDown
 
@@ -49,7 +49,7 @@ KINDS: tuple[type[Constraint], ...] = (
     ForceRatePerSecond,
     TotalDuration,
     EqualSteps,
-    TakeOffSlip,
+    RestSlip,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).

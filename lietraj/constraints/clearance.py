@@ -5,7 +5,8 @@ the problem's clearance points (e.g. every joint origin, d its link capsule's ra
 :func:`~lietraj.links.clearance_heights`) at every node.
 Under ``take_off = "on_ground"`` a contact point's row at its first node off the ground is also bounded
 above, FK_z <= :data:`~lietraj.formulation.TAKE_OFF_RISE`: it leaves the ground at rest; under ``"at_rest"``
-by 0 (it is still on the ground there). Blocks:
+by 0 (it is still on the ground there); under ``touch_down = "at_rest"`` so is its row at its last node before
+it touches. Blocks:
 the height row of the point's Jacobian over its joint's support (one gather
 per joint), and the base coordinates (dense (1, nx)). On flat ground only; other terrain has
 FK_z - h(FK_x, FK_y) >= d instead (:mod:`lietraj.constraints.terrain`).
@@ -25,12 +26,16 @@ from .base import Constraint, no_rows, per_joint_gather
 def clearance_rows(layout: Layout) -> Rows:
     """One row per free (node, point), height above the ground >= the point's own (0 for a contact point);
     under ``take_off = "on_ground"`` <= :data:`~lietraj.formulation.TAKE_OFF_RISE` at a point's first node off it,
-    under ``"at_rest"`` <= 0 there."""
+    under ``"at_rest"`` <= 0 there; under ``touch_down = "at_rest"`` <= 0 at a point's last node before it touches."""
     node, point = layout.free_node, layout.free_point
     upper = np.full((len(node), 1), np.inf)
-    rise = {"on_ground": TAKE_OFF_RISE, "at_rest": 0.0}.get(layout.problem.formulation.take_off)
+    forms = layout.problem.formulation
+    rise = {"on_ground": TAKE_OFF_RISE, "at_rest": 0.0}.get(forms.take_off)
     if rise is not None:
         upper[(node > 0) & layout.active[np.maximum(node - 1, 0), point]] = rise
+    if forms.touch_down == "at_rest":
+        last = layout.n_nodes - 1
+        upper[(node < last) & layout.active[np.minimum(node + 1, last), point]] = 0.0
     return Rows(node, 1, layout.problem.point_heights[point, None], upper, point=point, place="point")
 
 

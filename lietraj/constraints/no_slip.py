@@ -5,9 +5,10 @@
 * ``no_turn``: d . (c_{k+1, xy} - c_{k, xy}) = 0 (1 row) for a second point of the group, d the
   horizontal normal to the line between the two: with the first point held, the group cannot
   turn about it. Constant blocks +-d;
-* ``take_off_slip`` (``take_off = "at_rest"``): FK_xy(q_{k+1}) - c_{k, xy} = 0 (2 rows) for a point in contact
-  at k and not at k + 1: it has not slid at its first node off the ground (its clearance row holds it on the
-  ground there). Blocks: the x and y rows of the point's world Jacobian at k + 1 over its joint's support (one
+* ``rest_slip``: FK_xy(q_f) - c_{k, xy} = 0 (2 rows) for a point in contact at k and not at its neighbour f:
+  f = k + 1 under ``take_off = "at_rest"`` (it has not slid at its first node off the ground), f = k - 1 under
+  ``touch_down = "at_rest"`` (it is already where it lands at its last node before it touches); its clearance
+  row holds it on the ground there. Blocks: the x and y rows of the point's world Jacobian at k + 1 over its joint's support (one
   gather per joint), the base coordinates (dense (2, nx)), and -I against c_{k, xy}.
 """
 
@@ -60,30 +61,40 @@ class NoTurn(Constraint):
         out[self.rows] = np.sum(self.layout.turn_direction * (z[self.later] - z[self.earlier]), axis=1, keepdims=True)
 
 
-class TakeOffSlip(Constraint):
-    """FK_xy(q_{k+1}, j) - c_{k, j, xy} = 0 per point j in contact at k and not at k + 1, under
-    ``take_off = "at_rest"`` (2 rows): the point leaves the ground where it last touched it."""
+class RestSlip(Constraint):
+    """FK_xy(q_f, j) - c_{k, j, xy} = 0 per point j in contact at node k and not at its neighbour f (2 rows): f = k + 1
+    under ``take_off = "at_rest"`` (the point leaves the ground where it last touched it), f = k - 1 under
+    ``touch_down = "at_rest"`` (it is where it lands a node before it touches)."""
 
-    name = "take_off_slip"
+    name = "rest_slip"
 
     @staticmethod
-    def take_offs(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
-        """(pairs (k, j) in contact at k and not at k + 1, the free points (k + 1, j) on the (node, point) grid)."""
-        node, point = np.nonzero(layout.active[:-1] & ~layout.active[1:])
-        pairs = np.array([layout.pair_of[(k, j)] for k, j in zip(node, point)], dtype=int)
-        return pairs, (node + 1) * len(layout.points) + point
+    def rests(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """(pairs (k, j), the free points (f, j) on the (node, point) grid) of the rows, take-offs then touch-downs."""
+        forms, active = layout.problem.formulation, layout.active
+        events = []
+        if forms.take_off == "at_rest":
+            node, point = np.nonzero(active[:-1] & ~active[1:])
+            events.append((node, node + 1, point))
+        if forms.touch_down == "at_rest":
+            node, point = np.nonzero(~active[:-1] & active[1:])
+            events.append((node + 1, node, point))
+        contact, free, point = (np.concatenate(parts).astype(int) for parts in zip(*events)) if events else (np.zeros(0, int),) * 3
+        pairs = np.array([layout.pair_of[(k, j)] for k, j in zip(contact, point)], dtype=int)
+        return pairs, free * len(layout.points) + point
 
     @classmethod
     def layout_rows(cls, layout: Layout) -> Rows:
-        if layout.problem.formulation.take_off != "at_rest":
+        pairs, grid = cls.rests(layout)
+        if not len(pairs):
             return no_rows(2)
-        pairs = cls.take_offs(layout)[0]
-        return Rows(layout.pair_node[pairs], 2, 0.0, 0.0, point=layout.pair_point[pairs], place="interval_point")
+        first = np.minimum(layout.pair_node[pairs], grid // len(layout.points))
+        return Rows(first, 2, 0.0, 0.0, point=layout.pair_point[pairs], place="interval_point")
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
         lay = layout
-        pairs, grid = self.take_offs(lay)
+        pairs, grid = self.rests(lay)
         self.node, self.point = np.divmod(grid, len(lay.points))
         self.contact = lay.pos_cols[pairs, :2]
         self.joint = per_joint_gather(pattern, lay, lay.point_slot[self.point], rows, lay.joint_idx[self.node],

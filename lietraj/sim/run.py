@@ -34,7 +34,7 @@ from scipy.ndimage import maximum_filter1d
 from ..phases import TimeGrid
 from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
-from .balance import DEFAULT_CONTROLLER, make_controller
+from .balance import DEFAULT_CONTROLLER, make_controller, resolve_controller
 from .control import PD_DAMPING_RATIO
 from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 from .perturbation import Perturbation
@@ -70,7 +70,8 @@ class SimulationReport:
     scalar results (:meth:`summary`); ``events`` per contact point, planned and simulated
     (kind, time) pairs; ``gains`` per joint (kp, kd) when a built-in controller ran (its ``stated_gains``);
     ``limit_reasons`` the worst joint speed beyond its limit and the first unplanned touch, in words;
-    ``perturbation`` what the simulated world had that the plan's has not (None: nothing)."""
+    ``perturbation`` what the simulated world had that the plan's has not (None: nothing); ``controller`` the
+    built-in controller that ran (``auto`` resolved; None: the caller's own)."""
 
     executed: bool
     fell: bool
@@ -85,11 +86,13 @@ class SimulationReport:
     gains: dict[str, tuple[float, float]] | None = None
     limit_reasons: list[str] = field(default_factory=list)
     perturbation: Perturbation | None = None
+    controller: str | None = None
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready: the verdict, the scalar figures and the gains (kp, kd per joint, at the first node)."""
+        """JSON-ready: the verdict, the built-in controller that ran (None: the caller's), the scalar figures and the
+        gains (kp, kd per joint, at the first node)."""
         return {"executed": self.executed, "fell": self.fell, "fall_reason": self.fall_reason, "failed": list(self.failed),
-                "limit_reasons": list(self.limit_reasons), **self.figures, "gains": self.gains}
+                "limit_reasons": list(self.limit_reasons), "controller": self.controller, **self.figures, "gains": self.gains}
 
 
 def _robot(result: Result) -> Robot:
@@ -180,7 +183,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
 
     ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
     ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), or the name of a
-    built-in one (:data:`~lietraj.sim.balance.CONTROLLERS`; None: :data:`~lietraj.sim.balance.DEFAULT_CONTROLLER`)
+    built-in one (:data:`~lietraj.sim.balance.CONTROLLERS`; None: :data:`~lietraj.sim.balance.DEFAULT_CONTROLLER`, ``auto``)
     built with ``frequency_hz`` (None: its own default) and ``damping_ratio``.
     ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
     ``start`` (q, v), Pinocchio's, replaces the plan's first state as the initial state (a push, an offset).
@@ -198,9 +201,10 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
     if start is not None and (np.shape(start[0]) != (model.nq,) or np.shape(start[1]) != (model.nv,)):
         raise ValueError(f"start must be (q, v) of shapes ({model.nq},) and ({model.nv},)")
-    gains = None
+    gains, name = None, None
     if controller is None or isinstance(controller, str):
-        controller = make_controller(controller or DEFAULT_CONTROLLER, result, robot, frequency_hz, damping_ratio, dt, substeps)
+        name = resolve_controller(controller or DEFAULT_CONTROLLER, result)
+        controller = make_controller(name, result, robot, frequency_hz, damping_ratio, dt, substeps)
         gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(*controller.stated_gains()))}
     terrain = plan_terrain(result)
     in_contact = np.asarray(result.in_contact, dtype=bool)
@@ -300,7 +304,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     failed = (["fell"] if fell else []) + [key for key, limit in EXECUTED.items() if not figures[key] <= limit]
     limit_reasons = [why for why in (speed_reason, touch_reason) if why]
     return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains,
-                            limit_reasons, perturbed)
+                            limit_reasons, perturbed, name)
 
 
 def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
