@@ -31,6 +31,20 @@ def test_a_go2_hop_executes_under_the_lqr(go2_hop):
     assert report.figures["contact_timing_s"] < 0.03 and report.figures["clipped_step_fraction"] < 0.05
 
 
+def test_the_default_controller_runs_the_lqr_on_a_plan_that_leaves_the_ground_at_rest(go2_hop):
+    """``auto``: a hop planned with take_off = at_rest runs under the LQR and executes; the free take-off's hop
+    runs under the balance controller."""
+    import lietraj
+    from conftest import go2_hop_problem
+
+    resting = lietraj.solve(go2_hop_problem().with_formulation(take_off="at_rest"))
+    assert resting.converged and resting.verify["passed"], resting.message
+    report = simulate(resting)
+    assert report.controller == "lqr" and report.executed, (report.failed, report.fall_reason)
+    assert report.summary()["controller"] == "lqr"
+    assert simulate(go2_hop).controller == "balance"
+
+
 def test_the_lqr_brings_a_pushed_standing_robot_back():
     """The standing Go2 pushed sideways at 0.1 m/s at the start: the LQR brings it back within 5 mm and 0.005 rad of
     the plan; under the plan's torques alone it falls."""
