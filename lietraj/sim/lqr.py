@@ -34,7 +34,7 @@ from .model import build_model, plan_terrain, to_mujoco
 #: Q's diagonal: per m of base position, rad of base rotation, rad (or m) of joint position, then per m/s, rad/s
 #: and rad/s of their velocities (docs/simulation.md: how they were chosen).
 STATE_WEIGHTS = {"base_position": 1e3, "base_rotation": 1e3, "joints": 1e2,
-                 "base_linear_velocity": 10.0, "base_angular_velocity": 3.0, "joint_velocities": 0.1}
+                 "base_linear_velocity": 10.0, "base_angular_velocity": 3.0, "joint_velocities": 1.0}
 #: R = TORQUE_WEIGHT / tau_max^2 per joint: a torque at its limit costs as much as TORQUE_WEIGHT / 100 rad of
 #: joint error.
 TORQUE_WEIGHT = 30.0
