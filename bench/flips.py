@@ -3,7 +3,8 @@
     pip install . && python bench/flips.py [--robots go2 solo12] [--flips back side] [--seeds 0 1 2] [--simulate]
 
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
-turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``), then solved
+turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
+run unless named, is ANYmal C with its joints' speed limit raised to 30 rad/s), then solved
 with ``lietraj solve FILE --no-viz --quiet`` (seed 0: the plain warm start; seeds 1 and 2: ``--sigma 1e-3``) and,
 with ``--simulate``, run in MuJoCo under the default controller. One line per solve: converged, task done,
 verified, executed (or not run), iterations, the solve's wall time and the first failure. The files are kept
@@ -40,10 +41,16 @@ G1_LIMITS = '''[joint_limits]
 "waist_roll_joint" = { effort = 50.0, velocity = 37.0 }
 "waist_pitch_joint" = { effort = 50.0, velocity = 37.0 }
 '''
+ANYMAL = "{anymal}"  # ANYmal C's [robot] table (anymal_table)
+#: ANYmal C with every joint's speed limit raised from its URDF's 7.5 to 30 rad/s, its torques as they are:
+#: whether the speed limit is what stops a flip (docs/verification.md, "The flip matrix").
+FAST_JOINTS = '[joint_limits]\n"*" = { velocity = 30.0 }\n'
+ANYMAL_FEET = ("LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT")
 ROBOTS = {"g1": ('robot = "g1"\n', G1_LIMITS, ("left_foot", "right_foot"), 1.0, 0.4, 0.5),
           "go2": ('robot = "go2"\n', "", ("FL_foot", "FR_foot", "RL_foot", "RR_foot"), 1.0, 0.4, 0.3),
           "solo12": ("", SOLO12, ("FL_foot", "FR_foot", "HL_foot", "HR_foot"), 0.7, 0.4, 0.2),
-          "anymal_c": ("", None, ("LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"), 1.0, 0.4, 0.3)}
+          "anymal_c": ("", ANYMAL, ANYMAL_FEET, 1.0, 0.4, 0.3),
+          "anymal_c_fast": ("", ANYMAL + FAST_JOINTS, ANYMAL_FEET, 1.0, 0.4, 0.3)}
 
 
 def anymal_table() -> str:
@@ -59,7 +66,7 @@ def flip_task(robot: str, flip: str) -> str:
     """The task file of one flip."""
     name_line, tables, groups, stance, flight, reach = ROBOTS[robot]
     axis, turns, (dx, dy) = FLIPS[flip]
-    tables = anymal_table() if tables is None else tables
+    tables = tables.replace(ANYMAL, anymal_table()) if ANYMAL in tables else tables
     contacts = ", ".join(f'"{g}"' for g in groups)
     phases = "".join(f"[[phases]]\ncontacts = [{c}]\nduration = {d}\n"
                      for c, d in ((contacts, stance), ("", flight), (contacts, stance)))
@@ -93,7 +100,7 @@ def run(task: Path, out: Path, seed: int, simulate: bool) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS))
+    parser.add_argument("--robots", nargs="+", default=[robot for robot in ROBOTS if robot != "anymal_c_fast"], choices=list(ROBOTS))
     parser.add_argument("--flips", nargs="+", default=list(FLIPS), choices=list(FLIPS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
