@@ -17,9 +17,10 @@ import argparse
 import json
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
+
+from lietraj.robot_init import init_task, installed_robot
 
 #: Each flip: the axis, the turns and the landing target's move (m), as a user would state them.
 FLIPS = {"back": ("pitch", -1, (-1.0, 0.0)), "front": ("pitch", 1, (1.0, 0.0)), "side": ("roll", -1, (0.0, 1.0))}
@@ -55,10 +56,7 @@ ROBOTS = {"g1": ('robot = "g1"\n', G1_LIMITS, ("left_foot", "right_foot"), 1.0, 
 
 def anymal_table() -> str:
     """ANYmal C's [robot] table, as ``lietraj init --robot anymal_c_simple`` writes it."""
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "anymal.toml"
-        subprocess.run(["lietraj", "init", "--robot", "anymal_c_simple", "--out", str(path)], check=True, capture_output=True)
-        text = path.read_text()
+    text = init_task(installed_robot("anymal_c_simple").urdf, Path("anymal_c_simple-hop.toml"), "anymal_c_simple")
     return text[text.index("[robot]"):text.index("[[phases]]")]
 
 

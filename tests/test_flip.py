@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -122,3 +125,33 @@ def test_a_flip_keeps_every_joint_but_a_flat_foot_s_leg_above_the_ground():
     assert not [joint for joint in g1 if "hip" in joint or "knee" in joint or "ankle" in joint]
     go2 = load_robot("go2")
     assert flip_clearance(go2) == tuple(go2.model.names)[1:]
+
+
+def _bench_flips():
+    """bench/flips.py, the flip matrix, as a module."""
+    spec = importlib.util.spec_from_file_location("flips", Path(__file__).parents[1] / "bench" / "flips.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_flip_matrix_s_files_state_only_the_task(tmp_path):
+    """Each flip of bench/flips.py reads as a [flip] of its axis and turn, in at most 25 lines besides its
+    [robot] tables; anymal_c_fast is ANYmal C with only its joints' speed limit raised, to 30 rad/s."""
+    from lietraj.flip import AXES
+
+    flips = _bench_flips()
+    for robot in flips.ROBOTS:
+        for flip, (axis, turns, _) in flips.FLIPS.items():
+            path = tmp_path / f"{robot}-{flip}.toml"
+            path.write_text(flips.flip_task(robot, flip))
+            spec = read_task(path)
+            assert (spec.flip.axis, spec.flip.turns) == (AXES[axis], turns), (robot, flip)
+            in_robot, lines = False, 0
+            for line in path.read_text().splitlines():
+                in_robot = line.startswith("[robot") or (in_robot and not line.startswith("["))
+                lines += not in_robot
+            assert lines <= 25, (robot, flip, lines)
+    slow, fast = (load_problem(tmp_path / f"{robot}-back.toml").robot.model for robot in ("anymal_c", "anymal_c_fast"))
+    assert np.all(slow.velocityLimit[6:] == 7.5) and np.all(fast.velocityLimit[6:] == 30.0)
+    assert np.array_equal(slow.effortLimit, fast.effortLimit)
