@@ -20,7 +20,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pinocchio as pin
+
 from lietraj.robot_init import init_task, installed_robot
+from lietraj.tasks import load_problem, read_task
 
 #: Each flip: the axis, the turns and the landing target's move (m), as a user would state them.
 FLIPS = {"back": ("pitch", -1, (-1.0, 0.0)), "front": ("pitch", 1, (1.0, 0.0)), "side": ("roll", -1, (0.0, 1.0))}
@@ -73,6 +77,30 @@ def flip_task(robot: str, flip: str) -> str:
             f'[flip]\naxis = "{axis}"\nturns = {turns}\n{tables}')
 
 
+def hip_speeds(task: Path) -> tuple[float, float]:
+    """A flip's take-off against the joints' speed limits, before any solve (m/s): the speed at which the hip
+    farthest from the flip axis must move against its foot at rest, if the robot left the ground at the
+    flight's vertical speed g T / 2 (the same height at both ends) turning as a rigid body at 2 pi / T, and a
+    bound on any hip's speed against its foot: per leg, the sum over its joints of the speed limit times the
+    leg's length below the joint (a hip's chain to its first contact point; the slowest leg's)."""
+    spec, problem = read_task(task), load_problem(task)
+    model, data, q = problem.robot.model, problem.robot.model.createData(), problem.start_q
+    pin.framesForwardKinematics(model, data, q)
+    com = pin.centerOfMass(model, data, q)
+    axis, flight = np.array(spec.flip.axis), sum(phase.duration for phase in spec.phases if not phase.contacts)
+    needed, bounds = 0.0, []
+    for points in problem.robot.contact_groups.values():
+        frame = model.getFrameId(points[0], pin.FrameType.OP_FRAME)
+        chain = [model.frames[frame].parentJoint]
+        while model.parents[chain[-1]] > 1:
+            chain.append(model.parents[chain[-1]])
+        ends = [data.oMi[j].translation for j in chain[::-1]] + [data.oMf[frame].translation]
+        lengths = np.linalg.norm(np.diff(ends, axis=0), axis=1)
+        bounds.append(sum(model.velocityLimit[model.joints[j].idx_v] * lengths[i:].sum() for i, j in enumerate(chain[::-1])))
+        needed = max(needed, 9.81 * flight / 2 + 2 * np.pi / flight * abs(np.cross(axis, ends[0] - com)[2]))
+    return needed, min(bounds)
+
+
 def run(task: Path, out: Path, seed: int, simulate: bool) -> dict:
     """Solve (and simulate) one task file; the summary's figures that the table reports."""
     command = ["lietraj", "solve", str(task), "--no-viz", "--quiet", "--out", str(out)]
@@ -103,8 +131,17 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
     parser.add_argument("--out", type=Path, default=Path("runs/flips"))
+    parser.add_argument("--hips", action="store_true", help="no solve: each flip's hip speed at take-off against its bound (hip_speeds)")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.hips:
+        for robot in args.robots:
+            for flip in args.flips:
+                task = args.out / f"{robot}-{flip}.toml"
+                task.write_text(flip_task(robot, flip))
+                needed, bound = hip_speeds(task)
+                print(f"{robot:<13} {flip:<6} hip needs {needed:5.2f} m/s, joints' bound {bound:5.2f} m/s ({needed / bound:.2f})")
+        return
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}, python bench/flips.py {' '.join(sys.argv[1:])}")
     print(f"{'robot':<9} {'flip':<6} {'seed':>4} {'conv':>4} {'done':>4} {'verif':>5} {'exec':>4} {'iter':>4} {'wall s':>7}  first failure")
     flag = {True: "y", False: "n", None: "-"}
