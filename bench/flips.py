@@ -97,7 +97,7 @@ def hip_speeds(task: Path) -> tuple[float, float]:
         ends = [data.oMi[j].translation for j in chain[::-1]] + [data.oMf[frame].translation]
         lengths = np.linalg.norm(np.diff(ends, axis=0), axis=1)
         bounds.append(sum(model.velocityLimit[model.joints[j].idx_v] * lengths[i:].sum() for i, j in enumerate(chain[::-1])))
-        needed = max(needed, 9.81 * flight / 2 + 2 * np.pi / flight * abs(np.cross(axis, ends[0] - com)[2]))
+        needed = max(needed, -model.gravity.linear[2] * flight / 2 + 2 * np.pi / flight * abs(np.cross(axis, ends[0] - com)[2]))
     return needed, min(bounds)
 
 
