@@ -85,13 +85,22 @@ TAKE_OFF_FORMS = ("free", "on_ground", "at_rest")
 #: leaves it.
 TOUCH_DOWN_FORMS = ("free", "at_rest")
 
+#: The friction rows' pyramid: ``pyramid`` |f_t1|, |f_t2| <= mu f_n (the paper's: along a diagonal it allows
+#: |f_t| = 1.41 mu f_n, beyond the Coulomb cone |f_t| <= mu f_n that MuJoCo and the ground have: the Go2 side-flip's
+#: take-off used 1.27 f_n with mu = 0.9); ``inscribed`` the pyramid inside that cone, |f_t1|, |f_t2| <= mu f_n / sqrt(2)
+#: (every force it allows, the cone does: at most 29 % less along an axis).
+FRICTION_CONE_FORMS = ("pyramid", "inscribed")
+
+#: mu's factor in the friction rows under each form of :data:`FRICTION_CONE_FORMS`.
+FRICTION_CONE_SCALE = {"pyramid": 1.0, "inscribed": 0.5**0.5}
+
 #: m, how high above the ground a point may be at its first node off it under ``take_off = "on_ground"``.
 TAKE_OFF_RISE = 1e-3
 
 #: Each option of a :class:`Formulation`, and its forms.
 FORMS = {"force_bound": FORCE_BOUND_FORMS, "dynamics": DYNAMICS_FORMS, "contact_rows": CONTACT_ROW_FORMS,
          "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS, "take_off": TAKE_OFF_FORMS,
-         "touch_down": TOUCH_DOWN_FORMS}
+         "touch_down": TOUCH_DOWN_FORMS, "friction_cone": FRICTION_CONE_FORMS}
 
 
 def check_form(option: str, value: str) -> str:
@@ -106,7 +115,7 @@ class Formulation:
     """How the NLP is written (the task is the same): the forms of its rows and of its warm start, each
     one of its tuple's names (:data:`FORCE_BOUND_FORMS`, :data:`DYNAMICS_FORMS`, :data:`CONTACT_ROW_FORMS`,
     :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`TAKE_OFF_FORMS`,
-    :data:`TOUCH_DOWN_FORMS`); ``trapezoid`` needs
+    :data:`TOUCH_DOWN_FORMS`, :data:`FRICTION_CONE_FORMS`); ``trapezoid`` needs
     ``dynamics = "node"``."""
 
     force_bound: str = "norm"
@@ -116,6 +125,7 @@ class Formulation:
     warm_start_contacts: str = "stance"
     take_off: str = "free"
     touch_down: str = "free"
+    friction_cone: str = "pyramid"
 
     def __post_init__(self) -> None:
         for field in fields(self):

@@ -97,7 +97,7 @@ def run_task(
 
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
 #: option existed (those runs used it).
-FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "contact_rows": "all", "take_off": "free", "touch_down": "free",
+FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "contact_rows": "all", "take_off": "free", "touch_down": "free", "friction_cone": "pyramid",
                         "stock_limits": False,
                         "quaternion_sign": "hemisphere", "free_durations": None}
 

@@ -187,3 +187,33 @@ def test_on_ground_take_off_keeps_each_foot_on_the_ground_at_its_first_node_off_
         pin.framesForwardKinematics(model, data, result.q[first])
         heights[form] = max(data.oMf[problem.robot.frame_id(p)].translation[2] for p in feet)
     assert heights["on_ground"] <= TAKE_OFF_RISE + 1e-6 < 0.005 < heights["free"], heights
+
+
+@pytest.mark.parametrize("terrain", ["flat", "terrain"])
+def test_the_inscribed_friction_pyramid_holds_only_forces_within_the_coulomb_cone(terrain):
+    """Under friction_cone = "inscribed" a contact force along a diagonal of the surface at the cone's edge,
+    |f_t| = mu f_n, just holds, and one along a tangent axis at mu f_n does not; under the paper's pyramid both
+    hold, and so does one along a diagonal at 1.4 mu f_n, outside the cone."""
+    from cases import small_problem
+    from lietraj.terrain import surface_frame
+
+    problem = small_problem("tiny", "se3", terrain)
+    label = "friction" if terrain == "flat" else "surface_friction"
+    slack = {}
+    for form in ("pyramid", "inscribed"):
+        t = Transcription(problem.with_formulation(friction_cone=form))
+        z, g = initial_guess(t.layout), np.zeros(t.n_constraints)
+        row = t.rows_of(label)[0]
+        pair = t.layout.pair_of[(row.node, t.layout.points.index(row.point))]
+        xy = z[t.layout.pos_cols[pair, :2]][None]
+        mu = float(t.problem.terrain.friction_at(xy)[0][0])
+        normal, t1, t2 = surface_frame(t.problem.terrain.height(xy)[1])[0][0]
+        for name, tangent in (("diagonal at mu", mu * (t1 + t2) / np.sqrt(2)), ("axis at mu", mu * t1),
+                              ("diagonal at 1.4 mu", 1.4 * mu * (t1 + t2) / np.sqrt(2))):
+            z[t.layout.force_cols[pair]] = 100.0 * (normal + tangent)
+            t.constraints(z, g)
+            slack[form, name] = g[row.start:row.stop].min() / 100.0  # >= 0: within the rows
+    assert min(slack["pyramid", name] for name in ("diagonal at mu", "axis at mu", "diagonal at 1.4 mu")) > -1e-9
+    assert abs(slack["inscribed", "diagonal at mu"]) < 1e-9
+    np.testing.assert_allclose(slack["inscribed", "axis at mu"], -(1 - 0.5**0.5) * mu, rtol=1e-9)
+    np.testing.assert_allclose(slack["inscribed", "diagonal at 1.4 mu"], -0.4 * 0.5**0.5 * mu, rtol=1e-9)

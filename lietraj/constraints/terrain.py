@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..assembly import SparsePattern
+from ..formulation import FRICTION_CONE_SCALE
 from ..layout import Layout, Rows
 from ..terrain import surface_frame
 from ..workspace import Workspace
@@ -60,7 +61,7 @@ class Surface(Constraint):
 
 class SurfaceFriction(Constraint):
     """(mu n +- t1) . f >= 0 and (mu n +- t2) . f >= 0 per pair (4 rows; terrain not flat), [n, t1, t2]
-    the surface frame and mu = mu(c_x, c_y) at the contact."""
+    the surface frame and mu = mu(c_x, c_y) at the contact (times 1/sqrt(2) under ``friction_cone = "inscribed"``)."""
 
     name = "surface_friction"
 
@@ -76,6 +77,7 @@ class SurfaceFriction(Constraint):
         self.force = pattern.add(rows, layout.force_cols)
         self.position = pattern.add(rows, layout.pos_cols[:, :2])
         self.signs = np.array([sign for sign, _ in FACES])
+        self.scale = FRICTION_CONE_SCALE[layout.problem.formulation.friction_cone]
         self.tangent = np.array([which for _, which in FACES])
 
     def faces(self, xy: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -83,6 +85,7 @@ class SurfaceFriction(Constraint):
         height gradient (pairs, 2, 4, 3), the normals (pairs, 3), h's Hessian (pairs, 2, 2) and mu's gradient (pairs, 2)."""
         _, gradient, hessian = self.terrain.height(xy)
         mu, mu_gradient = self.terrain.friction_at(xy)
+        mu, mu_gradient = self.scale * mu, self.scale * mu_gradient
         frame, d_frame = surface_frame(gradient)
         faces = mu[:, None, None] * frame[:, None, 0] + self.signs[:, None] * frame[:, self.tangent]
         d_faces = mu[:, None, None, None] * d_frame[:, :, None, 0] + self.signs[:, None] * d_frame[:, :, self.tangent]
