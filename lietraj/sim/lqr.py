@@ -40,7 +40,8 @@ STATE_WEIGHTS = {"base_position": 1e3, "base_rotation": 1e3, "joints": 1e2,
 TORQUE_WEIGHT = 30.0
 #: A held point counts as touching in the linearisation only where the plan's normal force on it is at least this
 #: share of the robot's weight over its points: a point the plan barely loads (the Go2 side-flip's crouch leans on
-#: two feet, 0 to 5 N on the others) would otherwise be taken for one that can pull.
+#: two feet, 0 to 5 N on the others) would otherwise be taken for one that can pull (with 0, the side-flip's seeds 1
+#: and 2 tip over in the flight; with 0.05 all three seeds execute).
 LOADED_SHARE = 0.05
 #: m: the contact margin of the linearisation's contact spheres (a point at its plan height, on the ground, touches).
 CONTACT_MARGIN = 1e-3
