@@ -25,7 +25,7 @@ from lietraj.io import load_result
 from lietraj.result import Result
 from lietraj.robots import Robot, robot_of
 from lietraj.sim.control import PlanReference
-from lietraj.sim.model import build_model, plan_terrain, to_mujoco, to_pinocchio
+from lietraj.sim.model import plan_model, to_mujoco, to_pinocchio
 
 
 def reference_state(reference: PlanReference, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -45,9 +45,7 @@ def reproduced(result: Result, robot: Robot, lead: float, dt: float = 1e-3, subs
     """(share of the plan's angular-momentum change MuJoCo gave, MuJoCo's angular momentum, the plan's) at the take-off."""
     reference, flight = PlanReference(result), take_off_node(result)
     t_off = float(result.grid.hold_starts[flight])
-    in_contact = np.asarray(result.in_contact, dtype=bool)
-    touch_q = {name: np.asarray(result.q)[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
-    sim = build_model(robot, plan_terrain(result), tuple(result.contact_names), touch_q, dt / substeps)
+    sim = plan_model(result, robot, dt / substeps)
     data, model, pdata = mujoco.MjData(sim.model), robot.model, robot.model.createData()
     t = t_off - lead
     q, v, _ = reference_state(reference, t)

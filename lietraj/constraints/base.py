@@ -172,6 +172,13 @@ def add_diagonal(pattern: SparsePattern, rows: np.ndarray, cols: np.ndarray, sca
     pattern.add(rows, cols, np.eye(size, dtype=bool), np.multiply.outer(scale, np.eye(size)))
 
 
+def directional_rows(points: np.ndarray, directions: np.ndarray, world_jac: np.ndarray) -> np.ndarray:
+    """(m, d, nv) the rows w . J_lin of points (m, 3) along directions (m, d, 3), from their joints' world-frame
+    Jacobians (m, 6, nv) (Pinocchio's data.J): a point's linear Jacobian is J_v - [p]x J_w, so w . J_lin = [w, p x w] . J."""
+    lever = np.concatenate([directions, np.cross(points[:, None, :], directions)], axis=2)
+    return lever @ world_jac
+
+
 def per_joint_gather(pattern: SparsePattern, layout: Layout, slot_of: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                      mask_of_support: Callable[[np.ndarray], np.ndarray], source_shape: tuple[int, int],
                      offset: tuple[int, int] = (0, 0), transposed: bool = False, items: np.ndarray | None = None) -> Gather | None:

@@ -41,7 +41,8 @@ def clearance_rows(layout: Layout) -> Rows:
 
 class Clearance(Constraint):
     """FK_z(q_k, j) >= d_j per free (node k, point j) (1 row; flat ground), d_j 0 for a contact point; under
-    ``take_off = "on_ground"`` also <= TAKE_OFF_RISE at a contact point's first node off the ground (``"at_rest"``: <= 0)."""
+    ``take_off = "on_ground"`` also <= TAKE_OFF_RISE at a contact point's first node off the ground (``"at_rest"``: <= 0), and
+    under ``touch_down = "at_rest"`` <= 0 at its last node before it touches."""
 
     name = "clearance"
 

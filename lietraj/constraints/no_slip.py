@@ -19,7 +19,7 @@ import numpy as np
 from ..assembly import SparsePattern
 from ..layout import Layout, Rows
 from ..workspace import Workspace
-from .base import Constraint, LinearDifference, add_diagonal, no_rows, per_joint_gather, stay_rows
+from .base import Constraint, LinearDifference, add_diagonal, directional_rows, no_rows, per_joint_gather, stay_rows
 
 
 class NoSlip(LinearDifference):
@@ -106,11 +106,7 @@ class RestSlip(Constraint):
         out[self.rows] = ws.point_pos[self.node, self.point, :2] - z[self.contact]
 
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
-        lever = np.zeros((len(self.node), 2, 6))  # [I, -[p]x]'s x and y rows: the point's linear Jacobian from its joint's
-        lever[:, :, :2] = np.eye(2)
-        p = ws.point_pos[self.node, self.point]
-        lever[:, 0, 4], lever[:, 0, 5] = p[:, 2], -p[:, 1]
-        lever[:, 1, 3], lever[:, 1, 5] = -p[:, 2], p[:, 0]
-        rows = lever @ ws.world_jac[self.node]
+        horizontal = np.broadcast_to(np.eye(3)[:2], (len(self.node), 2, 3))
+        rows = directional_rows(ws.point_pos[self.node, self.point], horizontal, ws.world_jac[self.node])
         self.base.write(data, rows[:, :, :6] @ ws.tangent[self.node])
         self.joint.write(data, rows)

@@ -26,7 +26,7 @@ from ..formulation import FRICTION_CONE_SCALE
 from ..layout import Layout, Rows
 from ..terrain import surface_frame
 from ..workspace import Workspace
-from .base import Constraint, no_rows, pair_rows, per_joint_gather
+from .base import Constraint, directional_rows, no_rows, pair_rows, per_joint_gather
 from .clearance import clearance_rows
 
 #: The pyramid's faces: (sign of the tangent term, which tangent: 1 = t1, 2 = t2); flat: the order of :mod:`.friction`.
@@ -132,7 +132,6 @@ class SurfaceClearance(Constraint):
         p = ws.point_pos[lay.free_node, lay.free_point]
         gradient = self.terrain.height(p[:, :2])[1]
         w = np.concatenate([-gradient, np.ones((len(p), 1))], axis=1)
-        lever = np.concatenate([w, np.cross(p, w)], axis=1)  # (free, 6): w . J_lin = [w, p x w] . J
-        row = np.einsum("mi,miv->mv", lever, ws.world_jac[lay.free_node])[:, None, :]
+        row = directional_rows(p, w[:, None, :], ws.world_jac[lay.free_node])
         self.base.write(data, row[:, :, :6] @ ws.tangent[lay.free_node])
         self.joint.write(data, row)

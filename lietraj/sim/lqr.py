@@ -29,7 +29,7 @@ from scipy.linalg import solve
 from ..result import Result
 from ..robots import Robot
 from .control import PlanReference
-from .model import build_model, plan_terrain, to_mujoco
+from .model import SimModel, plan_model, to_mujoco
 
 #: Q's diagonal: per m of base position, rad of base rotation, rad (or m) of joint position, then per m/s, rad/s
 #: and rad/s of their velocities (docs/simulation.md: how they were chosen).
@@ -97,12 +97,9 @@ class LQRController:
         return np.array(qpos), np.array(qvel), np.array(tau)
 
     @staticmethod
-    def _linearisation_model(plan: Result, robot: Robot, timestep: float):
+    def _linearisation_model(plan: Result, robot: Robot, timestep: float) -> SimModel:
         """The simulation's model, its links kept off the ground and its contact spheres given CONTACT_MARGIN."""
-        in_contact = np.asarray(plan.in_contact, dtype=bool)
-        touch_q = {name: np.asarray(plan.q)[int(np.argmax(in_contact[:, p]))]
-                   for p, name in enumerate(plan.contact_names) if in_contact[:, p].any()}
-        sim = build_model(robot, plan_terrain(plan), tuple(plan.contact_names), touch_q, timestep)
+        sim = plan_model(plan, robot, timestep)
         sim.model.geom_contype[sim.link_geoms] = 0
         sim.model.geom_margin[sim.contact_geoms] = CONTACT_MARGIN
         return sim

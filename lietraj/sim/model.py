@@ -228,6 +228,14 @@ def plan_terrain(result: Result) -> Terrain:
     return Terrain.from_dict({**(result.terrain or {}), **friction})
 
 
+def plan_model(result: Result, robot: Robot, timestep: float) -> SimModel:
+    """The MuJoCo model of ``result``'s world (:func:`plan_terrain`): a sphere for each of its contact points, placed
+    at the configuration where the plan first has that point touch."""
+    q, in_contact = np.asarray(result.q, dtype=float), np.asarray(result.in_contact, dtype=bool)
+    touch_q = {name: q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
+    return build_model(robot, plan_terrain(result), tuple(result.contact_names), touch_q, timestep)
+
+
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
     """Each motor's force becomes ctrl - kp_j (joint position) - kd_j (joint velocity), clipped at the effort
     limit: a PD loop in the drive, run at MuJoCo's every step with its damping integrated implicitly

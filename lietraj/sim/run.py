@@ -36,7 +36,7 @@ from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
 from .balance import DEFAULT_CONTROLLER, make_controller, resolve_controller
 from .control import PD_DAMPING_RATIO
-from .model import build_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
+from .model import plan_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 from .perturbation import Perturbation
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
@@ -208,8 +208,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         gains = {model.names[j + 2]: (float(kp), float(kd)) for j, (kp, kd) in enumerate(zip(*controller.stated_gains()))}
     terrain = plan_terrain(result)
     in_contact = np.asarray(result.in_contact, dtype=bool)
-    touch_q = {name: plan_q[int(np.argmax(in_contact[:, p]))] for p, name in enumerate(result.contact_names) if in_contact[:, p].any()}
-    sim = build_model(robot, terrain, tuple(result.contact_names), touch_q, dt / substeps)
+    sim = plan_model(result, robot, dt / substeps)
     m, d = sim.model, mujoco.MjData(sim.model)
     perturbed, perturbation = perturbation, perturbation or Perturbation()
     perturbation.apply(m, sim.ground_geoms)
