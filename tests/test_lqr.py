@@ -31,18 +31,44 @@ def test_a_go2_hop_executes_under_the_lqr(go2_hop):
     assert report.figures["contact_timing_s"] < 0.03 and report.figures["clipped_step_fraction"] < 0.05
 
 
-def test_the_default_controller_runs_the_lqr_on_a_plan_that_leaves_the_ground_at_rest(go2_hop):
-    """``auto``: a hop planned with take_off = at_rest runs under the LQR and executes; the free take-off's hop
-    runs under the balance controller."""
+@pytest.fixture(scope="module")
+def resting_hop():
+    """The conftest's Go2 hop, its feet leaving the ground at rest."""
     import lietraj
     from conftest import go2_hop_problem
 
-    resting = lietraj.solve(go2_hop_problem().with_formulation(take_off="at_rest"))
-    assert resting.converged and resting.verify["passed"], resting.message
-    report = simulate(resting)
-    assert report.controller == "lqr" and report.executed, (report.failed, report.fall_reason)
-    assert report.summary()["controller"] == "lqr"
+    plan = lietraj.solve(go2_hop_problem().with_formulation(take_off="at_rest"))
+    assert plan.converged and plan.verify["passed"], plan.message
+    return plan
+
+
+def test_the_default_controller_lands_the_lqr_on_the_balance_controller_on_a_plan_that_leaves_at_rest(resting_hop, go2_hop):
+    """``auto``: a hop planned with take_off = at_rest runs under ``lqr-balance`` and executes; the free take-off's
+    hop runs under the balance controller."""
+    report = simulate(resting_hop)
+    assert report.controller == "lqr-balance" and report.executed, (report.failed, report.fall_reason)
+    assert report.summary()["controller"] == "lqr-balance"
     assert simulate(go2_hop).controller == "balance"
+
+
+def test_the_handover_comes_at_the_sensed_touch_down_and_not_without_a_flight(resting_hop):
+    """``lqr-balance`` senses the hop's touch-down within 30 ms of the plan's and hands over there; on a plan without
+    a flight it runs the LQR throughout."""
+    from lietraj.sim.controllers import LandingHandover
+
+    controller = LandingHandover(resting_hop, robot("go2"))
+    handed = []
+    recording = lambda t, q, v, plan: (controller(t, q, v, plan), handed.append((t, controller.active is controller.landing)))[0]
+    assert simulate(resting_hop, controller=recording).executed
+    in_contact = resting_hop.in_contact.any(axis=1)
+    landing = resting_hop.grid.hold_starts[int(np.flatnonzero(~in_contact)[-1]) + 1]
+    assert abs(controller.touched_down - landing) < 0.03, (controller.touched_down, landing)
+    first = next(t for t, balance in handed if balance)
+    assert first == controller.touched_down
+    assert all(balance for t, balance in handed if t >= first)
+    standing = LandingHandover(standing_plan(), robot("go2"))
+    assert simulate(standing_plan(), controller=standing, settle_s=0.2).executed
+    assert standing.touched_down is None and standing.active is standing.flight
 
 
 def test_the_lqr_brings_a_pushed_standing_robot_back():

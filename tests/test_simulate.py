@@ -21,6 +21,7 @@ from lietraj.sim import build_model, simulate
 from lietraj.robots import with_joint_limits
 from lietraj.sim import balance
 from lietraj.sim.control import PlanReference
+from lietraj.sim.controllers import make_controller
 from lietraj.sim.run import _speed_figures, _unplanned_touches
 from lietraj.links import LINK_RADIUS
 from lietraj.sim.model import CONTACT_RADIUS, HFIELD_MARGIN, _add_ground, to_mujoco, to_pinocchio
@@ -603,7 +604,7 @@ def test_a_push_moves_the_standing_robot_and_a_delay_hands_the_controller_older_
     moved = pushed.q[at + 5, 0] - still.q[at + 5, 0]
     assert 0.5 * 0.2 * 0.006 < moved < 1.5 * 0.2 * 0.006 and pushed.perturbation.push[0] == 0.2
     seen = []
-    controller = balance.make_controller("balance", plan, robot("go2"))
+    controller = make_controller("balance", plan, robot("go2"))
     recording = lambda t, q, v, plan: seen.append(q.copy()) or controller(t, q, v, plan)
     delayed = lietraj.simulate(plan, controller=recording, settle_s=0.0, perturbation=Perturbation(delay_s=0.002))
     np.testing.assert_array_equal(np.array(seen[10:20]), delayed.q[7:17])

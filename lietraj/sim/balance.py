@@ -42,8 +42,7 @@ from scipy.optimize import nnls
 
 from ..result import Result
 from ..robots import Robot
-from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, PlanReference, TrackingController
-from .lqr import LQRController
+from .control import PD_DAMPING_RATIO, PlanReference, TrackingController
 from .model import plan_terrain
 
 #: Hz, the default bandwidth of the base's and the joints' acceleration PD.
@@ -360,36 +359,3 @@ def support_joints(model: pin.Model, frames: list[int]) -> np.ndarray:
             chain.add(joint)
             joint = model.parents[joint]
     return np.array([j in chain for j in range(2, model.njoints)])
-
-
-#: The built-in controllers by name (``lietraj simulate --controller``), and the default. ``auto`` is the LQR for a plan
-#: whose contact points leave the ground at rest (``take_off = "at_rest"``), else the balance controller: the LQR's
-#: gains follow the plan's own dynamics, which a free take-off breaks (the ground pushing a foot that accelerates
-#: away at up to 370 m/s^2), and the balance controller's task-space slack tolerates that; measured in
-#: docs/simulation.md ("The take-off at rest, and LQR along the plan").
-CONTROLLERS = ("auto", "track", "balance", "lqr")
-DEFAULT_CONTROLLER = "auto"
-
-
-def resolve_controller(name: str, plan: Result) -> str:
-    """The built-in controller ``name`` stands for on ``plan`` (``auto``: see :data:`CONTROLLERS`)."""
-    if name != "auto":
-        return name
-    return "lqr" if (plan.options or {}).get("take_off") == "at_rest" else "balance"
-
-
-def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,
-                    damping_ratio: float = PD_DAMPING_RATIO, dt: float = 1e-3,
-                    substeps: int = 4) -> TrackingController | BalanceController | LQRController:
-    """The built-in controller ``name`` (:data:`CONTROLLERS`, ``auto`` resolved) on ``plan``; ``frequency_hz`` None: its default (the
-    LQR has no PD: ``frequency_hz`` and ``damping_ratio`` do not apply to it); ``dt`` and ``substeps`` the
-    simulation's control period and MuJoCo steps in it, for which the LQR computes its gains."""
-    name = resolve_controller(name, plan)
-    if name == "lqr":
-        return LQRController(plan, robot, dt=dt, substeps=substeps)
-    if name == "track":
-        return TrackingController.scaled(plan, robot, PD_FREQUENCY_HZ if frequency_hz is None else frequency_hz, damping_ratio)
-    if name == "balance":
-        return BalanceController(plan, robot, frequency_hz=BALANCE_FREQUENCY_HZ if frequency_hz is None else frequency_hz,
-                                 damping_ratio=damping_ratio)
-    raise ValueError(f"the controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
