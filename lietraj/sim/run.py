@@ -34,9 +34,10 @@ from scipy.ndimage import maximum_filter1d
 from ..phases import TimeGrid
 from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
+from ..terrain import Terrain
 from .controllers import DEFAULT_CONTROLLER, make_controller, resolve_controller
 from .control import PD_DAMPING_RATIO
-from .model import plan_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
+from .model import SimModel, plan_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 from .perturbation import Perturbation
 
 #: What "executed" allows (module docstring): final base position (m) and rotation (rad) error at the
@@ -190,17 +191,10 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     ``perturbation`` (:class:`~lietraj.sim.perturbation.Perturbation`) changes the simulated world: masses, friction,
     a push, a sensing delay.
     """
-    if not (np.isfinite(dt) and 0 < dt <= 1e-3):
-        raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
-    if not (isinstance(substeps, int) and substeps >= 1):
-        raise ValueError(f"substeps must be a whole number of at least 1, got {substeps}")
     robot = robot or _robot(result)
+    _check_inputs(result, robot, dt, substeps, start)
     model = robot.model
     plan_q, plan_v = np.asarray(result.q, dtype=float), np.asarray(result.v, dtype=float)
-    if plan_q.shape[1] != model.nq or plan_v.shape[1] != model.nv or len(plan_q) < 2:
-        raise ValueError(f"the plan has nq={plan_q.shape[1]}, nv={plan_v.shape[1]}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
-    if start is not None and (np.shape(start[0]) != (model.nq,) or np.shape(start[1]) != (model.nv,)):
-        raise ValueError(f"start must be (q, v) of shapes ({model.nq},) and ({model.nv},)")
     gains, name = None, None
     if controller is None or isinstance(controller, str):
         name = resolve_controller(controller or DEFAULT_CONTROLLER, result)
@@ -229,9 +223,6 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     speeds = np.zeros((steps, len(speed)))
     upright = 0  # the steps before a fall: the limits are judged over them (a fallen robot's flailing says nothing)
     speed_excess, fell, reason = 0.0, False, None
-    point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
-    links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
-    wrench = np.zeros(6)
     lowest = float(np.min(plan_q[:, 2] - terrain.height(plan_q[:, :2])[0]))  # the plan's base height above the ground
 
     delay = int(round(perturbation.delay_s / dt))
@@ -261,22 +252,11 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         q_log[i] = q
         speeds[i] = v[6:]
         speed_excess = max(speed_excess, float(np.max(np.abs(v[6:]) - speed)))
-        for c in range(d.ncon):
-            pair = (int(d.contact.geom1[c]), int(d.contact.geom2[c]))
-            other = pair[1] if pair[0] in ground else pair[0] if pair[1] in ground else None
-            if other in point_of:
-                touching[i, point_of[other]] = True
-                mujoco.mj_contactForce(m, d, c, wrench)
-                peak_force[point_of[other]] = max(peak_force[point_of[other]], float(np.linalg.norm(wrench[:3])))
-            elif other in links and not fell:
-                fell, reason = True, f"{m.geom(other).name[5:]} link on the ground at {times[i]:.3f} s"
+        link = _ground_contacts(m, d, sim, touching[i], peak_force)
         if not fell:
-            planned = plan_q[grid.node_at(times[i])]  # the nearest node
-            height = q[2] - terrain.height(q[:2])[0][0]
-            if height < FALL["height_fraction"] * lowest:
-                fell, reason = True, f"base {height:.3f} m above the ground at {times[i]:.3f} s (the plan's lowest {lowest:.3f})"
-            elif _tilt(q, planned) > FALL["tilt_rad"]:
-                fell, reason = True, f"base tilted {_tilt(q, planned):.2f} rad from the plan's at {times[i]:.3f} s"
+            reason = (f"{m.geom(link).name[5:]} link on the ground at {times[i]:.3f} s" if link is not None
+                      else _fall_reason(q, plan_q[grid.node_at(times[i])], terrain, lowest, times[i]))
+            fell = reason is not None
         if not np.all(np.isfinite(q)):
             raise ValueError("the simulation diverged (non-finite state)")
         upright += not fell
@@ -304,6 +284,50 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
     limit_reasons = [why for why in (speed_reason, touch_reason) if why]
     return SimulationReport(not failed, fell, failed, figures, times, q_log, errors[:, 0], errors[:, 1], events, reason, gains,
                             limit_reasons, perturbed, name)
+
+
+def _check_inputs(result: Result, robot: Robot, dt: float, substeps: int,
+                  start: tuple[np.ndarray, np.ndarray] | None) -> None:
+    """One clear ValueError for a control period, substep count, plan or start state that :func:`simulate` cannot run."""
+    if not (np.isfinite(dt) and 0 < dt <= 1e-3):
+        raise ValueError(f"dt must be in (0, 1e-3] s (a 1 kHz controller or finer), got {dt}")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps must be a whole number of at least 1, got {substeps}")
+    model, (n, nq), nv = robot.model, np.shape(result.q), np.shape(result.v)[1]
+    if nq != model.nq or nv != model.nv or n < 2:
+        raise ValueError(f"the plan has nq={nq}, nv={nv}; robot {robot.name!r} has nq={model.nq}, nv={model.nv}")
+    if start is not None and (np.shape(start[0]) != (model.nq,) or np.shape(start[1]) != (model.nv,)):
+        raise ValueError(f"start must be (q, v) of shapes ({model.nq},) and ({model.nv},)")
+
+
+def _ground_contacts(m: mujoco.MjModel, d: mujoco.MjData, sim: SimModel, touching: np.ndarray,
+                     peak_force: np.ndarray) -> int | None:
+    """Scan MuJoCo's contacts with the ground: mark the contact points touching (``touching``, (P,) bool) and raise
+    their ``peak_force`` (N); the first link geom on the ground, or None."""
+    point_of = {int(g): p for p, g in enumerate(sim.contact_geoms)}
+    links, ground = set(sim.link_geoms.tolist()), set(sim.ground_geoms.tolist())
+    wrench, link = np.zeros(6), None
+    for c in range(d.ncon):
+        pair = (int(d.contact.geom1[c]), int(d.contact.geom2[c]))
+        other = pair[1] if pair[0] in ground else pair[0] if pair[1] in ground else None
+        if other in point_of:
+            touching[point_of[other]] = True
+            mujoco.mj_contactForce(m, d, c, wrench)
+            peak_force[point_of[other]] = max(peak_force[point_of[other]], float(np.linalg.norm(wrench[:3])))
+        elif other in links and link is None:
+            link = other
+    return link
+
+
+def _fall_reason(q: np.ndarray, planned: np.ndarray, terrain: Terrain, lowest: float, t: float) -> str | None:
+    """Why the base at q has fallen at time t (too low against the plan's ``lowest`` height, or tilted from the
+    plan's nearest node ``planned``), or None."""
+    height = q[2] - terrain.height(q[:2])[0][0]
+    if height < FALL["height_fraction"] * lowest:
+        return f"base {height:.3f} m above the ground at {t:.3f} s (the plan's lowest {lowest:.3f})"
+    if _tilt(q, planned) > FALL["tilt_rad"]:
+        return f"base tilted {_tilt(q, planned):.2f} rad from the plan's at {t:.3f} s"
+    return None
 
 
 def _tilt(q: np.ndarray, plan_q: np.ndarray) -> float:
