@@ -127,6 +127,14 @@ class SparsePattern:
             self._constants.append((block, np.asarray(value, dtype=float)))
         return block
 
+    def declared_in_rows(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(positions in the data array, rows, cols) of the entries declared so far in ``rows`` (before
+        :meth:`freeze`): what a block whose values are other blocks' entries combined reads."""
+        declared_rows = np.concatenate(self._rows) if self._rows else np.zeros(0, dtype=int)
+        declared_cols = np.concatenate(self._cols) if self._cols else np.zeros(0, dtype=int)
+        chosen = np.flatnonzero(np.isin(declared_rows, rows))
+        return chosen, declared_rows[chosen], declared_cols[chosen]
+
     def freeze(self) -> None:
         """Fix the structure; check that no (row, col) appears twice and that no row is empty."""
         rows = np.concatenate(self._rows) if self._rows else np.zeros(0, dtype=int)

@@ -254,7 +254,8 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         contact_names=problem.robot.contact_points,
         in_contact=transcription.layout.active[:, : transcription.layout.n_contact_points].copy(),
         decision=np.array(z),
-        options={**options, **dataclasses.asdict(problem.formulation), "contact_rows": problem.contact_rows},  # Ipopt's options, the NLP's forms
+        options={**options, **dataclasses.asdict(problem.formulation), "contact_rows": problem.contact_rows,  # Ipopt's options, the NLP's forms
+                 "force_rate": problem.force_rate, "torque_rate": problem.torque_rate},  # and its rate bounds
         interrupted=nlp.stop_requested,
         joint_limits=dict(problem.robot.joint_limits),
         diagnostics={name: np.array(values) for name, values in nlp.diagnostics.items()},

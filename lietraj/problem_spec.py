@@ -45,7 +45,9 @@ class ProblemSpec:
     ``phases`` (:class:`Phase`) at step ``h`` (s; a phase's own step where it has one); the ``target`` pose
     (:class:`~lietraj.formulation.Target`), the cost's weights ``costs``, the rows' forms ``formulation``;
     ``name`` names the problem. ``force_rate`` (N per node of step h) bounds each force component's change
-    between nodes (None: unbounded). ``hint`` turns the warm start's base over one phase; ``success`` adds
+    between nodes (None: unbounded). ``torque_rate`` (1/s) bounds each joint torque's change per second to that
+    share of the joint's effort limit, |tau_{k+1} - tau_k| <= torque_rate effortLimit h_k (None: unbounded;
+    10: a joint may go from no torque to its limit in 0.1 s, no faster). ``hint`` turns the warm start's base over one phase; ``success`` adds
     to task success (a full turn, the base upside down). ``body_clearance`` keeps every joint origin above
     the ground, not only the free contact points (a tuple of joint-name patterns: those joints' origins,
     e.g. ``("*_wrist_*",)``; None: a flip's choice, :func:`~lietraj.flip.flip_clearance`), by the radius of
@@ -67,6 +69,7 @@ class ProblemSpec:
     costs: Costs = Costs()
     formulation: Formulation = Formulation()
     force_rate: float | None = None
+    torque_rate: float | None = None
     hint: HintSpec | None = None
     success: SuccessSpec = SuccessSpec()
     body_clearance: bool | tuple[str, ...] | None = False
@@ -100,6 +103,8 @@ class ProblemSpec:
             raise TypeError(f"hint must be a HintSpec or None, got {self.hint!r}")
         if self.force_rate is not None and not self.force_rate > 0:
             raise ValueError(f"force_rate must be positive (N per node) or None, got {self.force_rate}")
+        if self.torque_rate is not None and not (np.isfinite(self.torque_rate) and self.torque_rate > 0):
+            raise ValueError(f"torque_rate must be positive (effort limits per second) or None, got {self.torque_rate}")
         if not isinstance(self.body_clearance, (bool, type(None))):
             if isinstance(self.body_clearance, str) or not all(isinstance(p, str) for p in self.body_clearance):
                 raise ValueError(f"body_clearance must be true, false or a list of joint-name patterns, got {self.body_clearance!r}")

@@ -5,7 +5,8 @@ of your own: :mod:`lietraj.robot_spec`), ``h`` (s), an optional ``target_displac
 world x y z), at most one of ``target_yaw`` (rad, about the world z),
 ``target_rpy`` ([roll, pitch, yaw] rad, R = Rz Ry Rx) and ``target_quaternion``
 ([x, y, z, w]) turning the start's base orientation (world frame) into the
-target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), ``description``,
+target's, ``w_q``, ``w_a``, optional ``force_rate`` (N per node), optional ``torque_rate`` (1/s: each joint's effort
+limits per second), ``description``,
 ``[[phases]]`` with ``contacts`` (group names), ``duration`` (s, or [lower, upper] s: a duration the
 solver chooses) and an optional ``h`` (s, the
 phase's own step, e.g. a fine one in a flight; default the task's ``h``), an optional
@@ -62,7 +63,7 @@ from .task_terrain import read_terrain_table
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -199,6 +200,8 @@ def read_task(task: str | Path) -> TaskSpec:
         options["body_clearance"] = read_body_clearance(file, raw.get("body_clearance"))
     if "force_rate" in raw:
         options["force_rate"] = file.number(raw["force_rate"], "force_rate", positive=True)
+    if "torque_rate" in raw:
+        options["torque_rate"] = file.number(raw["torque_rate"], "torque_rate", positive=True)
     if "flip_tilt" in raw:
         options["flip_tilt"] = file.number(raw["flip_tilt"], "flip_tilt", positive=True)
     if "limit_share" in raw:

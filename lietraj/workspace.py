@@ -13,7 +13,7 @@ that every constraint kind reads, node by node into stacked arrays:
 * :meth:`torques`: inverse dynamics with the contact wrenches into ``tau``.
 * :meth:`derivatives`: the RNEA derivatives, a run of ``chunk`` nodes at a time
   handed to a writer while they are in the cache, and the world-frame joint
-  Jacobians they compute on the way (``world_jac``, Pinocchio's data.J); then
+  Jacobians and torques they compute on the way (``world_jac``, Pinocchio's data.J; ``tau``); then
   :meth:`point_jacobians` from them; :meth:`tangents` the base tangent maps.
 """
 
@@ -138,7 +138,8 @@ class Workspace:
     def derivatives(self, z: np.ndarray, write_chunk: Callable[[int, int], None]) -> None:
         """The RNEA derivatives at every node, each run of ``chunk`` nodes handed to ``write_chunk(first,
         count)`` from ``dtau_dq``, ``dtau_dv``, ``mass`` (large horizons' would not fit in the cache), and
-        the joint Jacobians ``world_jac`` (the same as computeJointJacobians'); needs the state of z.
+        the joint Jacobians ``world_jac`` (the same as computeJointJacobians') and the torques ``tau``; needs
+        the state of z.
         Under the average dynamics each node's are the weighted mean of its two passes' (v_k and v_{k+1};
         :func:`~lietraj.problem.average_weights`), with
         d tau_k / d v_{k+1} in ``dtau_dv_next`` (and, where the steps are decisions, the two passes'
@@ -167,12 +168,12 @@ class Workspace:
                 continue
             i = k % self.chunk
             self.dtau_dq[i], self.dtau_dv[i], self.mass[i] = pin.computeRNEADerivatives(model, data, q[k], v[k], a[k], fext)
+            self.tau[k] = data.tau
             if pair:
-                if self.pass_change is not None:
-                    self.pass_change[k] = -data.tau
                 dq, dv, _ = pin.computeRNEADerivatives(model, data, q[k], v[k + 1], a[k], fext)
                 if self.pass_change is not None:
-                    self.pass_change[k] += data.tau
+                    self.pass_change[k] = data.tau - self.tau[k]
+                self.tau[k] = earlier * self.tau[k] + later * data.tau
                 self.dtau_dq[i] = earlier * self.dtau_dq[i] + later * dq
                 self.dtau_dv[i] *= earlier
                 self.dtau_dv_next[i] = later * dv

@@ -5,6 +5,7 @@ added from outside the package; the frozen layout; the most violated rows.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -116,3 +117,20 @@ def test_upside_down_row_is_the_base_up_axis_height(representation):
     q = t.problem.representation.configs(z[t.layout.base_idx[[node]]])[0]
     assert np.isclose(t.constraints(z, np.zeros(t.n_constraints))[rows][0], pin.XYZQUATToSE3(q).rotation[2, 2])
     assert t.constraint_upper[rows][0] == 0.0 and t.constraint_lower[rows][0] == -np.inf
+
+
+def test_torque_rate_rows_are_the_torque_change_within_the_rate_per_second():
+    """The rows are tau_{k+1} - tau_k (the joint part of two nodes' dynamics rows) within +-torque_rate
+    effortLimit h_k over a fixed step, and (tau_{k+1} - tau_k) / h_k within +-torque_rate effortLimit where
+    the step is a decision (the small problem has both); a problem without the key has none."""
+    t = small_transcription("go2", "se3")
+    z = random_state(t, 4, 0.3)
+    g = t.constraints(z, np.zeros(t.n_constraints))
+    tau, rows = g[t.layout.rows["dynamics"][:, 6:]], t.layout.rows["torque_rate"]
+    free = np.any(t.problem.step_sensitivity != 0, axis=1)
+    assert free.any() and not free.all()
+    np.testing.assert_allclose(g[rows], np.diff(tau, axis=0) / np.where(free, t.steps(z), 1.0)[:, None], rtol=1e-12)
+    per_second = t.problem.torque_rate * t.layout.model.effortLimit[6:]
+    np.testing.assert_allclose(t.constraint_upper[rows], np.where(free, 1.0, t.problem.steps)[:, None] * per_second, rtol=1e-15)
+    np.testing.assert_array_equal(t.constraint_lower[rows], -t.constraint_upper[rows])
+    assert not Transcription(dataclasses.replace(t.problem, torque_rate=None)).rows_of("torque_rate")

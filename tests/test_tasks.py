@@ -62,6 +62,7 @@ BAD_FILES = {
     "bad clearance": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = "yes"\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance must be true, false or a list of joint-name patterns"),
     "clearance pattern": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = ["*_wrist_*"]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance: no joint of robot 'go2' matches '\\*_wrist_\\*'; joints: root_joint, FL_hip_joint"),
     "bad inverted phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n[success]\ninverted_phase = 3\n', "success.inverted_phase must be a phase index"),
+    "bad torque rate": ('robot = "go2"\nh = 0.02\ntorque_rate = 0\n[[phases]]\ncontacts = []\nduration = 0.1\n', "torque_rate must be positive, got 0"),
     "bad upside-down phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nupside_down_phase = true\n[[phases]]\ncontacts = []\nduration = 0.1\n', "upside_down_phase must be a phase index"),
 }
 

@@ -26,6 +26,7 @@ from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
 from .no_slip import NoSlip, NoTurn, RestSlip
 from .terrain import Surface, SurfaceClearance, SurfaceFriction
+from .torque_rate import TorqueRate
 from .upside_down import FlipPlane, UpsideDown
 
 KINDS: tuple[type[Constraint], ...] = (
@@ -50,6 +51,7 @@ KINDS: tuple[type[Constraint], ...] = (
     TotalDuration,
     EqualSteps,
     RestSlip,
+    TorqueRate,
 )
 
 #: Every row label's kind, in registry order (``start``, ``target``, ``dynamics``, ...).
