@@ -104,7 +104,8 @@ FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration"
 
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
-    the formulation options, ``warm_start`` (the trajectory it started from, or None), ``joint_limit_overrides``
+    the formulation options, the rate bounds ``force_rate`` (N per node step) and ``torque_rate`` (1/s; None: none),
+    ``warm_start`` (the trajectory it started from, or None), ``joint_limit_overrides``
     (the keys of the task file's ``[joint_limits]``, joint names or patterns, in its order), ``refinement``
     (the grid's levels, or None), ``phase_durations`` (s), ``environment`` (this machine's CPU, BLAS and versions:
     :func:`lietraj.environment.environment`), and the representation's chart diagnostics: at the solution
@@ -115,6 +116,7 @@ def summary(result: Result) -> dict[str, Any]:
     out["seed"] = result.options.get("seed")
     for key, default in FORMULATION_DEFAULTS.items():
         out[key] = result.options.get(key, default)
+    out["force_rate"], out["torque_rate"] = result.options.get("force_rate"), result.options.get("torque_rate")  # None: unbounded
     out["warm_start"] = result.options.get("warm_start")
     out["joint_limit_overrides"] = list(result.joint_limits)
     out["refinement"] = result.options.get("refinement")

@@ -22,7 +22,7 @@ SIMULATE_EXITS = {0: "executed, within every limit of docs/simulation.md", 2: "n
 VERIFY_EXITS = {0: "every check within its tolerance", 2: "nothing verified (unreadable file, unknown robot)",
                 4: "a check beyond its tolerance", 130: "stopped by Ctrl-C"}
 
-#: The unit of each figure of the verify table (a check of lietraj.verify.TOLERANCES, the drift, the feedback torque).
+#: The unit of each figure of the verify table (a check of lietraj.verify.TOLERANCES, the drift, the feedback torque, the rates).
 UNITS = {
     "base_wrench": "N, N m", "torque_excess": "N m", "torque_mismatch": "N m", "friction_excess": "N", "force_bound_excess": "N",
     "contact_height": "m", "slip": "m", "creep": "m", "force_off_contact": "N", "position_mismatch": "m", "penetration": "m", "body_below_ground": "m", "link_below_ground": "m", "joint_position_excess": "rad",
@@ -30,7 +30,8 @@ UNITS = {
     "start_rotation": "rad", "target_position": "m", "target_rotation": "rad", "end_velocity": "m/s, rad/s",
     "linear_momentum": "m/s", "angular_momentum": "rad/s", "com_acceleration": "m/s^2", "ballistic_flight": "m",
     "rollout_base_position": "m", "rollout_base_rotation": "rad", "rollout_com": "m", "rollout_contact_points": "m",
-    "drift_position_m": "m", "drift_rotation_rad": "rad", "rollout_feedback_torque": "N m"}
+    "drift_position_m": "m", "drift_rotation_rad": "rad", "rollout_feedback_torque": "N m",
+    "torque_rate": "N m/s", "torque_rate_share": "1/s", "force_rate": "N/s"}
 
 #: The checks of a flight phase (a node with no point in contact): "n/a" in the verify table of a motion without one.
 FLIGHT_CHECKS = ("ballistic_flight", "rollout_base_position", "rollout_base_rotation", "rollout_com", "rollout_contact_points",
@@ -74,6 +75,10 @@ def format_verify(report: dict, flight: bool = True) -> str:
     lines += [line(key, f"threshold {limit:.0e}", "(a figure, not a failure)") for key, limit in DRIFT_THRESHOLD.items()]
     if "rollout_feedback_torque" in report:
         lines.append(line("rollout_feedback_torque", "added by the flight replay's joint tracking", "(a figure)"))
+    for key, what in (("torque_rate", "a joint torque's largest change"), ("torque_rate_share", "the same in effort limits"),
+                      ("force_rate", "a force component's largest change")):
+        if key in report:
+            lines.append(line(key, what, "(a figure)"))
     verdict = "passed" if report.get("passed") else "FAILED: " + ", ".join(report.get("failed", []))
     return "\n".join(lines + [f"verify -> {verdict}"])
 
@@ -89,13 +94,20 @@ def _limits_phrase(record: dict) -> str:
     return f"the URDF's joint limits with the task file's [joint_limits] for {', '.join(overrides)}"
 
 
+def _rates_phrase(record: dict) -> str:
+    """The rate bounds a run had (nothing where it had none)."""
+    bounds = ([f"force rate {record['force_rate']:g} N per node step"] if record.get("force_rate") else []) + \
+        ([f"torque rate {record['torque_rate']:g} effort limits per second"] if record.get("torque_rate") else [])
+    return "; " + ", ".join(bounds) if bounds else ""
+
+
 def format_summary(record: dict, flight: bool = True) -> str:
     """A human-readable block of a run's summary (``flight``: whether the motion has a flight phase)."""
     lines = [
         f"task {record['task']} ({record['robot']}), representation {record['representation']}",
         f"formulation: {record['dynamics']} dynamics, {record.get('integration', 'euler')} integration, "
         f"force bound {record['force_bound']}, {record.get('contact_rows', 'all')} contact rows, "
-        + _limits_phrase(record)
+        + _limits_phrase(record) + _rates_phrase(record)
         + (f"; warm start from {record['warm_start']}" if record.get("warm_start") else ""),
         *([] if not record.get("refinement") else ["grid refinement: " + " -> ".join(
             f"h {level['h']:g} s ({level['iterations']} iterations{'' if level['converged'] else ', not converged'})"

@@ -18,7 +18,7 @@ import lietraj.run
 import lietraj.tasks
 from lietraj.cli import EXIT_CODES, FLIGHT_CHECKS, SOLVE_EXITS, UNITS, VERIFY_EXITS, build_parser, main, verdict_line
 from lietraj.io import save_result
-from lietraj.verify import DRIFT_THRESHOLD, TOLERANCES
+from lietraj.verify import DRIFT_THRESHOLD, FIGURES, TOLERANCES
 
 HOP_TOML = """robot = "go2"
 h = 0.02
@@ -342,11 +342,11 @@ def table_lines(text: str) -> dict[str, str]:
 
 def test_verify_table_has_units_and_n_a_where_a_check_does_not_apply(go2_hop, tmp_path, capsys):
     """Every figure has its unit; a motion without a flight phase shows its flight checks as n/a, not ok."""
-    assert set(TOLERANCES) | set(DRIFT_THRESHOLD) | {"rollout_feedback_torque"} <= set(UNITS)
+    assert set(TOLERANCES) | set(DRIFT_THRESHOLD) | set(FIGURES) <= set(UNITS)
     save_result(go2_hop, tmp_path / "hop.npz")
     assert main(["verify", str(tmp_path / "hop.npz")]) == 0
     lines = table_lines(capsys.readouterr().out)
-    for key in [*TOLERANCES, *DRIFT_THRESHOLD, "rollout_feedback_torque"]:
+    for key in [*TOLERANCES, *DRIFT_THRESHOLD, *FIGURES]:
         value, unit = re.match(rf"  {key} +(\S+) (.{{10}})", lines[key]).groups()
         assert unit.strip() == UNITS[key] and float(value) >= 0
     assert all(lines[key].endswith("ok") for key in TOLERANCES)
@@ -368,7 +368,8 @@ def test_simulate_help_describes_the_command_and_its_exit_codes(capsys):
 
 
 def test_the_summary_names_the_joint_limits_a_run_had(go2_hop):
-    """No [joint_limits]: the URDF's, said so (not "the task file's overrides"); with some, their keys; --stock-limits."""
+    """No [joint_limits]: the URDF's, said so (not "the task file's overrides"); with some, their keys; --stock-limits;
+    the rate bounds where the run had them."""
     import dataclasses
 
     from lietraj.run import summary
@@ -381,3 +382,7 @@ def test_the_summary_names_the_joint_limits_a_run_had(go2_hop):
     assert record["joint_limit_overrides"] == ["*_calf_joint"]
     assert "the URDF's joint limits with the task file's [joint_limits] for *_calf_joint" in format_summary(record)
     assert "(--stock-limits)" in format_summary({**record, "stock_limits": True})
+    assert summary(go2_hop)["force_rate"] is None and summary(go2_hop)["torque_rate"] is None  # the hop bounds neither
+    rated = dataclasses.replace(go2_hop, options={**go2_hop.options, "force_rate": 20.0, "torque_rate": 10.0})
+    assert format_summary(summary(rated)).splitlines()[1].endswith(
+        "the URDF's joint limits; force rate 20 N per node step, torque rate 10 effort limits per second")

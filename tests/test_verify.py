@@ -316,3 +316,22 @@ def test_creep_is_measured_from_each_touch_down():
     positions[2, 0, 0] = 0.0
     assert _max_creep(positions, in_contact) == pytest.approx(0.1e-3, abs=1e-15)
     assert _max_creep(positions, np.zeros_like(in_contact)) == 0.0
+
+
+def test_the_report_gives_the_plans_largest_torque_and_force_rates(hop):
+    """Figures, not checks: the largest joint torque change per second (N m/s, and in effort limits per second)
+    and force component change per second between nodes (a lift-off's last force over its interval too; not
+    a touch-down's first), from the verifier's own inverse dynamics, here within its 1e-2 N m of the stored torques."""
+    report = verify(hop, go2())
+    steps = np.diff(hop.times)[:, None]
+    torque_rate = np.abs(np.diff(hop.tau, axis=0)) / steps
+    assert report["torque_rate"] == pytest.approx(torque_rate.max(), abs=2 * TOLERANCES["torque_mismatch"] / steps.min())
+    effort = go2().model.effortLimit[6:]
+    assert report["torque_rate_share"] == pytest.approx((torque_rate / effort).max(), abs=2 * TOLERANCES["torque_mismatch"] / steps.min() / effort.min())
+    contact = np.asarray(hop.in_contact, dtype=bool)
+    forces = np.where(contact[..., None], hop.forces, 0.0)
+    lift_off = contact[:-1] & ~contact[1:]
+    assert lift_off.any()
+    change = np.abs(np.diff(forces, axis=0)).max(axis=2)
+    assert report["force_rate"] == pytest.approx((np.where(contact[:-1], change, 0.0) / steps).max(), rel=1e-12)
+    assert report["force_rate"] > 0 and not {"torque_rate", "torque_rate_share", "force_rate"} & set(report["failed"])

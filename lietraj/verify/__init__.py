@@ -57,7 +57,10 @@ from .outcome import accumulated_rotation, inverted_fraction, rotation_sum, task
 from .rollout import representation_drift, rollout
 from .tolerances import DRIFT_THRESHOLD, ROLLOUT_SUBSTEPS, TARGET_TOLERANCE, TOLERANCES, TRACKING_RATE
 
-__all__ = ["DRIFT_THRESHOLD", "ROLLOUT_SUBSTEPS", "TARGET_TOLERANCE", "TOLERANCES", "TRACKING_RATE", "Context",
+#: The report's figures that are no checks (no tolerance): the flight replay's feedback torque, the plan's rates.
+FIGURES = ("rollout_feedback_torque", "torque_rate", "torque_rate_share", "force_rate")
+
+__all__ = ["DRIFT_THRESHOLD", "FIGURES", "ROLLOUT_SUBSTEPS", "TARGET_TOLERANCE", "TOLERANCES", "TRACKING_RATE", "Context",
            "accumulated_rotation", "inverted_fraction", "representation_drift", "rotation_sum", "target_error",
            "task_outcome", "verify"]
 
@@ -69,7 +72,8 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
     check cannot be made, e.g. no target stored), ``drift_position_m`` and
     ``drift_rotation_rad`` with ``drift_within_threshold`` (:data:`DRIFT_THRESHOLD`),
     ``rollout_feedback_torque`` (N m, the largest joint torque the flight replay's tracking added to
-    the planned torques; a figure, not a check), ``failed`` (the keys beyond their tolerance, worst
+    the planned torques; a figure, not a check), the rates ``torque_rate`` (N m/s), ``torque_rate_share`` (1/s, of
+    the joint's effort limit) and ``force_rate`` (N/s) (figures: :func:`.nodes.rate_figures`), ``failed`` (the keys beyond their tolerance, worst
     ratio first), ``not_checked`` and ``passed`` (no key failed). ``robot`` defaults to the result's own (:func:`lietraj.robots.robot_of`).
     """
     ctx = Context(result, robot or robot_of(result))
@@ -78,13 +82,13 @@ def verify(result: Result, robot: Robot | None = None) -> dict[str, float | bool
     report |= boundary_checks(ctx)
     report |= centroidal_checks(ctx)
     report |= rollout(ctx)
-    feedback = float(report["rollout_feedback_torque"])
+    figures = {key: float(report[key]) for key in FIGURES}
     report = {key: float(report[key]) for key in TOLERANCES}
     drift = representation_drift(ctx)
     failed = [key for key in TOLERANCES if not report[key] <= TOLERANCES[key] and not np.isnan(report[key])]
     failed.sort(key=lambda key: -report[key] / TOLERANCES[key])
     report |= drift
-    report["rollout_feedback_torque"] = feedback
+    report |= figures
     report["drift_within_threshold"] = all(drift[key] <= limit for key, limit in DRIFT_THRESHOLD.items())
     report["failed"] = failed
     report["not_checked"] = [key for key in TOLERANCES if np.isnan(report[key])]

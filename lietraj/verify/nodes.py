@@ -15,6 +15,7 @@ def node_checks(ctx: Context) -> dict[str, float]:
     effort = model.effortLimit[6:]
     out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
                          "contact_height", "body_below_ground", "link_below_ground"), 0.0)
+    torques = np.zeros((ctx.n, model.nv - 6))  # inverse dynamics with the forces: the torques the checks read
     ends = link_ends(ctx.robot)
     gap = ctx.positions[..., 2] - ctx.terrain.height(ctx.positions[..., :2])[0].reshape(ctx.positions.shape[:2])
     for k in range(ctx.n):
@@ -42,6 +43,7 @@ def node_checks(ctx: Context) -> dict[str, float]:
         out["base_wrench"] = max(out["base_wrench"], float(np.abs(generalized[:6]).max()))
         out["torque_excess"] = max(out["torque_excess"], float((np.abs(generalized[6:]) - effort).max()))
         out["torque_mismatch"] = max(out["torque_mismatch"], float(np.abs(generalized[6:] - r.tau[k]).max()))
+        torques[k] = generalized[6:]
     joints = r.q[:, 7:]
     out["joint_position_excess"] = max(0.0, float(np.max(joints - model.upperPositionLimit[7:])),
                                        float(np.max(model.lowerPositionLimit[7:] - joints)))
@@ -58,7 +60,22 @@ def node_checks(ctx: Context) -> dict[str, float]:
     acceleration, step = (0.5 * (r.a[:-1] + r.a[1:]), ctx.steps) if ctx.trapezoid else (r.a[:-1], ctx.node_steps[:-1])
     out["velocity_integration"] = float(np.abs(r.v[1:] - r.v[:-1] - step[:, None] * acceleration).max())
     out["joint_integration"] = float(np.abs(joints[1:] - joints[:-1] - ctx.steps[:, None] * ctx.interval_velocities()[:, 6:]).max())
-    return out
+    return out | rate_figures(ctx, torques)
+
+
+def rate_figures(ctx: Context, torques: np.ndarray) -> dict[str, float]:
+    """How fast the plan loads its joints and feet (figures, not checks): the largest joint torque change per
+    second between two nodes, ``torque_rate`` (N m/s) and ``torque_rate_share`` (1/s, in the joint's effort
+    limits per second: a task file's ``torque_rate``), and ``force_rate`` (N/s) the largest change per second
+    of a force component of a point in contact at both nodes, or of its last force before it lifts off (a
+    task file's ``force_rate`` over h bounds both)."""
+    effort = ctx.model.effortLimit[6:]
+    torque_rate = np.abs(np.diff(torques, axis=0)) / ctx.steps[:, None]
+    share = torque_rate / np.where(effort > 0, effort, np.inf)
+    change = np.abs(np.diff(ctx.forces, axis=0)).max(axis=2)  # (ctx.forces: 0 off contact, so a lift-off's is -f_k)
+    change = np.where(ctx.contact[:-1], change, 0.0) / ctx.steps[:, None]  # not a touch-down's first force
+    return {"torque_rate": float(torque_rate.max(initial=0.0)), "torque_rate_share": float(share.max(initial=0.0)),
+            "force_rate": float(change.max(initial=0.0))}
 
 
 def _outward_faces(terrain: Terrain, point: np.ndarray) -> np.ndarray:
