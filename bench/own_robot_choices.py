@@ -32,8 +32,9 @@ LIMITS = '\n[joint_limits]\n"*" = { effort = 2.7, velocity = 30.0 }\n'
 
 
 def variants() -> dict[str, dict]:
-    """Each variant's changes to init's file: a step h, a force rate per second (None: no bound), w_a,
-    text replacements, and whether it adds :data:`LIMITS`."""
+    """Each variant's changes to init's file: a step h, a force rate per second (None: no bound), w_a, a
+    torque rate (1/s; default none, as init's file had before it wrote one), text replacements, and whether it
+    adds :data:`LIMITS`."""
     table = {"base": {}, "h0.05": {"h": 0.05}, "h0.0125": {"h": 0.0125},
              "flight0.1": {"replace": {"duration = 0.15 ": "duration = 0.1 "}},
              "flight0.2": {"replace": {"duration = 0.15 ": "duration = 0.2 "}},
@@ -58,6 +59,8 @@ def task_text(robot: str, folder: Path, change: dict) -> tuple[str, float]:
     text = re.sub(r"^h = .*$", f"h = {h}", text, flags=re.M)
     text = re.sub(r"^w_a = .*$", f"w_a = {change.get('w_a', 0.0)}", text, flags=re.M)
     text = re.sub(r"^force_rate = .*$", "" if rate is None else f"force_rate = {rate * share * h}", text, flags=re.M)
+    torque_rate = change.get("torque_rate")  # none unless a variant sets one: the guide's runs had none
+    text = re.sub(r"^torque_rate = .*$", "" if torque_rate is None else f"torque_rate = {torque_rate}", text, flags=re.M)
     for old, new in change.get("replace", {}).items():
         if old not in text:
             raise ValueError(f"{robot}: no {old!r} in init's file")

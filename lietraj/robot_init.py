@@ -44,6 +44,11 @@ HOP_W_A = 0.0
 #: The first hop's force-rate bound, per second, as a share of the robot's weight per foot: a foot's force may
 #: change by at most this many times its share of m g in one second (Solo-12 fell at 20, executed at 40).
 HOP_FORCE_RATE = 40.0
+#: The first hop's torque-rate bound (1/s): each joint torque may change by at most this many times its effort limit
+#: in one second. On init's hops of ANYmal C, Solo-12, A1, Go1 and HyQ the same iterations (+-1) and verdicts as
+#: without; with w_a = 1e-4 and no force rate ANYmal C took 65 iterations instead of 117, its peak rate 20 limits
+#: per second instead of 45.6; 10 cost three shipped examples their execution (docs/bench-smooth.txt).
+HOP_TORQUE_RATE = 20.0
 #: An effort (N m) or velocity (rad/s) limit at least this large is a URDF's placeholder, not an actuator's.
 PLACEHOLDER_LIMIT = 1000.0
 
@@ -277,6 +282,8 @@ def _hop_header(name: str, urdf: Path, out: Path, weight_share: float) -> list[s
         "from a node to the next, and",
         f"    # its last force before it lifts off: {HOP_FORCE_RATE:g} times its share of the weight ({weight_share:.4g} N) "
         f"per second at h = {HOP_STEP} s",
+        f"torque_rate = {HOP_TORQUE_RATE:g}   # 1/s: each joint torque may change by at most {HOP_TORQUE_RATE:g} times its effort "
+        f"limit per second ({1000 / HOP_TORQUE_RATE:g} ms from none to the limit)",
     ]
 
 

@@ -13,7 +13,7 @@ import pytest
 
 import lietraj
 from lietraj.cli import main
-from lietraj.robot_init import find_feet, init_task, installed_robot, installed_robots, looks_like_a_foot
+from lietraj.robot_init import HOP_TORQUE_RATE, find_feet, init_task, installed_robot, installed_robots, looks_like_a_foot
 from lietraj.robots import ContactPoint, custom_robot, robots_directory, urdf_model
 from lietraj.tasks import load_problem, read_task
 from tests.conftest import go2_hop_problem
@@ -58,6 +58,7 @@ def test_init_writes_a_task_that_check_accepts(robot, tmp_path, capsys):
     assert spec.robot.srdf is not None and spec.robot.state == "standing"  # both ship an SRDF
     assert len(spec.robot.contacts) == 4 and spec.robot.ground_groups == tuple(spec.robot.contacts)
     assert [p.duration for p in spec.phases] == [0.3, 0.15, 0.3] and spec.phases[1].contacts == ()
+    assert spec.torque_rate == HOP_TORQUE_RATE and spec.force_rate > 0  # a new task's plan is smooth by default
     assert main(["check", str(out)]) == 0
     assert "exit 0" in capsys.readouterr().out
 
@@ -98,7 +99,7 @@ def test_init_refuses_bad_input_in_one_line(tmp_path, capsys):
 
 @pytest.mark.parametrize("robot", ["solo12", "anymal_c_simple"])
 def test_inits_hop_solves_to_a_verified_plan(robot, tmp_path):
-    """The first hop as written, solved as `lietraj solve FILE` does (about a second each here: 19 and 15 iterations)."""
+    """The first hop as written, solved as `lietraj solve FILE` does (about a second each here: 18 and 15 iterations)."""
     out = tmp_path / f"{robot}-hop.toml"
     assert main(["init", "--robot", robot, "--out", str(out)]) == 0
     result = lietraj.solve(load_problem(out))
