@@ -4,7 +4,8 @@ r"""Smooth by default? The example tasks solved and run in MuJoCo as shipped and
                                         [--torque-rate 10] [--force-shares 40]
 
 For each task file (default: the shipped examples that are not the study's, and ``lietraj init``'s hop
-for ANYmal C, written to OUT/anymal_c_simple-hop.toml) and each variant, the file is copied to
+for ANYmal C, written to OUT/anymal_c_simple-hop.toml; docs/bench-smooth.txt's runs were made before init
+wrote its ``torque_rate``, so its ``shipped`` hop had none) and each variant, the file is copied to
 OUT/VARIANT/ with top-level keys added, and solved with ``nice lietraj solve FILE --simulate --no-viz
 --quiet`` (one at a time). Variants: ``shipped`` (as it is), ``torque`` (``torque_rate`` added, 1/s) and
 ``smooth`` (``torque_rate`` and, where the file has none, ``force_rate``: ``--force-shares`` times a
