@@ -16,7 +16,7 @@ places of :data:`PLACES`::
     start (the start boundary), then per node k:
       node            dynamics
       point           per point, in point order: kinematics, friction, force bound; or clearance
-      interval        (k < N) velocity, base and joint integration
+      interval        (k < N) velocity, base and joint integration, torque rate
       interval_point  (k < N) per point in contact at k and k + 1: no slip, force rate
     end (the target boundary)
 

@@ -350,7 +350,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
     ``take_off`` and ``touch_down`` its forms of a contact point's take-off and touch-down (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
     the file's step and scales the phases' own steps alike (the phase durations must be multiples of them); the
     force-rate bound, given per node, is scaled with it, so
-    that the bound per second is the file's. ``free_durations`` (a fraction, 0 < f < 1) makes every
+    that the bound per second is the file's (the torque-rate bound is per second already). ``free_durations`` (a fraction, 0 < f < 1) makes every
     phase of fixed duration d a decision within d (1 -+ f), at the same node count (the phases with a
     range keep theirs).
     """
