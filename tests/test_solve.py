@@ -12,6 +12,7 @@ import lietraj
 from lietraj import Phase, Target, build_problem, load_robot
 from lietraj.representations import REPRESENTATIONS
 from lietraj.transcription import Transcription
+from lietraj.verify import TOLERANCES
 from lietraj.warmstart import initial_guess
 
 
@@ -176,3 +177,21 @@ def test_warm_start_trajectory_must_fit_the_problem(go2_hop):
     renamed = dataclasses.replace(go2_hop, contact_names=("a", "b", "c", "d"))
     with pytest.raises(ValueError, match="has no contact point FL_contact, FR_contact"):
         guess_from_trajectory(Transcription(longer).layout, renamed)
+
+
+def test_a_torque_rate_bound_holds_in_the_solved_plan(go2_hop):
+    """The Go2 hop loads a joint at 17 effort limits per second without a bound; with torque_rate = 5 (1/s) it
+    converges and verifies (about a second), its stored torques change by at most 5 limits per second, and the
+    verifier's figure says so."""
+    from conftest import go2_hop_problem
+
+    assert go2_hop.verify["torque_rate_share"] > 10.0
+    result = lietraj.solve(dataclasses.replace(go2_hop_problem(), torque_rate=5.0))
+    assert result.converged and result.verify["passed"], (result.message, result.verify["failed"])
+    effort = load_robot("go2").model.effortLimit[6:]
+    steps = np.diff(result.times)[:, None]
+    share = np.abs(np.diff(result.tau, axis=0)) / (steps * effort)
+    assert share.max() <= 5.0 * (1 + 1e-6)
+    mismatch = 2 * TOLERANCES["torque_mismatch"] / (steps.min() * effort.min())  # the verifier's own torques may differ by this
+    assert abs(result.verify["torque_rate_share"] - share.max()) <= mismatch
+    assert result.options["torque_rate"] == 5.0 and go2_hop.options["torque_rate"] is None
