@@ -5,7 +5,7 @@
 Solves each task (se3, its file's formulation) under lietraj's DEFAULT_OPTIONS plus each profile's
 options, one solve at a time, profile after profile for a task, so that the wall times of one task
 are measured back to back. Iterations are the figure to compare; wall times only within one run.
-``--flight`` sets the warm start's flights (``solve(warm_start_flight=...)``; default: still, the study's).
+``--flight`` sets the warm start's flights (``solve(warm_start_flight=...)``; default: the task file's).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main() -> None:
     for task in args.tasks:
         base = None
         for name in args.profiles:
-            r = solve(load_problem(task, args.repr), warm_start_flight=args.flight or "still", **PROFILES[name])
+            r = solve(load_problem(task, args.repr), warm_start_flight=args.flight, **PROFILES[name])
             base = r.wall_time_s if base is None else base
             verified = bool(r.verify.get("passed"))
             print(f"{task:<26} {name:<18} {str(r.converged)[0]:>4} {str(r.task_done)[0]:>4} {str(verified)[0]:>5} "

@@ -56,6 +56,13 @@ def resolve_contact_rows(form: str, n_nodes: int) -> str:
 #: its contact frame's own z axis at the node's warm-start pose).
 WARM_START_CONTACTS = ("stance", "frame")
 
+#: The warm start's flights (nodes with no contact; :func:`lietraj.warmstart.initial_guess`): ``still``,
+#: the study's (the base where the stance puts it, v = 0); ``turning``, the base turning at the orientation
+#: hint's rate (its angular velocity); ``ballistic``, that and the base on the parabola of a free fall from
+#: lift-off to touch-down at the same height, with that fall's velocity (:func:`lietraj.warmstart.ballistic_flights`;
+#: docs/performance.md, "The flips' warm start": ``turning`` takes fewer iterations on the three verified flips).
+WARM_START_FLIGHTS = ("still", "turning", "ballistic")
+
 #: The integration between nodes k and k + 1 over interval k's step h_k: ``euler`` semi-implicit Euler,
 #: v_{k+1} = v_k + hbar_k a_k, x_{k+1} = x_k (+) h_k V_{k+1}, s_{k+1} = s_k + h_k v_{k+1} (the paper's:
 #: v_{k+1} is the velocity over the interval; first order in the configurations); ``trapezoid`` the
@@ -99,7 +106,8 @@ TAKE_OFF_RISE = 1e-3
 
 #: Each option of a :class:`Formulation`, and its forms.
 FORMS = {"force_bound": FORCE_BOUND_FORMS, "dynamics": DYNAMICS_FORMS, "contact_rows": CONTACT_ROW_FORMS,
-         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS, "take_off": TAKE_OFF_FORMS,
+         "integration": INTEGRATION_FORMS, "warm_start_contacts": WARM_START_CONTACTS,
+         "warm_start_flight": WARM_START_FLIGHTS, "take_off": TAKE_OFF_FORMS,
          "touch_down": TOUCH_DOWN_FORMS, "friction_cone": FRICTION_CONE_FORMS}
 
 
@@ -114,7 +122,7 @@ def check_form(option: str, value: str) -> str:
 class Formulation:
     """How the NLP is written (the task is the same): the forms of its rows and of its warm start, each
     one of its tuple's names (:data:`FORCE_BOUND_FORMS`, :data:`DYNAMICS_FORMS`, :data:`CONTACT_ROW_FORMS`,
-    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`TAKE_OFF_FORMS`,
+    :data:`INTEGRATION_FORMS`, :data:`WARM_START_CONTACTS`, :data:`WARM_START_FLIGHTS`, :data:`TAKE_OFF_FORMS`,
     :data:`TOUCH_DOWN_FORMS`, :data:`FRICTION_CONE_FORMS`); ``trapezoid`` needs
     ``dynamics = "node"``."""
 
@@ -123,6 +131,7 @@ class Formulation:
     contact_rows: str = "auto"
     integration: str = "euler"
     warm_start_contacts: str = "stance"
+    warm_start_flight: str = "still"
     take_off: str = "free"
     touch_down: str = "free"
     friction_cone: str = "pyramid"

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .formulation import check_form
 from .problem import Problem
 from .representations.lie import UndefinedPose
 from .result import Result
@@ -130,7 +131,7 @@ def solve(
     print_level: int = 0,
     defaults: dict[str, Any] | None = None,
     verify: bool = True,
-    warm_start_flight: str = "still",
+    warm_start_flight: str | None = None,
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start``: a decision vector, or a trajectory of the same robot
@@ -138,6 +139,8 @@ def solve(
     :func:`~lietraj.run_task` takes it), or None (:func:`initial_guess`).
 
     ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
+    ``warm_start_flight`` replaces the problem's ``formulation.warm_start_flight`` for :func:`initial_guess`'s
+    flights (:data:`~lietraj.formulation.WARM_START_FLIGHTS`); ``result.options`` records the one used.
 
     Ipopt options default to ``defaults``, :data:`DEFAULT_OPTIONS` if None (the study passes
     :data:`STUDY_OPTIONS`); keyword arguments override
@@ -153,8 +156,9 @@ def solve(
         transcription = Transcription(problem)
     elif transcription.problem is not problem:
         raise ValueError("the transcription given is not of this problem")
+    flight = problem.formulation.warm_start_flight if warm_start_flight is None else check_form("warm_start_flight", warm_start_flight)
     if warm_start is None:
-        z0 = initial_guess(transcription.layout, flight=warm_start_flight)
+        z0 = initial_guess(transcription.layout, flight=flight)
     elif isinstance(warm_start, Result):
         z0 = guess_from_trajectory(transcription.layout, warm_start)
     else:
@@ -194,7 +198,8 @@ def solve(
         if previous_handler is not None:
             signal.signal(signal.SIGINT, previous_handler)
     wall = time.perf_counter() - started
-    result = make_result(transcription, nlp, z, info, wall, {**options, "warm_start_flight": warm_start_flight})
+    result = make_result(transcription, nlp, z, info, wall, options)
+    result.options["warm_start_flight"] = flight
     return judge(result, problem, verify=verify)
 
 

@@ -36,6 +36,7 @@ def run_task(
     contact_rows: str | None = None,
     take_off: str | None = None,
     touch_down: str | None = None,
+    warm_start_flight: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
     warm_start: Result | None = None,
@@ -53,6 +54,7 @@ def run_task(
     (:data:`lietraj.problem.INTEGRATION_FORMS`), ``contact_rows`` its contact rows (:data:`lietraj.formulation.CONTACT_ROW_FORMS`;
     ``result.options["contact_rows"]`` records the form the NLP had, ``auto`` resolved), ``take_off`` its form of a point's
     take-off (:data:`lietraj.formulation.TAKE_OFF_FORMS`), ``touch_down`` of its touch-down (:data:`lietraj.formulation.TOUCH_DOWN_FORMS`),
+    ``warm_start_flight`` its warm start's flights (:data:`lietraj.formulation.WARM_START_FLIGHTS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
     (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
@@ -71,7 +73,8 @@ def run_task(
     if refine < 0:
         raise ValueError(f"refine must be >= 0, got {refine}")
     formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, integration=integration,
-                       contact_rows=contact_rows, take_off=take_off, touch_down=touch_down, free_durations=free_durations)
+                       contact_rows=contact_rows, take_off=take_off, touch_down=touch_down, warm_start_flight=warm_start_flight,
+                       free_durations=free_durations)
     problem = load_problem(task, representation, h=h, **formulation)
     source, levels = warm_start, []
     for level in range(refine + 1):
@@ -98,6 +101,7 @@ def run_task(
 #: The formulation options of :func:`run_task` a summary records, with the value a run recorded before the
 #: option existed (those runs used it).
 FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration": "euler", "contact_rows": "all", "take_off": "free", "touch_down": "free", "friction_cone": "pyramid",
+                        "warm_start_flight": "still",
                         "stock_limits": False,
                         "quaternion_sign": "hemisphere", "free_durations": None}
 

@@ -62,7 +62,7 @@ from .task_terrain import read_terrain_table
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "warm_start_flight", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -338,13 +338,14 @@ def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
                  force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
                  contact_rows: str | None = None, take_off: str | None = None, touch_down: str | None = None,
-                 h: float | None = None, free_durations: float | None = None) -> Problem:
+                 warm_start_flight: str | None = None, h: float | None = None, free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
     the node dynamics, ``integration`` its scheme between the nodes, ``contact_rows`` its contact rows,
-    ``take_off`` and ``touch_down`` its forms of a contact point's take-off and touch-down (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
+    ``take_off`` and ``touch_down`` its forms of a contact point's take-off and touch-down, ``warm_start_flight`` its
+    warm start's flights (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
     the file's step and scales the phases' own steps alike (the phase durations must be multiples of them); the
     force-rate bound, given per node, is scaled with it, so
     that the bound per second is the file's. ``free_durations`` (a fraction, 0 < f < 1) makes every
@@ -372,7 +373,8 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         raise ValueError(f"{spec.path}: robot: {error}") from None
     forms = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration),
                                             ("contact_rows", contact_rows), ("take_off", take_off),
-                                            ("touch_down", touch_down)) if value is not None}
+                                            ("touch_down", touch_down), ("warm_start_flight", warm_start_flight))
+             if value is not None}
     try:
         return problem_of(robot, representation, dataclasses.replace(
             spec, formulation=dataclasses.replace(spec.formulation, **forms), **changes))

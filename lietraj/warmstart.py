@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .formulation import WARM_START_FLIGHTS, check_form  # noqa: F401 (WARM_START_FLIGHTS: lietraj.warmstart's name)
 from .layout import Layout
 from .phases import node_steps
 from .problem import Problem
@@ -19,12 +20,6 @@ from .result import Result
 #: ``hemisphere``, w >= 0 at every node; ``continuous``, the sign nearest the node before's along a hint.
 QUATERNION_SIGNS = ("hemisphere", "continuous")
 
-#: The warm start's flights (nodes with no contact; :func:`initial_guess`'s ``flight``): ``still``,
-#: the study's (the base where the stance puts it, v = 0); ``turning``, the base turning at the orientation
-#: hint's rate (its angular velocity); ``ballistic``, that and the base on the parabola of a free fall from
-#: lift-off to touch-down at the same height, with that fall's velocity (:func:`ballistic_flights`;
-#: docs/performance.md, "The flips' warm start": ``turning`` takes fewer iterations on the three verified flips).
-WARM_START_FLIGHTS = ("still", "turning", "ballistic")
 
 
 def ballistic_flights(problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,7 +53,7 @@ def ballistic_flights(problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, quaternion_sign: str = "hemisphere",
-                  flight: str = "still") -> np.ndarray:
+                  flight: str | None = None) -> np.ndarray:
     """The decision vector (n,) of the warm start of ``layout``'s problem, plus N(0, sigma^2) noise drawn
     from ``seed``. The layout is a transcription's (``Transcription(problem).layout``).
 
@@ -75,16 +70,15 @@ def initial_guess(layout: Layout, sigma: float = 0.0, seed: int | None = None, q
     With ``problem.formulation.warm_start_contacts == "frame"`` (the paper's reference code's) instead: each force
     m g / (points in contact) along its contact frame's own z axis at the node's warm-start pose, and
     every contact position at the world's origin (:data:`lietraj.problem.WARM_START_CONTACTS`).
-    With ``flight`` (:data:`WARM_START_FLIGHTS`) ``turning`` the
+    With ``flight`` (:data:`WARM_START_FLIGHTS`; None: the problem's ``formulation.warm_start_flight``) ``turning`` the
     base gets the hint's angular velocity, with ``ballistic`` also each flight's lift and vertical velocity
     (:func:`ballistic_flights`), in the base frame of the interval's first node, and the accelerations
     between those velocities (v_{k+1} = v_k + hbar_k a_k).
     """
     if quaternion_sign not in QUATERNION_SIGNS:
         raise ValueError(f"quaternion_sign must be one of {', '.join(QUATERNION_SIGNS)}, got {quaternion_sign!r}")
-    if flight not in WARM_START_FLIGHTS:
-        raise ValueError(f"flight must be one of {', '.join(WARM_START_FLIGHTS)}, got {flight!r}")
     t, problem = layout, layout.problem
+    flight = problem.formulation.warm_start_flight if flight is None else check_form("warm_start_flight", flight)
     continuous = not (t.rep.double_cover and quaternion_sign == "hemisphere")
     model, rep = t.model, t.rep
     z = np.zeros(t.n_variables)

@@ -64,3 +64,61 @@ def test_flight_is_validated_and_recorded():
     with pytest.raises(ValueError, match="flight must be one of still, turning, ballistic"):
         solve(problem, warm_start_flight="thrown")
     assert solve(problem, warm_start_flight="ballistic", max_iter=1, verify=False).options["warm_start_flight"] == "ballistic"
+
+
+TURNING_HOP = """robot = "go2"
+h = 0.05
+warm_start_flight = "{flight}"
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 0.1
+[[phases]]
+contacts = []
+duration = 0.1
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 0.1
+[orientation_hint]
+phase = 1
+angle = 0.5
+"""
+
+
+def test_task_files_flight_reaches_the_solve_and_the_cli_overrides_it(tmp_path, monkeypatch):
+    """``warm_start_flight`` in a task file: run_task starts from that warm start (the turning one, not the
+    still one), result.options and summary.json record it, and ``lietraj solve --warm-start-flight`` replaces it."""
+    import json
+
+    import lietraj.run
+    from lietraj.cli import main
+    from lietraj.run import run_task
+
+    path = tmp_path / "hop.toml"
+    path.write_text(TURNING_HOP.format(flight="turning"))
+    problem = load_problem(path)
+    assert problem.formulation.warm_start_flight == "turning" and load_problem("walk").formulation.warm_start_flight == "still"
+    layout = Transcription(problem).layout
+    turning, still = initial_guess(layout), initial_guess(layout, flight="still")
+    assert np.array_equal(turning, initial_guess(layout, flight="turning")) and not np.array_equal(turning, still)
+    started_from = []
+    solve_for_real = lietraj.run.solve
+    monkeypatch.setattr(lietraj.run, "solve", lambda problem, guess, **kwargs: started_from.append(guess) or solve_for_real(problem, guess, **kwargs))
+    assert run_task(path, max_iter=1).options["warm_start_flight"] == "turning"
+    assert np.array_equal(started_from[-1], turning)
+    assert run_task(path, warm_start_flight="still", max_iter=1).options["warm_start_flight"] == "still"
+    assert np.array_equal(started_from[-1], still)
+    for extra, recorded in (([], "turning"), (["--warm-start-flight", "still"], "still")):
+        main(["solve", str(path), "--out", str(tmp_path / recorded), "--no-viz", "--quiet", "--max-iter", "1", *extra])
+        assert json.loads((tmp_path / recorded / "summary.json").read_text())["warm_start_flight"] == recorded
+
+
+def test_task_files_bad_flight_is_one_line(tmp_path, capsys):
+    from lietraj.cli import main
+
+    path = tmp_path / "hop.toml"
+    path.write_text(TURNING_HOP.format(flight="thrown"))
+    with pytest.raises(ValueError, match=f"{path}: warm_start_flight must be one of still, turning, ballistic, got 'thrown'"):
+        load_problem(path)
+    assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "warm_start_flight must be one of still, turning, ballistic, got 'thrown'" in err[0]
