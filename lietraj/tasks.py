@@ -50,7 +50,7 @@ import numpy as np
 
 import pinocchio as pin
 
-from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, read_flip_table, split_phases
+from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, has_flat_feet, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import Problem, problem_of
@@ -183,8 +183,10 @@ def read_task(task: str | Path) -> TaskSpec:
     file.check_keys(raw, _TOP_KEYS, _REQUIRED)
     phases = read_phases(file, raw["phases"])
     file_phases, pieces, flip = len(phases), [[i] for i in range(len(phases))], None
+    robot = read_robot(file, raw["robot"])
     if "flip" in raw:
-        flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number)
+        groups = robot.contacts if isinstance(robot, RobotSpec) else file.made(robot_groups, robot)
+        flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number, has_flat_feet(groups))
         raw = flip_keys(flip, raw)
         phases, pieces = split_phases(phases, flip, file.number(raw["h"], "h", positive=True), file.fail)
     options: dict[str, Any] = {}
@@ -212,7 +214,7 @@ def read_task(task: str | Path) -> TaskSpec:
         name=path.stem,
         path=path,
         description=str(raw.get("description", "")),
-        robot=read_robot(file, raw["robot"]),
+        robot=robot,
         h=file.number(raw["h"], "h", positive=True),
         phases=tuple(phases),
         target=read_target(file, raw),
@@ -315,6 +317,14 @@ def read_robot(file: TaskFile, value: Any) -> str | RobotSpec:
     if not isinstance(value, str):
         file.fail(f"robot must be a robot's name or a [robot] table, got {value!r}")
     return value
+
+
+def robot_groups(name: str) -> dict[str, tuple[str, ...]]:
+    """A named robot's contact groups (a [flip]'s defaults depend on its feet)."""
+    try:
+        return load_robot(name).contact_groups
+    except ValueError as error:
+        raise ValueError(f"robot: {error}") from None
 
 
 def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
