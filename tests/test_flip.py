@@ -25,30 +25,40 @@ def flip_file(tmp_path, flip='axis = "pitch"\nturns = -1', top="", stance=1.0, f
 
 
 def test_flip_table_generates_the_rows_steps_hint_and_success(tmp_path):
-    """The defaults: steps 0.05 / 0.025 (0.3 s on either side) / 0.0125 in flight, the stances split where the
-    step changes, the upside-down row at the flight's middle node, the flip plane, the success check and a
-    turn of -2 pi over the flight in the warm start, every joint origin but a flat foot's leg's above the ground,
-    w_a = 1e-6."""
+    """The defaults of flat feet (tiny's two-point feet, as the G1's four corners): steps 0.05 / 0.02 (0.3 s on
+    either side and in flight), the stances split where the step changes, the turning warm start, the
+    upside-down row at the flight's middle node, the flip plane, the success check and a turn of -2 pi over the
+    flight in the warm start, every joint origin but a flat foot's leg's above the ground, w_a = 1e-6."""
     spec = read_task(flip_file(tmp_path))
     assert [(bool(p.contacts), p.duration, p.h) for p in spec.phases] == [
-        (True, 0.7, 0.05), (True, 0.3, 0.025), (False, 0.4, 0.0125), (True, 0.3, 0.025), (True, 0.7, 0.05)]
+        (True, 0.7, 0.05), (True, 0.3, 0.02), (False, 0.4, 0.02), (True, 0.3, 0.02), (True, 0.7, 0.05)]
     assert spec.h == 0.05 and spec.upside_down_phase == 2 and spec.flip_tilt == 0.26
     assert spec.hint == HintSpec(2, -2 * np.pi, (0.0, 1.0, 0.0)) and spec.success.flip_axis == (0.0, 1.0, 0.0)
     assert spec.body_clearance is None and spec.costs == Costs(w_a=1e-6) and spec.formulation.contact_rows == "independent"
+    assert spec.flip.flat_feet and spec.formulation.warm_start_flight == "turning"
     problem = load_problem(flip_file(tmp_path))
     flight = [k for k, active in enumerate(problem.schedule) if not active]
-    assert flight == list(range(26, 58)) and problem.upside_down_nodes == (42,)
-    assert np.allclose(problem.steps, [0.05] * 14 + [0.025] * 12 + [0.0125] * 32 + [0.025] * 12 + [0.05] * 14)
-    assert problem.flip_plane == ((0.0, 1.0, 0.0), 0.26) and problem.orientation_hint.first == 26
+    assert flight == list(range(29, 49)) and problem.upside_down_nodes == (39,)
+    assert np.allclose(problem.steps, [0.05] * 14 + [0.02] * 50 + [0.05] * 14)
+    assert problem.flip_plane == ((0.0, 1.0, 0.0), 0.26) and problem.orientation_hint.first == 29
     assert problem.clearance_points == ("root_joint_origin", "shoulder_origin")  # not the legs of the flat feet (toe, heel)
 
 
+def test_point_feet_keep_the_verified_flips_steps_and_still_warm_start(tmp_path):
+    """The Go2's point feet: 0.025 s for 0.3 s on either side, 0.0125 s in flight, the study's still warm start."""
+    spec = read_task(flip_file(tmp_path, robot="go2", feet='["FL_foot", "FR_foot", "RL_foot", "RR_foot"]'))
+    assert [(bool(p.contacts), p.duration, p.h) for p in spec.phases] == [
+        (True, 0.7, 0.05), (True, 0.3, 0.025), (False, 0.4, 0.0125), (True, 0.3, 0.025), (True, 0.7, 0.05)]
+    assert not spec.flip.flat_feet and spec.formulation.warm_start_flight == "still"
+
+
 def test_flip_table_builds_the_hand_written_g1_back_flip(tmp_path):
-    """With the old file's own w_q and clearance, the table builds the problem the hand-written
+    """With the old file's own w_q, clearance, steps and warm start, the table builds the problem the hand-written
     g1-backflip-verified (before [flip]) stated: its steps, schedule, rows and hint."""
     limits = ('[joint_limits]\n"*_ankle_*_joint" = { effort = 50.0, velocity = 37.0 }\n'
               '"waist_roll_joint" = { effort = 50.0, velocity = 37.0 }\n"waist_pitch_joint" = { effort = 50.0, velocity = 37.0 }\n')
-    table = load_problem(flip_file(tmp_path, robot="g1", top='w_q = 1e-9\nbody_clearance = ["*_elbow_joint", "*_wrist_*"]', extra=limits))
+    table = load_problem(flip_file(tmp_path, robot="g1", flip='axis = "pitch"\nturns = -1\nflight_step = 0.0125\naround_steps = [[0.3, 0.025]]',
+                                   top='w_q = 1e-9\nbody_clearance = ["*_elbow_joint", "*_wrist_*"]\nwarm_start_flight = "still"', extra=limits))
     phases = "".join(f"[[phases]]\ncontacts = {FEET if contact else '[]'}\nduration = {duration}\nh = {h}\n" for contact, duration, h in
                      ((1, 0.5, 0.05), (1, 0.2, 0.05), (1, 0.3, 0.025), (0, 0.4, 0.0125), (1, 0.3, 0.025), (1, 0.7, 0.05)))
     old = tmp_path / "old.toml"
@@ -64,7 +74,7 @@ def test_flip_table_builds_the_hand_written_g1_back_flip(tmp_path):
 
 
 def test_keys_the_file_sets_override_the_flip(tmp_path):
-    top = ('h = 0.04\nflip_tilt = 0.2\nw_a = 1e-4\nbody_clearance = false\ncontact_rows = "all"\nupside_down_phase = 0\n'
+    top = ('h = 0.04\nflip_tilt = 0.2\nw_a = 1e-4\nbody_clearance = false\ncontact_rows = "all"\nupside_down_phase = 0\nwarm_start_flight = "ballistic"\n'
            '[orientation_hint]\nphase = 1\nangle = 1.0\n[success]\nflip_axis = [1.0, 0.0, 0.0]\n')
     path = flip_file(tmp_path, flip='axis = [0.0, 2.0, 0.0]\nturns = 1\nflight_step = 0.02\naround_steps = [[0.12, 0.01], [0.2, 0.02]]',
                      stance=0.4)
@@ -74,7 +84,7 @@ def test_keys_the_file_sets_override_the_flip(tmp_path):
     assert [(p.duration, p.h) for p in spec.phases] == [(0.4, 0.1), (0.4, 0.02), (0.12, 0.01), (0.2, 0.02), (0.08, 0.04)]
     assert (spec.h, spec.flip_tilt, spec.costs.w_a, spec.body_clearance, spec.formulation.contact_rows) == (0.04, 0.2, 1e-4, False, "all")
     assert spec.upside_down_phase == 0 and spec.hint == HintSpec(1, 1.0) and spec.success.flip_axis == (1.0, 0.0, 0.0)
-    assert spec.flip.axis == (0.0, 1.0, 0.0) and spec.flip.angle == 2 * np.pi
+    assert spec.flip.axis == (0.0, 1.0, 0.0) and spec.flip.angle == 2 * np.pi and spec.formulation.warm_start_flight == "ballistic"
 
 
 def test_no_bands_around_the_flight_make_one_step_outside_it(tmp_path):
