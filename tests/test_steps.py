@@ -142,7 +142,7 @@ def test_the_verified_side_flip_passes_every_check_in_one_command():
 
 def test_the_verified_back_flip_passes_every_check_in_one_command():
     """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
-    settings (about 200 s, 189 iterations): converged, a full turn about the pitch axis, and every check of the verifier."""
+    settings (about 90 s, 106 iterations): converged, a full turn about the pitch axis, and every check of the verifier."""
     result = lietraj.run_task("g1-backflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
