@@ -5,7 +5,7 @@
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
 turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
 run unless named, is ANYmal C with its joints' speed limit raised to 30 rad/s), then solved
-with ``lietraj solve FILE --no-viz --quiet`` (seed 0: the plain warm start; seeds 1 and 2: ``--sigma 1e-3``) and,
+with ``lietraj solve FILE --no-viz --quiet`` (seed 0: the task's warm start, for the G1 ``[flip]``'s turning one; seeds 1 and 2: ``--sigma 1e-3``) and,
 with ``--simulate``, run in MuJoCo under the default controller. One line per solve: converged, task done,
 verified, executed (or not run), iterations, the solve's wall time and the first failure. The files are kept
 in ``--out`` (default runs/flips). Wall times compare only within one run.
