@@ -51,7 +51,7 @@ import numpy as np
 
 import pinocchio as pin
 
-from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, read_flip_table, split_phases
+from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, has_flat_feet, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import Problem, problem_of
@@ -63,7 +63,7 @@ from .task_terrain import read_terrain_table
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "warm_start_flight", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -184,8 +184,10 @@ def read_task(task: str | Path) -> TaskSpec:
     file.check_keys(raw, _TOP_KEYS, _REQUIRED)
     phases = read_phases(file, raw["phases"])
     file_phases, pieces, flip = len(phases), [[i] for i in range(len(phases))], None
+    robot = read_robot(file, raw["robot"])
     if "flip" in raw:
-        flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number)
+        groups = robot.contacts if isinstance(robot, RobotSpec) else file.made(robot_groups, robot)
+        flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number, has_flat_feet(groups))
         raw = flip_keys(flip, raw)
         phases, pieces = split_phases(phases, flip, file.number(raw["h"], "h", positive=True), file.fail)
     options: dict[str, Any] = {}
@@ -215,7 +217,7 @@ def read_task(task: str | Path) -> TaskSpec:
         name=path.stem,
         path=path,
         description=str(raw.get("description", "")),
-        robot=read_robot(file, raw["robot"]),
+        robot=robot,
         h=file.number(raw["h"], "h", positive=True),
         phases=tuple(phases),
         target=read_target(file, raw),
@@ -320,6 +322,14 @@ def read_robot(file: TaskFile, value: Any) -> str | RobotSpec:
     return value
 
 
+def robot_groups(name: str) -> dict[str, tuple[str, ...]]:
+    """A named robot's contact groups (a [flip]'s defaults depend on its feet)."""
+    try:
+        return load_robot(name).contact_groups
+    except ValueError as error:
+        raise ValueError(f"robot: {error}") from None
+
+
 def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
     """The ``[joint_limits]`` table: joint name (or pattern) = { effort, velocity, lower, upper }."""
     if not isinstance(table, dict):
@@ -341,13 +351,14 @@ def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
                  force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
                  contact_rows: str | None = None, take_off: str | None = None, touch_down: str | None = None,
-                 h: float | None = None, free_durations: float | None = None) -> Problem:
+                 warm_start_flight: str | None = None, h: float | None = None, free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
     the node dynamics, ``integration`` its scheme between the nodes, ``contact_rows`` its contact rows,
-    ``take_off`` and ``touch_down`` its forms of a contact point's take-off and touch-down (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
+    ``take_off`` and ``touch_down`` its forms of a contact point's take-off and touch-down, ``warm_start_flight`` its
+    warm start's flights (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
     the file's step and scales the phases' own steps alike (the phase durations must be multiples of them); the
     force-rate bound, given per node, is scaled with it, so
     that the bound per second is the file's (the torque-rate bound is per second already). ``free_durations`` (a fraction, 0 < f < 1) makes every
@@ -375,7 +386,8 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         raise ValueError(f"{spec.path}: robot: {error}") from None
     forms = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration),
                                             ("contact_rows", contact_rows), ("take_off", take_off),
-                                            ("touch_down", touch_down)) if value is not None}
+                                            ("touch_down", touch_down), ("warm_start_flight", warm_start_flight))
+             if value is not None}
     try:
         return problem_of(robot, representation, dataclasses.replace(
             spec, formulation=dataclasses.replace(spec.formulation, **forms), **changes))
