@@ -42,16 +42,16 @@ from __future__ import annotations
 import dataclasses
 import importlib.resources
 import tomllib
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 
 import pinocchio as pin
 
-from .flip import FAR_STEP, Flip, flip_clearance, flip_keys, has_flat_feet, read_flip_table, split_phases
+from .flip import FAR_STEP, Flip, flip_keys, has_flat_feet, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import Problem, problem_of
@@ -59,6 +59,7 @@ from .problem_spec import HintSpec, ProblemSpec, SuccessSpec
 from .representations import takes_representation
 from .robot_spec import RobotSpec, build_robot, read_robot_table
 from .robots import JointLimits, load_robot
+from .task_file import TaskFile
 from .task_terrain import read_terrain_table
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
@@ -127,50 +128,6 @@ class TaskSpec(ProblemSpec):
         return float(sum(phase.nominal_duration for phase in self.phases))
 
 
-@dataclass(frozen=True)
-class TaskFile:
-    """The checks of one task file's values: each error is one line that names the file and the key."""
-
-    path: Path
-
-    def fail(self, message: str) -> NoReturn:
-        raise ValueError(f"{self.path}: {message}")
-
-    def check_keys(self, table: dict, allowed: set[str], required: Iterable[str], where: str = "") -> None:
-        """Fail on a key of ``table`` not in ``allowed`` or a ``required`` one missing (``where``: the table's prefix)."""
-        for key in table:
-            if key not in allowed:
-                self.fail(f"{where}unknown key {key!r} (allowed: {', '.join(sorted(allowed))})")
-        for key in required:
-            if key not in table:
-                self.fail(f"{where}missing key {key!r}")
-
-    def number(self, value: Any, key: str, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(f"{key} must be a number, got {value!r}")
-        if positive and not value > 0:
-            self.fail(f"{key} must be positive, got {value}")
-        return float(value)
-
-    def pair(self, value: Any, key: str, positive: bool = False) -> tuple[float, float]:
-        """A [lower, upper] list of two numbers."""
-        if not isinstance(value, list) or len(value) != 2:
-            self.fail(f"{key} must be a number or a list [lower, upper], got {value!r}")
-        return self.number(value[0], key, positive), self.number(value[1], key, positive)
-
-    def vector(self, value: Any, key: str) -> tuple[float, float, float]:
-        if not isinstance(value, list) or len(value) != 3:
-            self.fail(f"{key} must be a list of 3 numbers, got {value!r}")
-        return tuple(self.number(v, key) for v in value)
-
-    def made(self, make: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-        """``make(*args, **kwargs)``, its ValueError (an option object's check) named with the file."""
-        try:
-            return make(*args, **kwargs)
-        except ValueError as error:
-            self.fail(str(error))
-
-
 def read_task(task: str | Path) -> TaskSpec:
     """Parse and validate a task file; errors name the file and the key."""
     path = task_path(task)
@@ -183,7 +140,7 @@ def read_task(task: str | Path) -> TaskSpec:
     file = TaskFile(path)
     file.check_keys(raw, _TOP_KEYS, _REQUIRED)
     phases = read_phases(file, raw["phases"])
-    file_phases, pieces, flip = len(phases), [[i] for i in range(len(phases))], None
+    pieces, flip = [[i] for i in range(len(phases))], None
     robot = read_robot(file, raw["robot"])
     if "flip" in raw:
         groups = robot.contacts if isinstance(robot, RobotSpec) else file.made(robot_groups, robot)

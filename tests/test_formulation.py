@@ -163,8 +163,6 @@ def test_ablation_report_and_the_study_tables_keep_to_the_study_formulation(tmp_
 def test_on_ground_take_off_keeps_each_foot_on_the_ground_at_its_first_node_off_it():
     """Under take_off = "on_ground" the Go2 hop's feet are within TAKE_OFF_RISE of the ground at the first flight
     node (bounded rows there, unbounded elsewhere); under "free", the paper's, they are centimetres up."""
-    import dataclasses
-
     import lietraj
     from lietraj.formulation import TAKE_OFF_RISE
 
