@@ -12,6 +12,7 @@ from lietraj.phases import node_steps
 from lietraj.tasks import load_problem
 from lietraj.transcription import Transcription
 from lietraj.warmstart import ballistic_flights, initial_guess
+from test_terrain import GO2_HOP
 
 
 @pytest.fixture(scope="module")
@@ -66,22 +67,8 @@ def test_flight_is_validated_and_recorded():
     assert solve(problem, warm_start_flight="ballistic", max_iter=1, verify=False).options["warm_start_flight"] == "ballistic"
 
 
-TURNING_HOP = """robot = "go2"
-h = 0.05
-warm_start_flight = "{flight}"
-[[phases]]
-contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
-duration = 0.1
-[[phases]]
-contacts = []
-duration = 0.1
-[[phases]]
-contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
-duration = 0.1
-[orientation_hint]
-phase = 1
-angle = 0.5
-"""
+# the terrain tests' Go2 hop, its flight warm start named (a str.format field) and a turn to follow
+TURNING_HOP = GO2_HOP.replace("h = 0.02", 'h = 0.02\nwarm_start_flight = "{flight}"') + "[orientation_hint]\nphase = 1\nangle = 0.5\n"
 
 
 def test_task_files_flight_reaches_the_solve_and_the_cli_overrides_it(tmp_path, monkeypatch):
