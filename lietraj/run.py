@@ -37,6 +37,7 @@ def run_task(
     take_off: str | None = None,
     touch_down: str | None = None,
     warm_start_flight: str | None = None,
+    warm_start_contacts: str | None = None,
     stock_limits: bool = False,
     quaternion_sign: str = "hemisphere",
     warm_start: Result | None = None,
@@ -54,7 +55,8 @@ def run_task(
     (:data:`lietraj.problem.INTEGRATION_FORMS`), ``contact_rows`` its contact rows (:data:`lietraj.formulation.CONTACT_ROW_FORMS`;
     ``result.options["contact_rows"]`` records the form the NLP had, ``auto`` resolved), ``take_off`` its form of a point's
     take-off (:data:`lietraj.formulation.TAKE_OFF_FORMS`), ``touch_down`` of its touch-down (:data:`lietraj.formulation.TOUCH_DOWN_FORMS`),
-    ``warm_start_flight`` its warm start's flights (:data:`lietraj.formulation.WARM_START_FLIGHTS`),
+    ``warm_start_flight`` its warm start's flights (:data:`lietraj.formulation.WARM_START_FLIGHTS`), ``warm_start_contacts``
+    its warm start's contact positions and forces (:data:`lietraj.formulation.WARM_START_CONTACTS`),
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
     (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
@@ -74,6 +76,7 @@ def run_task(
         raise ValueError(f"refine must be >= 0, got {refine}")
     formulation = dict(stock_limits=stock_limits, force_bound=force_bound, dynamics=dynamics, integration=integration,
                        contact_rows=contact_rows, take_off=take_off, touch_down=touch_down, warm_start_flight=warm_start_flight,
+                       warm_start_contacts=warm_start_contacts,
                        free_durations=free_durations)
     problem = load_problem(task, representation, h=h, **formulation)
     source, levels = warm_start, []

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from .formulation import CONTACT_ROW_FORMS, TAKE_OFF_FORMS, TOUCH_DOWN_FORMS, WARM_START_FLIGHTS
+from .formulation import CONTACT_ROW_FORMS, TAKE_OFF_FORMS, TOUCH_DOWN_FORMS, WARM_START_CONTACTS, WARM_START_FLIGHTS
 from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, INTEGRATION_FORMS
 from .representations import REPRESENTATIONS
 from .verdicts import EXIT_CODES, SOLVE_EXITS, exit_codes_help, format_summary, has_flight, verdict_line
@@ -57,6 +57,10 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
     solve.add_argument("--warm-start-flight", default=None, choices=list(WARM_START_FLIGHTS),
                        help="the warm start's flights: still (the base at the stance's pose, v = 0), turning (at the orientation hint's "
                             "rate) or ballistic (also on a free fall's parabola) (default: the task file's, else still)")
+    solve.add_argument("--warm-start-contacts", default=None, choices=list(WARM_START_CONTACTS),
+                       help="the warm start's contacts: stance (each point where the start stance puts it, m g / n along the "
+                            "world's z) or frame (at the origin, along each contact frame's z: the paper's reference code's) "
+                            "(default: the task file's, else stance)")
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--free-durations", type=float, default=None, metavar="F",
                        help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
@@ -85,6 +89,7 @@ def run_solve(args: argparse.Namespace) -> int:
     formulation = dict(stock_limits=args.stock_limits, force_bound=args.force_bound, dynamics=args.dynamics,
                        integration=args.integration, contact_rows=args.contact_rows, take_off=args.take_off,
                        touch_down=args.touch_down, warm_start_flight=args.warm_start_flight,
+                       warm_start_contacts=args.warm_start_contacts,
                        free_durations=args.free_durations)
     if args.refine < 0:
         raise ValueError(f"--refine must be at least 0, got {args.refine}")

@@ -308,14 +308,15 @@ def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
 def load_problem(task: str | Path, representation: str = "se3", *, stock_limits: bool = False,
                  force_bound: str | None = None, dynamics: str | None = None, integration: str | None = None,
                  contact_rows: str | None = None, take_off: str | None = None, touch_down: str | None = None,
-                 warm_start_flight: str | None = None, h: float | None = None, free_durations: float | None = None) -> Problem:
+                 warm_start_flight: str | None = None, warm_start_contacts: str | None = None, h: float | None = None,
+                 free_durations: float | None = None) -> Problem:
     """The problem of a study task (by name, e.g. "backflip") or of your own task file, in a representation.
 
     ``stock_limits`` ignores the file's ``[joint_limits]`` (the URDF's limits as they are);
     ``force_bound`` replaces the file's form of the force bound, ``dynamics`` its form of
     the node dynamics, ``integration`` its scheme between the nodes, ``contact_rows`` its contact rows,
     ``take_off`` and ``touch_down`` its forms of a contact point's take-off and touch-down, ``warm_start_flight`` its
-    warm start's flights (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
+    warm start's flights, ``warm_start_contacts`` its warm start's contact positions and forces (:data:`~lietraj.formulation.FORMS`). ``h`` replaces
     the file's step and scales the phases' own steps alike (the phase durations must be multiples of them); the
     force-rate bound, given per node, is scaled with it, so
     that the bound per second is the file's (the torque-rate bound is per second already). ``free_durations`` (a fraction, 0 < f < 1) makes every
@@ -343,7 +344,8 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
         raise ValueError(f"{spec.path}: robot: {error}") from None
     forms = {key: value for key, value in (("force_bound", force_bound), ("dynamics", dynamics), ("integration", integration),
                                             ("contact_rows", contact_rows), ("take_off", take_off),
-                                            ("touch_down", touch_down), ("warm_start_flight", warm_start_flight))
+                                            ("touch_down", touch_down), ("warm_start_flight", warm_start_flight),
+                                            ("warm_start_contacts", warm_start_contacts))
              if value is not None}
     try:
         return problem_of(robot, representation, dataclasses.replace(

@@ -135,6 +135,28 @@ def test_warm_start_contacts(tmp_path):
         load_problem(path)
 
 
+def test_warm_start_contacts_is_an_override_of_load_problem_run_task_and_the_cli(tmp_path, monkeypatch):
+    """``warm_start_contacts`` replaces the task file's (handstand.toml's "frame") in load_problem, in run_task's warm
+    start, in result.options, and from ``lietraj solve --warm-start-contacts``; a bad value is one clear error."""
+    import lietraj.run
+    from lietraj.cli import main
+    from lietraj.run import run_task
+
+    assert load_problem("handstand", warm_start_contacts="stance").formulation.warm_start_contacts == "stance"
+    with pytest.raises(ValueError, match="warm_start_contacts must be one of stance, frame"):
+        load_problem("handstand", warm_start_contacts="zero")
+    stance = load_problem("handstand", warm_start_contacts="stance")
+    started_from, options = [], []
+    solve_for_real = lietraj.run.solve
+    monkeypatch.setattr(lietraj.run, "solve", lambda problem, guess, **kwargs: started_from.append(guess) or solve_for_real(problem, guess, **kwargs))
+    monkeypatch.setattr(lietraj.run, "judge", lambda result, problem: options.append(result.options) or result)
+    run_task("handstand", warm_start_contacts="stance", max_iter=1)
+    assert np.array_equal(started_from[-1], initial_guess(Transcription(stance).layout))
+    assert options[-1]["warm_start_contacts"] == "stance"
+    main(["solve", "handstand", "--warm-start-contacts", "stance", "--max-iter", "1", "--no-viz", "--quiet", "--out", str(tmp_path)])
+    assert options[-1]["warm_start_contacts"] == "stance"
+
+
 def _run(task, rep, form, stock, iterations, converged=True, dynamics=None, verified=False):
     extra = {} if dynamics is None else {"dynamics": dynamics}  # rows from before the option do not say
     return dict(task=task, representation=rep, sigma=0.0, seed=0, options_hash=f"{form}{stock}{dynamics}", run_status="ok",
