@@ -26,7 +26,9 @@ def add_simulate_parser(commands) -> None:
         epilog=exit_codes_help(SIMULATE_EXITS), formatter_class=argparse.RawDescriptionHelpFormatter)
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
     simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
-                          help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics; lqr: plan torques and time-varying LQR feedback along the plan (default {DEFAULT_CONTROLLER})")
+                          help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics; lqr: plan torques and "
+                               "time-varying LQR feedback along the plan; lqr-balance: the LQR until the last touch-down, then balance; "
+                               f"auto: lqr-balance on a plan that leaves the ground at rest, else balance (default {DEFAULT_CONTROLLER})")
     simulate.add_argument("--frequency", type=float, default=None, metavar="HZ",
                           help="bandwidth of the PD loops (default: track 10 Hz on the joints, balance 5 Hz on the base and joints)")
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the PD loops (default 1)")
@@ -87,8 +89,11 @@ def run_simulate_command(args) -> int:
     if args.json:
         print(json.dumps(report.summary(), indent=1))
     else:
+        pd = f"PD at {'its default' if args.frequency is None else f'{args.frequency:g} Hz'}, damping ratio {damping:g}"
+        feedback = {"lqr": "gains from MuJoCo's linearisation along the plan",
+                    "lqr-balance": "the LQR's gains, then the balance controller's PD at its default"}.get(report.controller, pd)
         print(f"{args.trajectory}: controller every {args.dt * 1e3:g} ms, MuJoCo every {report.figures['dt_s'] / report.figures['substeps'] * 1e3:g} ms, "
-              f"{report.controller or controller} controller, PD at {'its default' if args.frequency is None else f'{args.frequency:g} Hz'}, damping ratio {damping:g}")
+              f"{report.controller or controller} controller, {feedback}")
         print(format_report(report))
     return 0 if report.executed else 5
 
