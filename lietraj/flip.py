@@ -7,8 +7,8 @@ the file leaves the key out, and :func:`flip_clearance` the joints kept above th
 :func:`split_phases` gives every phase without its own ``h`` its steps: fine in the flight, finer near
 take-off and touch-down, the task's ``h`` (default :data:`FAR_STEP`) further out, splitting a phase where
 its step changes. The defaults are the three verified flips' (docs/guide/task-files.md, ``[flip]``, says
-why); a robot with flat feet (the G1) gets :data:`FLAT_FEET_STEPS` and :data:`FLAT_FEET_TASK_DEFAULTS`
-instead (:func:`has_flat_feet`).
+why); a robot with flat feet (the G1, :func:`has_flat_feet`) and a flip about the roll axis (a side flip) get
+:data:`EVEN_STEPS` and :data:`EVEN_STEPS_TASK_DEFAULTS` instead (:func:`takes_even_steps`).
 """
 
 from __future__ import annotations
@@ -28,29 +28,31 @@ AROUND_STEPS = ((0.3, 0.025),)
 FAR_STEP = 0.05
 #: The top-level keys a flip sets where the file does not (the index keys are filled in by :func:`flip_keys`).
 TASK_DEFAULTS = {"flip_tilt": 0.26, "w_a": 1e-6, "contact_rows": "independent"}
-#: A flip of a robot with flat feet (:func:`has_flat_feet`): its flight step and bands, one step of 0.02 s over the
-#: flight and 0.3 s on either side, so that the step does not change at the take-off or touch-down, and the warm
-#: start's base turning at the hint's rate. With them the G1's back, front and side flips verify in 106 to 185
-#: iterations at seeds 0, 1, 2; with the defaults above its front and side flips fail ``com_acceleration`` at the
-#: take-off, where the step halves. The same change leaves the Solo-12 back-flip unconverged at 200 iterations
+#: A flip of a robot with flat feet (:func:`has_flat_feet`), or about the roll axis (:func:`takes_even_steps`): its
+#: flight step and bands, one step of 0.02 s over the flight and 0.3 s on either side, so that the step does not
+#: change at the take-off or touch-down, and the warm start's base turning at the hint's rate. With them the G1's
+#: back, front and side flips verify in 106 to 185 iterations at seeds 0, 1, 2, the Go2's side flip in 34 to 36 and
+#: the Solo-12's in 60 to 86; with the defaults above the G1 front and side flips fail ``com_acceleration`` at the
+#: take-off, where the step halves, and so does the Go2 side flip, by under 1 %. The same change leaves the Solo-12
+#: back-flip unconverged at 200 iterations, so pitch flips on point feet keep the defaults above
 #: (docs/verification.md, "The flip matrix").
-FLAT_FEET_STEPS = (0.02, ((0.3, 0.02),))
-FLAT_FEET_TASK_DEFAULTS = {"warm_start_flight": "turning"}
+EVEN_STEPS = (0.02, ((0.3, 0.02),))
+EVEN_STEPS_TASK_DEFAULTS = {"warm_start_flight": "turning"}
 
 
 @dataclass(frozen=True)
 class Flip:
     """One turn (``turns`` +-1, by the right-hand rule) about the world ``axis`` (unit) over the flight
     phase ``phase`` (an index of the file's phases), with the step ``flight_step`` in it and the
-    ``around_steps`` bands (seconds, step) on either side; ``flat_feet``: the robot's feet are flat
-    (:func:`has_flat_feet`), which picks the defaults."""
+    ``around_steps`` bands (seconds, step) on either side; ``even_steps``: the defaults were
+    :data:`EVEN_STEPS` and :data:`EVEN_STEPS_TASK_DEFAULTS` (:func:`takes_even_steps`)."""
 
     phase: int
     axis: tuple[float, float, float]
     turns: int
     flight_step: float = FLIGHT_STEP
     around_steps: tuple[tuple[float, float], ...] = AROUND_STEPS
-    flat_feet: bool = False
+    even_steps: bool = False
 
     @property
     def angle(self) -> float:
@@ -63,10 +65,16 @@ def has_flat_feet(contact_groups: Mapping[str, Sized]) -> bool:
     return any(len(points) > 1 for points in contact_groups.values())
 
 
+def takes_even_steps(axis: tuple[float, float, float], flat_feet: bool) -> bool:
+    """Whether a flip about ``axis`` (unit, world) gets :data:`EVEN_STEPS`: a robot with flat feet, or an axis nearer
+    the roll axis (x) than the pitch axis (y)."""
+    return flat_feet or abs(axis[0]) > abs(axis[1])
+
+
 def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], None], check_keys: Callable,
                     number: Callable, flat_feet: bool = False) -> Flip:
-    """The ``[flip]`` table, checked against the file's phases, its step defaults by ``flat_feet``; errors go
-    through ``fail`` (one line each)."""
+    """The ``[flip]`` table, checked against the file's phases, its step defaults by ``flat_feet`` and the axis
+    (:func:`takes_even_steps`); errors go through ``fail`` (one line each)."""
     if not isinstance(table, dict):
         fail("flip must be a table ([flip])")
     check_keys(table, _FLIP_KEYS, ("axis", "turns"), "flip: ")
@@ -99,13 +107,14 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
     turns = table["turns"]
     if turns not in (1, -1) or isinstance(turns, bool):
         fail(f"flip.turns must be 1 or -1 (one turn, its sign by the right-hand rule about the axis), got {turns!r}")
-    default_flight, default_around = FLAT_FEET_STEPS if flat_feet else (FLIGHT_STEP, AROUND_STEPS)
+    even = takes_even_steps(axis, flat_feet)
+    default_flight, default_around = EVEN_STEPS if even else (FLIGHT_STEP, AROUND_STEPS)
     flight_step = number(table.get("flight_step", default_flight), "flip.flight_step", positive=True)
     around = table.get("around_steps", [list(band) for band in default_around])
     if not isinstance(around, list) or not all(isinstance(band, list) and len(band) == 2 for band in around):
         fail(f"flip.around_steps must be a list of [seconds, step] pairs, got {around!r}")
     around = tuple((number(s, "flip.around_steps", positive=True), number(h, "flip.around_steps", positive=True)) for s, h in around)
-    return Flip(index, axis, int(turns), flight_step, around, flat_feet)
+    return Flip(index, axis, int(turns), flight_step, around, even)
 
 
 def flip_keys(flip: Flip, raw: dict) -> dict:
@@ -113,7 +122,7 @@ def flip_keys(flip: Flip, raw: dict) -> dict:
     success = raw.get("success", {})
     if isinstance(success, dict) and "flip_axis" not in success:
         success = {**success, "flip_axis": list(flip.axis)}
-    generated = {**TASK_DEFAULTS, **(FLAT_FEET_TASK_DEFAULTS if flip.flat_feet else {}), "upside_down_phase": flip.phase,
+    generated = {**TASK_DEFAULTS, **(EVEN_STEPS_TASK_DEFAULTS if flip.even_steps else {}), "upside_down_phase": flip.phase,
                  "orientation_hint": {"phase": flip.phase, "axis": list(flip.axis), "angle": flip.angle}}
     return {**generated, **raw, "success": success}
 

@@ -35,7 +35,7 @@ def test_flip_table_generates_the_rows_steps_hint_and_success(tmp_path):
     assert spec.h == 0.05 and spec.upside_down_phase == 2 and spec.flip_tilt == 0.26
     assert spec.hint == HintSpec(2, -2 * np.pi, (0.0, 1.0, 0.0)) and spec.success.flip_axis == (0.0, 1.0, 0.0)
     assert spec.body_clearance is None and spec.costs == Costs(w_a=1e-6) and spec.formulation.contact_rows == "independent"
-    assert spec.flip.flat_feet and spec.formulation.warm_start_flight == "turning"
+    assert spec.flip.even_steps and spec.formulation.warm_start_flight == "turning"
     problem = load_problem(flip_file(tmp_path))
     flight = [k for k, active in enumerate(problem.schedule) if not active]
     assert flight == list(range(29, 49)) and problem.upside_down_nodes == (39,)
@@ -44,12 +44,19 @@ def test_flip_table_generates_the_rows_steps_hint_and_success(tmp_path):
     assert problem.clearance_points == ("root_joint_origin", "shoulder_origin")  # not the legs of the flat feet (toe, heel)
 
 
-def test_point_feet_keep_the_verified_flips_steps_and_still_warm_start(tmp_path):
-    """The Go2's point feet: 0.025 s for 0.3 s on either side, 0.0125 s in flight, the study's still warm start."""
-    spec = read_task(flip_file(tmp_path, robot="go2", feet='["FL_foot", "FR_foot", "RL_foot", "RR_foot"]'))
+def test_point_feet_keep_the_verified_flips_steps_and_still_warm_start_about_pitch_and_take_even_steps_about_roll(tmp_path):
+    """The Go2's point feet about pitch: 0.025 s for 0.3 s on either side, 0.0125 s in flight, the study's still warm
+    start; about roll (a side flip), and about a vector nearer roll than pitch, the even 0.02 s steps and the turning
+    warm start."""
+    feet = '["FL_foot", "FR_foot", "RL_foot", "RR_foot"]'
+    spec = read_task(flip_file(tmp_path, robot="go2", feet=feet))
     assert [(bool(p.contacts), p.duration, p.h) for p in spec.phases] == [
         (True, 0.7, 0.05), (True, 0.3, 0.025), (False, 0.4, 0.0125), (True, 0.3, 0.025), (True, 0.7, 0.05)]
-    assert not spec.flip.flat_feet and spec.formulation.warm_start_flight == "still"
+    assert not spec.flip.even_steps and spec.formulation.warm_start_flight == "still"
+    for axis in ('"roll"', "[1.0, 0.5, 0.0]"):
+        spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip=f"axis = {axis}\nturns = -1"))
+        assert [(bool(p.contacts), p.h) for p in spec.phases] == [(True, 0.05), (True, 0.02), (False, 0.02), (True, 0.02), (True, 0.05)]
+        assert spec.flip.even_steps and spec.formulation.warm_start_flight == "turning"
 
 
 def test_flip_table_builds_the_hand_written_g1_back_flip(tmp_path):
