@@ -36,31 +36,35 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
     solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of lietraj's default (DEFAULT_OPTIONS)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
-    solve.add_argument("--force-bound", default=None, choices=list(FORCE_BOUND_FORMS),
-                       help="form of the force-bound rows (default: the task file's, else norm, the paper's)")
-    solve.add_argument("--dynamics", default=None, choices=list(DYNAMICS_FORMS),
-                       help="node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
-                            "physically consistent across impacts and fast turns) (default: the task file's, else average)")
-    solve.add_argument("--integration", default=None, choices=list(INTEGRATION_FORMS),
-                       help="scheme between the nodes: euler (semi-implicit, the paper's) or trapezoid (second order, "
-                            "velocities at the nodes; needs --dynamics node) (default: the task file's, else euler)")
-    solve.add_argument("--contact-rows", default=None, choices=list(CONTACT_ROW_FORMS),
-                       help="contact rows of a group of points on one body: all (every point's, the paper's), independent "
-                            "(only as many as its placement has) or auto (all below 100 nodes) (default: the task file's, else auto)")
-    solve.add_argument("--take-off", default=None, choices=list(TAKE_OFF_FORMS),
-                       help="a contact point's take-off: free (anywhere above the ground at its first node off it, the paper's) or "
-                            "on_ground (within 1 mm of it there) or at_rest (on it, not slid: it leaves at rest, as a rigid contact does) "
-                            "(default: the task file's, else free)")
-    solve.add_argument("--touch-down", default=None, choices=list(TOUCH_DOWN_FORMS),
-                       help="a contact point's touch-down: free (from anywhere above the ground at its last node before it, the "
-                            "paper's) or at_rest (already where it lands there: no impact) (default: the task file's, else free)")
-    solve.add_argument("--warm-start-flight", default=None, choices=list(WARM_START_FLIGHTS),
-                       help="the warm start's flights: still (the base at the stance's pose, v = 0), turning (at the orientation hint's "
-                            "rate) or ballistic (also on a free fall's parabola) (default: the task file's, else still)")
-    solve.add_argument("--warm-start-contacts", default=None, choices=list(WARM_START_CONTACTS),
-                       help="the warm start's contacts: stance (each point where the start stance puts it, m g / n along the "
-                            "world's z) or frame (at the origin, along each contact frame's z: the paper's reference code's) "
-                            "(default: the task file's, else stance)")
+    # the formulation's forms, each replacing the task file's (lietraj.formulation.FORMS)
+    for flag, choices, text in (
+        ("--force-bound", FORCE_BOUND_FORMS,
+             "form of the force-bound rows (default: the task file's, else norm, the paper's)"),
+        ("--dynamics", DYNAMICS_FORMS,
+             "node dynamics: node (velocity terms at v_k, the paper's) or average (of v_k and v_k+1; "
+             "physically consistent across impacts and fast turns) (default: the task file's, else average)"),
+        ("--integration", INTEGRATION_FORMS,
+             "scheme between the nodes: euler (semi-implicit, the paper's) or trapezoid (second order, "
+             "velocities at the nodes; needs --dynamics node) (default: the task file's, else euler)"),
+        ("--contact-rows", CONTACT_ROW_FORMS,
+             "contact rows of a group of points on one body: all (every point's, the paper's), independent "
+             "(only as many as its placement has) or auto (all below 100 nodes) (default: the task file's, else auto)"),
+        ("--take-off", TAKE_OFF_FORMS,
+             "a contact point's take-off: free (anywhere above the ground at its first node off it, the paper's) or "
+             "on_ground (within 1 mm of it there) or at_rest (on it, not slid: it leaves at rest, as a rigid contact does) "
+             "(default: the task file's, else free)"),
+        ("--touch-down", TOUCH_DOWN_FORMS,
+             "a contact point's touch-down: free (from anywhere above the ground at its last node before it, the "
+             "paper's) or at_rest (already where it lands there: no impact) (default: the task file's, else free)"),
+        ("--warm-start-flight", WARM_START_FLIGHTS,
+             "the warm start's flights: still (the base at the stance's pose, v = 0), turning (at the orientation hint's "
+             "rate) or ballistic (also on a free fall's parabola) (default: the task file's, else still)"),
+        ("--warm-start-contacts", WARM_START_CONTACTS,
+             "the warm start's contacts: stance (each point where the start stance puts it, m g / n along the "
+             "world's z) or frame (at the origin, along each contact frame's z: the paper's reference code's) "
+             "(default: the task file's, else stance)"),
+    ):
+        solve.add_argument(flag, default=None, choices=list(choices), help=text)
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--free-durations", type=float, default=None, metavar="F",
                        help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
