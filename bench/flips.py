@@ -1,6 +1,7 @@
 """The flip matrix: back, front and side flips of the G1, Go2, Solo-12 and ANYmal C, each a short [flip] task.
 
     pip install . && python bench/flips.py [--robots go2 solo12] [--flips back side] [--seeds 0 1 2] [--simulate]
+    python bench/flips.py --reach [--robots ...]  # no solve: each flip's reach check (lietraj.reach)
 
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
 turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
@@ -20,11 +21,9 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
-
+from lietraj.reach import flip_reach
 from lietraj.robot_init import init_task, installed_robot
-from lietraj.tasks import load_problem, read_task
+from lietraj.tasks import load_problem
 
 #: Each flip: the axis, the turns and the landing target's move (m), as a user would state them.
 FLIPS = {"back": ("pitch", -1, (-1.0, 0.0)), "front": ("pitch", 1, (1.0, 0.0)), "side": ("roll", -1, (0.0, 1.0))}
@@ -77,30 +76,6 @@ def flip_task(robot: str, flip: str) -> str:
             f'[flip]\naxis = "{axis}"\nturns = {turns}\n{tables}')
 
 
-def hip_speeds(task: Path) -> tuple[float, float]:
-    """A flip's take-off against the joints' speed limits, before any solve (m/s): the speed at which the hip
-    farthest from the flip axis must move against its foot at rest, if the robot left the ground at the
-    flight's vertical speed g T / 2 (the same height at both ends) turning as a rigid body at 2 pi / T, and a
-    bound on any hip's speed against its foot: per leg, the sum over its joints of the speed limit times the
-    leg's length below the joint (a hip's chain to its first contact point; the slowest leg's)."""
-    spec, problem = read_task(task), load_problem(task)
-    model, data, q = problem.robot.model, problem.robot.model.createData(), problem.start_q
-    pin.framesForwardKinematics(model, data, q)
-    com = pin.centerOfMass(model, data, q)
-    axis, flight = np.array(spec.flip.axis), sum(phase.duration for phase in spec.phases if not phase.contacts)
-    needed, bounds = 0.0, []
-    for points in problem.robot.contact_groups.values():
-        frame = model.getFrameId(points[0], pin.FrameType.OP_FRAME)
-        chain = [model.frames[frame].parentJoint]
-        while model.parents[chain[-1]] > 1:
-            chain.append(model.parents[chain[-1]])
-        ends = [data.oMi[j].translation for j in chain[::-1]] + [data.oMf[frame].translation]
-        lengths = np.linalg.norm(np.diff(ends, axis=0), axis=1)
-        bounds.append(sum(model.velocityLimit[model.joints[j].idx_v] * lengths[i:].sum() for i, j in enumerate(chain[::-1])))
-        needed = max(needed, -model.gravity.linear[2] * flight / 2 + 2 * np.pi / flight * abs(np.cross(axis, ends[0] - com)[2]))
-    return needed, min(bounds)
-
-
 def run(task: Path, out: Path, seed: int, simulate: bool) -> dict:
     """Solve (and simulate) one task file; the summary's figures that the table reports."""
     command = ["lietraj", "solve", str(task), "--no-viz", "--quiet", "--out", str(out)]
@@ -131,16 +106,20 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
     parser.add_argument("--out", type=Path, default=Path("runs/flips"))
-    parser.add_argument("--hips", action="store_true", help="no solve: each flip's hip speed at take-off against its bound (hip_speeds)")
+    parser.add_argument("--reach", action="store_true",
+                        help="no solve: each flip's reach check (lietraj.reach.flip_reach): the binding side's needs, the ratio the limits "
+                             "give, the same from the joints' speeds alone (no node's impulse), and what binds")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    if args.hips:
+    if args.reach:
+        print(f"{'robot':<13} {'flip':<6} {'side':<10} {'vertical N s':>12} {'angular N m s':>13} {'ratio':>6} {'joints':>6}  bound by")
         for robot in args.robots:
             for flip in args.flips:
                 task = args.out / f"{robot}-{flip}.toml"
                 task.write_text(flip_task(robot, flip))
-                needed, bound = hip_speeds(task)
-                print(f"{robot:<13} {flip:<6} hip needs {needed:5.2f} m/s, joints' bound {bound:5.2f} m/s ({needed / bound:.2f})")
+                reach = flip_reach(load_problem(task))
+                side, found = min((("take-off", reach.take_off), ("touch-down", reach.touch_down)), key=lambda s: s[1].ratio)
+                print(f"{robot:<13} {flip:<6} {side:<10} {found.vertical:12.1f} {found.angular:13.1f} {found.ratio:6.2f} {reach.joints_ratio:6.2f}  {found.binding}", flush=True)
         return
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}, python bench/flips.py {' '.join(sys.argv[1:])}")
     print(f"{'robot':<9} {'flip':<6} {'seed':>4} {'conv':>4} {'done':>4} {'verif':>5} {'exec':>4} {'iter':>4} {'wall s':>7}  first failure")

@@ -26,6 +26,7 @@ from .formulation import Costs, Formulation, Target
 from .io import load_result, save_result
 from .nlp import DEFAULT_OPTIONS, STUDY_OPTIONS, solve
 from .problem import HintSpec, Phase, Problem, ProblemSpec, SuccessSpec, build_problem
+from .reach import check_reach, flip_reach
 from .representations import REPRESENTATIONS, get_representation
 from .result import Result
 from .robots import ContactPoint, Robot, custom_robot, load_robot
@@ -79,7 +80,9 @@ __all__ = [
     "Target",
     "Terrain",
     "build_problem",
+    "check_reach",
     "custom_robot",
+    "flip_reach",
     "get_representation",
     "load_problem",
     "load_result",

@@ -65,6 +65,9 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
              "(default: the task file's, else stance)"),
     ):
         solve.add_argument(flag, default=None, choices=list(choices), help=text)
+    solve.add_argument("--no-reach-check", action="store_true",
+                       help="solve a [flip] task even if the reach check (lietraj.reach, about a second) finds its take-off or "
+                            "touch-down beyond the joint speed and contact force limits (exit 2 otherwise)")
     solve.add_argument("--stock-limits", action="store_true", help="ignore the task file's [joint_limits]: the URDF's limits as they are")
     solve.add_argument("--free-durations", type=float, default=None, metavar="F",
                        help="make every phase's duration a decision within +-F of the task file's (a fraction, e.g. 0.3), at the same node count")
@@ -79,8 +82,9 @@ def run_solve(args: argparse.Namespace) -> int:
     from .io import atomic_write, save_result
     from .nlp import FAST_OPTIONS
     from .preflight import check_boundaries, check_ipopt_options, check_output_dir, parse_ipopt_option, replace_into
+    from .reach import check_reach
     from .run import run_task, summary
-    from .tasks import load_problem
+    from .tasks import load_problem, read_task
 
     out = args.out or Path("runs") / f"{Path(args.task).stem}-{args.repr}"
     options = dict(FAST_OPTIONS) if args.fast else {}
@@ -99,6 +103,8 @@ def run_solve(args: argparse.Namespace) -> int:
         raise ValueError(f"--refine must be at least 0, got {args.refine}")
     problem = load_problem(args.task, args.repr, h=args.h, **formulation)
     check_boundaries(problem)  # also: unknown task, bad file, joint limits
+    if not args.no_reach_check and read_task(args.task).flip is not None:
+        print(check_reach(problem).line(), flush=True)
     if args.simulate:
         from .sim.model import check_terrain
 

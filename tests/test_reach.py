@@ -1,0 +1,106 @@
+"""Out of reach, said at once: the reach check refuses a flip the limits rule out and passes the verified ones."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lietraj.cli import main
+from lietraj.reach import check_reach, flight_span, free_fall, momentum_lp
+from lietraj.tasks import load_problem, task_path
+
+VERIFIED_FLIPS = ("g1-backflip-verified", "go2-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verified")
+
+
+def slowed(tmp_path, velocity: float, name: str = "go2-backflip-verified"):
+    """A shipped flip with every joint's speed limit cut to ``velocity`` (rad/s) by its [joint_limits]."""
+    path = tmp_path / f"{name}-{velocity:g}.toml"
+    path.write_text(task_path(name).read_text() + f'\n[joint_limits]\n"*" = {{ velocity = {velocity} }}\n')
+    return path
+
+
+@pytest.mark.parametrize("name", VERIFIED_FLIPS)
+def test_the_shipped_verified_flips_are_within_reach(name):
+    """Every shipped flip that verifies passes, with room (docs/verification.md: 3.6 to 27 of what it needs)."""
+    reach = check_reach(load_problem(name))
+    assert reach.ratio > 2.0 and reach.joints_ratio > 1.0, reach.line()
+
+
+def test_a_flip_with_its_joints_slowed_to_half_a_radian_a_second_is_out_of_reach_in_one_line(tmp_path):
+    """The Go2 back-flip (6.8 at its URDF's limits) with every joint at 0.5 rad/s: refused, the figures named."""
+    with pytest.raises(ValueError) as error:
+        check_reach(load_problem(slowed(tmp_path, 0.5)))
+    line = str(error.value)
+    figures = re.match(r"flip out of reach: its 0\.425 s flight needs at (take-off|touch-down) (\d+\.\d) N s vertical and "
+                       r"(\d+\.\d) N m s about the axis; the joint speed and contact force limits give at most (\d\.\d\d) of that "
+                       r"\(best pose: .*\), bound by (.+) \(lietraj solve --no-reach-check solves it anyway\)$", line)
+    assert figures and "\n" not in line, line
+    vertical, angular, ratio = (float(figures[i]) for i in (2, 3, 4))
+    assert 15 < vertical < 25 and angular > 0 and ratio < 1  # the Go2: 16 kg at its rise speed, landing crouched, less the 0.2 m/s tolerance
+    assert "speed limits" in figures[5] or "force limit" in figures[5]
+
+
+def test_without_the_impulse_the_reach_scales_with_the_speed_limits(tmp_path):
+    """With no node's impulse (hbar 0) the LP's momentum comes from the joints' speeds with the feet at rest, so
+    doubling every speed limit doubles t at a pose; the impulse adds to it."""
+    ratios = []
+    for velocity in (2.0, 4.0):
+        problem = load_problem(slowed(tmp_path, velocity))
+        take_off, _ = flight_span(problem)
+        points = problem.schedule[take_off]
+        ratios.append([momentum_lp(problem, problem.start_q, points, hbar, (20.0, 2.0), np.array([0.0, 1.0, 0.0]), -1.0, False)[0]
+                       for hbar in (0.0, 0.025)])
+    (slow, slow_impulse), (fast, _) = ratios
+    assert 0 < slow and fast == pytest.approx(2 * slow, rel=1e-6)
+    assert slow_impulse > slow
+
+
+def test_the_flight_needs_follow_the_transcription_s_free_fall():
+    """From node K at the rise speed, the semi-implicit Euler free fall over the problem's own steps (v_{k+1} =
+    v_k - g hbar_k, z_{k+1} = z_k + h_k v_{k+1}) ends dz up at node L, arriving at v0 - g S."""
+    problem = load_problem("solo12-backflip-verified")
+    take_off, touch_down = flight_span(problem)
+    assert not problem.schedule[take_off + 1] and problem.schedule[take_off] and problem.schedule[touch_down]
+    d1, d2, fall = free_fall(problem, take_off, touch_down)
+    g, dz = 9.81, 0.05
+    v0 = (dz + g * d2) / d1
+    z, v = 0.0, v0
+    for k in range(take_off, touch_down):
+        if k > take_off:
+            v -= g * (problem.steps[k - 1] + problem.steps[k]) / 2
+        z += problem.steps[k] * v
+    assert z == pytest.approx(dz, abs=1e-12) and v == pytest.approx(v0 - g * fall, abs=1e-12)
+
+
+def test_lietraj_solve_says_out_of_reach_before_the_solve_and_no_reach_check_skips_it(tmp_path, capsys):
+    """Exit 2 with the one line and nothing written; with --no-reach-check the next check speaks instead."""
+    task, out = slowed(tmp_path, 0.5), tmp_path / "out"
+    assert main(["solve", str(task), "--out", str(out), "--no-viz", "--quiet"]) == 2
+    error = capsys.readouterr().err
+    assert re.match(r"lietraj: error: flip out of reach: .* give at most 0\.\d\d of that", error) and error.count("\n") == 1
+    assert not out.exists()
+    missing = tmp_path / "none.npz"
+    assert main(["solve", str(task), "--out", str(out), "--no-reach-check", "--warm-start", str(missing)]) == 2
+    assert "reach" not in capsys.readouterr().err
+
+
+def test_the_stance_poses_hold_the_feet_on_their_spots():
+    """Every pose the check reads keeps the take-off's contact points where the start puts them (1e-4 m)."""
+    from lietraj.reach import stance_poses
+
+    problem = load_problem("go2-backflip-verified")
+    robot = problem.robot
+    model, data = robot.model, robot.model.createData()
+    points = problem.schedule[flight_span(problem)[0]]
+    ids = [robot.frame_id(point) for point in points]
+    pin.framesForwardKinematics(model, data, problem.start_q)
+    spots = np.array([data.oMf[i].translation for i in ids])
+    poses = stance_poses(problem, problem.start_q, points, np.array([0.0, 1.0, 0.0]))
+    assert len(poses) > 20 and len({round(tilt, 3) for _, tilt in poses}) > 3
+    for q, _ in poses:
+        pin.framesForwardKinematics(model, data, q)
+        assert np.abs(np.array([data.oMf[i].translation for i in ids]) - spots).max() < 1e-4
+        assert np.all(q[7:] >= model.lowerPositionLimit[7:]) and np.all(q[7:] <= model.upperPositionLimit[7:])
