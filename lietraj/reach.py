@@ -31,7 +31,7 @@ the clearance points above the ground. t is the best pose's, the smaller of take
 **Assumptions**: joint torques and their inertia are not counted (only speeds and forces); the force bound is
 relaxed to f_z <= F and the cone to the pyramid (supersets); the flight's angular momentum is taken along the
 axis (a symmetric robot's planar flip); node K + 1's momentum is read at node K's pose; the poses are a grid
-and I_low and W come from a search, not a proof. On the flip matrix no flip that verifies gets t below 2.9
+and I_low and W come from a search, not a proof. On the flip matrix no flip that verifies gets t below 2.7
 (docs/verification.md, "Out of reach, said at once").
 """
 
@@ -127,10 +127,11 @@ class Reach:
         """One line: the binding side's needs, the ratios, the pose and what bound it; below 1 from the joints
         alone, that a take-off or touch-down with the feet at rest throughout (rigid contact) cannot do it."""
         name, side = min((("take-off", self.take_off), ("touch-down", self.touch_down)), key=lambda s: s[1].ratio)
+        share = f"up to {side.ratio:.2f} times" if self.reachable else f"at most {side.ratio:.2f} of"
         text = (f"flip {'within' if self.reachable else 'out of'} reach: its {self.flight:.3f} s flight needs at {name} "
                 f"{side.vertical:.1f} N s vertical and {side.angular:.1f} N m s about the axis; the joint speed and contact "
-                f"force limits give at most {side.ratio:.2f} of that (best pose: base tilted {side.tilt:+.2f} rad into the "
-                f"turn, centre of mass {side.com_height:.3f} m up), bound by {side.binding}")
+                f"force limits give {share} that (best pose: base tilted {side.tilt:+.2f} rad into the turn, centre of "
+                f"mass {side.com_height:.3f} m up), bound by {side.binding}")
         if self.reachable and self.joints_ratio < 1.0:
             weak = min((self.take_off, self.touch_down), key=lambda s: s.joints_ratio)
             text += (f"; the joints' speeds alone give {self.joints_ratio:.2f}: with the feet at rest up to the take-off and from "
@@ -144,14 +145,15 @@ def flight_span(problem: Problem) -> tuple[int, int]:
     row's) and the first after it."""
     inside = problem.orientation_hint.first if problem.orientation_hint else (problem.upside_down_nodes or (None,))[0]
     if inside is None or problem.schedule[inside]:
-        raise ValueError("the reach check needs a flip: an orientation hint or upside-down row in a flight phase")
+        raise ValueError("the reach check needs a flip: an orientation hint or upside-down row in a flight phase "
+                         "(lietraj solve --no-reach-check skips it)")
     first, last = inside, inside
     while first > 0 and not problem.schedule[first - 1]:
         first -= 1
     while last + 1 < problem.n_nodes and not problem.schedule[last + 1]:
         last += 1
     if first == 0 or last + 1 == problem.n_nodes:
-        raise ValueError("the reach check needs the flight between two stances")
+        raise ValueError("the reach check needs the flip's flight between two stances (lietraj solve --no-reach-check skips it)")
     return first - 1, last + 1
 
 
@@ -176,7 +178,7 @@ def stance_poses(problem: Problem, q_ref: np.ndarray, points: tuple[str, ...], a
     ids = [robot.frame_id(point) for point in points]
     spots = np.array([data.oMf[i].translation for i in ids])
     base = data.oMi[1].copy()
-    height = base.translation[2] - spots[:, 2].mean()
+    height = base_height(problem, q_ref, points)
     travel = np.cross(axis, [0.0, 0.0, 1.0])
     clear = [robot.frame_id(point) for point in problem.clearance_points]
     poses = [(q_ref.copy(), 0.0)]  # the stance's own pose (lietraj.preflight.check_boundaries: above the ground)
@@ -192,6 +194,14 @@ def stance_poses(problem: Problem, q_ref: np.ndarray, points: tuple[str, ...], a
                     if _clear(problem, data, q, clear):
                         poses.append((q.copy(), float(tilt)))
     return poses
+
+
+def base_height(problem: Problem, q: np.ndarray, points: tuple[str, ...]) -> float:
+    """The base's height (m) above the mean of ``points`` at q: the unit of the grid's heights and shifts."""
+    robot = problem.robot
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return float(data.oMi[1].translation[2] - np.mean([data.oMf[robot.frame_id(point)].translation[2] for point in points]))
 
 
 def _hold_points(robot, q: np.ndarray, ids: list[int], spots: np.ndarray) -> bool:
@@ -298,7 +308,8 @@ def _binding(problem: Problem, result, nv: int, nc: int) -> str:
     speeds = model.velocityLimit[6:] * gain[6:nv]
     force = problem.force_limit * gain[nv:nv + 3 * nc].sum()
     joint_of = {model.joints[j].idx_v: model.names[j] for j in range(2, model.njoints)}
-    parts = sorted(((float(e), joint_of.get(6 + j, f"v[{6 + j}]"), model.velocityLimit[6 + j]) for j, e in enumerate(speeds)), reverse=True)
+    parts = sorted(((float(e), joint_of.get(6 + j, f"v[{6 + j}]"), model.velocityLimit[6 + j]) for j, e in enumerate(speeds)),
+                   reverse=True)
     total = sum(e for e, _, _ in parts) + force
     if total <= 1e-9:
         return "neither limit (the needs are met at the cap)"
@@ -318,57 +329,59 @@ class _Stance:
     points: tuple[str, ...]
     node: int
     landing: bool
+    base_height: float
 
     def most_tilt(self) -> float:
         """The most tilt the stance gives the turn: the grid's, one step further (a pose between may reach it)."""
         return max(tilt for _, tilt, _ in self.poses) + float(TILTS[1] - TILTS[0])
 
-    def lowest(self, base_height: float) -> float:
+    def lowest(self) -> float:
         """The lowest centre of mass: the grid's, one height step lower."""
-        return min(height for _, _, height in self.poses) - float(HEIGHTS[1] - HEIGHTS[0]) * base_height
+        return min(height for _, _, height in self.poses) - float(HEIGHTS[1] - HEIGHTS[0]) * self.base_height
 
 
 def flip_reach(problem: Problem) -> Reach:
     """The reach of the problem's flip (module docstring): needs a flight between two stances, the flip axis
     (``success.flip_axis``) and the turn's sign from the orientation hint (else both signs are tried)."""
     if problem.flip_axis is None:
-        raise ValueError("the reach check needs a flip axis ([flip], or success.flip_axis)")
+        raise ValueError("the reach check needs a flip axis ([flip], or success.flip_axis; lietraj solve --no-reach-check skips it)")
     take_off, touch_down = flight_span(problem)
     axis = np.asarray(problem.flip_axis, dtype=float)
     model, data = problem.robot.model, problem.robot.model.createData()
     gravity = float(np.linalg.norm(model.gravity.linear))
     d1, d2, fall = free_fall(problem, take_off, touch_down)
-    raw = [stance_poses(problem, q, problem.schedule[node], axis) for q, node in ((problem.start_q, take_off), (problem.target_q, touch_down))]
+    raw = [stance_poses(problem, q, problem.schedule[node], axis)
+           for q, node in ((problem.start_q, take_off), (problem.target_q, touch_down))]
     inertia, rate = inertia_bounds(problem, [q for poses in raw for q, _ in poses], axis)
-    pin.framesForwardKinematics(model, data, problem.start_q)
-    base_height = float(data.oMi[1].translation[2])
     hint = problem.orientation_hint
     best = None
     for sign in (math.copysign(1.0, hint.angle),) if hint is not None and hint.angle else (1.0, -1.0):
         flight = FlightNeeds(axis, sign, d1, d2, fall, inertia, rate)
         off, on = (_Stance([(q, side * sign * tilt, float(pin.centerOfMass(model, data, q)[2])) for q, tilt in poses],
-                           problem.schedule[node], node, landing)
-                   for poses, node, landing, side in ((raw[0], take_off, False, 1.0), (raw[1], touch_down, True, -1.0)))
-        sides = [_best_side(problem, flight, here, other, _hbar(problem, here.node), gravity, base_height) for here, other in ((off, on), (on, off))]
+                           problem.schedule[node], node, landing, base_height(problem, q_ref, problem.schedule[node]))
+                   for poses, q_ref, node, landing, side in ((raw[0], problem.start_q, take_off, False, 1.0),
+                                                             (raw[1], problem.target_q, touch_down, True, -1.0)))
+        sides = [_best_side(problem, flight, here, other, _hbar(problem, here.node), gravity)
+                 for here, other in ((off, on), (on, off))]
         reach = Reach(*sides, d1, (len(off.poses), len(on.poses)))
         if best is None or reach.ratio > best.ratio:
             best = reach
     return best
 
 
-def _best_side(problem: Problem, flight: FlightNeeds, here: _Stance, other: _Stance, hbar: float, gravity: float,
-               base_height: float) -> Side:
+def _best_side(problem: Problem, flight: FlightNeeds, here: _Stance, other: _Stance, hbar: float, gravity: float) -> Side:
     """The best pose of ``here`` (take-off or touch-down), the other side at its most generous: its centre of mass
     lowest and its tilt the most; each need less the verifier's tolerance on the momentum (a plan that verifies
     may miss it by that much)."""
-    lowest, most_tilt, found, joints = other.lowest(base_height), other.most_tilt(), None, 0.0
+    lowest, most_tilt, found, joints = other.lowest(), other.most_tilt(), None, 0.0
     for q, tilt, height in here.poses:
         rise = flight.rise_speed(height - lowest if here.landing else lowest - height, gravity)
         speed = gravity * flight.fall - rise if here.landing else rise
         needs = (problem.robot.mass * max(0.0, speed - TOLERANCES["linear_momentum"]),
                  flight.angular(2 * math.pi - tilt - most_tilt))
         ratio, binding = momentum_lp(problem, q, here.points, hbar, needs, flight.axis, flight.sign, here.landing)
-        joints = max(joints, momentum_lp(problem, q, here.points, 0.0, needs, flight.axis, flight.sign, here.landing)[0])
+        if ratio > joints:  # with forces that carry the weight the impulse is nil: t at hbar 0 is at most the ratio
+            joints = max(joints, momentum_lp(problem, q, here.points, 0.0, needs, flight.axis, flight.sign, here.landing)[0])
         if found is None or ratio > found.ratio:
             found = Side(ratio, tilt, height, *needs, binding, 0.0, hbar)
     return dataclasses.replace(found, joints_ratio=joints)
