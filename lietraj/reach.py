@@ -341,10 +341,14 @@ class _Stance:
 
 
 def flip_reach(problem: Problem) -> Reach:
-    """The reach of the problem's flip (module docstring): needs a flight between two stances, the flip axis
-    (``success.flip_axis``) and the turn's sign from the orientation hint (else both signs are tried)."""
+    """The reach of the problem's flip (module docstring): needs a flight between two stances, fixed phase
+    durations, the flip axis (``success.flip_axis``) and the turn's sign from the orientation hint (else both signs
+    are tried); ValueError otherwise."""
     if problem.flip_axis is None:
         raise ValueError("the reach check needs a flip axis ([flip], or success.flip_axis; lietraj solve --no-reach-check skips it)")
+    if problem.free_durations:
+        raise ValueError("the reach check needs fixed phase durations: this problem's are decisions "
+                         "(lietraj solve --no-reach-check skips it)")
     take_off, touch_down = flight_span(problem)
     axis = np.asarray(problem.flip_axis, dtype=float)
     model, data = problem.robot.model, problem.robot.model.createData()

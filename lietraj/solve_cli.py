@@ -104,7 +104,8 @@ def run_solve(args: argparse.Namespace) -> int:
     problem = load_problem(args.task, args.repr, h=args.h, **formulation)
     check_boundaries(problem)  # also: unknown task, bad file, joint limits
     if not args.no_reach_check and read_task(args.task).flip is not None:
-        print(check_reach(problem).line(), flush=True)
+        print("reach check: skipped, the phase durations are decisions" if problem.free_durations else check_reach(problem).line(),
+              flush=True)
     if args.simulate:
         from .sim.model import check_terrain
 

@@ -104,3 +104,9 @@ def test_the_stance_poses_hold_the_feet_on_their_spots():
         pin.framesForwardKinematics(model, data, q)
         assert np.abs(np.array([data.oMf[i].translation for i in ids]) - spots).max() < 1e-4
         assert np.all(q[7:] >= model.lowerPositionLimit[7:]) and np.all(q[7:] <= model.upperPositionLimit[7:])
+
+
+def test_a_flight_whose_durations_are_decisions_is_not_judged():
+    """With free durations the needs have no one flight time: the check declines in one line, naming the way past."""
+    with pytest.raises(ValueError, match=r"needs fixed phase durations.*--no-reach-check"):
+        check_reach(load_problem("go2-backflip-verified", free_durations=0.1))
