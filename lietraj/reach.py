@@ -306,7 +306,9 @@ def _binding(problem: Problem, result, nv: int, nc: int) -> str:
     model = problem.robot.model
     gain = result.lower.marginals - result.upper.marginals  # dt / d(bound), both bounds moved out
     speeds = model.velocityLimit[6:] * gain[6:nv]
-    force = problem.force_limit * gain[nv:nv + 3 * nc].sum()
+    forces = slice(nv, nv + 3 * nc)  # each component's upper bound is F, f_x's and f_y's lower -F (f_z's too off flat ground)
+    pulled = result.lower.marginals[forces].reshape(nc, 3)
+    force = problem.force_limit * (-result.upper.marginals[forces].sum() + pulled[:, :2 if problem.terrain.flat else 3].sum())
     joint_of = {model.joints[j].idx_v: model.names[j] for j in range(2, model.njoints)}
     parts = sorted(((float(e), joint_of.get(6 + j, f"v[{6 + j}]"), model.velocityLimit[6 + j]) for j, e in enumerate(speeds)),
                    reverse=True)
@@ -384,8 +386,7 @@ def _best_side(problem: Problem, flight: FlightNeeds, here: _Stance, other: _Sta
         needs = (problem.robot.mass * max(0.0, speed - TOLERANCES["linear_momentum"]),
                  flight.angular(2 * math.pi - tilt - most_tilt))
         ratio, binding = momentum_lp(problem, q, here.points, hbar, needs, flight.axis, flight.sign, here.landing)
-        if ratio > joints:  # with forces that carry the weight the impulse is nil: t at hbar 0 is at most the ratio
-            joints = max(joints, momentum_lp(problem, q, here.points, 0.0, needs, flight.axis, flight.sign, here.landing)[0])
+        joints = max(joints, momentum_lp(problem, q, here.points, 0.0, needs, flight.axis, flight.sign, here.landing)[0])
         if found is None or ratio > found.ratio:
             found = Side(ratio, tilt, height, *needs, binding, 0.0, hbar)
     return dataclasses.replace(found, joints_ratio=joints)
