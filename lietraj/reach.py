@@ -221,11 +221,9 @@ def _hold_points(robot, q: np.ndarray, ids: list[int], spots: np.ndarray) -> boo
 
 
 def _clear(problem: Problem, data, q: np.ndarray, frames: list[int]) -> bool:
-    model = problem.robot.model
-    pin.framesForwardKinematics(model, data, q)
-    if not frames:
-        return True
-    points = np.array([data.oMf[i].translation for i in frames])
+    """Whether the frames ``frames`` are at q above the terrain (within the IK tolerance)."""
+    pin.framesForwardKinematics(problem.robot.model, data, q)
+    points = np.array([data.oMf[i].translation for i in frames]).reshape(-1, 3)
     return bool(np.all(points[:, 2] - problem.terrain.height(points[:, :2])[0] > -IK_TOLERANCE))
 
 
@@ -242,16 +240,10 @@ def inertia_bounds(problem: Problem, poses: list[np.ndarray], axis: np.ndarray) 
         per_joint = np.linalg.solve(locked, joints).T @ (data.oMi[1].rotation.T @ axis)
         return 1.0 / float(axis @ data.oMi[1].rotation @ np.linalg.solve(locked, axis)), float(np.abs(per_joint) @ speed)
 
-    def effective(x: np.ndarray, q: np.ndarray) -> float:
-        q = q.copy()
-        q[7:] = x
-        return about_axis(q)[0]
-
     tucked = min(poses, key=lambda q: about_axis(q)[0])
-    found = minimize(effective, tucked[7:], args=(tucked,), bounds=list(zip(low, high)), method="L-BFGS-B",
-                     options={"maxiter": INERTIA_SEARCH})
-    searched = [np.concatenate([tucked[:7], found.x])]
-    figures = np.array([about_axis(q) for q in list(poses) + searched])
+    found = minimize(lambda joints: about_axis(np.concatenate([tucked[:7], joints]))[0], tucked[7:], bounds=list(zip(low, high)),
+                     method="L-BFGS-B", options={"maxiter": INERTIA_SEARCH})
+    figures = np.array([about_axis(q) for q in [*poses, np.concatenate([tucked[:7], found.x])]])
     return float(figures[:, 0].min()), float(figures[:, 1].max())
 
 
