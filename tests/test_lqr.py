@@ -98,3 +98,21 @@ def test_the_lqr_states_its_joint_gains_and_runs_no_drive_pd():
 def test_bad_weights_are_one_clear_error(options, message):
     with pytest.raises(ValueError, match=message):
         LQRController(standing_plan(), robot("go2"), **options)
+
+
+def test_the_lqr_linearises_without_the_joint_limits(resting_hop):
+    """A plan that holds a joint on its limit in the flight (the Go2 back-flip's front calves) gets the gains of the
+    joint just inside it: MuJoCo's limit constraint, in the linearisation, made the LQR swing such a calf at 6 times
+    its speed limit (on this hop, the gains' largest change was 2.5 against 0.025 without it)."""
+    from dataclasses import replace
+
+    go2 = robot("go2")
+    flight = np.flatnonzero(~resting_hop.in_contact.any(axis=1))
+    index = go2.model.joints[go2.model.getJointId("FL_calf_joint")].idx_q
+    gains = []
+    for offset in (0.0, 1e-3):
+        q = resting_hop.q.copy()
+        q[flight, index] = go2.model.upperPositionLimit[index] - offset
+        controller = LQRController(replace(resting_hop, q=q), go2, beyond_s=0.1)
+        gains.append(controller.gains[int(round((resting_hop.times[flight].mean() - controller.t0) / controller.dt))])
+    assert np.abs(gains[0] - gains[1]).max() < 1e-2 * np.abs(gains[1]).max()

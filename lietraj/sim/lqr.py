@@ -6,7 +6,7 @@ x = (MuJoCo's configuration difference to the plan's, velocity difference) (2 nv
 gains K_i come from the finite-horizon discrete Riccati recursion on MuJoCo's own linearisation of its step about
 the plan (``mjd_transitionFD`` at the plan's state and torques, the control period's substeps chained), the plan's
 contact schedule in it: only the points the plan holds at that time touch the ground (1 mm of contact margin, so
-that a point on the ground at its plan height touches), the links not at all. The costs are x^T Q x and
+that a point on the ground at its plan height touches), the links not at all, and no joint limit. The costs are x^T Q x and
 u^T R u per step, Q diagonal (:data:`STATE_WEIGHTS`: base position and rotation, joints, then their velocities),
 R = :data:`TORQUE_WEIGHT` / tau_max^2 per joint, Q at the horizon's end too. The horizon runs to
 ``beyond_s`` past the plan's end, the reference holding its last node (:class:`~lietraj.sim.control.PlanReference`),
@@ -98,10 +98,14 @@ class LQRController:
 
     @staticmethod
     def _linearisation_model(plan: Result, robot: Robot, timestep: float) -> SimModel:
-        """The simulation's model, its links kept off the ground and its contact spheres given CONTACT_MARGIN."""
+        """The simulation's model, its links kept off the ground, its contact spheres given CONTACT_MARGIN and its
+        joints' limits off: a plan may hold a joint on its limit (the Go2 back-flip's front calves over the flight),
+        where the finite differences see the limit's constraint switch on and off and the gains, taken from them,
+        swung that calf at 6 times its speed limit in MuJoCo."""
         sim = plan_model(plan, robot, timestep)
         sim.model.geom_contype[sim.link_geoms] = 0
         sim.model.geom_margin[sim.contact_geoms] = CONTACT_MARGIN
+        sim.model.jnt_limited[:] = 0
         return sim
 
     def _transitions(self, substeps: int) -> list[tuple[np.ndarray, np.ndarray]]:
