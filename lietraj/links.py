@@ -48,9 +48,9 @@ def link_ends(robot: Robot) -> list[int]:
     return sorted({j for segment in link_segments(robot) for j in segment})
 
 
-def clearance_heights(robot: Robot, points: Sequence[str]) -> tuple[float, ...]:
+def clearance_heights(robot: Robot, points: Sequence[str], margin: float = CLEARANCE_MARGIN) -> tuple[float, ...]:
     """m, how high each of ``points`` (joint origins, :meth:`~lietraj.robots.Robot.joint_origin_points`) keeps
-    above the ground: :data:`LINK_RADIUS` + :data:`CLEARANCE_MARGIN` at an end of a link's capsule, 0 elsewhere."""
+    above the ground: :data:`LINK_RADIUS` + ``margin`` at an end of a link's capsule, 0 elsewhere."""
     ends = set(link_ends(robot))
-    return tuple(LINK_RADIUS + CLEARANCE_MARGIN if robot.model.frames[robot.frame_id(p)].parentJoint in ends else 0.0
+    return tuple(LINK_RADIUS + margin if robot.model.frames[robot.frame_id(p)].parentJoint in ends else 0.0
                  for p in points)

@@ -233,7 +233,7 @@ def problem_of(robot: Robot, representation: str | Representation, spec: Problem
         check_stance(robot, spec.terrain, q, points, what)
     clearance = clearance_points(robot, spec.body_clearance)
     return Problem(**spec.options(), robot=robot, representation=rep, schedule=schedule, start_q=start, target_q=target_q,
-                   clearance_points=clearance, clearance_heights=clearance_heights(robot, clearance),
+                   clearance_points=clearance, clearance_heights=clearance_heights(robot, clearance, spec.clearance_margin),
                    steps=np.array(steps), phase_intervals=intervals, free_durations=free, **node_options(spec, counts))
 
 

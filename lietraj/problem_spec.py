@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .formulation import Costs, Formulation, Target
+from .links import CLEARANCE_MARGIN
 from .phases import Phase, check_duration, check_total_duration
 from .terrain import FLAT, Terrain
 
@@ -51,8 +52,8 @@ class ProblemSpec:
     to task success (a full turn, the base upside down). ``body_clearance`` keeps every joint origin above
     the ground, not only the free contact points (a tuple of joint-name patterns: those joints' origins,
     e.g. ``("*_wrist_*",)``; None: a flip's choice, :func:`~lietraj.flip.flip_clearance`), by the radius of
-    the link capsules they end plus a margin (:func:`~lietraj.links.clearance_heights`): on flat ground the
-    links then clear it. ``terrain`` is the ground. ``upside_down_phase`` adds a row that holds the base
+    the link capsules they end plus ``clearance_margin`` (m, :func:`~lietraj.links.clearance_heights`): on flat
+    ground the links then clear it by that much, room for a controller's tracking error. ``terrain`` is the ground. ``upside_down_phase`` adds a row that holds the base
     upside down (its up axis below the horizon) at that phase's middle node: what makes a flip a flip for
     the NLP. ``flip_tilt`` (rad, with ``success.flip_axis``) holds the base's axis along the flip axis
     within that angle of it at every node: the turn stays about that axis. A phase's duration may be a
@@ -73,6 +74,7 @@ class ProblemSpec:
     hint: HintSpec | None = None
     success: SuccessSpec = SuccessSpec()
     body_clearance: bool | tuple[str, ...] | None = False
+    clearance_margin: float = CLEARANCE_MARGIN
     terrain: Terrain = FLAT
     upside_down_phase: int | None = None
     flip_tilt: float | None = None
@@ -109,6 +111,9 @@ class ProblemSpec:
             if isinstance(self.body_clearance, str) or not all(isinstance(p, str) for p in self.body_clearance):
                 raise ValueError(f"body_clearance must be true, false or a list of joint-name patterns, got {self.body_clearance!r}")
             object.__setattr__(self, "body_clearance", tuple(self.body_clearance))
+        if not (np.isfinite(self.clearance_margin) and self.clearance_margin >= 0):
+            raise ValueError(f"clearance_margin must be a distance >= 0 (m), got {self.clearance_margin}")
+        object.__setattr__(self, "clearance_margin", float(self.clearance_margin))
         for what, index in (("orientation hint", None if self.hint is None else self.hint.phase),
                             ("inverted", self.success.inverted_phase), ("upside-down", self.upside_down_phase)):
             if index is not None and not 0 <= index < len(self.phases):

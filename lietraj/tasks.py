@@ -64,7 +64,7 @@ from .task_terrain import read_terrain_table
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "warm_start_flight", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "clearance_margin", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "warm_start_flight", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -157,6 +157,8 @@ def read_task(task: str | Path) -> TaskSpec:
         options["upside_down_phase"] = upside_down_phase
     if "body_clearance" in raw or flip:
         options["body_clearance"] = read_body_clearance(file, raw.get("body_clearance"))
+    if "clearance_margin" in raw:
+        options["clearance_margin"] = file.number(raw["clearance_margin"], "clearance_margin")
     if "force_rate" in raw:
         options["force_rate"] = file.number(raw["force_rate"], "force_rate", positive=True)
     if "torque_rate" in raw:

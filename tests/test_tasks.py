@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 from lietraj.formulation import Costs
+from lietraj.links import CLEARANCE_MARGIN, LINK_RADIUS
 from lietraj.representations import REPRESENTATIONS
 from lietraj.run import run_task, summary
 from lietraj.task_check import angle_warnings
@@ -62,6 +63,7 @@ BAD_FILES = {
     "bad clearance": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = "yes"\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance must be true, false or a list of joint-name patterns"),
     "clearance pattern": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nbody_clearance = ["*_wrist_*"]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "body_clearance: no joint of robot 'go2' matches '\\*_wrist_\\*'; joints: root_joint, FL_hip_joint"),
     "bad inverted phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n[success]\ninverted_phase = 3\n', "success.inverted_phase must be a phase index"),
+    "bad clearance margin": ('robot = "go2"\nh = 0.02\nclearance_margin = -0.01\n[[phases]]\ncontacts = []\nduration = 0.1\n', "clearance_margin must be a distance >= 0"),
     "bad torque rate": ('robot = "go2"\nh = 0.02\ntorque_rate = 0\n[[phases]]\ncontacts = []\nduration = 0.1\n', "torque_rate must be positive, got 0"),
     "bad upside-down phase": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\nupside_down_phase = true\n[[phases]]\ncontacts = []\nduration = 0.1\n', "upside_down_phase must be a phase index"),
 }
@@ -84,6 +86,21 @@ def test_body_clearance_for_chosen_joints(tmp_path):
                     '[[phases]]\ncontacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n')
     assert load_problem(path).clearance_points == ("FL_thigh_joint_origin", "FL_calf_joint_origin", "FR_calf_joint_origin",
                                                    "RL_calf_joint_origin", "RR_calf_joint_origin")
+
+
+def test_clearance_margin_raises_the_link_ends(tmp_path):
+    """``clearance_margin`` sets how far above its capsule's radius each link's end stays (the Go2's joint origins
+    all end a link)."""
+    text = ('robot = "go2"\nh = 0.02\nbody_clearance = true\n{}'
+            '[[phases]]\ncontacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n')
+    heights = []
+    for margin in ("", "clearance_margin = 0.05\n"):
+        path = tmp_path / "margin.toml"
+        path.write_text(text.format(margin))
+        heights.append(load_problem(path).clearance_heights)
+    assert len(heights[0]) == 13
+    np.testing.assert_allclose(heights[0], LINK_RADIUS + CLEARANCE_MARGIN)
+    np.testing.assert_allclose(heights[1], LINK_RADIUS + 0.05)
 
 
 def test_own_task_file_and_unknown_task(tmp_path):
