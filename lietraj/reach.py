@@ -31,7 +31,8 @@ the clearance points above the ground. t is the best pose's, the smaller of take
 **Assumptions**: joint torques and their inertia are not counted (only speeds and forces); the force bound is
 relaxed to f_z <= F and the cone to the pyramid (supersets); the flight's angular momentum is taken along the
 axis (a symmetric robot's planar flip); node K + 1's momentum is read at node K's pose; the poses are a grid
-and I_low and W come from a search, not a proof. On the flip matrix no flip that verifies gets t below 2.7
+and I_low and W come from a search, not a proof. Contact points on one line (two point feet) let the base pivot
+about it with no joint moving: that side's t is the cap, and the other side judges. On the flip matrix no flip that verifies gets t below 2.7
 (docs/verification.md, "Out of reach, said at once").
 """
 

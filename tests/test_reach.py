@@ -10,15 +10,33 @@ import pytest
 
 from lietraj.cli import main
 from lietraj.reach import check_reach, flight_span, free_fall, momentum_lp
-from lietraj.tasks import load_problem, task_path
+from lietraj.tasks import load_problem
 
 VERIFIED_FLIPS = ("g1-backflip-verified", "go2-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verified")
 
 
-def slowed(tmp_path, velocity: float, name: str = "go2-backflip-verified"):
-    """A shipped flip with every joint's speed limit cut to ``velocity`` (rad/s) by its [joint_limits]."""
-    path = tmp_path / f"{name}-{velocity:g}.toml"
-    path.write_text(task_path(name).read_text() + f'\n[joint_limits]\n"*" = {{ velocity = {velocity} }}\n')
+#: bench/flips.py's Go2 back-flip: four feet on the ground to the take-off and from the touch-down.
+GO2_BACK_FLIP = """robot = "go2"
+target_displacement = [-0.3, 0.0, 0.0]
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 1.0
+[[phases]]
+contacts = []
+duration = 0.4
+[[phases]]
+contacts = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
+duration = 1.0
+[flip]
+axis = "pitch"
+turns = -1
+"""
+
+
+def slowed(tmp_path, velocity: float):
+    """The Go2 back-flip with every joint's speed limit cut to ``velocity`` (rad/s) by its [joint_limits]."""
+    path = tmp_path / f"go2-back-{velocity:g}.toml"
+    path.write_text(GO2_BACK_FLIP + f'[joint_limits]\n"*" = {{ velocity = {velocity} }}\n')
     return path
 
 
@@ -30,7 +48,7 @@ def test_the_shipped_verified_flips_are_within_reach(name):
 
 
 def test_a_flip_with_its_joints_slowed_to_half_a_radian_a_second_is_out_of_reach_in_one_line(tmp_path):
-    """The Go2 back-flip (6.8 at its URDF's limits) with every joint at 0.5 rad/s: refused, the figures named."""
+    """The Go2 back-flip (6.77 at its URDF's limits) with every joint at 0.5 rad/s: refused, the figures named."""
     with pytest.raises(ValueError) as error:
         check_reach(load_problem(slowed(tmp_path, 0.5)))
     line = str(error.value)
