@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING,  # noqa: F401 (lietraj.problem's names)
+from .formulation import (CONTACT_ROW_FORMS, DYNAMICS_FORMS, FORCE_BOUND_FORMS, FORCE_NORM_SMOOTHING, FRICTION_CONE_SCALE,  # noqa: F401 (lietraj.problem's names)
                           INDEPENDENT_ROWS_FROM_NODES, INTEGRATION_FORMS, WARM_START_CONTACTS, Costs, Formulation, Target,
                           resolve_contact_rows)
 from .flip import flip_clearance
@@ -114,6 +114,12 @@ class Problem(ProblemSpec):
     def mu(self) -> float:
         """The ground's friction coefficient (blocks may have their own: :meth:`Terrain.friction_at`)."""
         return self.terrain.friction
+
+    @property
+    def friction_scale(self) -> float:
+        """What the friction rows multiply mu by: the pyramid's (:data:`~lietraj.formulation.FRICTION_CONE_SCALE`)
+        times ``friction_share``."""
+        return FRICTION_CONE_SCALE[self.formulation.friction_cone] * self.friction_share
 
     @property
     def weight(self) -> float:

@@ -59,7 +59,8 @@ class ProblemSpec:
     within that angle of it at every node: the turn stays about that axis. A phase's duration may be a
     range (:class:`Phase`): the NLP then chooses it; ``total_duration`` (lower, upper) s bounds the sum of
     all phases' durations. ``limit_share`` (0 < s <= 1) keeps each joint's torque and speed within that
-    share of its limit: the rest is a controller's headroom. A task file left without a key gets these
+    share of its limit, and ``friction_share`` each contact force within that share of the friction
+    coefficient: the rest is a controller's headroom (the verifier and the simulator keep the full limits). A task file left without a key gets these
     defaults (:mod:`lietraj.tasks`).
     """
 
@@ -80,6 +81,7 @@ class ProblemSpec:
     flip_tilt: float | None = None
     total_duration: tuple[float, float] | None = None
     limit_share: float = 1.0
+    friction_share: float = 1.0
 
     def __post_init__(self) -> None:
         """Check each option (what needs the robot, :func:`build_problem` checks); lists become tuples."""
@@ -124,9 +126,10 @@ class ProblemSpec:
             if not 0.0 < self.flip_tilt < 0.5 * np.pi:
                 raise ValueError(f"flip_tilt must lie strictly between 0 and pi/2 rad, got {self.flip_tilt}")
         object.__setattr__(self, "total_duration", check_total_duration(self.total_duration, list(self.phases)))
-        if not 0.0 < self.limit_share <= 1.0:
-            raise ValueError(f"limit_share must be in (0, 1], got {self.limit_share}")
-        object.__setattr__(self, "limit_share", float(self.limit_share))
+        for share in ("limit_share", "friction_share"):
+            if not 0.0 < getattr(self, share) <= 1.0:
+                raise ValueError(f"{share} must be in (0, 1], got {getattr(self, share)}")
+            object.__setattr__(self, share, float(getattr(self, share)))
 
     def options(self) -> dict:
         """The options by name (:class:`ProblemSpec`'s fields only, also of a subclass such as a task file's)."""

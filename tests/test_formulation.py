@@ -213,15 +213,19 @@ def test_on_ground_take_off_keeps_each_foot_on_the_ground_at_its_first_node_off_
 def test_the_inscribed_friction_pyramid_holds_only_forces_within_the_coulomb_cone(terrain):
     """Under friction_cone = "inscribed" a contact force along a diagonal of the surface at the cone's edge,
     |f_t| = mu f_n, just holds, and one along a tangent axis at mu f_n does not; under the paper's pyramid both
-    hold, and so does one along a diagonal at 1.4 mu f_n, outside the cone."""
+    hold, and so does one along a diagonal at 1.4 mu f_n, outside the cone. With friction_share = 0.75 as well, the
+    diagonal at mu f_n misses by a quarter."""
+    from dataclasses import replace
+
     from cases import small_problem
     from lietraj.terrain import surface_frame
 
     problem = small_problem("tiny", "se3", terrain)
     label = "friction" if terrain == "flat" else "surface_friction"
     slack = {}
-    for form in ("pyramid", "inscribed"):
-        t = Transcription(problem.with_formulation(friction_cone=form))
+    for form in ("pyramid", "inscribed", "inscribed, share 0.75"):
+        share = 0.75 if "share" in form else 1.0
+        t = Transcription(replace(problem.with_formulation(friction_cone=form.split(",")[0]), friction_share=share))
         z, g = initial_guess(t.layout), np.zeros(t.n_constraints)
         row = t.rows_of(label)[0]
         pair = t.layout.pair_of[(row.node, t.layout.points.index(row.point))]
@@ -237,3 +241,4 @@ def test_the_inscribed_friction_pyramid_holds_only_forces_within_the_coulomb_con
     assert abs(slack["inscribed", "diagonal at mu"]) < 1e-9
     np.testing.assert_allclose(slack["inscribed", "axis at mu"], -(1 - 0.5**0.5) * mu, rtol=1e-9)
     np.testing.assert_allclose(slack["inscribed", "diagonal at 1.4 mu"], -0.4 * 0.5**0.5 * mu, rtol=1e-9)
+    np.testing.assert_allclose(slack["inscribed, share 0.75", "diagonal at mu"], -0.25 * 0.5**0.5 * mu, rtol=1e-9)

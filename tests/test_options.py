@@ -107,6 +107,7 @@ def test_one_spec_for_the_task_file_build_problem_and_problem(tmp_path):
 @pytest.mark.parametrize("options, error, message", [
     ({"h": 0.0}, ValueError, "time step h must be positive, got 0.0"),
     ({"limit_share": 1.5}, ValueError, r"limit_share must be in \(0, 1\], got 1.5"),
+    ({"friction_share": 0.0}, ValueError, r"friction_share must be in \(0, 1\], got 0.0"),
     ({"force_rate": -1.0}, ValueError, "force_rate must be positive"),
     ({"torque_rate": float("inf")}, ValueError, r"torque_rate must be positive \(effort limits per second\) or None, got inf"),
     ({"hint": HintSpec(2, 1.0)}, ValueError, r"orientation hint phase 2 does not exist \(phases 0..0\)"),

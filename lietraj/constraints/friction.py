@@ -1,7 +1,7 @@
 """Friction: each contact force in the friction pyramid, 4 rows per pair F f >= 0 (constant Jacobian F).
 
-F's rows are the pyramid's faces (+-1, 0, mu) and (0, +-1, mu), mu the problem's (times 1/sqrt(2) under
-``friction_cone = "inscribed"``: :data:`~lietraj.formulation.FRICTION_CONE_SCALE`). On flat ground
+F's rows are the pyramid's faces (+-1, 0, mu) and (0, +-1, mu), mu the problem's times its
+``friction_scale`` (1/sqrt(2) under ``friction_cone = "inscribed"``, times ``friction_share``). On flat ground
 only; other terrain has the surface's pyramid instead (:mod:`lietraj.constraints.terrain`).
 """
 
@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..assembly import SparsePattern
-from ..formulation import FRICTION_CONE_SCALE
 from ..layout import Layout, Rows
 from ..workspace import Workspace
 from .base import Constraint, no_rows, pair_rows
@@ -30,7 +29,7 @@ class Friction(Constraint):
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
-        mu = layout.problem.mu * FRICTION_CONE_SCALE[layout.problem.formulation.friction_cone]
+        mu = layout.problem.mu * layout.problem.friction_scale
         self.faces = np.array([[1, 0, mu], [-1, 0, mu], [0, 1, mu], [0, -1, mu]], dtype=float)
         pattern.add(rows, layout.force_cols, None, self.faces)
 

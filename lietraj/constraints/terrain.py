@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..assembly import SparsePattern
-from ..formulation import FRICTION_CONE_SCALE
 from ..layout import Layout, Rows
 from ..terrain import surface_frame
 from ..workspace import Workspace
@@ -61,7 +60,8 @@ class Surface(Constraint):
 
 class SurfaceFriction(Constraint):
     """(mu n +- t1) . f >= 0 and (mu n +- t2) . f >= 0 per pair (4 rows; terrain not flat), [n, t1, t2]
-    the surface frame and mu = mu(c_x, c_y) at the contact (times 1/sqrt(2) under ``friction_cone = "inscribed"``)."""
+    the surface frame and mu = mu(c_x, c_y) at the contact, times the problem's ``friction_scale`` (1/sqrt(2) under
+    ``friction_cone = "inscribed"``, times ``friction_share``)."""
 
     name = "surface_friction"
 
@@ -77,7 +77,7 @@ class SurfaceFriction(Constraint):
         self.force = pattern.add(rows, layout.force_cols)
         self.position = pattern.add(rows, layout.pos_cols[:, :2])
         self.signs = np.array([sign for sign, _ in FACES])
-        self.scale = FRICTION_CONE_SCALE[layout.problem.formulation.friction_cone]
+        self.scale = layout.problem.friction_scale
         self.tangent = np.array([which for _, which in FACES])
 
     def faces(self, xy: np.ndarray) -> tuple[np.ndarray, ...]:
