@@ -2,6 +2,7 @@
 
     pip install . && python bench/flips.py [--robots go2 solo12] [--flips back side] [--seeds 0 1 2] [--simulate]
     python bench/flips.py --reach [--robots ...]  # no solve: each flip's reach check (lietraj.reach)
+    python bench/flips.py --lead 0.15 --robots go2 solo12 --flips back front --simulate  # feet the turn lifts off first
 
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
 turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
@@ -63,8 +64,9 @@ def anymal_table() -> str:
     return text[text.index("[robot]"):text.index("[[phases]]")]
 
 
-def flip_task(robot: str, flip: str) -> str:
-    """The task file of one flip."""
+def flip_task(robot: str, flip: str, lead: float | None = None) -> str:
+    """The task file of one flip; ``lead`` (s): a point-feet robot's back or front flip gets that [flip] lead (its feet
+    the turn lifts leaving first; the G1's flat feet, side by side, take none)."""
     name_line, tables, groups, stance, flight, reach = ROBOTS[robot]
     axis, turns, (dx, dy) = FLIPS[flip]
     tables = tables.replace(ANYMAL, anymal_table()) if ANYMAL in tables else tables
@@ -73,7 +75,12 @@ def flip_task(robot: str, flip: str) -> str:
                      for c, d in ((contacts, stance), ("", flight), (contacts, stance)))
     return (f'description = "{robot} {flip} flip (bench/flips.py)"\n{name_line}'
             f"target_displacement = [{dx * reach}, {dy * reach}, 0.0]\n{phases}"
-            f'[flip]\naxis = "{axis}"\nturns = {turns}\n{tables}')
+            f'[flip]\naxis = "{axis}"\nturns = {turns}\n{leads(robot, flip, lead)}{tables}')
+
+
+def leads(robot: str, flip: str, lead: float | None) -> str:
+    """The [flip] lead line of ``flip_task``."""
+    return f"lead = {lead}\n" if lead and flip != "side" and robot != "g1" else ""
 
 
 def run(task: Path, out: Path, seed: int, simulate: bool) -> dict:
@@ -106,6 +113,8 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
     parser.add_argument("--out", type=Path, default=Path("runs/flips"))
+    parser.add_argument("--lead", type=float, help="the point-feet robots' back and front flips get this [flip] lead (s): "
+                                                  "the feet the turn lifts leave first, at rest (docs/guide/task-files.md)")
     parser.add_argument("--reach", action="store_true",
                         help="no solve: each flip's reach check (lietraj.reach.flip_reach): the binding side's needs, the ratio the limits "
                              "give, the same from the joints' speeds alone (no node's impulse), and what binds")
@@ -116,7 +125,7 @@ def main() -> None:
         for robot in args.robots:
             for flip in args.flips:
                 task = args.out / f"{robot}-{flip}.toml"
-                task.write_text(flip_task(robot, flip))
+                task.write_text(flip_task(robot, flip, args.lead))
                 reach = flip_reach(load_problem(task))
                 side, found = min((("take-off", reach.take_off), ("touch-down", reach.touch_down)), key=lambda s: s[1].ratio)
                 print(f"{robot:<13} {flip:<6} {side:<10} {found.vertical:12.1f} {found.angular:13.1f} {found.ratio:6.2f} {reach.joints_ratio:6.2f}  {found.binding}", flush=True)
@@ -127,7 +136,7 @@ def main() -> None:
     for robot in args.robots:
         for flip in args.flips:
             task = args.out / f"{robot}-{flip}.toml"
-            task.write_text(flip_task(robot, flip))
+            task.write_text(flip_task(robot, flip, args.lead))
             for seed in args.seeds:
                 row = run(task, args.out / f"{robot}-{flip}-seed{seed}", seed, args.simulate)
                 if "error" in row:

@@ -13,14 +13,18 @@ why); a robot with flat feet (the G1, :func:`has_flat_feet`) and a flip about th
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sized
 from dataclasses import dataclass
 
+import numpy as np
+import pinocchio as pin
+
 from .phases import Phase
 from .robots import Robot
 
-_FLIP_KEYS = {"phase", "axis", "turns", "flight_step", "around_steps"}
+_FLIP_KEYS = {"phase", "axis", "turns", "flight_step", "around_steps", "lead"}
 AXES = {"pitch": (0.0, 1.0, 0.0), "roll": (1.0, 0.0, 0.0)}
 #: s: the flight's step, the steps' bands ([seconds, step] outward from take-off and touch-down), the task's h.
 FLIGHT_STEP = 0.0125
@@ -38,6 +42,13 @@ TASK_DEFAULTS = {"flip_tilt": 0.26, "w_a": 1e-6, "contact_rows": "independent"}
 #: (docs/verification.md, "The flip matrix").
 EVEN_STEPS = (0.02, ((0.3, 0.02),))
 EVEN_STEPS_TASK_DEFAULTS = {"warm_start_flight": "turning"}
+#: A flip with a ``lead`` (the leading feet off first, :func:`lead_phases`): the keys that make it run in MuJoCo, each
+#: measured on the Go2 back-flip (docs/simulation.md, "A Go2 back-flip that runs"): the feet leave at rest (with the
+#: free take-off the spin MuJoCo gives falls short), every force in the Coulomb cone, a little posture cost and the
+#: links 3 cm clear (at 2 cm the hind knees met the ground after the landing).
+LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q": 1e-3, "clearance_margin": 0.03}
+#: m: how far along the turn's motion a contact group must lie from the centre of mass for ``lead`` to place it.
+LEAD_ARM = 0.02
 
 
 @dataclass(frozen=True)
@@ -45,7 +56,8 @@ class Flip:
     """One turn (``turns`` +-1, by the right-hand rule) about the world ``axis`` (unit) over the flight
     phase ``phase`` (an index of the file's phases), with the step ``flight_step`` in it and the
     ``around_steps`` bands (seconds, step) on either side; ``even_steps``: the defaults were
-    :data:`EVEN_STEPS` and :data:`EVEN_STEPS_TASK_DEFAULTS` (:func:`takes_even_steps`)."""
+    :data:`EVEN_STEPS` and :data:`EVEN_STEPS_TASK_DEFAULTS` (:func:`takes_even_steps`); ``lead`` (s, None: none):
+    the leading contact groups leave that long before the others (:func:`lead_phases`)."""
 
     phase: int
     axis: tuple[float, float, float]
@@ -53,6 +65,7 @@ class Flip:
     flight_step: float = FLIGHT_STEP
     around_steps: tuple[tuple[float, float], ...] = AROUND_STEPS
     even_steps: bool = False
+    lead: float | None = None
 
     @property
     def angle(self) -> float:
@@ -114,7 +127,12 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
     if not isinstance(around, list) or not all(isinstance(band, list) and len(band) == 2 for band in around):
         fail(f"flip.around_steps must be a list of [seconds, step] pairs, got {around!r}")
     around = tuple((number(s, "flip.around_steps", positive=True), number(h, "flip.around_steps", positive=True)) for s, h in around)
-    return Flip(index, axis, int(turns), flight_step, around, even)
+    lead = number(table["lead"], "flip.lead", positive=True) if "lead" in table else None
+    if lead is not None and (index == 0 or not phases[index - 1].contacts):
+        fail("flip.lead needs a stance phase just before the flight")
+    if lead is not None and not (phases[index - 1].duration_range is None and phases[index - 1].duration > lead):
+        fail(f"flip.lead = {lead:g} s must be shorter than the fixed duration of the stance before the flight (phases[{index - 1}])")
+    return Flip(index, axis, int(turns), flight_step, around, even, lead)
 
 
 def flip_keys(flip: Flip, raw: dict) -> dict:
@@ -122,7 +140,8 @@ def flip_keys(flip: Flip, raw: dict) -> dict:
     success = raw.get("success", {})
     if isinstance(success, dict) and "flip_axis" not in success:
         success = {**success, "flip_axis": list(flip.axis)}
-    generated = {**TASK_DEFAULTS, **(EVEN_STEPS_TASK_DEFAULTS if flip.even_steps else {}), "upside_down_phase": flip.phase,
+    generated = {**TASK_DEFAULTS, **(EVEN_STEPS_TASK_DEFAULTS if flip.even_steps else {}),
+                 **(LEAD_TASK_DEFAULTS if flip.lead else {}), "upside_down_phase": flip.phase,
                  "orientation_hint": {"phase": flip.phase, "axis": list(flip.axis), "angle": flip.angle}}
     return {**generated, **raw, "success": success}
 
@@ -179,3 +198,28 @@ def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str]
         pieces.append(list(range(len(split), len(split) + len(parts))))
         split += parts
     return split, pieces
+
+
+def lead_phases(phases: list[Phase], flip: Flip, robot: Robot, fail: Callable[[str], None]) -> tuple[list[Phase], list[list[int]], Flip]:
+    """The phases with the stance before the flight split so that its last ``flip.lead`` seconds hold only its
+    trailing contact groups, for each of the file's phases the indices of its pieces, and the flip on them.
+
+    At the stance pose, a group whose points the turn would lift (the vertical part of turns * axis x r > 0, r
+    from the centre of mass to the group's points) leads and leaves first: a back-flip's front feet, a front
+    flip's hind feet. Every group must lie at least :data:`LEAD_ARM` from the centre of mass along that motion."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.stance_q)
+    com = pin.centerOfMass(model, data, robot.stance_q)
+    turn = flip.turns * np.asarray(flip.axis)
+    stance = phases[flip.phase - 1]
+    rise = {group: float(np.mean([np.cross(turn, data.oMf[robot.frame_id(p)].translation - com)[2]
+                                  for p in robot.contact_groups[group]])) for group in stance.contacts}
+    unplaced = [group for group, arm in rise.items() if abs(arm) < LEAD_ARM]
+    trailing = tuple(group for group in stance.contacts if rise[group] <= -LEAD_ARM)
+    if unplaced or not trailing or len(trailing) == len(stance.contacts):
+        fail(f"flip.lead: the stance before the flight needs contact groups ahead of the centre of mass along the turn and "
+             f"behind it, {LEAD_ARM:g} m or more; along the turn they lie at {', '.join(f'{g} {a:+.3f} m' for g, a in rise.items())}")
+    split = phases[:flip.phase - 1] + [Phase(stance.contacts, round(stance.duration - flip.lead, 12), stance.h),
+                                       Phase(trailing, flip.lead, stance.h)] + phases[flip.phase:]
+    pieces = [[i] for i in range(flip.phase - 1)] + [[flip.phase - 1, flip.phase]] + [[i + 1] for i in range(flip.phase, len(phases))]
+    return split, pieces, dataclasses.replace(flip, phase=flip.phase + 1)

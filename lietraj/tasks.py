@@ -51,14 +51,14 @@ import numpy as np
 
 import pinocchio as pin
 
-from .flip import FAR_STEP, Flip, flip_keys, has_flat_feet, read_flip_table, split_phases
+from .flip import FAR_STEP, Flip, flip_keys, has_flat_feet, lead_phases, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import Problem, problem_of
 from .problem_spec import HintSpec, ProblemSpec, SuccessSpec
 from .representations import takes_representation
 from .robot_spec import RobotSpec, build_robot, read_robot_table
-from .robots import JointLimits, load_robot
+from .robots import JointLimits, Robot, load_robot
 from .task_file import TaskFile
 from .task_terrain import read_terrain_table
 
@@ -146,7 +146,11 @@ def read_task(task: str | Path) -> TaskSpec:
         groups = robot.contacts if isinstance(robot, RobotSpec) else file.made(robot_groups, robot)
         flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number, has_flat_feet(groups))
         raw = flip_keys(flip, raw)
-        phases, pieces = split_phases(phases, flip, file.number(raw["h"], "h", positive=True), file.fail)
+        stepped, leads = flip, [[i] for i in range(len(phases))]
+        if flip.lead:
+            phases, leads, stepped = lead_phases(phases, flip, file.made(task_robot, robot), file.fail)
+        phases, steps = split_phases(phases, stepped, file.number(raw["h"], "h", positive=True), file.fail)
+        pieces = [[k for j in lead for k in steps[j]] for lead in leads]
     options: dict[str, Any] = {}
     if "total_duration" in raw:
         options["total_duration"] = file.pair(raw["total_duration"], "total_duration")
@@ -282,6 +286,11 @@ def read_robot(file: TaskFile, value: Any) -> str | RobotSpec:
     return value
 
 
+def task_robot(robot: str | RobotSpec, limits: dict[str, JointLimits] | None = None) -> Robot:
+    """The robot a task file names or describes (a name or a ``[robot]`` table), with ``limits`` over its URDF's."""
+    return build_robot(robot, limits) if isinstance(robot, RobotSpec) else load_robot(robot, limits)
+
+
 def robot_groups(name: str) -> dict[str, tuple[str, ...]]:
     """A named robot's contact groups (a [flip]'s defaults depend on its feet)."""
     try:
@@ -340,7 +349,7 @@ def load_problem(task: str | Path, representation: str = "se3", *, stock_limits:
             changes["force_rate"] = spec.force_rate * h / spec.h
     limits = None if stock_limits else spec.joint_limits
     try:
-        robot = load_robot(spec.robot, limits) if isinstance(spec.robot, str) else build_robot(spec.robot, limits)
+        robot = task_robot(spec.robot, limits)
     except ValueError as error:
         if str(spec.path) in str(error):
             raise

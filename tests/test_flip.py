@@ -94,6 +94,22 @@ def test_keys_the_file_sets_override_the_flip(tmp_path):
     assert spec.flip.axis == (0.0, 1.0, 0.0) and spec.flip.angle == 2 * np.pi and spec.formulation.warm_start_flight == "ballistic"
 
 
+def test_a_lead_sends_the_feet_the_turn_lifts_off_first_and_leaves_at_rest(tmp_path):
+    """``lead``: over the last 0.15 s before the flight only the feet the turn lowers stay, a back-flip's hind feet and
+    a front flip's front feet, with the keys that make the Go2 flips run in MuJoCo; a key the file sets wins, and a
+    key that names a phase counts the file's phases."""
+    feet = '["FL_foot", "FR_foot", "RL_foot", "RR_foot"]'
+    for turns, staying in ((-1, ("RL_foot", "RR_foot")), (1, ("FL_foot", "FR_foot"))):
+        spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip=f'axis = "pitch"\nturns = {turns}\nlead = 0.15'))
+        assert [(p.contacts if len(p.contacts) < 4 else "all", p.duration, p.h) for p in spec.phases] == [
+            ("all", 0.7, 0.05), ("all", 0.15, 0.025), (staying, 0.15, 0.025), ((), 0.4, 0.0125), ("all", 0.3, 0.025), ("all", 0.7, 0.05)]
+        assert spec.upside_down_phase == 3 and spec.hint.phase == 3
+        assert (spec.formulation.take_off, spec.formulation.friction_cone, spec.costs.w_q, spec.clearance_margin) == ("at_rest", "inscribed", 1e-3, 0.03)
+    spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip='axis = "pitch"\nturns = -1\nlead = 0.15',
+                               top='take_off = "free"\n[success]\ninverted_phase = 1'))
+    assert spec.formulation.take_off == "free" and spec.success.inverted_phase == 3
+
+
 def test_no_bands_around_the_flight_make_one_step_outside_it(tmp_path):
     spec = read_task(flip_file(tmp_path, flip='axis = "roll"\nturns = -1\nflight_step = 0.05\naround_steps = []'))
     assert [(p.duration, p.h) for p in spec.phases] == [(1.0, 0.05), (0.4, 0.05), (1.0, 0.05)]
@@ -108,6 +124,8 @@ BAD_FLIPS = {
     "unknown key": ('axis = "pitch"\nturns = 1\nheight = 1', r"flip: unknown key 'height'"),
     "a stance": ('axis = "pitch"\nturns = 1\nphase = 0', r"flip.phase must be the index of a flight phase \(contacts = \[\]\): \[1\], got 0"),
     "bad bands": ('axis = "pitch"\nturns = 1\naround_steps = [0.3, 0.025]', r"flip.around_steps must be a list of \[seconds, step\] pairs"),
+    "lead, feet side by side": ('axis = "pitch"\nturns = -1\nlead = 0.1', r"flip.lead: the stance before the flight needs contact groups ahead of the centre of mass along the turn and behind it"),
+    "lead too long": ('axis = "pitch"\nturns = -1\nlead = 1.0', r"flip.lead = 1 s must be shorter than the fixed duration of the stance before the flight \(phases\[0\]\)"),
     "not whole": ('axis = "pitch"\nturns = 1\naround_steps = [[0.31, 0.025]]', r"phases\[0\]: its 0.31 s from 0 to 0.31 s before the flight take \[flip\]'s step 0.025 s, not a whole number"),
 }
 
