@@ -131,11 +131,11 @@ def test_flip_tilt_needs_a_flip_axis_and_an_angle_below_a_right_angle():
 
 def test_the_verified_side_flip_passes_every_check_in_one_command():
     """problems/go2-sideflip-verified.toml (a [flip] table), from its own warm start with lietraj's settings
-    (about 40 s): converged, a full turn about the roll axis, and every check of the verifier."""
+    (about 20 s): converged, a full turn about the roll axis, and every check of the verifier."""
     result = lietraj.run_task("go2-sideflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
-    assert set(np.round(np.diff(result.times), 9)) == {0.05, 0.025, 0.0125}  # the flip's three steps
+    assert set(np.round(np.diff(result.times), 9)) == {0.05, 0.02}  # a side flip's two steps
     turn = lietraj.verify.rotation_sum(result.q)
     assert turn[0] < np.radians(-330) and np.linalg.norm(turn[1:]) < np.tan(np.radians(20)) * abs(turn[0])
 

@@ -17,7 +17,8 @@ from test_terrain import GO2_HOP
 
 @pytest.fixture(scope="module")
 def sideflip():
-    return load_problem("go2-sideflip-verified")
+    """The Go2 side-flip with the still warm start as its own (its [flip] would turn it)."""
+    return load_problem("go2-sideflip-verified", warm_start_flight="still")
 
 
 def test_ballistic_flight_is_a_free_fall_that_turns_as_the_hint(sideflip):
