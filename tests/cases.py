@@ -45,15 +45,15 @@ def small_problem(robot_name: str, representation: str, terrain: str = "flat"):
     are decisions (a step variable per interval, rows holding them equal, a total-duration row), so that
     every row that reads a step has its columns on them, at a phase's edge on two phases' (the torque-rate rows
     per second there, per step h_k in the first phase); its feet keep their independent contact rows (``no_turn``
-    among them), and its points leave the ground at rest (``rest_slip``). On TEST_TERRAIN the stance is not checked (the rows'
-    derivatives are the point here)."""
+    among them), and its points leave the ground at rest (``rest_slip``); its friction rows use 80 % of mu (``friction_share``).
+    On TEST_TERRAIN the stance is not checked (the rows' derivatives are the point here)."""
     r = robot(robot_name)
     groups = tuple(r.contact_groups)
     phases = [Phase(groups, 0.05), Phase(groups[:1], (0.04, 0.06), h=0.025), Phase((), (0.02, 0.04), h=0.03)]
     problem = build_problem(r, representation, phases, h=0.05, target=Target((0.1, 0.0, 0.0)), costs=Costs(w_q=0.3, w_a=0.2),
                             formulation=Formulation(contact_rows="independent", take_off="at_rest"), force_rate=100.0, torque_rate=10.0, body_clearance=True,
                             upside_down_phase=1, success=SuccessSpec(flip_axis=(0.0, 0.6, 0.8)), flip_tilt=0.3,
-                            total_duration=(0.1, 0.14))
+                            total_duration=(0.1, 0.14), friction_share=0.8)
     return problem if terrain == "flat" else dataclasses.replace(problem, terrain=TEST_TERRAIN)
 
 
