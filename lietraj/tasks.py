@@ -58,7 +58,7 @@ from .problem import Problem, problem_of
 from .problem_spec import HintSpec, ProblemSpec, SuccessSpec
 from .representations import takes_representation
 from .robot_spec import RobotSpec, build_robot, read_robot_table
-from .robots import JointLimits, Robot, load_robot
+from .robots import JointLimits, Robot, load_robot, with_joint_limits
 from .task_file import TaskFile
 from .task_terrain import read_terrain_table
 
@@ -143,12 +143,13 @@ def read_task(task: str | Path) -> TaskSpec:
     pieces, flip = [[i] for i in range(len(phases))], None
     robot = read_robot(file, raw["robot"])
     if "flip" in raw:
-        groups = robot.contacts if isinstance(robot, RobotSpec) else file.made(robot_groups, robot)
+        named = None if isinstance(robot, RobotSpec) else file.made(task_robot, robot)  # built once, for the lead too
+        groups = robot.contacts if named is None else named.contact_groups
         flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number, has_flat_feet(groups))
         raw = flip_keys(flip, raw)
         stepped, leads = flip, [[i] for i in range(len(phases))]
         if flip.lead:
-            phases, leads, stepped = lead_phases(phases, flip, file.made(task_robot, robot), file.fail)
+            phases, leads, stepped = lead_phases(phases, flip, named or file.made(task_robot, robot), file.fail)
         phases, steps = split_phases(phases, stepped, file.number(raw["h"], "h", positive=True), file.fail)
         pieces = [[k for j in lead for k in steps[j]] for lead in leads]
     options: dict[str, Any] = {}
@@ -287,16 +288,15 @@ def read_robot(file: TaskFile, value: Any) -> str | RobotSpec:
 
 
 def task_robot(robot: str | RobotSpec, limits: dict[str, JointLimits] | None = None) -> Robot:
-    """The robot a task file names or describes (a name or a ``[robot]`` table), with ``limits`` over its URDF's."""
-    return build_robot(robot, limits) if isinstance(robot, RobotSpec) else load_robot(robot, limits)
-
-
-def robot_groups(name: str) -> dict[str, tuple[str, ...]]:
-    """A named robot's contact groups (a [flip]'s defaults depend on its feet)."""
+    """The robot a task file names or describes (a name or a ``[robot]`` table), with ``limits`` over its URDF's; an
+    unknown name's error names the key."""
+    if isinstance(robot, RobotSpec):
+        return build_robot(robot, limits)
     try:
-        return load_robot(name).contact_groups
+        named = load_robot(robot)
     except ValueError as error:
         raise ValueError(f"robot: {error}") from None
+    return with_joint_limits(named, limits) if limits else named
 
 
 def read_joint_limits(file: TaskFile, table: Any) -> dict[str, JointLimits]:
