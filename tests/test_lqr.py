@@ -116,3 +116,22 @@ def test_the_lqr_linearises_without_the_joint_limits(resting_hop):
         controller = LQRController(replace(resting_hop, q=q), go2, beyond_s=0.1)
         gains.append(controller.gains[int(round((resting_hop.times[flight].mean() - controller.t0) / controller.dt))])
     assert np.abs(gains[0] - gains[1]).max() < 1e-2 * np.abs(gains[1]).max()
+
+
+def test_a_sphere_on_the_margin_edge_is_linearised_as_touching():
+    """The standing Go2 lifted by exactly the linearisation's contact margin: every foot sphere lies on the margin's
+    edge, where the finite differences see its contact switch on and off. The margin is moved off the edge, and
+    the transitions stay those of a robot on its feet (|A| of tens, not the 1e13 that broke the Riccati recursion
+    at a Go2 front flip's touch-down)."""
+    from dataclasses import replace
+
+    from lietraj.sim.lqr import CONTACT_MARGIN
+
+    plan = standing_plan()
+    q = plan.q.copy()
+    q[:, 2] += CONTACT_MARGIN
+    controller = LQRController(replace(plan, q=q), robot("go2"), beyond_s=0.0)
+    largest = max(np.abs(a).max() for a, _ in controller._transitions(4)[:20])
+    assert largest < 1e3, largest
+    assert np.all(np.isfinite(controller.gains)) and np.abs(controller.gains).max() < 1e4
+

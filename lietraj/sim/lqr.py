@@ -32,7 +32,8 @@ from .control import PlanReference
 from .model import SimModel, plan_model, to_mujoco
 
 #: Q's diagonal: per m of base position, rad of base rotation, rad (or m) of joint position, then per m/s, rad/s
-#: and rad/s of their velocities (docs/simulation.md: how they were chosen).
+#: and rad/s of their velocities (docs/simulation.md: how they were chosen, and "A late state": lower joint weights
+#: that let the Go2's flips run on a state 2 ms late, and what they cost elsewhere).
 STATE_WEIGHTS = {"base_position": 1e3, "base_rotation": 1e3, "joints": 1e2,
                  "base_linear_velocity": 10.0, "base_angular_velocity": 3.0, "joint_velocities": 1.0}
 #: R = TORQUE_WEIGHT / tau_max^2 per joint: a torque at its limit costs as much as TORQUE_WEIGHT / 100 rad of
@@ -45,6 +46,9 @@ TORQUE_WEIGHT = 30.0
 LOADED_SHARE = 0.05
 #: m: the contact margin of the linearisation's contact spheres (a point at its plan height, on the ground, touches).
 CONTACT_MARGIN = 1e-3
+#: m: no contact sphere's distance to the ground may lie within this of the linearisation's margin (the finite
+#: differences move a point by about 1e-6 m).
+EDGE_M = 1e-5
 #: s: how far past the plan's end the gains are computed (the simulation settles for as long: SETTLE_S).
 BEYOND_S = 0.5
 #: s: the horizon's last linearisation is repeated this long before the Riccati recursion ends, so that the last
@@ -119,6 +123,7 @@ class LQRController:
             k = self.reference.node(self.t0 + i * self.dt)
             m.geom_contype[self.sim.contact_geoms] = self.loaded[k]
             data.qpos[:], data.qvel[:], data.ctrl[:] = self.qpos[i], self.qvel[i], self.tau[i]
+            self._clear_margin(data)
             mujoco.mj_forward(m, data)
             mujoco.mjd_transitionFD(m, data, 1e-6, True, step_a, step_b, None, None)
             a, b = np.eye(n), np.zeros((n, nu))
@@ -126,6 +131,23 @@ class LQRController:
                 a, b = step_a @ a, step_a @ b + step_b
             transitions.append((a, b))
         return transitions
+
+    def _clear_margin(self, data: mujoco.MjData) -> None:
+        """Set the contact spheres' margin, from CONTACT_MARGIN up in steps of 2 EDGE_M, to one that no sphere's
+        distance to the ground lies within EDGE_M of, at data's state: there the finite differences would see the
+        contact switch on and off (a Go2 front flip's foot 0.1 um from the margin, at its touch-down, gave a
+        transition with entries of 3e13 and the Riccati recursion broke down)."""
+        m, geoms, margin = self.sim.model, self.sim.contact_geoms, CONTACT_MARGIN
+        while True:
+            counts = set()
+            for edge in (-EDGE_M, EDGE_M):
+                m.geom_margin[geoms] = margin + edge
+                mujoco.mj_forward(m, data)
+                counts.add(data.ncon)
+            if len(counts) == 1:
+                break
+            margin += 2 * EDGE_M
+        m.geom_margin[geoms] = margin
 
     def stated_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd) per joint as the report states them: each joint's own entries of K at the first step
