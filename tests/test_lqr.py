@@ -135,3 +135,20 @@ def test_a_sphere_on_the_margin_edge_is_linearised_as_touching():
     assert largest < 1e3, largest
     assert np.all(np.isfinite(controller.gains)) and np.abs(controller.gains).max() < 1e4
 
+
+
+def test_the_handover_waits_for_a_point_of_every_landing_foot(resting_hop):
+    """Landed: each landing foot (a contact group) has a point down, not every point (a flat foot's corners do not
+    land at once)."""
+    from lietraj.sim.controllers import LandingHandover
+
+    go2 = robot("go2")
+    controller = LandingHandover(resting_hop, go2)
+    assert len(controller.points) == 4 and all(len(group) == 1 for group in controller.points)
+    q = resting_hop.q[int(np.flatnonzero(~resting_hop.in_contact.any(axis=1))[-1]) + 1]  # the landing node: all down
+    assert controller._landed(q)
+    foot, base = controller.points[0][0], go2.frame_id("base")
+    controller.points = [[foot, base]]  # one foot, a corner down and one up
+    assert controller._landed(q)
+    controller.points = [[foot], [base]]  # two feet, one of them up
+    assert not controller._landed(q)

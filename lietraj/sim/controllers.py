@@ -32,10 +32,14 @@ DEFAULT_CONTROLLER = "auto"
 
 class LandingHandover:
     """``lqr-balance``: the :class:`~lietraj.sim.lqr.LQRController` until the plan's last touch-down, sensed (every
-    point the plan lands on within the balance controller's :data:`~lietraj.sim.balance.TOUCH_DOWN_HEIGHT_M` of the
-    ground, watched from the middle of the plan's last flight on: a take-off at rest leaves its points on the ground
-    at the flight's first node), then the :class:`~lietraj.sim.balance.BalanceController`. A plan without a flight
-    runs under the LQR throughout."""
+    foot the plan lands on, each a contact group, with a point within the balance controller's
+    :data:`~lietraj.sim.balance.TOUCH_DOWN_HEIGHT_M` of the ground, watched from the middle of the plan's last
+    flight on: a take-off at rest leaves its points on the ground at the flight's first node), then the
+    :class:`~lietraj.sim.balance.BalanceController`. A plan without a flight runs under the LQR throughout.
+
+    A point of each foot, not every point: a flat foot's corners do not land at once, and while the LQR, on the
+    plan's clock, held g1-stairs' last landing until all eight were down, its right ankle roll ran at 1.81 times
+    its speed limit; handed over when each foot has a corner down, it executes. On point feet it is every point."""
 
     def __init__(self, plan: Result, robot: Robot, *, dt: float = 1e-3, substeps: int = 4):
         self.flight = LQRController(plan, robot, dt=dt, substeps=substeps)
@@ -49,7 +53,9 @@ class LandingHandover:
             while start > 0 and not in_contact[start - 1].any():
                 start -= 1
             self.watch_from = 0.5 * float(plan.grid.hold_starts[start] + plan.grid.hold_starts[lands_at])
-            self.points = [robot.frame_id(name) for name, lands in zip(plan.contact_names, in_contact[lands_at]) if lands]
+            landing = {name for name, lands in zip(plan.contact_names, in_contact[lands_at]) if lands}
+            self.points = [[robot.frame_id(name) for name in names if name in landing] for names in robot.contact_groups.values()]
+            self.points = [group for group in self.points if group]
         self.model, self.data, self.terrain = robot.model, robot.model.createData(), plan_terrain(plan)
         self.touched_down: float | None = None
 
@@ -67,10 +73,13 @@ class LandingHandover:
         return self.active(t, q, v, plan)
 
     def _landed(self, q: np.ndarray) -> bool:
-        """Whether every landing point is within TOUCH_DOWN_HEIGHT_M of the ground at q."""
+        """Whether every landing foot (contact group) has a point within TOUCH_DOWN_HEIGHT_M of the ground at q."""
         pin.framesForwardKinematics(self.model, self.data, q)
-        points = np.array([self.data.oMf[f].translation for f in self.points])
-        return bool(np.all(points[:, 2] - self.terrain.height(points[:, :2])[0] <= TOUCH_DOWN_HEIGHT_M))
+        for group in self.points:
+            points = np.array([self.data.oMf[f].translation for f in group])
+            if not np.any(points[:, 2] - self.terrain.height(points[:, :2])[0] <= TOUCH_DOWN_HEIGHT_M):
+                return False
+        return True
 
 
 def resolve_controller(name: str, plan: Result) -> str:
