@@ -135,14 +135,14 @@ def test_the_verified_side_flip_passes_every_check_in_one_command():
     result = lietraj.run_task("go2-sideflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
-    assert set(np.round(np.diff(result.times), 9)) == {0.05, 0.02}  # a side flip's two steps
+    assert set(np.round(np.diff(result.times), 9)) == {0.1, 0.02}  # the file's far step, a side flip's near one
     turn = lietraj.verify.rotation_sum(result.q)
     assert turn[0] < np.radians(-330) and np.linalg.norm(turn[1:]) < np.tan(np.radians(20)) * abs(turn[0])
 
 
 def test_the_verified_back_flip_passes_every_check_in_one_command():
     """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
-    settings (about 90 s, 106 iterations): converged, a full turn about the pitch axis, and every check of the verifier."""
+    settings (about 45 s, 106 iterations): converged, a full turn about the pitch axis, and every check of the verifier."""
     result = lietraj.run_task("g1-backflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
