@@ -143,8 +143,8 @@ def solve(
     flights (:data:`~lietraj.formulation.WARM_START_FLIGHTS`); ``result.options`` records the one used.
 
     Ipopt options default to ``defaults``, :data:`DEFAULT_OPTIONS` if None (the study passes
-    :data:`STUDY_OPTIONS`); keyword arguments override
-    them. Ctrl-C stops the solve after the current iteration and returns the last
+    :data:`STUDY_OPTIONS`), with the problem's own ``max_iter`` (a task file's) over them; keyword arguments
+    override both. Ctrl-C stops the solve after the current iteration and returns the last
     iterate with ``interrupted=True``. An Ipopt failure is a Result with its
     status, not an exception; invalid input raises ValueError. The verdicts are filled by
     :func:`judge`: ``task_done``, ``flip_angle_rad``, ``inverted_fraction`` and, unless
@@ -183,7 +183,8 @@ def solve(
         cu=transcription.constraint_upper,
     )
     nlp.ipopt = ipopt
-    options = {**(DEFAULT_OPTIONS if defaults is None else defaults), "print_level": print_level, "sb": "yes", **ipopt_options}
+    limit = {} if problem.max_iter is None else {"max_iter": problem.max_iter}
+    options = {**(DEFAULT_OPTIONS if defaults is None else defaults), **limit, "print_level": print_level, "sb": "yes", **ipopt_options}
     for key, value in options.items():
         ipopt.add_option(key, value)
 

@@ -60,8 +60,10 @@ class ProblemSpec:
     range (:class:`Phase`): the NLP then chooses it; ``total_duration`` (lower, upper) s bounds the sum of
     all phases' durations. ``limit_share`` (0 < s <= 1) keeps each joint's torque and speed within that
     share of its limit, and ``friction_share`` each contact force within that share of the friction
-    coefficient: the rest is a controller's headroom (the verifier and the simulator keep the full limits). A task file left without a key gets these
-    defaults (:mod:`lietraj.tasks`).
+    coefficient: the rest is a controller's headroom (the verifier and the simulator keep the full limits).
+    ``max_iter`` is the solve's Ipopt iteration limit (None: the solver's, 200), for a problem known to need more
+    (``lietraj solve --max-iter`` and a solve's own ``max_iter`` option win). A task file left without a key gets
+    these defaults (:mod:`lietraj.tasks`).
     """
 
     phases: tuple[Phase, ...]
@@ -82,6 +84,7 @@ class ProblemSpec:
     total_duration: tuple[float, float] | None = None
     limit_share: float = 1.0
     friction_share: float = 1.0
+    max_iter: int | None = None
 
     def __post_init__(self) -> None:
         """Check each option (what needs the robot, :func:`build_problem` checks); lists become tuples."""
@@ -130,6 +133,8 @@ class ProblemSpec:
             if not 0.0 < getattr(self, share) <= 1.0:
                 raise ValueError(f"{share} must be in (0, 1], got {getattr(self, share)}")
             object.__setattr__(self, share, float(getattr(self, share)))
+        if self.max_iter is not None and not (isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1):
+            raise ValueError(f"max_iter must be a whole number of at least 1, got {self.max_iter!r}")
 
     def options(self) -> dict:
         """The options by name (:class:`ProblemSpec`'s fields only, also of a subclass such as a task file's)."""

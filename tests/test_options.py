@@ -108,6 +108,8 @@ def test_one_spec_for_the_task_file_build_problem_and_problem(tmp_path):
     ({"h": 0.0}, ValueError, "time step h must be positive, got 0.0"),
     ({"limit_share": 1.5}, ValueError, r"limit_share must be in \(0, 1\], got 1.5"),
     ({"friction_share": 0.0}, ValueError, r"friction_share must be in \(0, 1\], got 0.0"),
+    ({"max_iter": 0}, ValueError, "max_iter must be a whole number of at least 1, got 0"),
+    ({"max_iter": 2.5}, ValueError, "max_iter must be a whole number of at least 1, got 2.5"),
     ({"force_rate": -1.0}, ValueError, "force_rate must be positive"),
     ({"torque_rate": float("inf")}, ValueError, r"torque_rate must be positive \(effort limits per second\) or None, got inf"),
     ({"hint": HintSpec(2, 1.0)}, ValueError, r"orientation hint phase 2 does not exist \(phases 0..0\)"),
@@ -132,3 +134,15 @@ def test_body_clearance_none_is_the_flips_choice():
     go2 = load_robot("go2")
     problem = build_problem(go2, "se3", [Phase(tuple(go2.contact_groups), 0.1)], h=0.05, body_clearance=None)
     assert problem.clearance_points == go2.joint_origin_points(flip_clearance(go2)) and problem.clearance_points
+
+
+def test_a_task_files_max_iter_limits_its_solve_and_a_solves_own_wins(tmp_path):
+    """``max_iter`` in the file: Ipopt stops there; ``solve(..., max_iter=N)`` overrides it."""
+    import lietraj
+
+    path = tmp_path / "stand.toml"
+    path.write_text("max_iter = 1\n" + MINIMAL)
+    problem = load_problem(path)
+    assert problem.max_iter == 1 and read_task(path).max_iter == 1
+    assert lietraj.solve(problem, verify=False).iterations == 1
+    assert lietraj.solve(problem, verify=False, max_iter=3).iterations > 1
