@@ -136,7 +136,6 @@ def test_a_sphere_on_the_margin_edge_is_linearised_as_touching():
     assert np.all(np.isfinite(controller.gains)) and np.abs(controller.gains).max() < 1e4
 
 
-
 def test_the_handover_waits_for_a_point_of_every_landing_foot(resting_hop):
     """Landed: each landing foot (a contact group) has a point down, not every point (a flat foot's corners do not
     land at once)."""

@@ -54,8 +54,8 @@ class LandingHandover:
                 start -= 1
             self.watch_from = 0.5 * float(plan.grid.hold_starts[start] + plan.grid.hold_starts[lands_at])
             landing = {name for name, lands in zip(plan.contact_names, in_contact[lands_at]) if lands}
-            self.points = [[robot.frame_id(name) for name in names if name in landing] for names in robot.contact_groups.values()]
-            self.points = [group for group in self.points if group]
+            feet = ([robot.frame_id(name) for name in names if name in landing] for names in robot.contact_groups.values())
+            self.points = [foot for foot in feet if foot]  # each landing foot's landing points
         self.model, self.data, self.terrain = robot.model, robot.model.createData(), plan_terrain(plan)
         self.touched_down: float | None = None
 

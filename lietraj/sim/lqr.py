@@ -142,7 +142,8 @@ class LQRController:
             counts = set()
             for edge in (-EDGE_M, EDGE_M):
                 m.geom_margin[geoms] = margin + edge
-                mujoco.mj_forward(m, data)
+                mujoco.mj_kinematics(m, data)
+                mujoco.mj_collision(m, data)  # the contacts alone: the caller's mj_forward does the rest
                 counts.add(data.ncon)
             if len(counts) == 1:
                 break
