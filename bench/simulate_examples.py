@@ -34,7 +34,7 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 from lietraj.io import load_result
-from lietraj.sim.controllers import CONTROLLERS
+from lietraj.sim import CONTROLLERS
 from lietraj.sim.run import simulate
 from lietraj.solve_cli import solve_exit
 

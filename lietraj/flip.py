@@ -202,23 +202,26 @@ def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str]
 
 def lead_phases(phases: list[Phase], flip: Flip, robot: Robot, fail: Callable[[str], None]) -> tuple[list[Phase], list[list[int]], Flip]:
     """The phases with the stance before the flight split so that its last ``flip.lead`` seconds hold only its
-    trailing contact groups, for each of the file's phases the indices of its pieces, and the flip on them.
+    trailing contact points, for each of the file's phases the indices of its pieces, and the flip on them.
 
-    At the stance pose, a group whose points the turn would lift (the vertical part of turns * axis x r > 0, r
-    from the centre of mass to the group's points) leads and leaves first: a back-flip's front feet, a front
-    flip's hind feet. Every group must lie at least :data:`LEAD_ARM` from the centre of mass along that motion."""
+    At the stance pose, a point that the turn would lift (the vertical part of turns * axis x r > 0, r from the
+    centre of mass to the point) leads and leaves first: a back-flip's front feet, a front flip's hind feet, and
+    for a biped's pitch flip each flat foot's toes (a back-flip) or heel (a front flip), the rest of the foot
+    staying down as single points (:meth:`~lietraj.robots.Robot.points_of`). A group whose points all trail stays
+    a group. Every point must lie at least :data:`LEAD_ARM` from the centre of mass along that motion."""
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, robot.stance_q)
     com = pin.centerOfMass(model, data, robot.stance_q)
     turn = flip.turns * np.asarray(flip.axis)
     stance = phases[flip.phase - 1]
-    rise = {group: float(np.mean([np.cross(turn, data.oMf[robot.frame_id(p)].translation - com)[2]
-                                  for p in robot.contact_groups[group]])) for group in stance.contacts}
-    unplaced = [group for group, arm in rise.items() if abs(arm) < LEAD_ARM]
-    trailing = tuple(group for group in stance.contacts if rise[group] <= -LEAD_ARM)
-    if unplaced or not trailing or len(trailing) == len(stance.contacts):
-        fail(f"flip.lead: the stance before the flight needs contact groups ahead of the centre of mass along the turn and "
-             f"behind it, {LEAD_ARM:g} m or more; along the turn they lie at {', '.join(f'{g} {a:+.3f} m' for g, a in rise.items())}")
+    groups = {group: robot.points_of(group) for group in stance.contacts}
+    rise = {p: float(np.cross(turn, data.oMf[robot.frame_id(p)].translation - com)[2]) for points in groups.values() for p in points}
+    trails = {p: arm <= -LEAD_ARM for p, arm in rise.items()}
+    trailing = tuple(name for group, points in groups.items()
+                     for name in ((group,) if all(trails[p] for p in points) else tuple(p for p in points if trails[p])))
+    if any(abs(arm) < LEAD_ARM for arm in rise.values()) or not trailing or all(trails.values()):
+        fail(f"flip.lead: the stance before the flight needs contact points ahead of the centre of mass along the turn and "
+             f"behind it, {LEAD_ARM:g} m or more; along the turn they lie at {', '.join(f'{p} {a:+.3f} m' for p, a in rise.items())}")
     split = phases[:flip.phase - 1] + [Phase(stance.contacts, round(stance.duration - flip.lead, 12), stance.h),
                                        Phase(trailing, flip.lead, stance.h)] + phases[flip.phase:]
     pieces = [[i] for i in range(flip.phase - 1)] + [[flip.phase - 1, flip.phase]] + [[i + 1] for i in range(flip.phase, len(phases))]

@@ -245,21 +245,22 @@ def problem_of(robot: Robot, representation: str | Representation, spec: Problem
 
 def check_phases(robot: Robot, spec: ProblemSpec) -> None:
     """ValueError unless each fixed duration is a whole number of its phase's steps and each phase names
-    the robot's contact groups, each once."""
+    the robot's contact groups (or single contact points), each point once."""
     for i, phase in enumerate(spec.phases):
         step = phase.step(spec.h)
         steps = phase.duration / step if phase.duration_range is None else 0.0
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
             raise ValueError(f"phase {i} lasts {phase.duration:g} s, not a whole number of steps h = {step:g} s")
-        unknown = [g for g in phase.contacts if g not in robot.contact_groups]
+        unknown = [g for g in phase.contacts if g not in robot.contact_groups and g not in robot.contact_points]
         if unknown:
             raise ValueError(
                 f"phase {i}: unknown contact group(s) {unknown} for robot {robot.name!r}; "
-                f"known: {', '.join(robot.contact_groups)}"
+                f"known: {', '.join(robot.contact_groups)} (or a contact point's name)"
             )
-        repeated = sorted({g for g in phase.contacts if phase.contacts.count(g) > 1})
+        points = [p for g in phase.contacts for p in robot.points_of(g)]
+        repeated = sorted({g for g in phase.contacts if phase.contacts.count(g) > 1}) or sorted({p for p in points if points.count(p) > 1})
         if repeated:
-            raise ValueError(f"phase {i} lists contact group(s) {repeated} more than once (a typo for another group?)")
+            raise ValueError(f"phase {i} lists contact group(s) or point(s) {repeated} more than once (a typo for another group?)")
 
 
 def boundary_poses(robot: Robot, target: Target, start_q: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -285,7 +286,7 @@ def node_schedule(robot: Robot, spec: ProblemSpec, counts: list[int]) -> tuple[l
         intervals.append((len(steps), count))
         if phase.duration_range is not None:
             free.append(FreeDuration(i, len(steps), count, *phase.duration_range))
-        schedule += [tuple(p for g in phase.contacts for p in robot.contact_groups[g])] * count
+        schedule += [tuple(p for g in phase.contacts for p in robot.points_of(g))] * count
         steps += [phase.step(spec.h) if phase.duration_range is None else phase.nominal_duration / count] * count
     schedule.append(schedule[-1])
     return schedule, steps, tuple(intervals), tuple(free)

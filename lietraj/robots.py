@@ -97,6 +97,15 @@ class Robot:
             seen.update(dict.fromkeys(names))
         return tuple(seen)
 
+    def points_of(self, name: str) -> tuple[str, ...]:
+        """The contact points a phase's contact name holds: a group's points, or one contact point named by its
+        frame (a flip's ``lead`` keeps part of a flat foot down: :func:`~lietraj.flip.lead_phases`)."""
+        if name in self.contact_groups:
+            return tuple(self.contact_groups[name])
+        if name in self.contact_points:
+            return (name,)
+        raise ValueError(f"robot {self.name!r} has no contact group or point {name!r}; groups: {', '.join(self.contact_groups)}")
+
     def joint_origin_points(self, patterns: Sequence[str] | None = None) -> tuple[str, ...]:
         """Frames at the origin of every joint (base included), or of the joints whose names match one of
         ``patterns`` (fnmatch, e.g. ``"*_wrist_*"``), named ``<joint>_origin``; added once.

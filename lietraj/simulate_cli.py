@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .sim.controllers import CONTROLLERS, DEFAULT_CONTROLLER
+from .sim import CONTROLLERS, DEFAULT_CONTROLLER
 from .verdicts import SIMULATE_EXITS, exit_codes_help
 
 if TYPE_CHECKING:

@@ -204,7 +204,7 @@ def read_phases(file: TaskFile, tables: Any) -> list[Phase]:
     for i, phase in enumerate(tables):
         file.check_keys(phase, _PHASE_KEYS, ("contacts", "duration"), f"phases[{i}]: ")
         if not isinstance(phase["contacts"], list) or not all(isinstance(c, str) for c in phase["contacts"]):
-            file.fail(f"phases[{i}].contacts must be a list of contact group names")
+            file.fail(f"phases[{i}].contacts must be a list of contact group (or contact point) names")
         step = file.number(phase["h"], f"phases[{i}].h", positive=True) if "h" in phase else None
         duration = phase["duration"]
         if isinstance(duration, list):

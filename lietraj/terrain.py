@@ -28,10 +28,12 @@ block's over its indicator.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.interpolate import RectBivariateSpline
+
+if TYPE_CHECKING:  # scipy.interpolate takes 0.5 s to import: only height maps need it
+    from scipy.interpolate import RectBivariateSpline
 
 #: The ground's friction coefficient when the terrain does not give one (the study's).
 FRICTION_COEFFICIENT = 0.9
@@ -83,6 +85,8 @@ class HeightMap:
             raise ValueError(f"a height map needs an origin (x, y) and a positive resolution, got {self.origin}, {self.resolution}")
         heights.flags.writeable = False
         object.__setattr__(self, "heights", heights)
+        from scipy.interpolate import RectBivariateSpline
+
         x, y = (o + self.resolution * np.arange(n) for o, n in zip(self.origin, heights.shape))
         object.__setattr__(self, "spline", RectBivariateSpline(x, y, heights, kx=3, ky=3, s=0))
 

@@ -107,7 +107,7 @@ def test_target_below_the_ground_stops_before_the_solve(tmp_path, no_solve, caps
 
 
 @pytest.mark.parametrize("change, message", [
-    (("contacts = [\"FL_foot\", \"FR_foot\"", "contacts = [\"FL_foot\", \"FL_foot\""), "phase 0 lists contact group(s) ['FL_foot'] more than once"),
+    (("contacts = [\"FL_foot\", \"FR_foot\"", "contacts = [\"FL_foot\", \"FL_foot\""), "phase 0 lists contact group(s) or point(s) ['FL_foot'] more than once"),
     (("[[phases]]", "[joint_limits]\n\"root_joint\" = { velocity = 3.0 }\n[[phases]]"), "matches only the floating base 'root_joint'"),
 ])
 def test_a_group_twice_or_the_root_s_limits_stop_before_the_solve(tmp_path, no_solve, capsys, change, message):
@@ -148,7 +148,7 @@ def test_check_warns_of_angles_in_degrees_and_stops_on_errors(task, no_solve, ca
     assert "warning" not in out and out.endswith("(the task builds its problem), exit 0\n")
     task.write_text(text.replace('"FR_foot"', '"FL_foot"', 1))
     assert main(["check", str(task)]) == 2
-    assert "phase 0 lists contact group(s) ['FL_foot'] more than once" in one_line(capsys)
+    assert "phase 0 lists contact group(s) or point(s) ['FL_foot'] more than once" in one_line(capsys)
     assert main(["check", str(task.with_name("none.toml"))]) == 2
     assert "no task file" in one_line(capsys)
 

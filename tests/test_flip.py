@@ -110,6 +110,27 @@ def test_a_lead_sends_the_feet_the_turn_lifts_off_first_and_leaves_at_rest(tmp_p
     assert spec.formulation.take_off == "free" and spec.success.inverted_phase == 3
 
 
+def test_a_flat_foot_leads_with_the_points_the_turn_lifts_and_pushes_off_the_others(tmp_path):
+    """The G1's pitch flip: each flat foot's toe corners (a back-flip) or heel corners (a front flip) leave first,
+    and the lead holds the other corners alone, on the nodes as in the phases; a roll flip's feet stay groups."""
+    corners = [f"{side}_foot_contact_{i}" for side in ("left", "right") for i in range(4)]
+    for turns, staying in ((-1, (2, 3, 6, 7)), (1, (0, 1, 4, 5))):
+        path, points = flip_file(tmp_path, robot="g1", flip=f'axis = "pitch"\nturns = {turns}\nlead = 0.1'), tuple(corners[i] for i in staying)
+        assert [(p.contacts, p.duration) for p in read_task(path).phases][1:3] == [(("left_foot", "right_foot"), 0.2), (points, 0.1)]
+        assert sorted(set(load_problem(path).schedule), key=len) == [(), points, tuple(corners)]
+    spec = read_task(flip_file(tmp_path, robot="g1", flip='axis = "roll"\nturns = -1\nlead = 0.1'))
+    assert spec.phases[2].contacts == ("left_foot",)
+
+
+def test_a_phase_may_hold_single_contact_points_each_once(tmp_path):
+    path = flip_file(tmp_path, feet='["left_heel", "right_foot"]')
+    assert set(load_problem(path).schedule) == {(), ("left_heel", "right_toe", "right_heel")}
+    for feet, message in (('["left_foot", "left_heel"]', r"lists contact group\(s\) or point\(s\) \['left_heel'\] more than once"),
+                          ('["left_sole"]', r"unknown contact group\(s\) \['left_sole'\]")):
+        with pytest.raises(ValueError, match=message):
+            load_problem(flip_file(tmp_path, feet=feet))
+
+
 def test_no_bands_around_the_flight_make_one_step_outside_it(tmp_path):
     spec = read_task(flip_file(tmp_path, flip='axis = "roll"\nturns = -1\nflight_step = 0.05\naround_steps = []'))
     assert [(p.duration, p.h) for p in spec.phases] == [(1.0, 0.05), (0.4, 0.05), (1.0, 0.05)]
@@ -124,10 +145,16 @@ BAD_FLIPS = {
     "unknown key": ('axis = "pitch"\nturns = 1\nheight = 1', r"flip: unknown key 'height'"),
     "a stance": ('axis = "pitch"\nturns = 1\nphase = 0', r"flip.phase must be the index of a flight phase \(contacts = \[\]\): \[1\], got 0"),
     "bad bands": ('axis = "pitch"\nturns = 1\naround_steps = [0.3, 0.025]', r"flip.around_steps must be a list of \[seconds, step\] pairs"),
-    "lead, feet side by side": ('axis = "pitch"\nturns = -1\nlead = 0.1', r"flip.lead: the stance before the flight needs contact groups ahead of the centre of mass along the turn and behind it"),
     "lead too long": ('axis = "pitch"\nturns = -1\nlead = 1.0', r"flip.lead = 1 s must be shorter than the fixed duration of the stance before the flight \(phases\[0\]\)"),
     "not whole": ('axis = "pitch"\nturns = 1\naround_steps = [[0.31, 0.025]]', r"phases\[0\]: its 0.31 s from 0 to 0.31 s before the flight take \[flip\]'s step 0.025 s, not a whole number"),
 }
+
+
+def test_a_lead_needs_points_on_both_sides_of_the_turn(tmp_path):
+    """A roll flip's lead with one foot down: every point trails, none can lead."""
+    with pytest.raises(ValueError, match=r"flip.lead: the stance before the flight needs contact points ahead of the centre of mass "
+                                         r"along the turn and behind it, 0.02 m or more; along the turn they lie at left_toe -0.1"):
+        read_task(flip_file(tmp_path, flip='axis = "roll"\nturns = -1\nlead = 0.1', feet='["left_foot"]'))
 
 
 @pytest.mark.parametrize("case", list(BAD_FLIPS))

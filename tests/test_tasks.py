@@ -56,7 +56,7 @@ BAD_FILES = {
     "missing field": ('robot = "go2"\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "missing key 'h'"),
     "bad duration": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0\n', "phases\\[0\\].duration must be positive"),
     "unknown group": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = ["hoof"]\nduration = 0.1\n', "unknown contact group.*'hoof'"),
-    "group twice": ('robot = "go2"\nh = 0.02\n[[phases]]\ncontacts = ["FL_foot", "FL_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n', "phase 0 lists contact group\\(s\\) \\['FL_foot'\\] more than once"),
+    "group twice": ('robot = "go2"\nh = 0.02\n[[phases]]\ncontacts = ["FL_foot", "FL_foot", "RL_foot", "RR_foot"]\nduration = 0.1\n', "phase 0 lists contact group\\(s\\) or point\\(s\\) \\['FL_foot'\\] more than once"),
     "unknown robot": ('robot = "atlas"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\n', "robot: unknown robot 'atlas'"),
     "phase key": ('robot = "go2"\nh = 0.02\ntarget_displacement = [0, 0, 0]\n[[phases]]\ncontacts = []\nduration = 0.1\nspeed = 2\n', "phases\\[0\\]: unknown key 'speed'"),
     "not toml": ("robot = \n", "not valid TOML"),

@@ -17,17 +17,12 @@ import pinocchio as pin
 
 from ..result import Result
 from ..robots import Robot
+from . import CONTROLLERS
 from .balance import BALANCE_FREQUENCY_HZ, TOUCH_DOWN_HEIGHT_M, BalanceController
 from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
 from .lqr import LQRController
 from .model import plan_terrain
 
-#: ``auto`` is ``lqr-balance`` for a plan whose contact points leave the ground at rest (``take_off = "at_rest"``),
-#: else ``balance``: the LQR's gains follow the plan's own dynamics, which a free take-off breaks (the ground pushing
-#: a foot that accelerates away at up to 370 m/s^2), and the balance controller's task-space slack tolerates that;
-#: measured in docs/simulation.md ("The take-off at rest, and LQR along the plan").
-CONTROLLERS = ("auto", "track", "balance", "lqr", "lqr-balance")
-DEFAULT_CONTROLLER = "auto"
 
 
 class LandingHandover:

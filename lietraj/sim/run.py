@@ -35,7 +35,8 @@ from ..phases import TimeGrid
 from ..result import Result
 from ..robots import ROBOTS, Robot, robot_of
 from ..terrain import Terrain
-from .controllers import DEFAULT_CONTROLLER, make_controller, resolve_controller
+from . import DEFAULT_CONTROLLER
+from .controllers import make_controller, resolve_controller
 from .control import PD_DAMPING_RATIO
 from .model import SimModel, plan_model, plan_terrain, set_gains, to_mujoco, to_pinocchio
 from .perturbation import Perturbation
@@ -184,7 +185,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
 
     ``robot`` defaults to the result's own (a built-in robot, or rebuilt from the result's robot spec);
     ``controller`` is a callable ``(t, q, v, plan) -> tau`` (:mod:`lietraj.sim.control`), or the name of a
-    built-in one (:data:`~lietraj.sim.controllers.CONTROLLERS`; None: :data:`~lietraj.sim.controllers.DEFAULT_CONTROLLER`, ``auto``)
+    built-in one (:data:`~lietraj.sim.CONTROLLERS`; None: :data:`~lietraj.sim.DEFAULT_CONTROLLER`, ``auto``)
     built with ``frequency_hz`` (None: its own default) and ``damping_ratio``.
     ``dt`` (s) is the control period, ``substeps`` the MuJoCo steps in each (of dt / substeps).
     ``start`` (q, v), Pinocchio's, replaces the plan's first state as the initial state (a push, an offset).
