@@ -386,3 +386,14 @@ def test_the_summary_names_the_joint_limits_a_run_had(go2_hop):
     rated = dataclasses.replace(go2_hop, options={**go2_hop.options, "force_rate": 20.0, "torque_rate": 10.0})
     assert format_summary(summary(rated)).splitlines()[1].endswith(
         "the URDF's joint limits; force rate 20 N per node step, torque rate 10 effort limits per second")
+
+
+def test_the_cli_starts_without_mujoco_or_scipy_interpolate():
+    """Building every parser and loading a task load neither MuJoCo (a simulation does) nor scipy.interpolate (a
+    height map does): together 0.5 s of every command's start-up."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from lietraj.cli import build_parser; from lietraj.tasks import load_problem; build_parser(); "
+            "load_problem('go2-sideflip-verified'); print(sorted(m for m in ('mujoco', 'scipy.interpolate') if m in sys.modules))")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
