@@ -1,9 +1,9 @@
 """Dump or compare what the transcription evaluates, to show that a refactoring changed nothing.
 
-    python bench/equivalence.py dump DIR       # from the code to keep as reference
-    python bench/equivalence.py compare DIR    # the code now against DIR
+    python bench/equivalence.py dump DIR [TASK ...]      # from the code to keep as reference
+    python bench/equivalence.py compare DIR [TASK ...]   # the code now against DIR
 
-For every study task x representation, at the warm start and at the warm start
+For every study task (or each TASK named: a shipped example or a task file) x representation, at the warm start and at the warm start
 plus N(0, 0.01^2) noise (seed 0): the constraint vector, the Jacobian's entries
 as (row, col) -> value (so that a reordering of the data array is no failure),
 the constraint and variable bounds, the row labels, the cost and its gradient.
@@ -63,7 +63,7 @@ def relative(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def main() -> int:
-    if len(sys.argv) != 3 or sys.argv[1] not in ("dump", "compare"):
+    if len(sys.argv) < 3 or sys.argv[1] not in ("dump", "compare"):
         print(__doc__)
         return 2
     import lietraj
@@ -73,7 +73,7 @@ def main() -> int:
     directory.mkdir(parents=True, exist_ok=True)
     worst: dict[str, float] = {}
     failed = False
-    for task in STUDY_TASKS:
+    for task in sys.argv[3:] or STUDY_TASKS:
         for rep in REPRESENTATIONS:
             now = evaluate(task, rep)
             path = directory / f"{task}-{rep}.npz"

@@ -181,36 +181,54 @@ class Layout:
         rows; the point farthest from it (B) gets one turn row instead, its move along the horizontal
         normal to A-B at the start pose; the others follow. A is on the ground with B (2 heights) and,
         if the points span a plane, with the point farthest from line A-B (3); the rest's heights
-        follow. Under ``all`` every point keeps every row."""
+        follow. The roles go to the group's points that are down: at each node for the heights, at both
+        ends of an interval for its stays (a flip's lead keeps part of a foot down). Under ``all`` every
+        point keeps every row."""
         problem, stays = self.problem, len(self.stay_from)
         slip = np.ones(stays, dtype=bool)
         turn = np.zeros(stays, dtype=bool)
         direction = np.zeros((stays, 2))
         implied = np.zeros(len(self.pair_node), dtype=bool)
         if problem.contact_rows == "independent":
-            model, data = self.model, self.model.createData()
-            pin.framesForwardKinematics(model, data, problem.start_q)
-            stay_point = self.pair_point[self.stay_from]
+            data = self.model.createData()
+            pin.framesForwardKinematics(self.model, data, problem.start_q)
+            stay_node, stay_point = self.pair_node[self.stay_from], self.pair_point[self.stay_from]
             for names in problem.robot.contact_groups.values():
-                group = [self.points.index(name) for name in names]
-                if len(group) < 2 or len(set(self.frame_joint[group])) > 1:
+                members = [self.points.index(name) for name in names]
+                if len(members) < 2 or len(set(self.frame_joint[members])) > 1:
                     continue
-                offsets = self.frame_offset[group] - self.frame_offset[group[0]]
-                far = int(np.argmax(np.linalg.norm(offsets, axis=1)))
-                across = offsets - np.outer(offsets @ offsets[far], offsets[far]) / (offsets[far] @ offsets[far])
-                third = int(np.argmax(np.linalg.norm(across, axis=1)))
-                held = {0, far} | ({third} if np.linalg.norm(across[third]) > 1e-6 else set())
-                line = np.subtract(*(data.oMf[self.frame_ids[group[i]]].translation[:2] for i in (far, 0)))
-                if np.linalg.norm(line) < 1e-6:  # A above B: no horizontal line to turn about
-                    continue
-                for i, j in enumerate(group):
-                    slip[stay_point == j] = i == 0
-                    turn[stay_point == j] = i == far
-                    direction[stay_point == j] = np.array([-line[1], line[0]]) / np.linalg.norm(line)
-                    implied[self.pair_point == j] = i not in held
+                for k in range(self.n_nodes):
+                    down = [j for j in members if self.active[k, j]]
+                    roles = self._rigid_roles(down, data)
+                    if roles is not None:
+                        held = {down[i] for i in roles[2]}
+                        implied[(self.pair_node == k) & np.isin(self.pair_point, [j for j in down if j not in held])] = True
+                    staying = [j for j in down if k + 1 < self.n_nodes and self.active[k + 1, j]]
+                    roles = self._rigid_roles(staying, data)
+                    if roles is None:
+                        continue
+                    for i, j in enumerate(staying):
+                        at = (stay_node == k) & (stay_point == j)
+                        slip[at], turn[at], direction[at] = i == 0, i == roles[0], roles[1]
         self.slip_stays, self.turn_stays = np.flatnonzero(slip), np.flatnonzero(turn)
         self.turn_direction = direction[self.turn_stays]
         self.height_implied = implied
+
+    def _rigid_roles(self, group: list[int], data) -> tuple[int, np.ndarray, set[int]] | None:
+        """For points ``group`` (indices, one joint's, at the start pose in ``data``), A the first: B's place in
+        it, the unit horizontal normal to A-B and the places whose heights are held; None for fewer than two
+        points or B above A (no horizontal line to turn about)."""
+        if len(group) < 2:
+            return None
+        offsets = self.frame_offset[group] - self.frame_offset[group[0]]
+        far = int(np.argmax(np.linalg.norm(offsets, axis=1)))
+        across = offsets - np.outer(offsets @ offsets[far], offsets[far]) / (offsets[far] @ offsets[far])
+        third = int(np.argmax(np.linalg.norm(across, axis=1)))
+        held = {0, far} | ({third} if np.linalg.norm(across[third]) > 1e-6 else set())
+        line = np.subtract(*(data.oMf[self.frame_ids[group[i]]].translation[:2] for i in (far, 0)))
+        if np.linalg.norm(line) < 1e-6:
+            return None
+        return far, np.array([-line[1], line[0]]) / np.linalg.norm(line), held
 
     def _group_wrenches(self) -> None:
         """The joints that carry contact points (their placements and Jacobians give every point's), and

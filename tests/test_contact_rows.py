@@ -62,6 +62,25 @@ def test_independent_rows_per_flat_foot():
     assert t.layout.height_implied.sum() == problem.n_nodes * feet  # one corner of four per foot
 
 
+def test_a_phase_on_part_of_a_foot_keeps_the_rows_of_the_points_down():
+    """A flip's lead holds a flat foot's heel corners alone: under ``independent`` they keep one point's slip rows and a
+    turn row per interval (not the whole foot's roles, whose first corner is in the air), so that the motion keeps
+    the freedoms it has under ``all`` (unknowns less the rank: with the foot's roles the heels slid, 6 more), and one
+    height is implied per foot on four corners only."""
+    r = robot("g1")
+    heels = tuple(f"{side}_foot_contact_{i}" for side in ("left", "right") for i in (2, 3))
+    phases = [Phase(("left_foot", "right_foot"), 0.1), Phase(heels, 0.1)]
+    freedoms = {}
+    for form in ("all", "independent"):
+        problem = build_problem(r, "se3", phases, h=0.05, formulation=Formulation(contact_rows=form))
+        jacobian = equality_jacobian(problem, 3)[0]
+        freedoms[form] = jacobian.shape[1] - int(np.linalg.matrix_rank(jacobian))
+    t = Transcription(problem)
+    assert freedoms["independent"] == freedoms["all"]
+    assert len(t.rows_of("no_slip")) == len(t.rows_of("no_turn")) == 4 * 2  # four intervals, two feet
+    assert t.layout.height_implied.sum() == 2 * 2  # the first two nodes: all four corners down
+
+
 def test_study_tasks_keep_every_contact_row():
     for task in STUDY_TASKS:
         assert load_problem(task).formulation.contact_rows == "all"
