@@ -47,7 +47,12 @@ EVEN_STEPS_TASK_DEFAULTS = {"warm_start_flight": "turning"}
 #: free take-off the spin MuJoCo gives falls short), every force in the Coulomb cone, a little posture cost and the
 #: links 3 cm clear (at 2 cm the hind knees met the ground after the landing).
 LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q": 1e-3, "clearance_margin": 0.03}
-#: m: how far along the turn's motion a contact group must lie from the centre of mass for ``lead`` to place it.
+#: A ``lead`` on flat feet (:func:`has_flat_feet`; the G1's back-flip, its toes off first): the controller that runs it.
+#: On nine G1 back-flip plans with a lead (seeds, steps, posture costs and flight durations varied) the balance
+#: controller executed all nine, ``auto``'s LQR with the landing handover one in four (docs/simulation.md, "The G1
+#: back-flip runs").
+FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance"}
+#: m: how far along the turn's motion a point must lie from the centre of mass for ``lead`` to place it.
 LEAD_ARM = 0.02
 
 
@@ -57,7 +62,8 @@ class Flip:
     phase ``phase`` (an index of the file's phases), with the step ``flight_step`` in it and the
     ``around_steps`` bands (seconds, step) on either side; ``even_steps``: the defaults were
     :data:`EVEN_STEPS` and :data:`EVEN_STEPS_TASK_DEFAULTS` (:func:`takes_even_steps`); ``lead`` (s, None: none):
-    the leading contact groups leave that long before the others (:func:`lead_phases`)."""
+    the leading contact points leave that long before the others (:func:`lead_phases`); ``flat_feet``: the robot's
+    (:func:`has_flat_feet`)."""
 
     phase: int
     axis: tuple[float, float, float]
@@ -66,6 +72,7 @@ class Flip:
     around_steps: tuple[tuple[float, float], ...] = AROUND_STEPS
     even_steps: bool = False
     lead: float | None = None
+    flat_feet: bool = False
 
     @property
     def angle(self) -> float:
@@ -132,7 +139,7 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
         fail("flip.lead needs a stance phase just before the flight")
     if lead is not None and not (phases[index - 1].duration_range is None and phases[index - 1].duration > lead):
         fail(f"flip.lead = {lead:g} s must be shorter than the fixed duration of the stance before the flight (phases[{index - 1}])")
-    return Flip(index, axis, int(turns), flight_step, around, even, lead)
+    return Flip(index, axis, int(turns), flight_step, around, even, lead, flat_feet)
 
 
 def flip_keys(flip: Flip, raw: dict) -> dict:
@@ -141,7 +148,8 @@ def flip_keys(flip: Flip, raw: dict) -> dict:
     if isinstance(success, dict) and "flip_axis" not in success:
         success = {**success, "flip_axis": list(flip.axis)}
     generated = {**TASK_DEFAULTS, **(EVEN_STEPS_TASK_DEFAULTS if flip.even_steps else {}),
-                 **(LEAD_TASK_DEFAULTS if flip.lead else {}), "upside_down_phase": flip.phase,
+                 **(LEAD_TASK_DEFAULTS if flip.lead else {}), **(FLAT_FEET_LEAD_TASK_DEFAULTS if flip.lead and flip.flat_feet else {}),
+                 "upside_down_phase": flip.phase,
                  "orientation_hint": {"phase": flip.phase, "axis": list(flip.axis), "angle": flip.angle}}
     return {**generated, **raw, "success": success}
 

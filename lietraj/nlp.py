@@ -261,7 +261,8 @@ def make_result(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray,
         in_contact=transcription.layout.active[:, : transcription.layout.n_contact_points].copy(),
         decision=np.array(z),
         options={**options, **dataclasses.asdict(problem.formulation), "contact_rows": problem.contact_rows,  # Ipopt's options, the NLP's forms
-                 "force_rate": problem.force_rate, "torque_rate": problem.torque_rate},  # and its rate bounds
+                 "force_rate": problem.force_rate, "torque_rate": problem.torque_rate,  # and its rate bounds
+                 **({} if problem.controller is None else {"controller": problem.controller})},  # the task's controller
         interrupted=nlp.stop_requested,
         joint_limits=dict(problem.robot.joint_limits),
         diagnostics={name: np.array(values) for name, values in nlp.diagnostics.items()},

@@ -14,6 +14,7 @@ import numpy as np
 from .formulation import Costs, Formulation, Target
 from .links import CLEARANCE_MARGIN
 from .phases import Phase, check_duration, check_total_duration
+from .sim import CONTROLLERS
 from .terrain import FLAT, Terrain
 
 
@@ -62,7 +63,9 @@ class ProblemSpec:
     share of its limit, and ``friction_share`` each contact force within that share of the friction
     coefficient: the rest is a controller's headroom (the verifier and the simulator keep the full limits).
     ``max_iter`` is the solve's Ipopt iteration limit (None: the solver's, 200), for a problem known to need more
-    (``lietraj solve --max-iter`` and a solve's own ``max_iter`` option win). A task file left without a key gets
+    (``lietraj solve --max-iter`` and a solve's own ``max_iter`` option win). ``controller`` names the built-in
+    controller that runs the plan in MuJoCo (one of :data:`lietraj.sim.CONTROLLERS` but ``auto``; None: ``auto``'s rule), for a plan
+    measured to run under another (``--controller`` wins). A task file left without a key gets
     these defaults (:mod:`lietraj.tasks`).
     """
 
@@ -85,6 +88,7 @@ class ProblemSpec:
     limit_share: float = 1.0
     friction_share: float = 1.0
     max_iter: int | None = None
+    controller: str | None = None
 
     def __post_init__(self) -> None:
         """Check each option (what needs the robot, :func:`build_problem` checks); lists become tuples."""
@@ -135,6 +139,9 @@ class ProblemSpec:
             object.__setattr__(self, share, float(getattr(self, share)))
         if self.max_iter is not None and not (isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1):
             raise ValueError(f"max_iter must be a whole number of at least 1, got {self.max_iter!r}")
+        named = [name for name in CONTROLLERS if name != "auto"]
+        if self.controller is not None and self.controller not in named:
+            raise ValueError(f"controller must be one of {', '.join(named)}, got {self.controller!r}")
 
     def options(self) -> dict:
         """The options by name (:class:`ProblemSpec`'s fields only, also of a subclass such as a task file's)."""

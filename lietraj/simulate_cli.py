@@ -28,7 +28,7 @@ def add_simulate_parser(commands) -> None:
     simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
                           help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics; lqr: plan torques and "
                                "time-varying LQR feedback along the plan; lqr-balance: the LQR until the last touch-down, then balance; "
-                               f"auto: lqr-balance on a plan that leaves the ground at rest, else balance (default {DEFAULT_CONTROLLER})")
+                               f"auto: the task file's own controller, else lqr-balance on a plan that leaves the ground at rest, else balance (default {DEFAULT_CONTROLLER})")
     simulate.add_argument("--frequency", type=float, default=None, metavar="HZ",
                           help="bandwidth of the PD loops (default: track 10 Hz on the joints, balance 5 Hz on the base and joints)")
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the PD loops (default 1)")

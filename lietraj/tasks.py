@@ -64,7 +64,7 @@ from .task_terrain import read_terrain_table
 
 STUDY_TASKS = ("walk", "hopscotch", "big-jump", "handstand", "backflip", "sideflip")
 
-_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "clearance_margin", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "warm_start_flight", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "friction_share", "max_iter", "total_duration",
+_TOP_KEYS = {"description", "robot", "h", "target_displacement", "w_q", "w_a", "force_rate", "torque_rate", "phases", "orientation_hint", "success", "body_clearance", "clearance_margin", "force_bound", "dynamics", "integration", "contact_rows", "warm_start_contacts", "warm_start_flight", "take_off", "touch_down", "friction_cone", "upside_down_phase", "flip_tilt", "joint_limits", "limit_share", "friction_share", "max_iter", "controller", "total_duration",
              "target_yaw", "target_rpy", "target_quaternion", "terrain", "flip"}
 _REQUIRED = ("robot", "h", "phases")
 _PHASE_KEYS = {"contacts", "duration", "h"}
@@ -175,6 +175,8 @@ def read_task(task: str | Path) -> TaskSpec:
             options[share] = file.number(raw[share], share, positive=True)
     if "max_iter" in raw:
         options["max_iter"] = raw["max_iter"]
+    if "controller" in raw:
+        options["controller"] = raw["controller"]
     if "terrain" in raw:
         if not isinstance(raw["terrain"], dict):
             file.fail("terrain must be a table ([terrain])")

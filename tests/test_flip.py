@@ -105,9 +105,10 @@ def test_a_lead_sends_the_feet_the_turn_lifts_off_first_and_leaves_at_rest(tmp_p
             ("all", 0.7, 0.05), ("all", 0.15, 0.025), (staying, 0.15, 0.025), ((), 0.4, 0.0125), ("all", 0.3, 0.025), ("all", 0.7, 0.05)]
         assert spec.upside_down_phase == 3 and spec.hint.phase == 3
         assert (spec.formulation.take_off, spec.formulation.friction_cone, spec.costs.w_q, spec.clearance_margin) == ("at_rest", "inscribed", 1e-3, 0.03)
+        assert spec.controller is None  # point feet: auto's rule (lqr-balance at rest)
     spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip='axis = "pitch"\nturns = -1\nlead = 0.15',
-                               top='take_off = "free"\n[success]\ninverted_phase = 1'))
-    assert spec.formulation.take_off == "free" and spec.success.inverted_phase == 3
+                               top='take_off = "free"\ncontroller = "lqr"\n[success]\ninverted_phase = 1'))
+    assert spec.formulation.take_off == "free" and spec.success.inverted_phase == 3 and spec.controller == "lqr"
 
 
 def test_a_flat_foot_leads_with_the_points_the_turn_lifts_and_pushes_off_the_others(tmp_path):
@@ -118,6 +119,7 @@ def test_a_flat_foot_leads_with_the_points_the_turn_lifts_and_pushes_off_the_oth
         path, points = flip_file(tmp_path, robot="g1", flip=f'axis = "pitch"\nturns = {turns}\nlead = 0.1'), tuple(corners[i] for i in staying)
         assert [(p.contacts, p.duration) for p in read_task(path).phases][1:3] == [(("left_foot", "right_foot"), 0.2), (points, 0.1)]
         assert sorted(set(load_problem(path).schedule), key=len) == [(), points, tuple(corners)]
+        assert read_task(path).controller == "balance"  # flat feet with a lead: the controller measured to run them
     spec = read_task(flip_file(tmp_path, robot="g1", flip='axis = "roll"\nturns = -1\nlead = 0.1'))
     assert spec.phases[2].contacts == ("left_foot",)
 

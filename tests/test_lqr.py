@@ -51,6 +51,18 @@ def test_the_default_controller_lands_the_lqr_on_the_balance_controller_on_a_pla
     assert simulate(go2_hop).controller == "balance"
 
 
+def test_auto_takes_the_tasks_own_controller_and_a_named_one_wins(resting_hop):
+    """A plan whose task names its controller (``controller``, a flat-footed flip's lead: ``balance``) runs under it by
+    default; a controller asked for by name wins."""
+    import dataclasses
+
+    from lietraj.sim.controllers import resolve_controller
+
+    own = dataclasses.replace(resting_hop, options={**resting_hop.options, "controller": "balance"})
+    assert resolve_controller("auto", resting_hop) == "lqr-balance"
+    assert resolve_controller("auto", own) == "balance" and resolve_controller("lqr", own) == "lqr"
+
+
 def test_the_handover_comes_at_the_sensed_touch_down_and_not_without_a_flight(resting_hop):
     """``lqr-balance`` senses the hop's touch-down within 30 ms of the plan's and hands over there; on a plan without
     a flight it runs the LQR throughout."""

@@ -110,6 +110,8 @@ def test_one_spec_for_the_task_file_build_problem_and_problem(tmp_path):
     ({"friction_share": 0.0}, ValueError, r"friction_share must be in \(0, 1\], got 0.0"),
     ({"max_iter": 0}, ValueError, "max_iter must be a whole number of at least 1, got 0"),
     ({"max_iter": 2.5}, ValueError, "max_iter must be a whole number of at least 1, got 2.5"),
+    ({"controller": "auto"}, ValueError, "controller must be one of track, balance, lqr, lqr-balance, got 'auto'"),
+    ({"controller": "pd"}, ValueError, "controller must be one of track, balance, lqr, lqr-balance, got 'pd'"),
     ({"force_rate": -1.0}, ValueError, "force_rate must be positive"),
     ({"torque_rate": float("inf")}, ValueError, r"torque_rate must be positive \(effort limits per second\) or None, got inf"),
     ({"hint": HintSpec(2, 1.0)}, ValueError, r"orientation hint phase 2 does not exist \(phases 0..0\)"),
@@ -146,3 +148,15 @@ def test_a_task_files_max_iter_limits_its_solve_and_a_solves_own_wins(tmp_path):
     assert problem.max_iter == 1 and read_task(path).max_iter == 1
     assert lietraj.solve(problem, verify=False).iterations == 1
     assert lietraj.solve(problem, verify=False, max_iter=3).iterations > 1
+
+
+def test_a_task_files_controller_reaches_its_result(tmp_path):
+    """``controller`` in the file: the result records it, for ``auto`` to run it (tests/test_lqr.py); without it none."""
+    import lietraj
+
+    path = tmp_path / "stand.toml"
+    path.write_text('controller = "track"\n' + MINIMAL)
+    assert lietraj.solve(load_problem(path), verify=False, max_iter=1).options["controller"] == "track"
+    path.write_text(MINIMAL)
+    assert "controller" not in lietraj.solve(load_problem(path), verify=False, max_iter=1).options
+

@@ -78,10 +78,12 @@ class LandingHandover:
 
 
 def resolve_controller(name: str, plan: Result) -> str:
-    """The built-in controller ``name`` stands for on ``plan`` (``auto``: see :data:`CONTROLLERS`)."""
+    """The built-in controller ``name`` stands for on ``plan`` (``auto``: the task's own ``controller``, else see
+    :data:`CONTROLLERS`)."""
+    options = plan.options or {}
     if name != "auto":
         return name
-    return "lqr-balance" if (plan.options or {}).get("take_off") == "at_rest" else "balance"
+    return options.get("controller") or ("lqr-balance" if options.get("take_off") == "at_rest" else "balance")
 
 
 def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float | None = None,
