@@ -47,11 +47,14 @@ EVEN_STEPS_TASK_DEFAULTS = {"warm_start_flight": "turning"}
 #: free take-off the spin MuJoCo gives falls short), every force in the Coulomb cone, a little posture cost and the
 #: links 3 cm clear (at 2 cm the hind knees met the ground after the landing).
 LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q": 1e-3, "clearance_margin": 0.03}
-#: A ``lead`` on flat feet (:func:`has_flat_feet`; the G1's back-flip, its toes off first): the controller that runs it.
-#: On nine G1 back-flip plans with a lead (seeds, steps, posture costs and flight durations varied) the balance
-#: controller executed all nine, ``auto``'s LQR with the landing handover one in four (docs/simulation.md, "The G1
-#: back-flip runs").
-FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance"}
+#: A ``lead`` on flat feet (:func:`has_flat_feet`; the G1's back-flip, its toes off first): its flight step and keys,
+#: each measured on the G1 back-flip (docs/simulation.md, "The G1 back-flip runs"). With them it verifies and runs in
+#: MuJoCo at seeds 0, 1 and 2 (185, 297 and 248 iterations). With 0.02 s in the flight its plans turned on the
+#: flight's discretisation (the verifier's angular momentum 0.27 to 0.52 rad/s against 0.2); with the independent
+#: contact rows, or ``w_q = 1e-3``, most solves did not converge in 400 iterations; the balance controller ran the
+#: plans that ``auto``'s LQR with the landing handover did not.
+FLAT_FEET_LEAD_FLIGHT_STEP = 0.01
+FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance", "contact_rows": "all", "w_q": 3e-3, "max_iter": 400}
 #: m: how far along the turn's motion a point must lie from the centre of mass for ``lead`` to place it.
 LEAD_ARM = 0.02
 
@@ -128,13 +131,15 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
     if turns not in (1, -1) or isinstance(turns, bool):
         fail(f"flip.turns must be 1 or -1 (one turn, its sign by the right-hand rule about the axis), got {turns!r}")
     even = takes_even_steps(axis, flat_feet)
+    lead = number(table["lead"], "flip.lead", positive=True) if "lead" in table else None
     default_flight, default_around = EVEN_STEPS if even else (FLIGHT_STEP, AROUND_STEPS)
+    if lead is not None and flat_feet:
+        default_flight = FLAT_FEET_LEAD_FLIGHT_STEP
     flight_step = number(table.get("flight_step", default_flight), "flip.flight_step", positive=True)
     around = table.get("around_steps", [list(band) for band in default_around])
     if not isinstance(around, list) or not all(isinstance(band, list) and len(band) == 2 for band in around):
         fail(f"flip.around_steps must be a list of [seconds, step] pairs, got {around!r}")
     around = tuple((number(s, "flip.around_steps", positive=True), number(h, "flip.around_steps", positive=True)) for s, h in around)
-    lead = number(table["lead"], "flip.lead", positive=True) if "lead" in table else None
     if lead is not None and (index == 0 or not phases[index - 1].contacts):
         fail("flip.lead needs a stance phase just before the flight")
     if lead is not None and not (phases[index - 1].duration_range is None and phases[index - 1].duration > lead):

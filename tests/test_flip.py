@@ -119,7 +119,9 @@ def test_a_flat_foot_leads_with_the_points_the_turn_lifts_and_pushes_off_the_oth
         path, points = flip_file(tmp_path, robot="g1", flip=f'axis = "pitch"\nturns = {turns}\nlead = 0.1'), tuple(corners[i] for i in staying)
         assert [(p.contacts, p.duration) for p in read_task(path).phases][1:3] == [(("left_foot", "right_foot"), 0.2), (points, 0.1)]
         assert sorted(set(load_problem(path).schedule), key=len) == [(), points, tuple(corners)]
-        assert read_task(path).controller == "balance"  # flat feet with a lead: the controller measured to run them
+        spec = read_task(path)
+        assert (spec.controller, spec.formulation.contact_rows, spec.costs.w_q, spec.max_iter) == ("balance", "all", 3e-3, 400)
+        assert spec.flip.flight_step == 0.01 and spec.phases[3].h == 0.01  # flat feet with a lead: what made the G1's run
     spec = read_task(flip_file(tmp_path, robot="g1", flip='axis = "roll"\nturns = -1\nlead = 0.1'))
     assert spec.phases[2].contacts == ("left_foot",)
 

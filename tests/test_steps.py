@@ -140,15 +140,18 @@ def test_the_verified_side_flip_passes_every_check_in_one_command():
     assert turn[0] < np.radians(-330) and np.linalg.norm(turn[1:]) < np.tan(np.radians(20)) * abs(turn[0])
 
 
-def test_the_verified_back_flip_passes_every_check_in_one_command():
+def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_command():
     """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
-    settings (about 45 s, 106 iterations): converged, a full turn about the pitch axis, and every check of the verifier."""
+    settings (about 60 s, 185 iterations): converged, a full turn about the pitch axis, every check of the verifier,
+    and executed in MuJoCo under its controller (the balance controller, which its lead on flat feet sets)."""
     result = lietraj.run_task("g1-backflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
     turn = lietraj.verify.rotation_sum(result.q)
     off_axis = np.linalg.norm(turn[[0, 2]])
     assert turn[1] < np.radians(-330) and off_axis < np.tan(np.radians(20)) * abs(turn[1])
+    report = lietraj.simulate(result)
+    assert report.controller == "balance" and report.executed, (report.failed, report.fall_reason)
 
 
 def test_a_time_grid_holds_each_node_from_one_interval_middle_to_the_next():
