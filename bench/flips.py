@@ -3,6 +3,7 @@
     pip install . && python bench/flips.py [--robots go2 solo12] [--flips back side] [--seeds 0 1 2] [--simulate]
     python bench/flips.py --reach [--robots ...]  # no solve: each flip's reach check (lietraj.reach)
     python bench/flips.py --lead 0.15 --robots go2 solo12 --flips back front --simulate  # feet the turn lifts off first
+    python bench/flips.py --lead 0.16 --robots g1 --flips back front --simulate          # the G1's toes or heels first
 
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
 turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
@@ -65,8 +66,8 @@ def anymal_table() -> str:
 
 
 def flip_task(robot: str, flip: str, lead: float | None = None) -> str:
-    """The task file of one flip; ``lead`` (s): a point-feet robot's back or front flip gets that [flip] lead (its feet
-    the turn lifts leaving first; the G1's flat feet, side by side, take none)."""
+    """The task file of one flip; ``lead`` (s): a back or front flip gets that [flip] lead (the feet the turn lifts
+    leaving first; on the G1's flat feet, side by side, each foot's toes or heels)."""
     name_line, tables, groups, stance, flight, reach = ROBOTS[robot]
     axis, turns, (dx, dy) = FLIPS[flip]
     tables = tables.replace(ANYMAL, anymal_table()) if ANYMAL in tables else tables
@@ -80,7 +81,7 @@ def flip_task(robot: str, flip: str, lead: float | None = None) -> str:
 
 def leads(robot: str, flip: str, lead: float | None) -> str:
     """The [flip] lead line of ``flip_task``."""
-    return f"lead = {lead}\n" if lead and flip != "side" and robot != "g1" else ""
+    return f"lead = {lead}\n" if lead and flip != "side" else ""
 
 
 def run(task: Path, out: Path, seed: int, simulate: bool) -> dict:
@@ -113,7 +114,7 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
     parser.add_argument("--out", type=Path, default=Path("runs/flips"))
-    parser.add_argument("--lead", type=float, help="the point-feet robots' back and front flips get this [flip] lead (s): "
+    parser.add_argument("--lead", type=float, help="the back and front flips get this [flip] lead (s): "
                                                   "the feet the turn lifts leave first, at rest (docs/guide/task-files.md)")
     parser.add_argument("--reach", action="store_true",
                         help="no solve: each flip's reach check (lietraj.reach.flip_reach): the binding side's needs, the ratio the limits "
