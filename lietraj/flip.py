@@ -49,7 +49,7 @@ EVEN_STEPS_TASK_DEFAULTS = {"warm_start_flight": "turning"}
 LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q": 1e-3, "clearance_margin": 0.03}
 #: A ``lead`` on flat feet (:func:`has_flat_feet`; the G1's back-flip, its toes off first): its flight step and keys,
 #: each measured on the G1 back-flip (docs/simulation.md, "The G1 back-flip runs"). With them it verifies and runs in
-#: MuJoCo at seeds 0, 1 and 2 (185, 297 and 248 iterations). With 0.02 s in the flight the converged plans turned
+#: MuJoCo at seeds 0, 1 and 2 (184, 296 and 247 iterations). With 0.02 s in the flight the converged plans turned
 #: partly on the flight's discretisation (the verifier's angular momentum up to 0.52 rad/s against 0.2) or fell at
 #: the landing; at 0.01 s with the independent contact rows the solve did not converge in 400 iterations; the
 #: balance controller ran plans that ``auto``'s LQR with the landing handover did not.

@@ -142,7 +142,7 @@ def test_the_verified_side_flip_passes_every_check_in_one_command():
 
 def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_command():
     """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
-    settings (about 60 s, 185 iterations): converged, a full turn about the pitch axis, every check of the verifier,
+    settings (about 75 s, 184 iterations): converged, a full turn about the pitch axis, every check of the verifier,
     and executed in MuJoCo under its controller (the balance controller, which its lead on flat feet sets)."""
     result = lietraj.run_task("g1-backflip-verified")
     assert result.converged and result.task_done, result.message
