@@ -24,7 +24,6 @@ from .lqr import LQRController
 from .model import plan_terrain
 
 
-
 class LandingHandover:
     """``lqr-balance``: the :class:`~lietraj.sim.lqr.LQRController` until the plan's last touch-down, sensed (every
     foot the plan lands on, each a contact group, with a point within the balance controller's
@@ -80,9 +79,9 @@ class LandingHandover:
 def resolve_controller(name: str, plan: Result) -> str:
     """The built-in controller ``name`` stands for on ``plan`` (``auto``: the task's own ``controller``, else see
     :data:`CONTROLLERS`)."""
-    options = plan.options or {}
     if name != "auto":
         return name
+    options = plan.options or {}
     return options.get("controller") or ("lqr-balance" if options.get("take_off") == "at_rest" else "balance")
 
 
