@@ -30,7 +30,8 @@ def add_simulate_parser(commands) -> None:
                                "time-varying LQR feedback along the plan; lqr-balance: the LQR until the last touch-down, then balance; "
                                f"auto: the task file's own controller, else lqr-balance on a plan that leaves the ground at rest, else balance (default {DEFAULT_CONTROLLER})")
     simulate.add_argument("--frequency", type=float, default=None, metavar="HZ",
-                          help="bandwidth of the PD loops (default: track 10 Hz on the joints, balance 5 Hz on the base and joints)")
+                          help="bandwidth of the PD loops (default: track 10 Hz on the joints; balance 5 Hz on the base and joints, "
+                               "slower for a robot whose centre of mass stands higher than 0.3 m: 3.5 Hz for the G1, 2.9 Hz for the Talos)")
     simulate.add_argument("--damping", type=float, default=None, metavar="RATIO", help="damping ratio of the PD loops (default 1)")
     simulate.add_argument("--dt", type=float, default=1e-3, metavar="S", help="the control period (default 1 ms; MuJoCo steps at a quarter of it)")
     simulate.add_argument("--trials", type=int, default=None, metavar="N",

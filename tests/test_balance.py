@@ -16,7 +16,7 @@ from lietraj.cli import main
 from lietraj.io import save_result
 from lietraj.sim import simulate
 from lietraj.sim import balance
-from lietraj.sim.balance import BalanceController, least_squares, support_joints
+from lietraj.sim.balance import BALANCE_FREQUENCY_HZ, PENDULUM_HEIGHT_M, BalanceController, default_frequency, least_squares, support_joints
 from lietraj.sim.control import PlanReference
 from test_simulate import one_line_error, robot, standing_plan
 
@@ -101,6 +101,21 @@ def test_a_standing_humanoid_stays_put():
     assert report.executed, report.failed
     assert report.figures["settled_position_m"] < 3e-3 and report.figures["settled_rotation_rad"] < 3e-3
     assert report.figures["unplanned_contact_events"] == 0 and report.figures["clipped_step_fraction"] == 0.0
+
+
+def test_a_taller_robot_gets_a_slower_pd():
+    """The default bandwidth: 5 Hz on the Go2 (its centre of mass below 0.3 m), sqrt(0.3 / h) of it on a standing
+    Talos (h about 0.9 m), and the stated gains are that bandwidth's."""
+    go2, talos = standing_plan(), talos_standing(0.2, verify=False)
+    assert default_frequency(go2, robot("go2")) == BALANCE_FREQUENCY_HZ
+    model = robot("talos").model
+    height = pin.centerOfMass(model, model.createData(), talos.q[0])[2]
+    assert 0.8 < height < 1.0
+    frequency = default_frequency(talos, robot("talos"))
+    assert frequency == pytest.approx(BALANCE_FREQUENCY_HZ * np.sqrt(PENDULUM_HEIGHT_M / height), rel=1e-12)
+    kp, kd = BalanceController(talos, robot("talos")).stated_gains()
+    np.testing.assert_allclose(kp, (2 * np.pi * frequency) ** 2)
+    np.testing.assert_allclose(kd, 2 * 2 * np.pi * frequency)
 
 
 def test_a_pushed_go2_recovers():

@@ -13,6 +13,8 @@ from lietraj import Costs, Phase, Target, build_problem, load_robot
 from lietraj.phases import TimeGrid
 from lietraj.problem import SuccessSpec
 from lietraj.result import Result
+from lietraj.sim.perturbation import Perturbation
+from lietraj.sim.trials import DELAY_S
 from lietraj.tasks import load_problem, read_task
 from lietraj.transcription import Transcription
 from lietraj.warmstart import guess_from_trajectory, initial_guess
@@ -143,7 +145,8 @@ def test_the_verified_side_flip_passes_every_check_in_one_command():
 def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_command():
     """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
     settings (about 75 s, 184 iterations): converged, a full turn about the pitch axis, every check of the verifier,
-    and executed in MuJoCo under its controller (the balance controller, which its lead on flat feet sets)."""
+    and executed in MuJoCo under its controller (the balance controller, which its lead on flat feet sets), also
+    on a state 2 ms late (the balance PD at the G1's 3.5 Hz: docs/simulation.md)."""
     result = lietraj.run_task("g1-backflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
@@ -152,6 +155,8 @@ def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_com
     assert turn[1] < np.radians(-330) and off_axis < np.tan(np.radians(20)) * abs(turn[1])
     report = lietraj.simulate(result)
     assert report.controller == "balance" and report.executed, (report.failed, report.fall_reason)
+    late = lietraj.simulate(result, perturbation=Perturbation(delay_s=DELAY_S))  # at 5 Hz it fell after the landing
+    assert late.executed, (late.failed, late.fall_reason)
 
 
 def test_a_time_grid_holds_each_node_from_one_interval_middle_to_the_next():

@@ -45,8 +45,13 @@ from ..robots import Robot
 from .control import PD_DAMPING_RATIO, PlanReference, TrackingController
 from .model import plan_terrain
 
-#: Hz, the default bandwidth of the base's and the joints' acceleration PD.
+#: Hz, the default bandwidth of the base's and the joints' acceleration PD on a robot whose centre of mass stands at
+#: most :data:`PENDULUM_HEIGHT_M` high; a taller robot's is slower (:func:`default_frequency`).
 BALANCE_FREQUENCY_HZ = 5.0
+#: m, the standing height of the centre of mass above which the PD slows with the pendulum frequency sqrt(g / h): at
+#: 0.3 m the Go2 (0.29 m) and the Solo-12 keep 5 Hz, at 3.5 Hz the Go2's and the Solo-12's flips had a link on the
+#: ground after their landings; the G1 (0.61 m) gets 3.5 Hz and the Talos (0.89 m) 2.9 Hz (docs/simulation.md).
+PENDULUM_HEIGHT_M = 0.3
 #: The default weights (module docstring).
 WEIGHTS = {"momentum": 1.0, "base": 1.0, "joints": 0.1, "forces": 0.1, "swing": 1.0, "flight_turn": 1.0, "regularisation": 1e-6}
 #: Hz, the bandwidth of the unheld points' world-frame PD (the points the plan lands later).
@@ -112,15 +117,18 @@ def least_squares(cost: np.ndarray, target: np.ndarray, equality: np.ndarray, va
 class BalanceController:
     """Task-space inverse dynamics on the plan (module docstring): a controller ``(t, q, v, plan) -> tau``.
 
-    ``frequency_hz`` and ``damping_ratio`` set the base's and the joints' acceleration PD; ``weights``
+    ``frequency_hz`` (None: :func:`default_frequency`) and ``damping_ratio`` set the base's and the joints'
+    acceleration PD; ``weights``
     override :data:`WEIGHTS`; ``least_force`` is :data:`LEAST_FORCE`'s share. With ``drive_pd`` the drives
     also run :class:`TrackingController`'s default gains between control steps (:meth:`gains_at`; off by
     default: with them the walk falls at 4.3 s, without them it executes, docs/simulation.md).
     """
 
-    def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float = BALANCE_FREQUENCY_HZ,
+    def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float | None = None,
                  damping_ratio: float = PD_DAMPING_RATIO, weights: dict[str, float] | None = None,
                  drive_pd: bool = False, least_force: float = LEAST_FORCE):
+        if frequency_hz is None:
+            frequency_hz = default_frequency(plan, robot)
         if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
         if not (np.isfinite(least_force) and 0 <= least_force < 1):
@@ -348,6 +356,17 @@ class BalanceController:
         rows = np.eye(self.model.nv - 6, width, 6)[limited]
         limit, speed = SPEED_SHARE * self.speed_limit[limited], v[6:][limited]
         return np.vstack([rows, -rows]), np.r_[-limit - speed, speed - limit] / SPEED_HORIZON_S
+
+
+def default_frequency(plan: Result, robot: Robot) -> float:
+    """Hz, the balance controller's default PD bandwidth on ``plan``: :data:`BALANCE_FREQUENCY_HZ`, times
+    sqrt(:data:`PENDULUM_HEIGHT_M` / h) where the centre of mass's height h above the ground at the plan's start is
+    more. A taller robot tips over more slowly (its pendulum frequency sqrt(g / h)), and its PD keeps the same share
+    of it: at 5 Hz a 2 ms sensing delay let the G1 back-flip fall after its landing, at 3.5 Hz it runs."""
+    model = robot.model
+    com = pin.centerOfMass(model, model.createData(), np.asarray(plan.q[0], dtype=float))
+    height = float(com[2] - plan_terrain(plan).height(com[None, :2])[0][0])
+    return BALANCE_FREQUENCY_HZ * float(np.sqrt(PENDULUM_HEIGHT_M / max(height, PENDULUM_HEIGHT_M)))
 
 
 def support_joints(model: pin.Model, frames: list[int]) -> np.ndarray:

@@ -18,7 +18,7 @@ import pinocchio as pin
 from ..result import Result
 from ..robots import Robot
 from . import CONTROLLERS
-from .balance import BALANCE_FREQUENCY_HZ, TOUCH_DOWN_HEIGHT_M, BalanceController
+from .balance import TOUCH_DOWN_HEIGHT_M, BalanceController
 from .control import PD_DAMPING_RATIO, PD_FREQUENCY_HZ, TrackingController
 from .lqr import LQRController
 from .model import plan_terrain
@@ -100,6 +100,5 @@ def make_controller(name: str, plan: Result, robot: Robot, frequency_hz: float |
     if name == "track":
         return TrackingController.scaled(plan, robot, PD_FREQUENCY_HZ if frequency_hz is None else frequency_hz, damping_ratio)
     if name == "balance":
-        return BalanceController(plan, robot, frequency_hz=BALANCE_FREQUENCY_HZ if frequency_hz is None else frequency_hz,
-                                 damping_ratio=damping_ratio)
+        return BalanceController(plan, robot, frequency_hz=frequency_hz, damping_ratio=damping_ratio)
     raise ValueError(f"the controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
