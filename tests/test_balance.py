@@ -118,6 +118,16 @@ def test_a_taller_robot_gets_a_slower_pd():
     np.testing.assert_allclose(kd, 2 * 2 * np.pi * frequency)
 
 
+def test_a_flat_foot_s_corners_have_a_lower_least_force():
+    """The least normal force's share: 0.1 on each corner of Talos's flat feet, 0.3 on its hands' points and on the
+    Go2's point feet."""
+    talos = talos_standing(0.2, verify=False)
+    shares = dict(zip(talos.contact_names, BalanceController(talos, robot("talos")).least_force))
+    assert {shares[name] for name in shares if "foot" in name} == {balance.FLAT_FOOT_LEAST_FORCE}
+    assert {shares[name] for name in shares if "hand" in name} == {balance.LEAST_FORCE}
+    assert set(BalanceController(standing_plan(), robot("go2")).least_force) == {balance.LEAST_FORCE}
+
+
 def test_a_pushed_go2_recovers():
     """Go2 standing, its base pushed at 0.6 m/s at the start: back within a centimetre, no foot lifted (measured
     6.4 mm; joint tracking 11.9 mm, with four corner touches)."""
@@ -140,7 +150,8 @@ def test_both_controllers_run_the_hop_from_the_command_line(go2_hop, tmp_path, c
 @pytest.mark.parametrize("options, message", [({"frequency_hz": 0.0}, "must be positive"),
                                               ({"weights": {"base": -1.0}}, "weights must be positive"),
                                               ({"weights": {"speed": 1.0}}, "weights must be positive"),
-                                              ({"least_force": 1.0}, "least force share")])
+                                              ({"least_force": 1.0}, "least force shares"),
+                                              ({"flat_foot_least_force": -0.1}, "least force shares")])
 def test_bad_balance_options_are_refused(go2_hop, options, message):
     with pytest.raises(ValueError, match=message):
         BalanceController(go2_hop, robot("go2"), **options)

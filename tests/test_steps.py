@@ -146,7 +146,8 @@ def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_com
     """problems/g1-backflip-verified.toml, the study's G1 back-flip from its own warm start with lietraj's
     settings (about 75 s, 184 iterations): converged, a full turn about the pitch axis, every check of the verifier,
     and executed in MuJoCo under its controller (the balance controller, which its lead on flat feet sets), also
-    on a state 2 ms late (the balance PD at the G1's 3.5 Hz: docs/simulation.md)."""
+    on a state 2 ms late (the balance PD at the G1's 3.5 Hz) and pushed forward at 0.2 m/s before the take-off
+    (its feet's corners held to a tenth of the weight's share at least: docs/simulation.md)."""
     result = lietraj.run_task("g1-backflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
@@ -157,6 +158,8 @@ def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_com
     assert report.controller == "balance" and report.executed, (report.failed, report.fall_reason)
     late = lietraj.simulate(result, perturbation=Perturbation(delay_s=DELAY_S))  # at 5 Hz it fell after the landing
     assert late.executed, (late.failed, late.fall_reason)
+    pushed = lietraj.simulate(result, perturbation=Perturbation(push=(0.49, (0.2, 0.0, 0.0))))  # forward, before the take-off
+    assert pushed.executed, (pushed.failed, pushed.fall_reason)  # with the flat feet's least force at 0.3 it fell
 
 
 def test_a_time_grid_holds_each_node_from_one_interval_middle_to_the_next():

@@ -18,7 +18,7 @@ plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M
 the same PD on the plan's joints (the base's and the support joints' tasks nearly off over the last hold before
 a take-off, :data:`TAKE_OFF_SHARE`, the other joints' at :data:`TAKE_OFF_SHARE_OTHERS`); a_s* the world-frame PD of
 the unheld points the plan lands later (swing feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`);
-m the robot's mass, s :data:`LEAST_FORCE`. It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
+m the robot's mass, s :data:`LEAST_FORCE` (:data:`FLAT_FOOT_LEAST_FORCE` for a corner of a flat foot). It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
 tracking and landing-point tracking under the free-floating dynamics, and the base's rotation task w_t: its
 momentum fixed, the base still turns as the joints move, and the task moves them to bring it to the plan's (a
 take-off short of the plan's spin lands later than planned; docs/simulation.md). The support
@@ -63,6 +63,11 @@ CONE_SIDES = 8
 #: centre of pressure off a foot's edge, about which it would roll. Never more than the plan's own force there: a
 #: plan that leans on two feet (the Go2 side-flip's crouch, 5 N on the others) cannot be followed with 11 N on each.
 LEAST_FORCE = 0.3
+#: The same share for a corner of a flat foot (a contact group of more than one point): lower, so that the centre
+#: of pressure can move over the foot. At 0.3 a 0.2 m/s forward push 0.5 s before the G1 back-flip's take-off was
+#: never slowed (the corners' least forces bound) and it fell after the landing; at 0.1 it executes, and so do 19
+#: of 20 perturbed trials (15 at 0.3, 17 at 0). On point feet 0.1 let the Go2 gap jump fall (docs/simulation.md).
+FLAT_FOOT_LEAST_FORCE = 0.1
 #: The base's and the support joints' task weights over the last hold before a take-off, as a share of their own:
 #: there the plan's accelerations lift the feet it still pushes with, which held feet cannot follow.
 TAKE_OFF_SHARE = 7e-5
@@ -118,22 +123,21 @@ class BalanceController:
     """Task-space inverse dynamics on the plan (module docstring): a controller ``(t, q, v, plan) -> tau``.
 
     ``frequency_hz`` (None: :func:`default_frequency`) and ``damping_ratio`` set the base's and the joints'
-    acceleration PD; ``weights``
-    override :data:`WEIGHTS`; ``least_force`` is :data:`LEAST_FORCE`'s share. With ``drive_pd`` the drives
-    also run :class:`TrackingController`'s default gains between control steps (:meth:`gains_at`; off by
+    acceleration PD; ``weights`` override :data:`WEIGHTS`; ``least_force`` and ``flat_foot_least_force`` are
+    :data:`LEAST_FORCE`'s and :data:`FLAT_FOOT_LEAST_FORCE`'s shares. With ``drive_pd`` the drives also run :class:`TrackingController`'s default gains between control steps (:meth:`gains_at`; off by
     default: with them the walk falls at 4.3 s, without them it executes, docs/simulation.md).
     """
 
     def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float | None = None,
                  damping_ratio: float = PD_DAMPING_RATIO, weights: dict[str, float] | None = None,
-                 drive_pd: bool = False, least_force: float = LEAST_FORCE):
+                 drive_pd: bool = False, least_force: float = LEAST_FORCE,
+                 flat_foot_least_force: float = FLAT_FOOT_LEAST_FORCE):
         if frequency_hz is None:
             frequency_hz = default_frequency(plan, robot)
         if not (np.isfinite(frequency_hz) and frequency_hz > 0 and np.isfinite(damping_ratio) and damping_ratio > 0):
             raise ValueError(f"the PD frequency and damping ratio must be positive, got {frequency_hz} and {damping_ratio}")
-        if not (np.isfinite(least_force) and 0 <= least_force < 1):
-            raise ValueError(f"the least force share must be in [0, 1), got {least_force}")
-        self.least_force = least_force
+        if not all(np.isfinite(share) and 0 <= share < 1 for share in (least_force, flat_foot_least_force)):
+            raise ValueError(f"the least force shares must be in [0, 1), got {least_force} and {flat_foot_least_force}")
         self.weights = {**WEIGHTS, **(weights or {})}
         if not all(np.isfinite(w) and w > 0 for w in self.weights.values()) or set(self.weights) != set(WEIGHTS):
             raise ValueError(f"the weights must be positive, one each of {', '.join(WEIGHTS)}, got {weights}")
@@ -144,6 +148,8 @@ class BalanceController:
         self.model, self.data = robot.model, robot.model.createData()
         self.reference = PlanReference(plan)
         self.frames = [robot.frame_id(name) for name in plan.contact_names]
+        flat = {name for names in robot.contact_groups.values() if len(names) > 1 for name in names}
+        self.least_force = np.array([flat_foot_least_force if name in flat else least_force for name in plan.contact_names])
         self.terrain = plan_terrain(plan)
         self.mass = robot.mass
         self.effort = self.model.effortLimit[6:]
@@ -314,8 +320,8 @@ class BalanceController:
         limited, effort, bias_j = torque[limits], self.effort[limits], bias[6:][limits]
         inequality = np.vstack([friction, limited, -limited])
         least = np.zeros(len(friction))
-        share_of_weight = self.least_force * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
-        least[::sides] = np.minimum(share_of_weight, np.maximum(planned_f[:, 2], 0.0)) if held else share_of_weight
+        share_of_weight = self.least_force[held] * self.mass * np.linalg.norm(model.gravity.linear) / max(len(held), 1)
+        least[::sides] = np.minimum(share_of_weight, np.maximum(planned_f[:, 2], 0.0))
         bound = np.r_[least, -effort - bias_j, -effort + bias_j]
         speed, speed_bound = self._speed_rows(v, nv + nf)
         # tried in turn until one holds: in stance every joint's torque limit with the speed limits (a clipped
