@@ -24,7 +24,8 @@ from lietraj.sim.model import build_model
 from lietraj.sim.perturbation import Perturbation
 from lietraj.sim.trials import DELAY_S, TRIAL_FRICTION, random_trial
 
-TASKS = {"go2-gap-jump": {}, "solo12-turn": {}, "g1-hop": {}, "walk": {"dynamics": "average"}, "go2-sideflip-verified": {}}
+TASKS = {"go2-gap-jump": {}, "solo12-turn": {}, "g1-hop": {}, "walk": {"dynamics": "average"}, "go2-sideflip-verified": {},
+         "g1-backflip-verified": {}}
 
 
 def kinds(trial: Perturbation) -> dict[str, Perturbation]:
