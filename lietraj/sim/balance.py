@@ -18,10 +18,11 @@ plan's wrench plus PD on the CoM and the momentum; a_b* = a_plan + omega^2 log(M
 the same PD on the plan's joints (the base's and the support joints' tasks nearly off over the last hold before
 a take-off, :data:`TAKE_OFF_SHARE`, the other joints' at :data:`TAKE_OFF_SHARE_OTHERS`); a_s* the world-frame PD of
 the unheld points the plan lands later (swing feet, feet in flight) to the plan's own (:data:`SWING_FREQUENCY_HZ`);
-m the robot's mass, s :data:`LEAST_FORCE` (:data:`FLAT_FOOT_LEAST_FORCE` for a corner of a flat foot). It applies tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint
-tracking and landing-point tracking under the free-floating dynamics, and the base's rotation task w_t: its
-momentum fixed, the base still turns as the joints move, and the task moves them to bring it to the plan's (a
-take-off short of the plan's spin lands later than planned; docs/simulation.md). The support
+m the robot's mass, s :data:`LEAST_FORCE` (:data:`FLAT_FOOT_LEAST_FORCE` for a corner of a flat foot). It applies
+tau = M_j a + h_j - J_j^T f. In flight there are no forces: the same problem is computed-torque joint tracking
+and landing-point tracking under the free-floating dynamics, and the base's rotation task w_t: its momentum fixed,
+the base still turns as the joints move, and the task moves them to bring it to the plan's (a take-off short of the
+plan's spin lands later than planned; docs/simulation.md). The support
 joints are those between the base and the points the plan ever holds (the legs of a walk, the arms too in a
 handstand). In stance, where the other joints' torque limits cannot hold with the rest, they are left to MuJoCo's
 clipping (a wrist's limit stopped the hopscotch's push), then the speed limits, then the support joints' torque
@@ -124,8 +125,9 @@ class BalanceController:
 
     ``frequency_hz`` (None: :func:`default_frequency`) and ``damping_ratio`` set the base's and the joints'
     acceleration PD; ``weights`` override :data:`WEIGHTS`; ``least_force`` and ``flat_foot_least_force`` are
-    :data:`LEAST_FORCE`'s and :data:`FLAT_FOOT_LEAST_FORCE`'s shares. With ``drive_pd`` the drives also run :class:`TrackingController`'s default gains between control steps (:meth:`gains_at`; off by
-    default: with them the walk falls at 4.3 s, without them it executes, docs/simulation.md).
+    :data:`LEAST_FORCE`'s and :data:`FLAT_FOOT_LEAST_FORCE`'s shares. With ``drive_pd`` the drives also run
+    :class:`TrackingController`'s default gains between control steps (:meth:`gains_at`; off by default: with
+    them the walk falls at 4.3 s, without them it executes, docs/simulation.md).
     """
 
     def __init__(self, plan: Result, robot: Robot, *, frequency_hz: float | None = None,
