@@ -3,7 +3,8 @@
 Before a flip's solve, :func:`flip_reach` bounds by small linear programmes (scipy's HiGHS) the most vertical
 momentum, and angular momentum about the flip axis, that the joint speed limits and contact force limits let
 the robot leave the ground and land with, against what the flight needs; :func:`check_reach` raises ValueError
-with one line when even the best is short (``lietraj solve``: exit 2). No solve; about a second.
+with one line when even the best is short (``lietraj solve``: exit 2). No solve; about half a second (the G1's
+two: its flat feet's LPs one at a time, :func:`_ratios`).
 
 **What the flight needs** (:class:`FlightNeeds`), on the problem's nodes: K the last in contact before the
 flight, L the first after it, h_k the steps, hbar_k = (h_{k-1} + h_k) / 2. In flight only gravity acts, so in
@@ -38,12 +39,12 @@ about it with no joint moving: that side's t is the cap, and the other side judg
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy import sparse
 from scipy.optimize import linprog, minimize
 
 from .problem import Problem
@@ -61,6 +62,9 @@ IK_ITERATIONS = 20
 INERTIA_SEARCH = 50
 #: The LP's cap on t (the needs may be tiny).
 MOST_RATIO = 100.0
+#: How near (relative) the batched LP's t must be to the best for the pose to be solved alone (:func:`_first_best`):
+#: well above the difference between the batch's t and the pose's own LP's (at most 3e-9 on the shipped flips).
+NEAR = 1e-6
 
 
 @dataclass(frozen=True)
@@ -190,7 +194,7 @@ def stance_poses(problem: Problem, q_ref: np.ndarray, points: tuple[str, ...], a
                 for tilt in tilts:
                     q[:3] = base.translation + [0.0, 0.0, dz] + shift * travel
                     q[3:7] = pin.Quaternion(pin.AngleAxis(tilt, axis).matrix() @ base.rotation).coeffs()
-                    if not _hold_points(robot, q, ids, spots):
+                    if not _hold_points(model, data, q, ids, spots):
                         break  # the row ends at the first tilt the legs do not reach
                     if _clear(problem, data, q, clear):
                         poses.append((q.copy(), float(tilt)))
@@ -205,19 +209,17 @@ def base_height(problem: Problem, q: np.ndarray, points: tuple[str, ...]) -> flo
     return float(data.oMi[1].translation[2] - np.mean([data.oMf[robot.frame_id(point)].translation[2] for point in points]))
 
 
-def _hold_points(robot, q: np.ndarray, ids: list[int], spots: np.ndarray) -> bool:
+def _hold_points(model: pin.Model, data: pin.Data, q: np.ndarray, ids: list[int], spots: np.ndarray) -> bool:
     """Move q's joints (in place, within their limits) until the frames ``ids`` are at ``spots``; whether they got there."""
-    model, data = robot.model, robot.model.createData()
     low, high = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    damping, joints, spots = 1e-6 * np.eye(model.nv - 6), q[7:], spots.ravel()
     for _ in range(IK_ITERATIONS):
-        pin.framesForwardKinematics(model, data, q)
-        error = np.concatenate([data.oMf[i].translation - spot for i, spot in zip(ids, spots)])
+        pin.computeJointJacobians(model, data, q)  # and the joints' placements: only the frames ``ids`` are updated
+        error = np.concatenate([pin.updateFramePlacement(model, data, i).translation for i in ids]) - spots
         if np.abs(error).max() < IK_TOLERANCE:
             return True
-        pin.computeJointJacobians(model, data, q)
-        jacobian = np.vstack([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3, 6:] for i in ids])
-        step = np.linalg.solve(jacobian.T @ jacobian + 1e-6 * np.eye(model.nv - 6), jacobian.T @ error)
-        q[7:] = np.clip(q[7:] - step, low, high)
+        jacobian = np.concatenate([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3, 6:] for i in ids])
+        np.clip(joints - np.linalg.solve(jacobian.T @ jacobian + damping, jacobian.T @ error), low, high, out=joints)
     return False
 
 
@@ -252,45 +254,111 @@ def momentum_lp(problem: Problem, q: np.ndarray, points: tuple[str, ...], hbar: 
                 axis: np.ndarray, sign: float, landing: bool) -> tuple[float, str]:
     """The largest t (at most :data:`MOST_RATIO`) with which the flight's (vertical, angular) momentum can be
     t times ``needs`` at the stance pose q (module docstring), and what bound it; t = 0 if none is feasible."""
+    return _solve(problem, _programmes(problem, [q], points, (hbar,), [needs], axis, sign, landing)[0][0])
+
+
+@dataclass(frozen=True)
+class _Programme:
+    """One LP of :func:`momentum_lp` in linprog's terms, x = [v (nv), f (3 nc), t]: maximise t subject to
+    ``upper`` x <= ``rhs``, ``equal`` x = 0 (the contact points at rest) and ``bounds``."""
+
+    upper: np.ndarray
+    rhs: np.ndarray
+    equal: np.ndarray
+    bounds: np.ndarray
+
+
+def _programmes(problem: Problem, qs: list[np.ndarray], points: tuple[str, ...], hbars: tuple[float, ...],
+                needs: list[tuple[float, float]], axis: np.ndarray, sign: float, landing: bool) -> list[list[_Programme]]:
+    """:func:`momentum_lp`'s LP at each stance pose ``qs[i]`` with ``needs[i]``, for each of ``hbars`` (each pose's
+    kinematics read once)."""
     robot = problem.robot
     model, data = robot.model, robot.model.createData()
     nv, nc = model.nv, len(points)
-    centroidal = pin.computeCentroidalMap(model, data, q)
-    com = data.com[0].copy()
-    pin.computeJointJacobians(model, data, q)
-    pin.framesForwardKinematics(model, data, q)
     ids = [robot.frame_id(point) for point in points]
-    contact = np.vstack([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in ids])
-    # x = [v (nv), f (3 nc), t]; the flight's momentum: A_g v + side hbar (sum f - m g, sum r x f)
-    side = -1.0 if landing else 1.0
-    vertical = np.zeros(nv + 3 * nc + 1)
-    vertical[:nv] = centroidal[2]
-    vertical[nv + 2:nv + 3 * nc:3] = side * hbar
-    angular = np.zeros_like(vertical)
-    angular[:nv] = sign * axis @ centroidal[3:]
-    for i, frame in enumerate(ids):
-        angular[nv + 3 * i:nv + 3 * i + 3] = side * hbar * sign * axis @ pin.skew(data.oMf[frame].translation - com)
-    # take-off: p_z = vertical - hbar m g >= t need; landing: -p_z = -(vertical + hbar m g) >= t need
-    upper = [np.append(-side * vertical[:-1], needs[0]), np.append(-angular[:-1], needs[1])]
-    rhs = [-hbar * robot.weight, 0.0]
-    force = problem.force_limit
-    if problem.terrain.flat:  # the pyramid |f_x|, |f_y| <= mu f_z; elsewhere only |f_i| <= F
+    side, weight, force, flat = (-1.0 if landing else 1.0), robot.weight, problem.force_limit, problem.terrain.flat
+    pyramid = []
+    if flat:  # the pyramid |f_x|, |f_y| <= mu f_z; elsewhere only |f_i| <= F
         for i in range(nc):
             for k in (0, 1):
                 for s in (1.0, -1.0):
-                    row = np.zeros_like(vertical)
+                    row = np.zeros(nv + 3 * nc + 1)
                     row[nv + 3 * i + k], row[nv + 3 * i + 2] = s, -problem.mu
-                    upper.append(row)
-                    rhs.append(0.0)
-    speeds = [(None, None)] * 6 + [(-s, s) for s in model.velocityLimit[6:]]
-    forces = [(-force, force), (-force, force), (0.0 if problem.terrain.flat else -force, force)] * nc
-    objective = np.zeros_like(vertical)
+                    pyramid.append(row)
+    speeds = [(-np.inf, np.inf)] * 6 + [(-s, s) for s in model.velocityLimit[6:]]
+    forces = [(-force, force), (-force, force), (0.0 if flat else -force, force)] * nc
+    bounds = np.array(speeds + forces + [(-np.inf, MOST_RATIO)])
+    found = []
+    for q, need in zip(qs, needs):
+        centroidal = pin.computeCentroidalMap(model, data, q)
+        com = data.com[0].copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        contact = np.vstack([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in ids])
+        equal = np.hstack([contact, np.zeros((3 * nc, 3 * nc + 1))])
+        levers = np.concatenate([sign * axis @ pin.skew(data.oMf[i].translation - com) for i in ids])
+        found.append([])
+        for hbar in hbars:  # the flight's momentum: A_g v + side hbar (sum f - m g, sum r x f)
+            vertical = np.zeros(nv + 3 * nc + 1)
+            vertical[:nv] = centroidal[2]
+            vertical[nv + 2:nv + 3 * nc:3] = side * hbar
+            angular = np.zeros_like(vertical)
+            angular[:nv] = sign * axis @ centroidal[3:]
+            angular[nv:nv + 3 * nc] = side * hbar * levers
+            # take-off: p_z = vertical - hbar m g >= t need; landing: -p_z = -(vertical + hbar m g) >= t need
+            upper = np.array([np.append(-side * vertical[:-1], need[0]), np.append(-angular[:-1], need[1]), *pyramid])
+            found[-1].append(_Programme(upper, np.array([-hbar * weight, 0.0] + [0.0] * len(pyramid)), equal, bounds))
+    return found
+
+
+def _solve(problem: Problem, programme: _Programme) -> tuple[float, str]:
+    """The programme's t and what bound it (:func:`_binding`); t = 0 if none is feasible."""
+    objective = np.zeros(programme.upper.shape[1])
     objective[-1] = -1.0
-    result = linprog(objective, A_ub=np.array(upper), b_ub=np.array(rhs), A_eq=np.hstack([contact, np.zeros((3 * nc, 3 * nc + 1))]),
-                     b_eq=np.zeros(3 * nc), bounds=speeds + forces + [(None, MOST_RATIO)], method="highs")
+    result = linprog(objective, A_ub=programme.upper, b_ub=programme.rhs, A_eq=programme.equal,
+                     b_eq=np.zeros(len(programme.equal)), bounds=programme.bounds, method="highs")
     if result.status != 0:
         return 0.0, "no pose that holds the feet"
-    return float(result.x[-1]), _binding(problem, result, nv, nc)
+    return float(result.x[-1]), _binding(problem, result, problem.robot.model.nv, len(programme.equal) // 3)
+
+
+def _ratios(problem: Problem, programmes: list[_Programme]) -> np.ndarray:
+    """Each programme's t, from one LP: their block-diagonal union, maximising the sum of the t's. The blocks are
+    independent, so each t is its own LP's, and one call spares scipy's set-up, most of a small LP's time. One by
+    one (:func:`_solve`) if that LP fails, or if the contact rows are dependent (a flat foot's corners): HiGHS then
+    fails on some LPs alone, whose t is 0, and the union would not say which."""
+    equal = programmes[0].equal
+    result = None
+    if np.linalg.matrix_rank(equal) == len(equal):
+        ends = np.cumsum([programme.upper.shape[1] for programme in programmes]) - 1
+        objective = np.zeros(ends[-1] + 1)
+        objective[ends] = -1.0
+        result = linprog(objective, A_ub=sparse.block_diag([p.upper for p in programmes], format="csr"),
+                         b_ub=np.concatenate([p.rhs for p in programmes]),
+                         A_eq=sparse.block_diag([p.equal for p in programmes], format="csr"),
+                         b_eq=np.zeros(sum(len(p.equal) for p in programmes)),
+                         bounds=np.vstack([p.bounds for p in programmes]), method="highs")
+    if result is None or result.status != 0:
+        return np.array([_solve(problem, programme)[0] for programme in programmes])
+    return result.x[ends]
+
+
+def _first_best(problem: Problem, programmes: list[_Programme]) -> tuple[int, float, str]:
+    """(i, t, binding) of the first programme with the largest t, as solving each alone (:func:`_solve`) finds it:
+    the first alone, and short of the cap (which none can pass) all in one LP (:func:`_ratios`), those within
+    :data:`NEAR` of the best again alone, so that round-off breaks near ties (mirror poses) as it would one by one."""
+    best = (0, *_solve(problem, programmes[0]))
+    if best[1] >= MOST_RATIO:
+        return best
+    ratios = _ratios(problem, programmes)
+    near = np.flatnonzero(ratios >= ratios.max() - NEAR * max(1.0, abs(ratios.max())))
+    for i in near[near > 0]:
+        ratio, binding = _solve(problem, programmes[i])
+        if ratio > best[1]:
+            best = (int(i), ratio, binding)
+        if ratio >= MOST_RATIO:
+            break
+    return best
 
 
 def _binding(problem: Problem, result, nv: int, nc: int) -> str:
@@ -372,17 +440,20 @@ def _best_side(problem: Problem, flight: FlightNeeds, here: _Stance, other: _Sta
     """The best pose of ``here`` (take-off or touch-down), the other side at its most generous: its centre of mass
     lowest and its tilt the most; each need less the verifier's tolerance on the momentum (a plan that verifies
     may miss it by that much)."""
-    lowest, most_tilt, found, joints = other.lowest(), other.most_tilt(), None, 0.0
-    for q, tilt, height in here.poses:
+    lowest, most_tilt = other.lowest(), other.most_tilt()
+    needs = []
+    for _, tilt, height in here.poses:
         rise = flight.rise_speed(height - lowest if here.landing else lowest - height, gravity)
         speed = gravity * flight.fall - rise if here.landing else rise
-        needs = (problem.robot.mass * max(0.0, speed - TOLERANCES["linear_momentum"]),
-                 flight.angular(2 * math.pi - tilt - most_tilt))
-        ratio, binding = momentum_lp(problem, q, here.points, hbar, needs, flight.axis, flight.sign, here.landing)
-        joints = max(joints, momentum_lp(problem, q, here.points, 0.0, needs, flight.axis, flight.sign, here.landing)[0])
-        if found is None or ratio > found.ratio:
-            found = Side(ratio, tilt, height, *needs, binding, 0.0, hbar)
-    return dataclasses.replace(found, joints_ratio=joints)
+        needs.append((problem.robot.mass * max(0.0, speed - TOLERANCES["linear_momentum"]),
+                      flight.angular(2 * math.pi - tilt - most_tilt)))
+    # per pose: with node K's (L's) impulse over hbar, and the joints alone (hbar 0)
+    programmes = _programmes(problem, [q for q, _, _ in here.poses], here.points, (hbar, 0.0), needs, flight.axis,
+                             flight.sign, here.landing)
+    best, ratio, binding = _first_best(problem, [impulse for impulse, _ in programmes])
+    joints = max(0.0, _first_best(problem, [alone for _, alone in programmes])[1])
+    _, tilt, height = here.poses[best]
+    return Side(ratio, tilt, height, *needs[best], binding, joints, hbar)
 
 
 def check_reach(problem: Problem) -> Reach:

@@ -9,10 +9,22 @@ import pinocchio as pin
 import pytest
 
 from lietraj.cli import main
-from lietraj.reach import check_reach, flight_span, free_fall, momentum_lp
+from lietraj.reach import _first_best, _programmes, _ratios, check_reach, flight_span, free_fall, momentum_lp, stance_poses
 from lietraj.tasks import load_problem
 
 VERIFIED_FLIPS = ("g1-backflip-verified", "go2-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verified")
+#: Their figures when the check solved one LP at a time (b2c098b): the ratio, the joints' ratio and the binding
+#: speed limits the line names (the Solo-12's best pose ties its mirror pose to round-off: the first one's).
+FIGURES = {
+    "g1-backflip-verified": (42.48770657, 39.51314086, "left_ankle_pitch_joint (37 rad/s), right_ankle_pitch_joint (37 rad/s), "
+                             "left_knee_joint (20 rad/s), left_hip_pitch_joint (32 rad/s)"),
+    "go2-backflip-verified": (6.67023667, 5.97677110, "RL_thigh_joint (30.1 rad/s), RR_thigh_joint (30.1 rad/s), "
+                              "RL_calf_joint (15.7 rad/s), RR_calf_joint (15.7 rad/s) and the contact force limit"),
+    "go2-sideflip-verified": (4.28986138, 3.49277182, "FL_calf_joint (15.7 rad/s), RL_calf_joint (15.7 rad/s), "
+                              "RL_hip_joint (30.1 rad/s), FL_hip_joint (30.1 rad/s) and the contact force limit"),
+    "solo12-backflip-verified": (3.57966563, 2.87209215, "HL_HFE (30 rad/s), FL_HFE (30 rad/s), HR_HFE (30 rad/s) and the "
+                                 "contact force limit"),
+}
 
 
 #: bench/flips.py's Go2 back-flip: four feet on the ground to the take-off and from the touch-down.
@@ -42,9 +54,29 @@ def slowed(tmp_path, velocity: float):
 
 @pytest.mark.parametrize("name", VERIFIED_FLIPS)
 def test_the_shipped_verified_flips_are_within_reach(name):
-    """Every shipped flip that verifies passes, with room (docs/verification.md: 3.6 to 27 of what it needs)."""
+    """Every shipped flip that verifies passes, with room (docs/verification.md: 3.6 to 27 of what it needs), with
+    the figures of one LP at a time (:data:`FIGURES`)."""
     reach = check_reach(load_problem(name))
     assert reach.ratio > 2.0 and reach.joints_ratio > 1.0, reach.line()
+    ratio, joints, binding = FIGURES[name]
+    assert (reach.ratio, reach.joints_ratio) == pytest.approx((ratio, joints), rel=1e-8) and binding in reach.line()
+
+
+def test_one_lp_for_many_poses_answers_as_one_lp_each():
+    """The check solves each side's poses as one block-diagonal LP; on the Go2 side flip's touch-down poses it gives
+    each pose's t as its own LP does (momentum_lp) to round-off, and the same first best pose, t and binding limits
+    (with the impulse two poses tie for the best there)."""
+    problem = load_problem("go2-sideflip-verified")
+    _, touch_down = flight_span(problem)
+    points, axis = problem.schedule[touch_down], np.asarray(problem.flip_axis, dtype=float)
+    qs = [q for q, _ in stance_poses(problem, problem.target_q, points, axis)]
+    needs = [(20.0, 0.0)] * len(qs)
+    for hbar in (0.02, 0.0):
+        alone = [momentum_lp(problem, q, points, hbar, need, axis, -1.0, True) for q, need in zip(qs, needs)]
+        programmes = [pair[0] for pair in _programmes(problem, qs, points, (hbar,), needs, axis, -1.0, True)]
+        assert _ratios(problem, programmes) == pytest.approx([t for t, _ in alone], rel=1e-8)
+        first = int(np.argmax([t for t, _ in alone]))
+        assert _first_best(problem, programmes) == (first, *alone[first])
 
 
 def test_a_flip_with_its_joints_slowed_to_half_a_radian_a_second_is_out_of_reach_in_one_line(tmp_path):
@@ -107,8 +139,6 @@ def test_lietraj_solve_says_out_of_reach_before_the_solve_and_no_reach_check_ski
 
 def test_the_stance_poses_hold_the_feet_on_their_spots():
     """Every pose the check reads keeps the take-off's contact points where the start puts them (1e-4 m)."""
-    from lietraj.reach import stance_poses
-
     problem = load_problem("go2-backflip-verified")
     robot = problem.robot
     model, data = robot.model, robot.model.createData()
