@@ -3,8 +3,7 @@
 Before a flip's solve, :func:`flip_reach` bounds by small linear programmes (scipy's HiGHS) the most vertical
 momentum, and angular momentum about the flip axis, that the joint speed limits and contact force limits let
 the robot leave the ground and land with, against what the flight needs; :func:`check_reach` raises ValueError
-with one line when even the best is short (``lietraj solve``: exit 2). No solve; about half a second (the G1's
-two: its flat feet's LPs one at a time, :func:`_ratios`).
+with one line when even the best is short (``lietraj solve``: exit 2). No solve; about half a second.
 
 **What the flight needs** (:class:`FlightNeeds`), on the problem's nodes: K the last in contact before the
 flight, L the first after it, h_k the steps, hbar_k = (h_{k-1} + h_k) / 2. In flight only gravity acts, so in
@@ -295,7 +294,8 @@ def _programmes(problem: Problem, qs: list[np.ndarray], points: tuple[str, ...],
         pin.computeJointJacobians(model, data, q)
         pin.framesForwardKinematics(model, data, q)
         contact = np.vstack([pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[:3] for i in ids])
-        equal = np.hstack([contact, np.zeros((3 * nc, 3 * nc + 1))])
+        contact = _row_basis(contact)
+        equal = np.hstack([contact, np.zeros((len(contact), 3 * nc + 1))])
         levers = np.concatenate([sign * axis @ pin.skew(data.oMf[i].translation - com) for i in ids])
         found.append([])
         for hbar in hbars:  # the flight's momentum: A_g v + side hbar (sum f - m g, sum r x f)
@@ -319,26 +319,32 @@ def _solve(problem: Problem, programme: _Programme) -> tuple[float, str]:
                      b_eq=np.zeros(len(programme.equal)), bounds=programme.bounds, method="highs")
     if result.status != 0:
         return 0.0, "no pose that holds the feet"
-    return float(result.x[-1]), _binding(problem, result, problem.robot.model.nv, len(programme.equal) // 3)
+    nv = problem.robot.model.nv
+    return float(result.x[-1]), _binding(problem, result, nv, (programme.upper.shape[1] - nv - 1) // 3)
+
+
+def _row_basis(rows: np.ndarray) -> np.ndarray:
+    """``rows``, or an orthonormal basis of their span when they are dependent (a flat foot's four corners: rank 6
+    of 12): the same constraint ``rows @ v = 0``, on which HiGHS does not fail (with the dependent rows it failed on
+    11 to 33 % of the G1's LPs, "model status Unknown", each then counted as t = 0)."""
+    _, singular, basis = np.linalg.svd(rows)
+    rank = int(np.count_nonzero(singular > singular[0] * max(rows.shape) * np.finfo(float).eps))
+    return rows if rank == len(rows) else basis[:rank]
 
 
 def _ratios(problem: Problem, programmes: list[_Programme]) -> np.ndarray:
     """Each programme's t, from one LP: their block-diagonal union, maximising the sum of the t's. The blocks are
     independent, so each t is its own LP's, and one call spares scipy's set-up, most of a small LP's time. One by
-    one (:func:`_solve`) if that LP fails, or if the contact rows are dependent (a flat foot's corners): HiGHS then
-    fails on some LPs alone, whose t is 0, and the union would not say which."""
-    equal = programmes[0].equal
-    result = None
-    if np.linalg.matrix_rank(equal) == len(equal):
-        ends = np.cumsum([programme.upper.shape[1] for programme in programmes]) - 1
-        objective = np.zeros(ends[-1] + 1)
-        objective[ends] = -1.0
-        result = linprog(objective, A_ub=sparse.block_diag([p.upper for p in programmes], format="csr"),
-                         b_ub=np.concatenate([p.rhs for p in programmes]),
-                         A_eq=sparse.block_diag([p.equal for p in programmes], format="csr"),
-                         b_eq=np.zeros(sum(len(p.equal) for p in programmes)),
-                         bounds=np.vstack([p.bounds for p in programmes]), method="highs")
-    if result is None or result.status != 0:
+    one (:func:`_solve`) if that LP fails (a block infeasible: its t 0, the others still their own)."""
+    ends = np.cumsum([programme.upper.shape[1] for programme in programmes]) - 1
+    objective = np.zeros(ends[-1] + 1)
+    objective[ends] = -1.0
+    result = linprog(objective, A_ub=sparse.block_diag([p.upper for p in programmes], format="csr"),
+                     b_ub=np.concatenate([p.rhs for p in programmes]),
+                     A_eq=sparse.block_diag([p.equal for p in programmes], format="csr"),
+                     b_eq=np.zeros(sum(len(p.equal) for p in programmes)),
+                     bounds=np.vstack([p.bounds for p in programmes]), method="highs")
+    if result.status != 0:
         return np.array([_solve(problem, programme)[0] for programme in programmes])
     return result.x[ends]
 

@@ -13,11 +13,12 @@ from lietraj.reach import _first_best, _programmes, _ratios, check_reach, flight
 from lietraj.tasks import load_problem
 
 VERIFIED_FLIPS = ("g1-backflip-verified", "go2-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verified")
-#: Their figures when the check solved one LP at a time (b2c098b): the ratio, the joints' ratio and the binding
-#: speed limits the line names (the Solo-12's best pose ties its mirror pose to round-off: the first one's).
+#: Their figures when the check solved one LP at a time (b2c098b; the G1's since its flat feet's dependent contact
+#: rows are reduced to a basis): the ratio, the joints' ratio and the binding speed limits the line names (the
+#: Solo-12's best pose ties its mirror pose to round-off: the first one's).
 FIGURES = {
-    "g1-backflip-verified": (42.48770657, 39.51314086, "left_ankle_pitch_joint (37 rad/s), right_ankle_pitch_joint (37 rad/s), "
-                             "left_knee_joint (20 rad/s), left_hip_pitch_joint (32 rad/s)"),
+    "g1-backflip-verified": (42.92511119, 40.12826106, "left_ankle_pitch_joint (37 rad/s), right_ankle_pitch_joint (37 rad/s), "
+                             "left_hip_pitch_joint (32 rad/s), left_knee_joint (20 rad/s)"),
     "go2-backflip-verified": (6.67023667, 5.97677110, "RL_thigh_joint (30.1 rad/s), RR_thigh_joint (30.1 rad/s), "
                               "RL_calf_joint (15.7 rad/s), RR_calf_joint (15.7 rad/s) and the contact force limit"),
     "go2-sideflip-verified": (4.28986138, 3.49277182, "FL_calf_joint (15.7 rad/s), RL_calf_joint (15.7 rad/s), "
@@ -62,17 +63,20 @@ def test_the_shipped_verified_flips_are_within_reach(name):
     assert (reach.ratio, reach.joints_ratio) == pytest.approx((ratio, joints), rel=1e-8) and binding in reach.line()
 
 
-def test_one_lp_for_many_poses_answers_as_one_lp_each():
-    """The check solves each side's poses as one block-diagonal LP; on the Go2 side flip's touch-down poses it gives
-    each pose's t as its own LP does (momentum_lp) to round-off, and the same first best pose, t and binding limits
-    (with the impulse two poses tie for the best there)."""
-    problem = load_problem("go2-sideflip-verified")
+@pytest.mark.parametrize("name, vertical", [("go2-sideflip-verified", 20.0), ("g1-backflip-verified", 30.0)])
+def test_one_lp_for_many_poses_answers_as_one_lp_each(name, vertical):
+    """The check solves each side's poses as one block-diagonal LP; on the touch-down poses it gives each pose's t as
+    its own LP does (momentum_lp) to round-off, and the same first best pose, t and binding limits (with the impulse
+    two of the Go2 side flip's poses tie for the best). No LP fails, also on the G1's flat feet, whose corners' contact
+    rows are dependent (HiGHS failed on some of those LPs, each then counted as t = 0)."""
+    problem = load_problem(name)
     _, touch_down = flight_span(problem)
     points, axis = problem.schedule[touch_down], np.asarray(problem.flip_axis, dtype=float)
     qs = [q for q, _ in stance_poses(problem, problem.target_q, points, axis)]
-    needs = [(20.0, 0.0)] * len(qs)
+    needs = [(vertical, 0.0)] * len(qs)
     for hbar in (0.02, 0.0):
         alone = [momentum_lp(problem, q, points, hbar, need, axis, -1.0, True) for q, need in zip(qs, needs)]
+        assert all(binding != "no pose that holds the feet" for _, binding in alone)
         programmes = [pair[0] for pair in _programmes(problem, qs, points, (hbar,), needs, axis, -1.0, True)]
         assert _ratios(problem, programmes) == pytest.approx([t for t, _ in alone], rel=1e-8)
         first = int(np.argmax([t for t, _ in alone]))
