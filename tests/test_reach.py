@@ -9,7 +9,8 @@ import pinocchio as pin
 import pytest
 
 from lietraj.cli import main
-from lietraj.reach import _first_best, _programmes, _ratios, check_reach, flight_span, free_fall, momentum_lp, stance_poses
+from lietraj.reach import check_reach, flight_span, free_fall, stance_poses
+from lietraj.reach_lp import batch_ratios, first_best, momentum_lp, stance_programmes
 from lietraj.tasks import load_problem
 
 VERIFIED_FLIPS = ("g1-backflip-verified", "go2-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verified")
@@ -77,10 +78,10 @@ def test_one_lp_for_many_poses_answers_as_one_lp_each(name, vertical):
     for hbar in (0.02, 0.0):
         alone = [momentum_lp(problem, q, points, hbar, need, axis, -1.0, True) for q, need in zip(qs, needs)]
         assert all(binding != "no pose that holds the feet" for _, binding in alone)
-        programmes = [pair[0] for pair in _programmes(problem, qs, points, (hbar,), needs, axis, -1.0, True)]
-        assert _ratios(problem, programmes) == pytest.approx([t for t, _ in alone], rel=1e-8)
+        programmes = [pair[0] for pair in stance_programmes(problem, qs, points, (hbar,), needs, axis, -1.0, True)]
+        assert batch_ratios(problem, programmes) == pytest.approx([t for t, _ in alone], rel=1e-8)
         first = int(np.argmax([t for t, _ in alone]))
-        assert _first_best(problem, programmes) == (first, *alone[first])
+        assert first_best(problem, programmes) == (first, *alone[first])
 
 
 def test_a_flip_with_its_joints_slowed_to_half_a_radian_a_second_is_out_of_reach_in_one_line(tmp_path):
