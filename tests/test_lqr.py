@@ -8,6 +8,7 @@ from scipy.linalg import solve_discrete_are
 
 from lietraj.sim import simulate
 from lietraj.sim.lqr import LQRController, riccati_gains
+from lietraj.sim.perturbation import Perturbation
 from test_simulate import robot, standing_plan
 
 
@@ -97,11 +98,20 @@ def test_the_lqr_brings_a_pushed_standing_robot_back():
     assert simulate(plan, controller=feed_forward, start=(q, v), settle_s=1.0).fell
 
 
-def test_the_lqr_states_its_joint_gains_and_runs_no_drive_pd():
+def test_the_lqr_states_its_joint_gains_and_runs_its_joint_damping_in_the_drives():
     controller = LQRController(standing_plan(), robot("go2"))
     kp, kd = controller.stated_gains()
     assert kp.shape == kd.shape == (12,) and np.all(kp > 0) and np.all(kd > 0)
-    assert not np.any(np.concatenate(controller.gains_at(0.1)))
+    stiffness, damping = controller.gains_at(0.0)
+    assert not np.any(stiffness) and np.array_equal(damping, kd)
+
+
+def test_a_hop_leaving_at_rest_executes_on_a_state_2_and_3_ms_late(resting_hop):
+    """The LQR's joint damping runs in the drives, on the joints' own encoders: with the torque held over each
+    control period instead, 2 ms of sensing delay put a calf at 1.36 times its speed limit (3 ms: 2.29)."""
+    for delay in (0.002, 0.003):
+        report = simulate(resting_hop, perturbation=Perturbation(delay_s=delay))
+        assert report.controller == "lqr-balance" and report.executed, (delay, report.failed, report.limit_reasons)
 
 
 @pytest.mark.parametrize("options, message", [(dict(state_weights={"joints": 0.0}), "state weights must be positive"),

@@ -14,7 +14,9 @@ A controller is any callable ``(t, q, v, plan) -> tau``: time in s, Pinocchio's 
 the plan (a :class:`~lietraj.Result`), and the joint torques (nv - 6,) to apply. A controller may
 have a method ``gains_at(t) -> (kp, kd)``, each (nv - 6,), its joint PD gains: MuJoCo then runs that
 PD in the drives, updating the torque at each of its steps between two control steps (the damping
-implicitly), as a motor drive does between two commands of its controller. The motor force, PD
+implicitly), as a motor drive does between two commands of its controller: the torque is tau at the
+state the controller was given and follows the joint's own encoder from there, so a sensing delay
+(:class:`~lietraj.sim.perturbation.Perturbation`) slows the controller, not the drive. The motor force, PD
 included, is clipped at the effort limit; the simulation counts the clipping.
 """
 

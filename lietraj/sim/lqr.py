@@ -2,7 +2,9 @@
 
     tau(t_i) = tau_plan(t_i) - K_i (x_i - x_plan(t_i)),
 
-x = (MuJoCo's configuration difference to the plan's, velocity difference) (2 nv), at every control step i. The
+x = (MuJoCo's configuration difference to the plan's, velocity difference) (2 nv), at every control step i, each
+joint's own velocity gain also run in its drive between two steps, on its own encoder (:meth:`LQRController.gains_at`).
+The
 gains K_i come from the finite-horizon discrete Riccati recursion on MuJoCo's own linearisation of its step about
 the plan (``mjd_transitionFD`` at the plan's state and torques, the control period's substeps chained), the plan's
 contact schedule in it: only the points the plan holds at that time touch the ground (1 mm of contact margin, so
@@ -158,12 +160,19 @@ class LQRController:
         return self.gains[0][joints, 6 + joints], self.gains[0][joints, self.nv + 6 + joints]
 
     def gains_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """No PD in the drives: the torque is held over each control period, as the gains were computed for."""
-        zero = np.zeros(self.nv - 6)
-        return zero, zero
+        """The drives' PD at t: no stiffness, each joint's own velocity gain in K (0 where it is negative), so that
+        the fastest loops, a calf's damping (445 /s of the Go2's, over its inertia), act on the joint's encoder at
+        once, not on a late state: with the torque held over each control period instead, 2 ms of sensing delay put
+        a Go2 hop's calf at 1.36 times its speed limit and every perturbed g1-stairs fell (docs/simulation.md)."""
+        joints = np.arange(self.nv - 6)
+        return np.zeros(self.nv - 6), np.maximum(self.gains[self._step(t)][joints, self.nv + 6 + joints], 0.0)
+
+    def _step(self, t: float) -> int:
+        """The control step of time t, within the computed gains."""
+        return min(max(int(round((t - self.t0) / self.dt)), 0), len(self.gains) - 1)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, plan: Result) -> np.ndarray:
-        i = min(max(int(round((t - self.t0) / self.dt)), 0), len(self.gains) - 1)
+        i = self._step(t)
         qpos, qvel = to_mujoco(q, v)
         error = np.zeros(2 * self.nv)
         mujoco.mj_differentiatePos(self.sim.model, error[: self.nv], 1.0, self.qpos[i], qpos)

@@ -246,8 +246,7 @@ def simulate(result: Result, robot: Robot | None = None, controller: Controller 
         over = np.abs(tau) > effort  # at the control steps; MuJoCo clips the motor force, PD included, at every step
         clipped_steps += bool(over.any())
         clipped_joint += over
-        q, v = sensed[-1]
-        d.ctrl[:] = tau + kp * q[7:] + kd * v[6:]  # the drive's PD gives tau now and follows the state until the next command
+        d.ctrl[:] = tau + kp * q[7:] + kd * v[6:]  # tau at the sensed state, the drive's PD on its own encoders from there
         mujoco.mj_step(m, d, substeps)
         q, v = to_pinocchio(d.qpos, d.qvel)
         q_log[i] = q
