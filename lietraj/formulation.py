@@ -89,8 +89,15 @@ TAKE_OFF_FORMS = ("free", "on_ground", "at_rest")
 #: down and 1 to 2 m/s sideways, whose impact MuJoCo takes in the knees, at twice their speed limit); ``at_rest``
 #: already where it lands, on the ground and not sliding (clearance row bounded above by 0 there, and
 #: :class:`~lietraj.constraints.no_slip.RestSlip`): the leg has met the ground at rest, as ``take_off = "at_rest"``
-#: leaves it.
-TOUCH_DOWN_FORMS = ("free", "at_rest")
+#: leaves it; ``slow`` the same rows bounded by :data:`TOUCH_DOWN_SPEED` instead of 0: it comes down and across at
+#: most that fast over its last interval in the air, so the ground need not stop a foot that sweeps sideways (the
+#: Go2 side-flip's feet met it at 3 to 4 m/s across, and slid 4 to 21 cm in MuJoCo: docs/simulation.md).
+TOUCH_DOWN_FORMS = ("free", "at_rest", "slow")
+
+#: m/s, under ``touch_down = "slow"``: how fast a point may move down, and along each horizontal axis, over its last
+#: interval before it touches (its height and horizontal offset there at most this times the interval). At 0.5 the
+#: Go2 side-flip's touch-downs came 56 ms off the plan's in MuJoCo; at 1.0 within 41 ms (docs/simulation.md).
+TOUCH_DOWN_SPEED = 1.0
 
 #: The friction rows' pyramid: ``pyramid`` |f_t1|, |f_t2| <= mu f_n (the paper's: along a diagonal it allows
 #: |f_t| = 1.41 mu f_n, beyond the Coulomb cone |f_t| <= mu f_n that MuJoCo and the ground have: the Go2 side-flip's

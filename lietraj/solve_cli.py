@@ -55,7 +55,8 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
              "(default: the task file's, else free)"),
         ("--touch-down", TOUCH_DOWN_FORMS,
              "a contact point's touch-down: free (from anywhere above the ground at its last node before it, the "
-             "paper's) or at_rest (already where it lands there: no impact) (default: the task file's, else free)"),
+             "paper's) or at_rest (already where it lands there: no impact) or slow (at most 1 m/s down and across over "
+             "its last interval in the air) (default: the task file's, else free)"),
         ("--warm-start-flight", WARM_START_FLIGHTS,
              "the warm start's flights: still (the base at the stance's pose, v = 0), turning (at the orientation hint's "
              "rate) or ballistic (also on a free fall's parabola) (default: the task file's, else still)"),

@@ -132,14 +132,17 @@ def test_flip_tilt_needs_a_flip_axis_and_an_angle_below_a_right_angle():
 
 
 def test_the_verified_side_flip_passes_every_check_in_one_command():
-    """problems/go2-sideflip-verified.toml (a [flip] table), from its own warm start with lietraj's settings
-    (about 20 s): converged, a full turn about the roll axis, and every check of the verifier."""
+    """problems/go2-sideflip-verified.toml (a [flip] table and a slow touch-down), from its own warm start with
+    lietraj's settings (about 20 s): converged, a full turn about the roll axis, every check of the verifier, and
+    executed in MuJoCo on a state 2 ms late."""
     result = lietraj.run_task("go2-sideflip-verified")
     assert result.converged and result.task_done, result.message
     assert result.verify["passed"], result.verify["failed"]
     assert set(np.round(np.diff(result.times), 9)) == {0.1, 0.02}  # the file's far step, a side flip's near one
     turn = lietraj.verify.rotation_sum(result.q)
     assert turn[0] < np.radians(-330) and np.linalg.norm(turn[1:]) < np.tan(np.radians(20)) * abs(turn[0])
+    late = lietraj.simulate(result, perturbation=Perturbation(delay_s=DELAY_S))
+    assert late.executed, (late.failed, late.fall_reason)  # landing at the flight's speed it slid, 10.7 cm off the plan
 
 
 def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_command():

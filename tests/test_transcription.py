@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from lietraj import Formulation, Phase, build_problem
 from lietraj.assembly import SparsePattern
 from lietraj.constraints import LABELS
+from lietraj.formulation import TOUCH_DOWN_SPEED
 from lietraj.problem import FORCE_BOUND_FORMS
 from lietraj.representations import REPRESENTATIONS
 from lietraj.transcription import Transcription
@@ -65,6 +66,25 @@ def test_rest_rows_at_take_off_and_touch_down_match_finite_differences(robot_nam
     assert len(slips) == 2 * points and {row.node for row in slips} == {0, 2}  # each point: take-off 0 -> 1, touch-down 2 -> 3
     upper = t.constraint_upper[rows_of_label(t, "clearance")]
     assert np.count_nonzero(upper == 0.0) == 2 * points
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+def test_a_slow_touch_down_bounds_the_rest_rows_by_its_speed_over_the_last_interval(robot_name):
+    """touch_down = "slow": the same rows as at_rest (so the same derivatives), a touch-down's rest_slip rows and
+    the clearance rows at the last node before it bounded by +-TOUCH_DOWN_SPEED times that 0.025 s interval instead
+    of 0; the take-off's stay at 0."""
+    at_rest = Transcription(rest_problem(robot_name, "se3"))
+    slow = Transcription(rest_problem(robot_name, "se3").with_formulation(touch_down="slow"))
+    assert at_rest.row_labels == slow.row_labels
+    bound = TOUCH_DOWN_SPEED * 0.025
+    for row in slow.rows_of("rest_slip"):
+        rows = slice(row.start, row.stop)
+        expected = bound if row.node == 2 else 0.0  # the touch-down's, from its last node in the air (2 -> 3)
+        assert np.all(slow.constraint_upper[rows] == expected) and np.all(slow.constraint_lower[rows] == -expected)
+        assert np.all(at_rest.constraint_upper[rows] == 0.0)
+    for row in slow.rows_of("clearance"):
+        expected = bound if row.node == 2 else 0.0 if row.node == 1 else np.inf
+        assert slow.constraint_upper[row.start] == expected, row
 
 
 def test_every_label_has_rows_on_flat_ground_or_on_terrain():

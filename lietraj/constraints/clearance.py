@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..assembly import SparsePattern
-from ..formulation import TAKE_OFF_RISE
+from ..formulation import TAKE_OFF_RISE, TOUCH_DOWN_SPEED
 from ..layout import Layout, Rows
 from ..workspace import Workspace
 from .base import Constraint, no_rows, per_joint_gather
@@ -26,16 +26,18 @@ from .base import Constraint, no_rows, per_joint_gather
 def clearance_rows(layout: Layout) -> Rows:
     """One row per free (node, point), height above the ground >= the point's own (0 for a contact point);
     under ``take_off = "on_ground"`` <= :data:`~lietraj.formulation.TAKE_OFF_RISE` at a point's first node off it,
-    under ``"at_rest"`` <= 0 there; under ``touch_down = "at_rest"`` <= 0 at a point's last node before it touches."""
+    under ``"at_rest"`` <= 0 there; under ``touch_down = "at_rest"`` <= 0 at a point's last node before it touches
+    (``"slow"``: <= TOUCH_DOWN_SPEED times the interval to it)."""
     node, point = layout.free_node, layout.free_point
     upper = np.full((len(node), 1), np.inf)
     forms = layout.problem.formulation
     rise = {"on_ground": TAKE_OFF_RISE, "at_rest": 0.0}.get(forms.take_off)
     if rise is not None:
         upper[(node > 0) & layout.active[np.maximum(node - 1, 0), point]] = rise
-    if forms.touch_down == "at_rest":
+    if forms.touch_down != "free":
         last = layout.n_nodes - 1
-        upper[(node < last) & layout.active[np.minimum(node + 1, last), point]] = 0.0
+        before = (node < last) & layout.active[np.minimum(node + 1, last), point]
+        upper[before, 0] = 0.0 if forms.touch_down == "at_rest" else TOUCH_DOWN_SPEED * layout.problem.steps[node[before]]
     return Rows(node, 1, layout.problem.point_heights[point, None], upper, point=point, place="point")
 
 

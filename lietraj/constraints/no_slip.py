@@ -8,7 +8,8 @@
 * ``rest_slip``: FK_xy(q_f) - c_{k, xy} = 0 (2 rows) for a point in contact at k and not at its neighbour f:
   f = k + 1 under ``take_off = "at_rest"`` (it has not slid at its first node off the ground), f = k - 1 under
   ``touch_down = "at_rest"`` (it is already where it lands at its last node before it touches); its clearance
-  row holds it on the ground there. Blocks: the x and y rows of the point's world Jacobian at k + 1 over its joint's support (one
+  row holds it on the ground there. Under ``touch_down = "slow"`` a touch-down's rows are bounded by +-TOUCH_DOWN_SPEED
+  times the interval instead (:data:`~lietraj.formulation.TOUCH_DOWN_SPEED`). Blocks: the x and y rows of the point's world Jacobian at k + 1 over its joint's support (one
   gather per joint), the base coordinates (dense (2, nx)), and -I against c_{k, xy}.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..assembly import SparsePattern
+from ..formulation import TOUCH_DOWN_SPEED
 from ..layout import Layout, Rows
 from ..workspace import Workspace
 from .base import Constraint, LinearDifference, add_diagonal, directional_rows, no_rows, per_joint_gather, stay_rows
@@ -76,7 +78,7 @@ class RestSlip(Constraint):
         if forms.take_off == "at_rest":
             node, point = np.nonzero(active[:-1] & ~active[1:])
             events.append((node, node + 1, point))
-        if forms.touch_down == "at_rest":
+        if forms.touch_down != "free":
             node, point = np.nonzero(~active[:-1] & active[1:])
             events.append((node + 1, node, point))
         contact, free, point = (np.concatenate(parts).astype(int) for parts in zip(*events)) if events else (np.zeros(0, int),) * 3
@@ -89,7 +91,11 @@ class RestSlip(Constraint):
         if not len(pairs):
             return no_rows(2)
         first = np.minimum(layout.pair_node[pairs], grid // len(layout.points))
-        return Rows(first, 2, 0.0, 0.0, point=layout.pair_point[pairs], place="interval_point")
+        slack = np.zeros((len(pairs), 2))
+        if layout.problem.formulation.touch_down == "slow":
+            landing = first < layout.pair_node[pairs]
+            slack[landing] = TOUCH_DOWN_SPEED * layout.problem.steps[first[landing], None]
+        return Rows(first, 2, -slack, slack, point=layout.pair_point[pairs], place="interval_point")
 
     def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
         super().__init__(layout, rows, pattern)
