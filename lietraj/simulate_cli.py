@@ -27,7 +27,7 @@ def add_simulate_parser(commands) -> None:
     simulate.add_argument("trajectory", type=Path, help="a result .npz, or the CSV / JSON layout of docs/verification.md")
     simulate.add_argument("--controller", choices=CONTROLLERS, default=None,
                           help=f"track: plan torques and joint PD; balance: whole-body task-space inverse dynamics; lqr: plan torques and "
-                               "time-varying LQR feedback along the plan; lqr-balance: the LQR until the last touch-down, then balance; "
+                               "time-varying LQR feedback along the plan; lqr-balance: the LQR until the first touch-down, then balance; "
                                f"auto: the task file's own controller, else lqr-balance on a plan that leaves the ground at rest, else balance (default {DEFAULT_CONTROLLER})")
     simulate.add_argument("--frequency", type=float, default=None, metavar="HZ",
                           help="bandwidth of the PD loops (default: track 10 Hz on the joints; balance 5 Hz on the base and joints, "

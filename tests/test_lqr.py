@@ -84,6 +84,25 @@ def test_the_handover_comes_at_the_sensed_touch_down_and_not_without_a_flight(re
     assert standing.touched_down is None and standing.active is standing.flight
 
 
+def test_the_handover_watches_the_first_landing_of_a_plan_with_two_flights(resting_hop):
+    """With a second flight (the hop's schedule with its last stance's middle nodes off the ground), ``lqr-balance``
+    watches from the middle of the first flight for the feet that land from it (on g1-stairs the LQR, run to the
+    last landing, let a heel corner leave 64 ms before the second take-off)."""
+    import dataclasses
+
+    from lietraj.sim.controllers import LandingHandover
+
+    in_contact = resting_hop.in_contact.copy()
+    airborne = np.flatnonzero(~in_contact.any(axis=1))
+    second = slice(airborne[-1] + 4, airborne[-1] + 6)
+    in_contact[second] = False
+    plan = dataclasses.replace(resting_hop, in_contact=in_contact)
+    handover = LandingHandover(plan, robot("go2"), dt=5e-3, substeps=1)
+    starts = plan.grid.hold_starts
+    assert handover.watch_from == pytest.approx(0.5 * (starts[airborne[0]] + starts[airborne[-1] + 1]))
+    assert len(handover.points) == 4
+
+
 def test_the_lqr_brings_a_pushed_standing_robot_back():
     """The standing Go2 pushed sideways at 0.1 m/s at the start: the LQR brings it back within 5 mm and 0.005 rad of
     the plan; under the plan's torques alone it falls."""

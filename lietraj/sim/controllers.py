@@ -2,7 +2,7 @@
 controller (``lqr-balance``, what ``auto`` runs on a plan that leaves the ground at rest).
 
 Why hand over at the landing: the LQR's gains are computed before the run on the plan's contact schedule, so after
-the last touch-down they assume the feet stick where and when the plan puts them; the balance controller solves
+the first touch-down they assume the feet stick where and when the plan puts them; the balance controller solves
 for the contacts MuJoCo has at each step, within the friction cones and the torque and speed limits. Measured
 (docs/simulation.md, "The landing"): the at_rest big jump's knee ran at 1.27 times its speed limit after the landing
 under the LQR alone, and the balance controller alone let the Go2 side-flip fall in the flight; handed over at the
@@ -25,15 +25,17 @@ from .model import plan_terrain
 
 
 class LandingHandover:
-    """``lqr-balance``: the :class:`~lietraj.sim.lqr.LQRController` until the plan's last touch-down, sensed (every
+    """``lqr-balance``: the :class:`~lietraj.sim.lqr.LQRController` until the plan's first touch-down, sensed (every
     foot the plan lands on, each a contact group, with a point within the balance controller's
-    :data:`~lietraj.sim.balance.TOUCH_DOWN_HEIGHT_M` of the ground, watched from the middle of the plan's last
+    :data:`~lietraj.sim.balance.TOUCH_DOWN_HEIGHT_M` of the ground, watched from the middle of the plan's first
     flight on: a take-off at rest leaves its points on the ground at the flight's first node), then the
     :class:`~lietraj.sim.balance.BalanceController`. A plan without a flight runs under the LQR throughout.
 
-    A point of each foot, not every point: a flat foot's corners do not land at once, and while the LQR, on the
-    plan's clock, held g1-stairs' last landing until all eight were down, its right ankle roll ran at 1.81 times
-    its speed limit; handed over when each foot has a corner down, it executes. On point feet it is every point."""
+    The first, not the last: the LQR's linearised contacts can pull, and on g1-stairs' second take-off, under the
+    LQR, a heel corner left 64 ms early (the limit 50); handed over at the first landing it executes (36 ms), and so
+    does the hopscotch at rest. A point of each foot, not every point: a flat foot's corners do not land at once,
+    and while the LQR, on the plan's clock, held g1-stairs' landing until all eight were down, its right ankle roll
+    ran at 1.81 times its speed limit. On point feet it is every point."""
 
     def __init__(self, plan: Result, robot: Robot, *, dt: float = 1e-3, substeps: int = 4):
         self.flight = LQRController(plan, robot, dt=dt, substeps=substeps)
@@ -43,9 +45,10 @@ class LandingHandover:
         airborne = np.flatnonzero(~in_contact.any(axis=1))
         self.watch_from, self.points = np.inf, []
         if len(airborne) and airborne[-1] + 1 < len(in_contact):
-            lands_at = start = int(airborne[-1]) + 1
-            while start > 0 and not in_contact[start - 1].any():
-                start -= 1
+            start = int(airborne[0])
+            lands_at = start + 1
+            while not in_contact[lands_at].any():
+                lands_at += 1
             self.watch_from = 0.5 * float(plan.grid.hold_starts[start] + plan.grid.hold_starts[lands_at])
             landing = {name for name, lands in zip(plan.contact_names, in_contact[lands_at]) if lands}
             feet = ([robot.frame_id(name) for name in names if name in landing] for names in robot.contact_groups.values())
