@@ -310,7 +310,7 @@ def _best_side(problem: Problem, flight: FlightNeeds, here: _Stance, other: _Sta
                       flight.angular(2 * math.pi - tilt - most_tilt)))
     # per pose: with node K's (L's) impulse over hbar, and the joints alone (hbar 0)
     programmes = stance_programmes(problem, [q for q, _, _ in here.poses], here.points, (hbar, 0.0), needs, flight.axis,
-                             flight.sign, here.landing)
+                                   flight.sign, here.landing)
     best, ratio, binding = first_best(problem, [impulse for impulse, _ in programmes])
     joints = max(0.0, first_best(problem, [alone for _, alone in programmes])[1])
     _, tilt, height = here.poses[best]

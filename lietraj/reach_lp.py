@@ -39,7 +39,8 @@ class Programme:
 
 
 def stance_programmes(problem: Problem, qs: list[np.ndarray], points: tuple[str, ...], hbars: tuple[float, ...],
-                needs: list[tuple[float, float]], axis: np.ndarray, sign: float, landing: bool) -> list[list[Programme]]:
+                      needs: list[tuple[float, float]], axis: np.ndarray, sign: float,
+                      landing: bool) -> list[list[Programme]]:
     """:func:`momentum_lp`'s LP at each stance pose ``qs[i]`` with ``needs[i]``, for each of ``hbars`` (each pose's
     kinematics read once)."""
     robot = problem.robot
