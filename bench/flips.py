@@ -66,27 +66,23 @@ def anymal_table() -> str:
 
 
 def flip_task(robot: str, flip: str, lead: float | None = None) -> str:
-    """The task file of one flip; ``lead`` (s): a back or front flip gets that [flip] lead (the feet the turn lifts
-    leaving first; on the G1's flat feet, side by side, each foot's toes or heels)."""
+    """The task file of one flip; ``lead`` (s): that [flip] lead (the feet the turn lifts leaving first; on the
+    G1's flat feet, side by side, each foot's toes or heels for a pitch flip)."""
     name_line, tables, groups, stance, flight, reach = ROBOTS[robot]
     axis, turns, (dx, dy) = FLIPS[flip]
     tables = tables.replace(ANYMAL, anymal_table()) if ANYMAL in tables else tables
     contacts = ", ".join(f'"{g}"' for g in groups)
+    lead_line = f"lead = {lead}\n" if lead else ""
     phases = "".join(f"[[phases]]\ncontacts = [{c}]\nduration = {d}\n"
                      for c, d in ((contacts, stance), ("", flight), (contacts, stance)))
     return (f'description = "{robot} {flip} flip (bench/flips.py)"\n{name_line}'
             f"target_displacement = [{dx * reach}, {dy * reach}, 0.0]\n{phases}"
-            f'[flip]\naxis = "{axis}"\nturns = {turns}\n{leads(robot, flip, lead)}{tables}')
-
-
-def leads(robot: str, flip: str, lead: float | None) -> str:
-    """The [flip] lead line of ``flip_task``."""
-    return f"lead = {lead}\n" if lead and flip != "side" else ""
+            f'[flip]\naxis = "{axis}"\nturns = {turns}\n{lead_line}{tables}')
 
 
 def run(task: Path, out: Path, seed: int, simulate: bool) -> dict:
     """Solve (and simulate) one task file; the summary's figures that the table reports."""
-    command = ["lietraj", "solve", str(task), "--no-viz", "--quiet", "--out", str(out)]
+    command = [sys.executable, "-m", "lietraj.cli", "solve", str(task), "--no-viz", "--quiet", "--out", str(out)]
     if seed:
         command += ["--sigma", "1e-3", "--seed", str(seed)]
     if simulate:
@@ -114,7 +110,7 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
     parser.add_argument("--out", type=Path, default=Path("runs/flips"))
-    parser.add_argument("--lead", type=float, help="the back and front flips get this [flip] lead (s): "
+    parser.add_argument("--lead", type=float, help="every flip gets this [flip] lead (s): "
                                                   "the feet the turn lifts leave first, at rest (docs/guide/task-files.md)")
     parser.add_argument("--reach", action="store_true",
                         help="no solve: each flip's reach check (lietraj.reach.flip_reach): the binding side's needs, the ratio the limits "

@@ -48,7 +48,7 @@ def run_lietraj(task: str, work: Path) -> tuple[float, str, int]:
     """Whole-process wall time of ``lietraj solve TASK``, its iterations and its exit code."""
     out = work / task
     started = time.perf_counter()
-    code = subprocess.run(["lietraj", "solve", task, "--out", str(out), "--no-viz", "--quiet"],
+    code = subprocess.run([sys.executable, "-m", "lietraj.cli", "solve", task, "--out", str(out), "--no-viz", "--quiet"],
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=3600, check=False).returncode
     wall = time.perf_counter() - started
     summary = out / "summary.json"

@@ -36,7 +36,7 @@ VARIANTS = ("shipped", "torque", "smooth")
 def init_hop(out: Path) -> Path:
     """``lietraj init``'s hop for ANYmal C (the robot of issue 34's push-off), written into ``out``."""
     path = out / "anymal_c_simple-hop.toml"
-    subprocess.run(["lietraj", "init", "--robot", "anymal_c_simple", "--out", str(path), "--force"], check=True,
+    subprocess.run([sys.executable, "-m", "lietraj.cli", "init", "--robot", "anymal_c_simple", "--out", str(path), "--force"], check=True,
                    stdout=subprocess.DEVNULL)
     return path
 
@@ -58,7 +58,7 @@ def variant_text(path: Path, variant: str, torque_rate: float, force_shares: flo
 def run(path: Path, out: Path) -> dict:
     """``lietraj solve`` of one file with --simulate: its exit, wall time and summary."""
     start = time.perf_counter()
-    code = subprocess.run(["nice", "lietraj", "solve", str(path), "--simulate", "--no-viz", "--quiet", "--out", str(out)],
+    code = subprocess.run(["nice", sys.executable, "-m", "lietraj.cli", "solve", str(path), "--simulate", "--no-viz", "--quiet", "--out", str(out)],
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode
     wall = time.perf_counter() - start
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}

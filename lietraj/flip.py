@@ -144,7 +144,23 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
         fail("flip.lead needs a stance phase just before the flight")
     if lead is not None and not (phases[index - 1].duration_range is None and phases[index - 1].duration > lead):
         fail(f"flip.lead = {lead:g} s must be shorter than the fixed duration of the stance before the flight (phases[{index - 1}])")
+    if lead is not None and phases[index - 1].h is None:
+        check_lead_steps(lead, around, fail)
     return Flip(index, axis, int(turns), flight_step, around, even, lead, flat_feet)
+
+
+def check_lead_steps(lead: float, around: tuple[tuple[float, float], ...], fail: Callable[[str], None]) -> None:
+    """Fail unless the lead ends on a step of the band of ``around`` it ends in, naming the nearest leads that do."""
+    start = 0.0
+    for seconds, step in around:
+        if lead <= start + seconds + 1e-9:
+            count = (lead - start) / step
+            if abs(count - round(count)) > 1e-6 * max(1.0, count):
+                near = sorted({round(start + math.floor(count) * step, 12), round(start + math.ceil(count) * step, 12)} - {0.0})
+                fail(f"flip.lead = {lead:g} s is not a whole number of the {step:g} s steps before the flight "
+                     f"(flip.around_steps): use {' or '.join(f'{n:g}' for n in near)}")
+            return
+        start += seconds
 
 
 def flip_keys(flip: Flip, raw: dict) -> dict:

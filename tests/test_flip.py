@@ -150,6 +150,8 @@ BAD_FLIPS = {
     "a stance": ('axis = "pitch"\nturns = 1\nphase = 0', r"flip.phase must be the index of a flight phase \(contacts = \[\]\): \[1\], got 0"),
     "bad bands": ('axis = "pitch"\nturns = 1\naround_steps = [0.3, 0.025]', r"flip.around_steps must be a list of \[seconds, step\] pairs"),
     "lead too long": ('axis = "pitch"\nturns = -1\nlead = 1.0', r"flip.lead = 1 s must be shorter than the fixed duration of the stance before the flight \(phases\[0\]\)"),
+    "lead off the steps": ('axis = "roll"\nturns = -1\nlead = 0.15', r"flip.lead = 0.15 s is not a whole number of the 0.02 s steps before "
+                                                                     r"the flight \(flip.around_steps\): use 0.14 or 0.16"),
     "not whole": ('axis = "pitch"\nturns = 1\naround_steps = [[0.31, 0.025]]', r"phases\[0\]: its 0.31 s from 0 to 0.31 s before the flight take \[flip\]'s step 0.025 s, not a whole number"),
 }
 
