@@ -45,16 +45,22 @@ EVEN_STEPS_TASK_DEFAULTS = {"warm_start_flight": "turning"}
 #: A flip with a ``lead`` (the leading feet off first, :func:`lead_phases`): the keys that make it run in MuJoCo, each
 #: measured on the Go2 back-flip (docs/simulation.md, "A Go2 back-flip that runs"): the feet leave at rest (with the
 #: free take-off the spin MuJoCo gives falls short), every force in the Coulomb cone, a little posture cost and the
-#: links 3 cm clear (at 2 cm the hind knees met the ground after the landing).
-LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q": 1e-3, "clearance_margin": 0.03}
+#: links 3 cm clear (at 2 cm the hind knees met the ground after the landing); the forces within 0.75 of the friction
+#: coefficient, so that the plan holds on a ground of 0.7 where it has 0.9 (the perturbed trials'), measured on the
+#: Go2's flips (docs/simulation.md, "Forces within a share of the friction"): their perturbed trials went from 0 of 10
+#: to 13 of 20 (back), 17 to 19 of 20 (side), and the front flip ran only with it.
+LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q": 1e-3, "clearance_margin": 0.03,
+                      "friction_share": 0.75}
 #: A ``lead`` on flat feet (:func:`has_flat_feet`; the G1's back-flip, its toes off first): its flight step and keys,
 #: each measured on the G1 back-flip (docs/simulation.md, "The G1 back-flip runs"). With them it verifies and runs in
 #: MuJoCo at seeds 0, 1 and 2 (184, 296 and 247 iterations). With 0.02 s in the flight the converged plans turned
 #: partly on the flight's discretisation (the verifier's angular momentum up to 0.52 rad/s against 0.2) or fell at
 #: the landing; at 0.01 s with the independent contact rows the solve did not converge in 400 iterations; the
-#: balance controller ran plans that ``auto``'s LQR with the landing handover did not.
+#: balance controller ran plans that ``auto``'s LQR with the landing handover did not. The forces keep the whole
+#: friction coefficient: within 0.75 of it the G1 back-flip failed ``com_acceleration`` (2.06 against 2.0) and a foot
+#: touched down 20 ms early in MuJoCo.
 FLAT_FEET_LEAD_FLIGHT_STEP = 0.01
-FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance", "contact_rows": "all", "w_q": 3e-3, "max_iter": 400}
+FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance", "contact_rows": "all", "w_q": 3e-3, "max_iter": 400, "friction_share": 1.0}
 #: m: how far along the turn's motion a point must lie from the centre of mass for ``lead`` to place it.
 LEAD_ARM = 0.02
 
