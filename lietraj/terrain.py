@@ -172,6 +172,26 @@ class Terrain:
             hessian = hessian + np.einsum("b,bnij->nij", heights, dds)
         return h, gradient, hessian
 
+    def edge_bands(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """At the points xy (n, 2): the sum over the blocks of s (1 - s), s a block's indicator, and its gradient
+        (n, 2). It is 0 on a block's top and on the ground beside it, and above 0 only on an edge's band, where the
+        height blends between the two (the contact rows keep a point in contact off the bands: ``surface_level``)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if not self.blocks:
+            return np.zeros(len(xy)), np.zeros((len(xy), 2))
+        s, ds, _ = self._indicators(xy)
+        return np.sum(s * (1.0 - s), axis=0), np.einsum("bn,bni->ni", 1.0 - 2.0 * s, ds)
+
+    def sharp_height(self, xy: np.ndarray) -> np.ndarray:
+        """(n,) the height with each block's edges sharp (the simulator's boxes): the block's height over its
+        footprint (half-open, so that touching steps meet once), the ground's (the height map's) elsewhere."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        h = np.zeros(len(xy)) if self.height_map is None else self.height_map.evaluate(xy[:, 0], xy[:, 1])[0]
+        for block in self.blocks:
+            low, high = block.bounds[:, 0], block.bounds[:, 1]
+            h = h + block.height * np.all((xy >= low) & (xy < high), axis=1)
+        return h
+
     def friction_at(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """At the points xy (n, 2): the friction coefficient (n,) and its gradient (n, 2)."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)

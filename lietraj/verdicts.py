@@ -25,7 +25,7 @@ VERIFY_EXITS = {0: "every check within its tolerance", 2: "nothing verified (unr
 #: The unit of each figure of the verify table (a check of lietraj.verify.TOLERANCES, the drift, the feedback torque, the rates).
 UNITS = {
     "base_wrench": "N, N m", "torque_excess": "N m", "torque_mismatch": "N m", "friction_excess": "N", "force_bound_excess": "N",
-    "contact_height": "m", "slip": "m", "creep": "m", "force_off_contact": "N", "position_mismatch": "m", "penetration": "m", "body_below_ground": "m", "link_below_ground": "m", "joint_position_excess": "rad",
+    "contact_height": "m", "contact_on_edge": "m", "slip": "m", "creep": "m", "force_off_contact": "N", "position_mismatch": "m", "penetration": "m", "body_below_ground": "m", "link_below_ground": "m", "joint_position_excess": "rad",
     "joint_velocity_excess": "rad/s", "velocity_integration": "m/s, rad/s", "joint_integration": "rad", "start_position": "m",
     "start_rotation": "rad", "target_position": "m", "target_rotation": "rad", "end_velocity": "m/s, rad/s",
     "linear_momentum": "m/s", "angular_momentum": "rad/s", "com_acceleration": "m/s^2", "ballistic_flight": "m",

@@ -43,6 +43,7 @@ def test_height_gradient_hessian_and_friction_match_finite_differences(x, y):
     assert_jacobian_close(gradient, jacobian_fd(lambda p: TEST_TERRAIN.height(p)[0], point), rtol=1e-6)
     assert_jacobian_close(hessian[0], jacobian_fd(lambda p: TEST_TERRAIN.height(p)[1], point), rtol=1e-6)
     assert_jacobian_close(TEST_TERRAIN.friction_at(point)[1], jacobian_fd(lambda p: TEST_TERRAIN.friction_at(p)[0], point), rtol=1e-6)
+    assert_jacobian_close(TEST_TERRAIN.edge_bands(point)[1], jacobian_fd(lambda p: TEST_TERRAIN.edge_bands(p)[0], point), rtol=1e-6)
 
 
 @settings(max_examples=25, deadline=None)
@@ -66,6 +67,17 @@ def test_blocks_are_exact_beyond_their_edge_bands_and_steps_blend():
     mu = STAIRS.friction_at(np.array([[0.0, 0.0], [0.5, 0.0], [1.2, 0.0]]))[0]
     np.testing.assert_allclose(mu, [0.9, 0.6, 0.9])
     assert FLAT.flat and not STAIRS.flat
+
+
+def test_edge_bands_are_zero_on_the_tops_and_the_ground_and_the_sharp_height_is_the_boxes():
+    """The band measure is 0 beyond the 2 cm bands (on each top, on the ground, where two steps touch only within
+    their shared band) and positive within them; the sharp height is each block's over its footprint."""
+    points = np.array([[0.0, 0.0], [0.29, 0.0], [0.31, 0.4], [0.69, 0.0], [0.71, 0.0], [1.8, 0.0], [0.3, 0.0], [0.7, 0.0], [0.705, 0.0]])
+    bands = STAIRS.edge_bands(points)[0]
+    np.testing.assert_array_equal(bands[:6], 0.0)
+    assert np.all(bands[6:] > 0.1)
+    np.testing.assert_array_equal(STAIRS.sharp_height(points), [0.0, 0.0, 0.15, 0.15, 0.3, 0.0, 0.15, 0.3, 0.3])
+    np.testing.assert_array_equal(FLAT.edge_bands(points)[0], 0.0)
 
 
 def test_terrain_round_trips_through_its_dictionary():
@@ -213,6 +225,9 @@ def test_a_hop_onto_a_step_converges_lands_on_it_and_verifies(step_result, tmp_p
     again = load_result(save_result(step_result, tmp_path / "step.npz"))
     assert Terrain.from_dict(again.terrain).blocks == Terrain.from_dict(step_result.terrain).blocks
     assert verify(dataclasses.replace(step_result, terrain=None))["contact_height"] > 0.049
+    assert report["contact_on_edge"] <= 1e-3
+    under_feet = Terrain([Block((1.272, 0.0), (2.0, 1.0), 0.05)])  # its edge moved under the hind feet's landing, at 0.272 m
+    assert verify(dataclasses.replace(step_result, terrain=under_feet.to_dict()))["contact_on_edge"] > 5e-3
 
 
 
@@ -246,13 +261,15 @@ def test_example_tasks_load_on_their_terrain_outside_the_study(name):
 
 
 def test_go2_gap_jump_solves_and_passes_every_check():
-    """The gap example end to end (15 iterations here): converged, done, and verified beyond the grid, the
-    flight over the gap replayed through forward dynamics included (the average dynamics, the default)."""
+    """The gap example end to end (15 iterations here): converged, done, and verified beyond the grid, the flight
+    over the gap replayed through forward dynamics included (the average dynamics, the default), and no point in
+    contact on the gap's edge bands."""
     from lietraj.run import run_task
 
     result = run_task("go2-gap-jump")
     assert result.dynamics == "average" and result.converged and result.task_done
     assert result.verify["passed"], result.verify["failed"]
+    assert result.verify["contact_on_edge"] == 0.0
 
 
 def test_the_study_code_version_reads_no_example_task(tmp_path, monkeypatch):

@@ -93,7 +93,7 @@ def test_every_label_has_rows_on_flat_ground_or_on_terrain():
     kinds = {terrain: {label.kind for label in small_transcription("tiny", "se3", terrain).row_labels} for terrain in TERRAINS}
     assert kinds["flat"] | kinds["terrain"] == set(LABELS)
     assert kinds["flat"] - kinds["terrain"] == {"friction", "clearance"}
-    assert kinds["terrain"] - kinds["flat"] == {"surface", "surface_friction", "surface_clearance"}
+    assert kinds["terrain"] - kinds["flat"] == {"surface", "surface_level", "surface_friction", "surface_clearance"}
 
 
 @pytest.mark.parametrize("terrain", TERRAINS)

@@ -25,7 +25,7 @@ from .friction import Friction
 from .integration import BaseIntegration, JointIntegration, VelocityIntegration
 from .kinematics import Kinematics
 from .no_slip import NoSlip, NoTurn, RestSlip
-from .terrain import Surface, SurfaceClearance, SurfaceFriction
+from .terrain import Surface, SurfaceClearance, SurfaceFriction, SurfaceLevel
 from .torque_rate import TorqueRate
 from .upside_down import FlipPlane, UpsideDown
 
@@ -42,6 +42,7 @@ KINDS: tuple[type[Constraint], ...] = (
     NoSlip,
     ForceRate,
     Surface,
+    SurfaceLevel,
     SurfaceFriction,
     SurfaceClearance,
     UpsideDown,

@@ -7,6 +7,9 @@ those have no rows and these kinds take their place:
 
 * ``surface``: a point in contact lies on the surface, c_z - h(c_x, c_y) = 0
   (1 row per pair; dense (1, 3) block against c);
+* ``surface_level``: a point in contact stands off every block's edge band,
+  sum_b s_b (1 - s_b) <= :data:`EDGE_BAND_LIMIT` at (c_x, c_y), s_b the blocks' indicators
+  (:meth:`~lietraj.terrain.Terrain.edge_bands`; 1 row per pair, terrain with blocks; a (1, 2) block against c_x, c_y);
 * ``surface_friction``: the pyramid in the surface's frame [n, t1, t2]
   (:func:`~lietraj.terrain.surface_frame`), (mu n +- t1) . f >= 0 and
   (mu n +- t2) . f >= 0 with mu = mu(c_x, c_y) (4 rows per pair; blocks against
@@ -27,6 +30,13 @@ from ..terrain import surface_frame
 from ..workspace import Workspace
 from .base import Constraint, directional_rows, no_rows, pair_rows, per_joint_gather
 from .clearance import clearance_rows
+
+#: The most of an edge band a point in contact may stand on (``surface_level``): each block's indicator within
+#: about 1 % of 0 or 1, so the point lies within a tenth of the band's width (4 mm of the default 4 cm) of its
+#: outer ends, on level ground, and the plan's height there is within 1 % of the block's height of the simulator's
+#: sharp box. Without it g1-stairs stood its toes on the blend over a riser, 7 cm up, where MuJoCo's step has a
+#: vertical face (docs/simulation.md, "Contacts off the blocks' edges").
+EDGE_BAND_LIMIT = 0.01
 
 #: The pyramid's faces: (sign of the tangent term, which tangent: 1 = t1, 2 = t2); flat: the order of :mod:`.friction`.
 FACES = ((1.0, 1), (-1.0, 1), (1.0, 2), (-1.0, 2))
@@ -56,6 +66,31 @@ class Surface(Constraint):
     def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
         gradient = self.terrain.height(z[self.layout.pos_cols[:, :2]])[1]
         self.block.write(data, np.concatenate([-gradient, np.ones((len(gradient), 1))], axis=1)[:, None, :])
+
+
+class SurfaceLevel(Constraint):
+    """sum_b s_b (1 - s_b) <= EDGE_BAND_LIMIT at each pair's contact position (1 row; terrain with blocks): a point in
+    contact stands on a block's top or on the ground beside it, not where the height blends over an edge."""
+
+    name = "surface_level"
+
+    @classmethod
+    def layout_rows(cls, layout: Layout) -> Rows:
+        if not layout.problem.terrain.blocks:
+            return no_rows(1)
+        return pair_rows(layout, 1, -np.inf, EDGE_BAND_LIMIT)
+
+    def __init__(self, layout: Layout, rows: np.ndarray, pattern: SparsePattern):
+        super().__init__(layout, rows, pattern)
+        self.terrain = layout.problem.terrain
+        self.block = pattern.add(rows, layout.pos_cols[:, :2])
+        self.row = np.ascontiguousarray(rows[:, 0])
+
+    def value(self, ws: Workspace, z: np.ndarray, out: np.ndarray) -> None:
+        out[self.row] = self.terrain.edge_bands(z[self.layout.pos_cols[:, :2]])[0]
+
+    def jacobian(self, ws: Workspace, z: np.ndarray, data: np.ndarray) -> None:
+        self.block.write(data, self.terrain.edge_bands(z[self.layout.pos_cols[:, :2]])[1][:, None, :])
 
 
 class SurfaceFriction(Constraint):

@@ -14,10 +14,13 @@ def node_checks(ctx: Context) -> dict[str, float]:
     model, data, r = ctx.model, ctx.data, ctx.result
     effort = model.effortLimit[6:]
     out = dict.fromkeys(("base_wrench", "torque_excess", "torque_mismatch", "friction_excess", "force_bound_excess",
-                         "contact_height", "body_below_ground", "link_below_ground"), 0.0)
+                         "contact_height", "contact_on_edge", "body_below_ground", "link_below_ground"), 0.0)
     torques = np.zeros((ctx.n, model.nv - 6))  # inverse dynamics with the forces: the torques the checks read
     ends = link_ends(ctx.robot)
-    gap = ctx.positions[..., 2] - ctx.terrain.height(ctx.positions[..., :2])[0].reshape(ctx.positions.shape[:2])
+    smooth = ctx.terrain.height(ctx.positions[..., :2])[0].reshape(ctx.positions.shape[:2])
+    gap = ctx.positions[..., 2] - smooth
+    sharp = ctx.terrain.sharp_height(ctx.positions[..., :2]).reshape(ctx.positions.shape[:2])
+    out["contact_on_edge"] = float(np.abs(smooth - sharp)[ctx.contact].max(initial=0.0))
     for k in range(ctx.n):
         q, v, a = r.q[k], r.v[k], r.a[k]
         generalized = pin.rnea(model, data, q, v, a)

@@ -14,6 +14,7 @@ TOLERANCES = {
     "friction_excess": 1e-2,  # N outside the friction pyramid (or pulling the ground)
     "force_bound_excess": 1e-2,  # N beyond the force limit
     "contact_height": 1e-4,  # m off the ground (the terrain) for a point in contact
+    "contact_on_edge": 5e-3,  # m between the terrain's height under a point in contact and the sharp blocks' (the simulator's)
     "slip": 1e-4,  # m of horizontal move of a point in contact between two nodes
     "creep": 1e-4,  # m of horizontal move of a point in contact from where it touched down, over its stance
     "force_off_contact": 1e-2,  # N of a recorded force on a point at a node it is not in contact at
