@@ -21,6 +21,8 @@ FLIPS = ("g1-backflip-verified", "go2-sideflip-verified", "solo12-backflip-verif
 
 PROFILES = {
     "default": {},
+    "history8": {"limited_memory_max_history": 8},
+    "history10": {"limited_memory_max_history": 10},
     "history12": {"limited_memory_max_history": 12},
     "history20": {"limited_memory_max_history": 20},
     "init_scalar2": {"limited_memory_initialization": "scalar2"},
