@@ -165,6 +165,19 @@ def test_the_verified_back_flip_passes_every_check_and_runs_in_mujoco_in_one_com
     assert pushed.executed, (pushed.failed, pushed.fall_reason)  # with the flat feet's least force at 0.3 it fell
 
 
+def test_the_solo12_side_flip_from_its_short_task_runs_in_mujoco_under_a_perturbed_world():
+    """problems/solo12-sideflip-verified.toml, the task and [flip] with its lead only (about 15 s, 88 iterations):
+    every check of the verifier, and executed in MuJoCo under one perturbed trial (masses, friction 0.7, a push,
+    2 ms of delay: seed 0 of ``lietraj simulate --trials``)."""
+    from lietraj.sim.trials import run_trials
+
+    result = lietraj.run_task("solo12-sideflip-verified")
+    assert result.converged and result.task_done and result.verify["passed"], (result.message, result.verify["failed"])
+    assert lietraj.verify.rotation_sum(result.q)[0] < np.radians(-330)
+    (trial,) = run_trials(result, 1)
+    assert trial.executed, (trial.failed, trial.fall_reason)
+
+
 def test_a_time_grid_holds_each_node_from_one_interval_middle_to_the_next():
     """Steps 0.02, 0.02, 0.01, 0.01: node k holds t_k - h_{k-1}/2 .. t_k + h_k/2, the times nearest to it."""
     grid = TimeGrid([0.0, 0.02, 0.04, 0.05, 0.06])
