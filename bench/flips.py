@@ -4,6 +4,7 @@
     python bench/flips.py --reach [--robots ...]  # no solve: each flip's reach check (lietraj.reach)
     python bench/flips.py --lead 0.15 --robots go2 solo12 --flips back front --simulate  # feet the turn lifts off first
     python bench/flips.py --lead 0.16 --robots g1 --flips back front --simulate          # the G1's toes or heels first
+    python bench/flips.py --lead 0.16 --robots g1 go2 solo12 --flips side --simulate     # a side flip's 0.02 s steps
 
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
 turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
