@@ -4,8 +4,7 @@
 
 x = (MuJoCo's configuration difference to the plan's, velocity difference) (2 nv), at every control step i, each
 joint's own velocity gain also run in its drive between two steps, on its own encoder (:meth:`LQRController.gains_at`).
-The
-gains K_i come from the finite-horizon discrete Riccati recursion on MuJoCo's own linearisation of its step about
+The gains K_i come from the finite-horizon discrete Riccati recursion on MuJoCo's own linearisation of its step about
 the plan (``mjd_transitionFD`` at the plan's state and torques, the control period's substeps chained), the plan's
 contact schedule in it: only the points the plan holds at that time touch the ground (1 mm of contact margin, so
 that a point on the ground at its plan height touches), the links not at all, and no joint limit. The costs are x^T Q x and
