@@ -2,12 +2,11 @@
 
     pip install . && python bench/flips.py [--robots go2 solo12] [--flips back side] [--seeds 0 1 2] [--simulate]
     python bench/flips.py --reach [--robots ...]  # no solve: each flip's reach check (lietraj.reach)
-    python bench/flips.py --lead 0.15 --robots go2 solo12 --flips back front --simulate  # feet the turn lifts off first
-    python bench/flips.py --lead 0.16 --robots g1 --flips back front --simulate          # the G1's toes or heels first
-    python bench/flips.py --lead 0.16 --robots g1 go2 solo12 --flips side --simulate     # a side flip's 0.02 s steps
+    python bench/flips.py --no-lead --robots go2 --simulate     # every foot off at once: [flip] lead = false
+    python bench/flips.py --lead 0.2 --robots go2 --simulate    # another lead than the default (lietraj.flip.LEAD)
 
 Each flip is written as a task file that states only the task (robot, phases, landing target, flip axis and
-turns; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
+turns, and so [flip]'s default lead: the feet the turn lifts leave first; the Solo-12 and ANYmal C through their ``[robot]`` tables, ANYmal's from ``lietraj init``; ``anymal_c_fast``, not
 run unless named, is ANYmal C with its joints' speed limit raised to 30 rad/s), then solved
 with ``lietraj solve FILE --no-viz --quiet`` (seed 0: the task's warm start, for the G1 ``[flip]``'s turning one; seeds 1 and 2: ``--sigma 1e-3``) and,
 with ``--simulate``, run in MuJoCo under the default controller. One line per solve: converged, task done,
@@ -66,14 +65,14 @@ def anymal_table() -> str:
     return text[text.index("[robot]"):text.index("[[phases]]")]
 
 
-def flip_task(robot: str, flip: str, lead: float | None = None) -> str:
+def flip_task(robot: str, flip: str, lead: float | bool | None = None) -> str:
     """The task file of one flip; ``lead`` (s): that [flip] lead (the feet the turn lifts leaving first; on the
-    G1's flat feet, side by side, each foot's toes or heels for a pitch flip)."""
+    G1's flat feet, side by side, each foot's toes or heels for a pitch flip); False: none; None: the default's."""
     name_line, tables, groups, stance, flight, reach = ROBOTS[robot]
     axis, turns, (dx, dy) = FLIPS[flip]
     tables = tables.replace(ANYMAL, anymal_table()) if ANYMAL in tables else tables
     contacts = ", ".join(f'"{g}"' for g in groups)
-    lead_line = f"lead = {lead}\n" if lead else ""
+    lead_line = "" if lead is None else f"lead = {str(lead).lower()}\n"
     phases = "".join(f"[[phases]]\ncontacts = [{c}]\nduration = {d}\n"
                      for c, d in ((contacts, stance), ("", flight), (contacts, stance)))
     return (f'description = "{robot} {flip} flip (bench/flips.py)"\n{name_line}'
@@ -111,8 +110,10 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--simulate", action="store_true", help="also run each plan in MuJoCo (lietraj solve --simulate)")
     parser.add_argument("--out", type=Path, default=Path("runs/flips"))
-    parser.add_argument("--lead", type=float, help="every flip gets this [flip] lead (s): "
-                                                  "the feet the turn lifts leave first, at rest (docs/guide/task-files.md)")
+    leads = parser.add_mutually_exclusive_group()
+    leads.add_argument("--lead", type=float, help="every flip gets this [flip] lead (s) instead of the default: "
+                                                 "the feet the turn lifts leave first, at rest (docs/guide/task-files.md)")
+    leads.add_argument("--no-lead", dest="lead", action="store_false", default=None, help="every flip gets [flip] lead = false: all feet off at once")
     parser.add_argument("--reach", action="store_true",
                         help="no solve: each flip's reach check (lietraj.reach.flip_reach): the binding side's needs, the ratio the limits "
                              "give, the same from the joints' speeds alone (no node's impulse), and what binds")

@@ -3,7 +3,8 @@
 ``[flip]`` names the flight phase, the axis (``"pitch"``, ``"roll"`` or a vector, world frame) and the
 signed turns. :func:`flip_keys` gives the task file's keys that make the flip (the upside-down row, the
 flip plane, the success check, the warm start's turn, the cost, the contact rows), each used only where
-the file leaves the key out, and :func:`flip_clearance` the joints kept above the ground;
+the file leaves the key out, and :func:`flip_clearance` the joints kept above the ground; :func:`read_lead` the
+lead (the feet the turn lifts leaving first, by default :data:`LEAD` before the others);
 :func:`split_phases` gives every phase without its own ``h`` its steps: fine in the flight, finer near
 take-off and touch-down, the task's ``h`` (default :data:`FAR_STEP`) further out, splitting a phase where
 its step changes. The defaults are the three verified flips' (docs/guide/task-files.md, ``[flip]``, says
@@ -61,6 +62,11 @@ LEAD_TASK_DEFAULTS = {"take_off": "at_rest", "friction_cone": "inscribed", "w_q"
 #: touched down 20 ms early in MuJoCo.
 FLAT_FEET_LEAD_FLIGHT_STEP = 0.01
 FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance", "contact_rows": "all", "w_q": 3e-3, "max_iter": 400, "friction_share": 1.0}
+#: s: the lead a ``[flip]`` gets where it leaves the key out (``lead = false``: none), at least this, in whole steps
+#: before the flight: 0.15 s on a pitch flip's 0.025 s steps, 0.16 s on the even 0.02 s ones. Measured on the flip
+#: matrix (docs/verification.md, "The flip matrix"): with it 19 of its 27 plans verify and run in MuJoCo, without it
+#: none runs (the free take-off's spin falls short in MuJoCo).
+LEAD = 0.15
 #: m: how far along the turn's motion a point must lie from the centre of mass for ``lead`` to place it.
 LEAD_ARM = 0.02
 
@@ -71,7 +77,7 @@ class Flip:
     phase ``phase`` (an index of the file's phases), with the step ``flight_step`` in it and the
     ``around_steps`` bands (seconds, step) on either side; ``even_steps``: the defaults were
     :data:`EVEN_STEPS` and :data:`EVEN_STEPS_TASK_DEFAULTS` (:func:`takes_even_steps`); ``lead`` (s, None: none):
-    the leading contact points leave that long before the others (:func:`lead_phases`); ``flat_feet``: the robot's
+    the leading contact points leave that long before the others (:func:`read_lead`, :func:`lead_phases`); ``flat_feet``: the robot's
     (:func:`has_flat_feet`)."""
 
     phase: int
@@ -100,10 +106,11 @@ def takes_even_steps(axis: tuple[float, float, float], flat_feet: bool) -> bool:
     return flat_feet or abs(axis[0]) > abs(axis[1])
 
 
-def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], None], check_keys: Callable,
-                    number: Callable, flat_feet: bool = False) -> Flip:
-    """The ``[flip]`` table, checked against the file's phases, its step defaults by ``flat_feet`` and the axis
-    (:func:`takes_even_steps`); errors go through ``fail`` (one line each)."""
+def read_flip_table(table: object, phases: list[Phase], robot: Robot, h: float, fail: Callable[[str], None], check_keys: Callable,
+                    number: Callable) -> Flip:
+    """The ``[flip]`` table, checked against the file's phases and the ``robot``, its lead (:func:`read_lead`) and its
+    step defaults by the robot's feet (:func:`has_flat_feet`) and the axis (:func:`takes_even_steps`); ``h``: the
+    task's step; errors go through ``fail`` (one line each)."""
     if not isinstance(table, dict):
         fail("flip must be a table ([flip])")
     check_keys(table, _FLIP_KEYS, ("axis", "turns"), "flip: ")
@@ -136,23 +143,63 @@ def read_flip_table(table: object, phases: list[Phase], fail: Callable[[str], No
     turns = table["turns"]
     if turns not in (1, -1) or isinstance(turns, bool):
         fail(f"flip.turns must be 1 or -1 (one turn, its sign by the right-hand rule about the axis), got {turns!r}")
+    flat_feet = has_flat_feet(robot.contact_groups)
     even = takes_even_steps(axis, flat_feet)
-    lead = number(table["lead"], "flip.lead", positive=True) if "lead" in table else None
     default_flight, default_around = EVEN_STEPS if even else (FLIGHT_STEP, AROUND_STEPS)
-    if lead is not None and flat_feet:
-        default_flight = FLAT_FEET_LEAD_FLIGHT_STEP
-    flight_step = number(table.get("flight_step", default_flight), "flip.flight_step", positive=True)
     around = table.get("around_steps", [list(band) for band in default_around])
     if not isinstance(around, list) or not all(isinstance(band, list) and len(band) == 2 for band in around):
         fail(f"flip.around_steps must be a list of [seconds, step] pairs, got {around!r}")
-    around = tuple((number(s, "flip.around_steps", positive=True), number(h, "flip.around_steps", positive=True)) for s, h in around)
-    if lead is not None and (index == 0 or not phases[index - 1].contacts):
+    around = tuple((number(s, "flip.around_steps", positive=True), number(step, "flip.around_steps", positive=True)) for s, step in around)
+    flip = Flip(index, axis, int(turns), default_flight, around, even, None, flat_feet)
+    lead = read_lead(table, phases, flip, robot, h, fail, number)
+    if lead is not None and flat_feet:
+        default_flight = FLAT_FEET_LEAD_FLIGHT_STEP
+    flight_step = number(table.get("flight_step", default_flight), "flip.flight_step", positive=True)
+    return dataclasses.replace(flip, flight_step=flight_step, lead=lead)
+
+
+class _NoLead(Exception):
+    """The default lead does not fit the task."""
+
+
+def _no_lead(message: str) -> None:
+    raise _NoLead(message)
+
+
+def read_lead(table: dict, phases: list[Phase], flip: Flip, robot: Robot, h: float, fail: Callable[[str], None],
+              number: Callable) -> float | None:
+    """The flip's lead (s): the file's, checked through ``fail`` (``false``: none); without the key the
+    fewest whole steps before the flight (the stance's own ``h``, else the first band's of ``flip.around_steps``, else
+    ``h``) that last :data:`LEAD` or more, or none where the task cannot take it (:func:`check_lead`)."""
+    if "lead" in table:
+        if table["lead"] is False:
+            return None
+        if isinstance(table["lead"], bool):
+            fail("flip.lead must be a number of seconds, or false for none")
+        lead = number(table["lead"], "flip.lead", positive=True)
+        check_lead(lead, phases, flip, robot, fail)
+        return lead
+    stance_h = phases[flip.phase - 1].h if flip.phase else None
+    step = stance_h or (flip.around_steps[0][1] if flip.around_steps else h)
+    lead = round(math.ceil(LEAD / step - 1e-9) * step, 12)
+    try:
+        check_lead(lead, phases, flip, robot, _no_lead)
+    except _NoLead:
+        return None
+    return lead
+
+
+def check_lead(lead: float, phases: list[Phase], flip: Flip, robot: Robot, fail: Callable[[str], None]) -> None:
+    """Fail unless a stance of a fixed duration longer than ``lead`` comes just before the flight, the lead ends on
+    one of its steps (:func:`check_lead_steps`) and its points lie on both sides of the turn (:func:`trailing_points`)."""
+    index = flip.phase
+    if index == 0 or not phases[index - 1].contacts:
         fail("flip.lead needs a stance phase just before the flight")
-    if lead is not None and not (phases[index - 1].duration_range is None and phases[index - 1].duration > lead):
+    if not (phases[index - 1].duration_range is None and phases[index - 1].duration > lead):
         fail(f"flip.lead = {lead:g} s must be shorter than the fixed duration of the stance before the flight (phases[{index - 1}])")
-    if lead is not None and phases[index - 1].h is None:
-        check_lead_steps(lead, around, fail)
-    return Flip(index, axis, int(turns), flight_step, around, even, lead, flat_feet)
+    if phases[index - 1].h is None:
+        check_lead_steps(lead, flip.around_steps, fail)
+    trailing_points(phases[index - 1], flip, robot, fail)
 
 
 def check_lead_steps(lead: float, around: tuple[tuple[float, float], ...], fail: Callable[[str], None]) -> None:
@@ -192,8 +239,10 @@ def flip_clearance(robot: Robot) -> tuple[str, ...]:
                  if j == 1 or not any(foot in model.subtrees[j] for foot in flat_feet))
 
 
-def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str], None]) -> tuple[list[Phase], list[list[int]]]:
-    """The phases with the flip's steps, and for each of the file's phases the indices of its pieces.
+def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str], None],
+                 file_phases: list[int] | None = None) -> tuple[list[Phase], list[list[int]]]:
+    """The phases with the flip's steps, and for each of them the indices of its pieces; ``file_phases``: the file's
+    index of each phase, for the errors (default: the same index).
 
     A phase with its own ``h`` keeps it; the flight gets ``flight_step``; another phase gets, over each
     part of it at a distance in time from the flight within a band of ``around_steps``, that band's step,
@@ -226,7 +275,7 @@ def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str]
             if length > 1e-9:
                 count = length / step
                 if abs(count - round(count)) > 1e-6 * max(1.0, count):
-                    fail(f"phases[{i}]: its {length:g} s from {max(near, low):g} to {min(far, high):g} s {'before' if before else 'after'} "
+                    fail(f"phases[{i if file_phases is None else file_phases[i]}]: its {length:g} s from {max(near, low):g} to {min(far, high):g} s {'before' if before else 'after'} "
                          f"the flight take [flip]'s step {step:g} s, not a whole number of steps: change its duration or give it its own h")
                 parts.append(Phase(phase.contacts, round(round(count) * step, 12), step))
         parts = parts[::-1] if before else parts
@@ -235,9 +284,8 @@ def split_phases(phases: list[Phase], flip: Flip, h: float, fail: Callable[[str]
     return split, pieces
 
 
-def lead_phases(phases: list[Phase], flip: Flip, robot: Robot, fail: Callable[[str], None]) -> tuple[list[Phase], list[list[int]], Flip]:
-    """The phases with the stance before the flight split so that its last ``flip.lead`` seconds hold only its
-    trailing contact points, for each of the file's phases the indices of its pieces, and the flip on them.
+def trailing_points(stance: Phase, flip: Flip, robot: Robot, fail: Callable[[str], None]) -> tuple[str, ...]:
+    """The contact groups and points of ``stance`` that a lead keeps down, the rest leading.
 
     At the stance pose, a point that the turn would lift (the vertical part of turns * axis x r > 0, r from the
     centre of mass to the point) leads and leaves first: a back-flip's front feet, a front flip's hind feet, and
@@ -248,8 +296,10 @@ def lead_phases(phases: list[Phase], flip: Flip, robot: Robot, fail: Callable[[s
     pin.framesForwardKinematics(model, data, robot.stance_q)
     com = pin.centerOfMass(model, data, robot.stance_q)
     turn = flip.turns * np.asarray(flip.axis)
-    stance = phases[flip.phase - 1]
-    groups = {group: robot.points_of(group) for group in stance.contacts}
+    try:
+        groups = {group: robot.points_of(group) for group in stance.contacts}
+    except ValueError as error:  # a name the robot lacks
+        fail(f"flip.lead: {error}")
     rise = {p: float(np.cross(turn, data.oMf[robot.frame_id(p)].translation - com)[2]) for points in groups.values() for p in points}
     trails = {p: arm <= -LEAD_ARM for p, arm in rise.items()}
     trailing = tuple(name for group, points in groups.items()
@@ -257,6 +307,15 @@ def lead_phases(phases: list[Phase], flip: Flip, robot: Robot, fail: Callable[[s
     if any(abs(arm) < LEAD_ARM for arm in rise.values()) or not trailing or all(trails.values()):
         fail(f"flip.lead: the stance before the flight needs contact points ahead of the centre of mass along the turn and "
              f"behind it, {LEAD_ARM:g} m or more; along the turn they lie at {', '.join(f'{p} {a:+.3f} m' for p, a in rise.items())}")
+    return trailing
+
+
+def lead_phases(phases: list[Phase], flip: Flip, robot: Robot) -> tuple[list[Phase], list[list[int]], Flip]:
+    """The phases with the stance before the flight split so that its last ``flip.lead`` seconds hold only its
+    trailing contact points (:func:`trailing_points`; :func:`read_lead` checked them), for each of the file's
+    phases the indices of its pieces, and the flip on them."""
+    stance = phases[flip.phase - 1]
+    trailing = trailing_points(stance, flip, robot, _no_lead)
     split = phases[:flip.phase - 1] + [Phase(stance.contacts, round(stance.duration - flip.lead, 12), stance.h),
                                        Phase(trailing, flip.lead, stance.h)] + phases[flip.phase:]
     pieces = [[i] for i in range(flip.phase - 1)] + [[flip.phase - 1, flip.phase]] + [[i + 1] for i in range(flip.phase, len(phases))]

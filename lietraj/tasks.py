@@ -51,7 +51,7 @@ import numpy as np
 
 import pinocchio as pin
 
-from .flip import FAR_STEP, Flip, flip_keys, has_flat_feet, lead_phases, read_flip_table, split_phases
+from .flip import FAR_STEP, Flip, flip_keys, lead_phases, read_flip_table, split_phases
 from .phases import Phase, phase_nodes, scale_steps
 from .formulation import Costs, Formulation, Target
 from .problem import Problem, problem_of
@@ -143,14 +143,13 @@ def read_task(task: str | Path) -> TaskSpec:
     pieces, flip = [[i] for i in range(len(phases))], None
     robot = read_robot(file, raw["robot"])
     if "flip" in raw:
-        named = None if isinstance(robot, RobotSpec) else file.made(task_robot, robot)  # built once, for the lead too
-        groups = robot.contacts if named is None else named.contact_groups
-        flip = read_flip_table(raw["flip"], phases, file.fail, file.check_keys, file.number, has_flat_feet(groups))
+        built, h = file.made(task_robot, robot), file.number(raw["h"], "h", positive=True)
+        flip = read_flip_table(raw["flip"], phases, built, h, file.fail, file.check_keys, file.number)
         raw = flip_keys(flip, raw)
         stepped, leads = flip, [[i] for i in range(len(phases))]
         if flip.lead:
-            phases, leads, stepped = lead_phases(phases, flip, named or file.made(task_robot, robot), file.fail)
-        phases, steps = split_phases(phases, stepped, file.number(raw["h"], "h", positive=True), file.fail)
+            phases, leads, stepped = lead_phases(phases, flip, built)
+        phases, steps = split_phases(phases, stepped, h, file.fail, [i for i, lead in enumerate(leads) for _ in lead])
         pieces = [[k for j in lead for k in steps[j]] for lead in leads]
     options: dict[str, Any] = {}
     if "total_duration" in raw:

@@ -25,18 +25,19 @@ def flip_file(tmp_path, flip='axis = "pitch"\nturns = -1', top="", stance=1.0, f
 
 
 def test_flip_table_generates_the_rows_steps_hint_and_success(tmp_path):
-    """The defaults of flat feet (tiny's two-point feet, as the G1's four corners): steps 0.05 / 0.02 (0.3 s on
+    """The defaults of flat feet without a lead (tiny's two-point feet, as the G1's four corners): steps 0.05 / 0.02 (0.3 s on
     either side and in flight), the stances split where the step changes, the turning warm start, the
     upside-down row at the flight's middle node, the flip plane, the success check and a turn of -2 pi over the
     flight in the warm start, every joint origin but a flat foot's leg's above the ground, w_a = 1e-6."""
-    spec = read_task(flip_file(tmp_path))
+    no_lead = 'axis = "pitch"\nturns = -1\nlead = false'
+    spec = read_task(flip_file(tmp_path, flip=no_lead))
     assert [(bool(p.contacts), p.duration, p.h) for p in spec.phases] == [
         (True, 0.7, 0.05), (True, 0.3, 0.02), (False, 0.4, 0.02), (True, 0.3, 0.02), (True, 0.7, 0.05)]
     assert spec.h == 0.05 and spec.upside_down_phase == 2 and spec.flip_tilt == 0.26
     assert spec.hint == HintSpec(2, -2 * np.pi, (0.0, 1.0, 0.0)) and spec.success.flip_axis == (0.0, 1.0, 0.0)
     assert spec.body_clearance is None and spec.costs == Costs(w_a=1e-6) and spec.formulation.contact_rows == "independent"
-    assert spec.flip.even_steps and spec.formulation.warm_start_flight == "turning"
-    problem = load_problem(flip_file(tmp_path))
+    assert spec.flip.even_steps and spec.flip.lead is None and spec.formulation.warm_start_flight == "turning"
+    problem = load_problem(flip_file(tmp_path, flip=no_lead))
     flight = [k for k, active in enumerate(problem.schedule) if not active]
     assert flight == list(range(29, 49)) and problem.upside_down_nodes == (39,)
     assert np.allclose(problem.steps, [0.05] * 14 + [0.02] * 50 + [0.05] * 14)
@@ -49,12 +50,12 @@ def test_point_feet_keep_the_verified_flips_steps_and_still_warm_start_about_pit
     start; about roll (a side flip), and about a vector nearer roll than pitch, the even 0.02 s steps and the turning
     warm start."""
     feet = '["FL_foot", "FR_foot", "RL_foot", "RR_foot"]'
-    spec = read_task(flip_file(tmp_path, robot="go2", feet=feet))
+    spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip='axis = "pitch"\nturns = -1\nlead = false'))
     assert [(bool(p.contacts), p.duration, p.h) for p in spec.phases] == [
         (True, 0.7, 0.05), (True, 0.3, 0.025), (False, 0.4, 0.0125), (True, 0.3, 0.025), (True, 0.7, 0.05)]
     assert not spec.flip.even_steps and spec.formulation.warm_start_flight == "still"
     for axis in ('"roll"', "[1.0, 0.5, 0.0]"):
-        spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip=f"axis = {axis}\nturns = -1"))
+        spec = read_task(flip_file(tmp_path, robot="go2", feet=feet, flip=f"axis = {axis}\nturns = -1\nlead = false"))
         assert [(bool(p.contacts), p.h) for p in spec.phases] == [(True, 0.05), (True, 0.02), (False, 0.02), (True, 0.02), (True, 0.05)]
         assert spec.flip.even_steps and spec.formulation.warm_start_flight == "turning"
 
@@ -64,7 +65,7 @@ def test_flip_table_builds_the_hand_written_g1_back_flip(tmp_path):
     g1-backflip-verified (before [flip]) stated: its steps, schedule, rows and hint."""
     limits = ('[joint_limits]\n"*_ankle_*_joint" = { effort = 50.0, velocity = 37.0 }\n'
               '"waist_roll_joint" = { effort = 50.0, velocity = 37.0 }\n"waist_pitch_joint" = { effort = 50.0, velocity = 37.0 }\n')
-    table = load_problem(flip_file(tmp_path, robot="g1", flip='axis = "pitch"\nturns = -1\nflight_step = 0.0125\naround_steps = [[0.3, 0.025]]',
+    table = load_problem(flip_file(tmp_path, robot="g1", flip='axis = "pitch"\nturns = -1\nflight_step = 0.0125\naround_steps = [[0.3, 0.025]]\nlead = false',
                                    top='w_q = 1e-9\nbody_clearance = ["*_elbow_joint", "*_wrist_*"]\nwarm_start_flight = "still"', extra=limits))
     phases = "".join(f"[[phases]]\ncontacts = {FEET if contact else '[]'}\nduration = {duration}\nh = {h}\n" for contact, duration, h in
                      ((1, 0.5, 0.05), (1, 0.2, 0.05), (1, 0.3, 0.025), (0, 0.4, 0.0125), (1, 0.3, 0.025), (1, 0.7, 0.05)))
@@ -83,7 +84,7 @@ def test_flip_table_builds_the_hand_written_g1_back_flip(tmp_path):
 def test_keys_the_file_sets_override_the_flip(tmp_path):
     top = ('h = 0.04\nflip_tilt = 0.2\nw_a = 1e-4\nbody_clearance = false\ncontact_rows = "all"\nupside_down_phase = 0\nwarm_start_flight = "ballistic"\n'
            '[orientation_hint]\nphase = 1\nangle = 1.0\n[success]\nflip_axis = [1.0, 0.0, 0.0]\n')
-    path = flip_file(tmp_path, flip='axis = [0.0, 2.0, 0.0]\nturns = 1\nflight_step = 0.02\naround_steps = [[0.12, 0.01], [0.2, 0.02]]',
+    path = flip_file(tmp_path, flip='axis = [0.0, 2.0, 0.0]\nturns = 1\nflight_step = 0.02\naround_steps = [[0.12, 0.01], [0.2, 0.02]]\nlead = false',
                      stance=0.4)
     text = path.read_text().replace("[[phases]]", top + "[[phases]]", 1)
     path.write_text(text.replace("duration = 0.4\n[[phases]]", "duration = 0.4\nh = 0.1\n[[phases]]", 1))
@@ -111,6 +112,31 @@ def test_a_lead_sends_the_feet_the_turn_lifts_off_first_and_leaves_at_rest(tmp_p
     assert spec.formulation.take_off == "free" and spec.success.inverted_phase == 3 and spec.controller == "lqr"
 
 
+def test_without_the_key_a_flip_leads_by_0_15_s_on_its_steps_where_the_task_can_take_it(tmp_path):
+    """The default lead: 0.15 s on a pitch flip's 0.025 s steps, 0.16 s on the even 0.02 s ones (a side flip, flat feet),
+    a whole number of a stance's own h; none where the stance before the flight is not longer, is free, or has no point
+    the turn lifts (tiny's toes 15 mm ahead of its centre of mass, one foot down), and ``lead = false`` opts out; ``lead = true`` is an error."""
+    feet = '["FL_foot", "FR_foot", "RL_foot", "RR_foot"]'
+    leads = {(robot, axis): read_task(flip_file(tmp_path, robot=robot, feet=f, flip=f'axis = "{axis}"\nturns = -1')).flip.lead
+             for robot, f in (("go2", feet), ("g1", FEET)) for axis in ("pitch", "roll")}
+    assert leads == {("go2", "pitch"): 0.15, ("go2", "roll"): 0.16, ("g1", "pitch"): 0.16, ("g1", "roll"): 0.16}
+    assert read_task(flip_file(tmp_path, robot="go2", feet=feet)).phases[2].contacts == ("RL_foot", "RR_foot")
+    path = flip_file(tmp_path, flip='axis = "roll"\nturns = -1')
+    path.write_text(path.read_text().replace("duration = 1.0\n", "duration = 1.0\nh = 0.1\n", 1))
+    assert read_task(path).flip.lead == 0.2 and [p.duration for p in read_task(path).phases][:2] == [0.8, 0.2]
+    path.write_text(flip_file(tmp_path, flip='axis = "roll"\nturns = -1').read_text().replace("duration = 1.0", "duration = [0.8, 1.2]", 1))
+    for none in (flip_file(tmp_path, stance=0.16, flip='axis = "roll"\nturns = -1'), path, flip_file(tmp_path), flip_file(tmp_path, flip='axis = "roll"\nturns = -1', feet='["left_foot"]'),
+                 flip_file(tmp_path, flip='axis = "pitch"\nturns = -1\nlead = false')):
+        spec = read_task(none)
+        assert spec.flip.lead is None and spec.formulation.take_off != "at_rest", none.read_text()
+    with pytest.raises(ValueError, match=r"flip.lead must be a number of seconds, or false for none"):
+        read_task(flip_file(tmp_path, flip='axis = "pitch"\nturns = -1\nlead = true'))
+    path = flip_file(tmp_path, robot="go2", feet=feet)
+    path.write_text(path.read_text()[::-1].replace("0.1 = noitarud", "10.1 = noitarud", 1)[::-1])  # the landing's 0.71 s at 0.05 s
+    with pytest.raises(ValueError, match=r"phases\[2\]: its 0.71 s from 0.3 to 1.01 s after the flight"):  # the file's index
+        read_task(path)
+
+
 def test_a_flat_foot_leads_with_the_points_the_turn_lifts_and_pushes_off_the_others(tmp_path):
     """The G1's pitch flip: each flat foot's toe corners (a back-flip) or heel corners (a front flip) leave first,
     and the lead holds the other corners alone, on the nodes as in the phases; a roll flip's feet stay groups."""
@@ -136,7 +162,7 @@ def test_a_phase_may_hold_single_contact_points_each_once(tmp_path):
 
 
 def test_no_bands_around_the_flight_make_one_step_outside_it(tmp_path):
-    spec = read_task(flip_file(tmp_path, flip='axis = "roll"\nturns = -1\nflight_step = 0.05\naround_steps = []'))
+    spec = read_task(flip_file(tmp_path, flip='axis = "roll"\nturns = -1\nflight_step = 0.05\naround_steps = []\nlead = false'))
     assert [(p.duration, p.h) for p in spec.phases] == [(1.0, 0.05), (0.4, 0.05), (1.0, 0.05)]
     assert spec.hint == HintSpec(1, -2 * np.pi, (1.0, 0.0, 0.0))
 

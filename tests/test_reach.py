@@ -29,7 +29,8 @@ FIGURES = {
 }
 
 
-#: bench/flips.py's Go2 back-flip: four feet on the ground to the take-off and from the touch-down.
+#: bench/flips.py's Go2 back-flip without its lead: four feet on the ground to the take-off and from the touch-down (on
+#: the lead's two hind feet alone the body pivots about them at no joint speed, and no speed limit bounds the LP).
 GO2_BACK_FLIP = """robot = "go2"
 target_displacement = [-0.3, 0.0, 0.0]
 [[phases]]
@@ -44,6 +45,7 @@ duration = 1.0
 [flip]
 axis = "pitch"
 turns = -1
+lead = false
 """
 
 
