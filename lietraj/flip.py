@@ -64,7 +64,7 @@ FLAT_FEET_LEAD_FLIGHT_STEP = 0.01
 FLAT_FEET_LEAD_TASK_DEFAULTS = {"controller": "balance", "contact_rows": "all", "w_q": 3e-3, "max_iter": 400, "friction_share": 1.0}
 #: s: the lead a ``[flip]`` gets where it leaves the key out (``lead = false``: none), at least this, in whole steps
 #: before the flight: 0.15 s on a pitch flip's 0.025 s steps, 0.16 s on the even 0.02 s ones. Measured on the flip
-#: matrix (docs/verification.md, "The flip matrix"): with it 19 of its 27 plans verify and run in MuJoCo, without it
+#: matrix (docs/verification.md, "The flip matrix"): with it 19 of its 45 plans verify and run in MuJoCo, without it
 #: none runs (the free take-off's spin falls short in MuJoCo).
 LEAD = 0.15
 #: m: how far along the turn's motion a point must lie from the centre of mass for ``lead`` to place it.
