@@ -365,7 +365,7 @@ def run_swap(path: Path, *, liftoff_rows=False, base_bounds=False, target_last=F
     t = Swapped(problem, liftoff_rows=liftoff_rows, base_bounds=base_bounds)
     z = reference_warm_start(t, initial_guess(t.layout), target_last=target_last, positions_zero=positions_zero)
     started = time.perf_counter()
-    result = solve(problem, z, transcription=t, verify=False, defaults=STUDY_OPTIONS)
+    result = solve(problem, z, transcription=t, verify=False, defaults=STUDY_OPTIONS, stop="converged")
     return result, time.perf_counter() - started, problem.n_nodes, t.n_variables, t.n_constraints
 
 

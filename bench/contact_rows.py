@@ -37,7 +37,7 @@ def main() -> None:
         for h in args.h:
             for form in ("all", "independent"):
                 problem = load_problem(task, args.representation, h=h).with_formulation(contact_rows=form)
-                result = solve(problem, defaults=options)
+                result = solve(problem, defaults=options, stop="converged")
                 report = verify(result, problem.robot)
                 print(f"{task:>22} {problem.n_nodes:>4} {form:>12} {result.n_constraints:>11} "
                       f"{result.iterations:5d} {str(result.converged):>9} {str(report['passed']):>8} {result.cost:10.4g} "

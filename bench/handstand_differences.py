@@ -177,11 +177,11 @@ def main() -> None:
                     t0 = time.perf_counter()
                     problem = load_problem(path, rep)
                     if args.warm_start == "file":
-                        r = run_task(path, rep, defaults=STUDY_OPTIONS)
+                        r = run_task(path, rep, defaults=STUDY_OPTIONS, stop="converged")
                     else:
                         transcription = Transcription(problem)
                         guess = reference_guess(problem, transcription, args.warm_start)
-                        r = solve(problem, guess, transcription=transcription, defaults=STUDY_OPTIONS)
+                        r = solve(problem, guess, transcription=transcription, defaults=STUDY_OPTIONS, stop="converged")
                         r.verify = verify(r, problem.robot)
                     wall = time.perf_counter() - t0
                     done_without = task_outcome(r, dataclasses.replace(problem, inverted_nodes=None))[0]

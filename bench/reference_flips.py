@@ -4,9 +4,9 @@
     pip install . && python bench/reference_flips.py [--pairs backflip=g1-backflip-verified ...]
 
 For each pair, runs the reference's example (its flip, whose plan does not verify) and then
-``lietraj solve TASK`` (se3, the study's Ipopt settings, the task's own warm start), and prints
-both wall times, both Ipopt iteration counts, lietraj's verdict (its exit code: 0 is converged,
-task done, verified) and the ratio lietraj / reference. Compare ratios, not the absolute times:
+``lietraj solve TASK`` (se3, lietraj's defaults: ``DEFAULT_OPTIONS`` and the verified stop; the task's own
+warm start), and prints both wall times, both Ipopt iteration counts, lietraj's verdict (its exit
+code: 0 is converged, task done, verified) and the ratio lietraj / reference. Compare ratios, not the absolute times:
 the machine is shared.
 """
 

@@ -50,7 +50,7 @@ PHASES = {"init": "InitializeIterates", "barrier": "UpdateBarrierParameter", "di
 def timed_solve(problem, transcription, options: dict, max_iter: int) -> dict:
     """Solve for ``max_iter`` iterations; the wall time, iterations and Ipopt's phase times and MUMPS's factor sizes."""
     log = os.path.join(tempfile.mkdtemp(), "ipopt.txt")
-    result = solve(problem, transcription=transcription, defaults=options, **{"max_iter": max_iter, "output_file": log, "file_print_level": 7,
+    result = solve(problem, transcription=transcription, defaults=options, stop="converged", **{"max_iter": max_iter, "output_file": log, "file_print_level": 7,
                                "print_timing_statistics": "yes"})
     text = open(log).read()
     os.remove(log)

@@ -50,7 +50,7 @@ def main() -> None:
           f"{'ours s/it':>9} {'ipopt s/it':>10}")
     for task in args.tasks:
         for name in args.profiles:
-            r = run_task(task, args.repr, defaults=STUDY_OPTIONS, **PROFILES[name])
+            r = run_task(task, args.repr, defaults=STUDY_OPTIONS, stop="converged", **PROFILES[name])
             iterations = max(1, r.iterations)
             print(f"{task:<10} {name:<10} {str(r.converged)[0]:>4} {str(r.task_done)[0]:>4} {r.iterations:4d} "
                   f"{r.wall_time_s:7.2f} {r.callback_time_s / r.wall_time_s:8.0%} | "

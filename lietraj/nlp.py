@@ -57,6 +57,16 @@ FAST_OPTIONS: dict[str, Any] = {**DEFAULT_OPTIONS, "mumps_pivot_order": 2}
 #: Ipopt's return codes that mean a (locally) optimal, feasible point.
 CONVERGED_STATUSES = {0, 1}
 
+#: How a solve may end before Ipopt's own test (:func:`solve`'s ``stop``): ``converged`` waits for Ipopt's optimum
+#: (the study's runs); ``verified`` also ends at the first iterate that is feasible within Ipopt's ``constr_viol_tol``,
+#: does the task and passes the verifier. The posture and acceleration cost only regularises a motion, and on the
+#: flips Ipopt takes two thirds of its iterations lowering it after such an iterate (docs/performance.md, "Stop at
+#: the first verified iterate").
+STOP_RULES = ("converged", "verified")
+
+#: Ipopt's default ``constr_viol_tol``: the constraint violation its own convergence test allows.
+IPOPT_CONSTR_VIOL_TOL = 1e-4
+
 
 class Iteration(dict):
     """One Ipopt iteration as reported to a callback: iteration, objective, inf_pr, inf_du, elapsed_s."""
@@ -65,8 +75,13 @@ class Iteration(dict):
 class TrajectoryNLP:
     """cyipopt's problem interface over a :class:`Transcription`, counting and timing every callback."""
 
-    def __init__(self, transcription: Transcription, on_iteration: Callable[[Iteration], None] | None = None):
+    def __init__(self, transcription: Transcription, on_iteration: Callable[[Iteration], None] | None = None,
+                 accept: Callable[[np.ndarray], bool] | None = None):
+        """``accept``, if given, is asked about each iterate of Ipopt's regular phase after the first; the first
+        iterate it accepts ends the solve and is kept in :attr:`accepted`."""
         self.transcription = transcription
+        self.accept = accept
+        self.accepted: np.ndarray | None = None
         self.pattern = transcription.pattern
         self.g = np.zeros(transcription.n_constraints)
         self.grad = np.zeros(transcription.n_variables)
@@ -119,6 +134,11 @@ class TrajectoryNLP:
             self.on_iteration(
                 Iteration(iteration=iter_count, objective=obj_value, inf_pr=inf_pr, inf_du=inf_du, elapsed_s=time.perf_counter() - self.started)
             )
+        if self.accept is not None and alg_mod == 0 and iter_count > 0:
+            z = self.ipopt.get_current_iterate()["x"]
+            if self.accept(z):
+                self.accepted = np.array(z)
+                return False
         return not self.stop_requested
 
 
@@ -132,6 +152,7 @@ def solve(
     defaults: dict[str, Any] | None = None,
     verify: bool = True,
     warm_start_flight: str | None = None,
+    stop: str = "verified",
     **ipopt_options: Any,
 ) -> Result:
     """Solve ``problem`` with Ipopt from ``warm_start``: a decision vector, or a trajectory of the same robot
@@ -141,6 +162,11 @@ def solve(
     ``transcription``: the problem's, if the caller has built it already (e.g. for its warm start).
     ``warm_start_flight`` replaces the problem's ``formulation.warm_start_flight`` for :func:`initial_guess`'s
     flights (:data:`~lietraj.formulation.WARM_START_FLIGHTS`); ``result.options`` records the one used.
+
+    ``stop`` (:data:`STOP_RULES`): ``verified`` (the default) ends the solve at the first iterate feasible within
+    Ipopt's ``constr_viol_tol`` (1e-4 unless set) that does the task and that the verifier passes, whether or not
+    Ipopt has reached its optimum; ``converged`` (the study's) waits for Ipopt's own test. ``result.options["stop"]``
+    records it, ``result.converged`` is true at either end, and ``result.message`` says which.
 
     Ipopt options default to ``defaults``, :data:`DEFAULT_OPTIONS` if None (the study passes
     :data:`STUDY_OPTIONS`), with the problem's own ``max_iter`` (a task file's) over them; keyword arguments
@@ -171,7 +197,14 @@ def solve(
         problem.representation.configs(z0[transcription.layout.base_idx])
     except UndefinedPose as error:
         raise ValueError(f"warm start: a node's base coordinates name no pose ({error})") from None
+    if stop not in STOP_RULES:
+        raise ValueError(f"stop must be one of {', '.join(STOP_RULES)}, got {stop!r}")
+    limit = {} if problem.max_iter is None else {"max_iter": problem.max_iter}
+    options = {**(DEFAULT_OPTIONS if defaults is None else defaults), **limit, "print_level": print_level, "sb": "yes", **ipopt_options}
+    feasible_within = float(options.get("constr_viol_tol", IPOPT_CONSTR_VIOL_TOL))
     nlp = TrajectoryNLP(transcription, on_iteration)
+    if stop == "verified":  # (Ipopt's own inf_pr in the callback is not the violation its convergence test reads)
+        nlp.accept = lambda z: verified_iterate(transcription, nlp, z, options, feasible_within)
     low, high = transcription.variable_bounds()
     ipopt = cyipopt.Problem(
         n=transcription.n_variables,
@@ -183,8 +216,6 @@ def solve(
         cu=transcription.constraint_upper,
     )
     nlp.ipopt = ipopt
-    limit = {} if problem.max_iter is None else {"max_iter": problem.max_iter}
-    options = {**(DEFAULT_OPTIONS if defaults is None else defaults), **limit, "print_level": print_level, "sb": "yes", **ipopt_options}
     for key, value in options.items():
         ipopt.add_option(key, value)
 
@@ -199,9 +230,23 @@ def solve(
         if previous_handler is not None:
             signal.signal(signal.SIGINT, previous_handler)
     wall = time.perf_counter() - started
+    if nlp.accepted is not None:
+        z, info = nlp.accepted, {"status": info["status"], "status_msg": (
+            f"Stopped at the first verified iterate (stop = 'verified'): feasible within {feasible_within:g}, the task done, "
+            "every check of the verifier passed, before Ipopt's own optimality test")}
     result = make_result(transcription, nlp, z, info, wall, options)
-    result.options["warm_start_flight"] = flight
+    result.converged |= nlp.accepted is not None
+    result.options.update(warm_start_flight=flight, stop=stop)
     return judge(result, problem, verify=verify)
+
+
+def verified_iterate(transcription: Transcription, nlp: TrajectoryNLP, z: np.ndarray, options: dict, feasible_within: float) -> bool:
+    """Whether iterate z ends a ``stop = "verified"`` solve: within ``feasible_within`` of every constraint and bound,
+    the task done, and the verifier's every check passed (:func:`judge` on the result z would be)."""
+    if constraint_violation(transcription, z) > feasible_within:
+        return False
+    result = judge(make_result(transcription, nlp, z, {"status": 0, "status_msg": ""}, 0.0, options), transcription.problem)
+    return bool(result.task_done and result.verify.get("passed"))
 
 
 def judge(result: Result, problem: Problem, *, verify: bool = True) -> Result:

@@ -60,7 +60,8 @@ def run_task(
     ``stock_limits`` ignores its joint-limit overrides, ``quaternion_sign`` is the
     warm start's (:data:`lietraj.warmstart.QUATERNION_SIGNS`), ``h`` replaces its step
     (:func:`lietraj.tasks.load_problem`), ``free_durations`` makes every phase's duration a decision
-    within that fraction of it.
+    within that fraction of it. The other keyword arguments go to :func:`lietraj.solve`: ``stop`` (how a solve may end,
+    :data:`lietraj.nlp.STOP_RULES`; at each level of ``refine``), ``defaults`` and Ipopt's options.
 
     ``warm_start``, a trajectory of the same robot and duration (e.g. a solution at a coarser step),
     replaces the task's warm start, resampled onto the problem's nodes
@@ -112,7 +113,7 @@ FORMULATION_DEFAULTS = {"force_bound": "norm", "dynamics": "node", "integration"
 def summary(result: Result) -> dict[str, Any]:
     """Every summary figure of a run, JSON-ready: keys :data:`SUMMARY_KEYS`, ``verify``, ``sigma``/``seed``,
     the formulation options, the rate bounds ``force_rate`` (N per node step) and ``torque_rate`` (1/s; None: none),
-    ``warm_start`` (the trajectory it started from, or None), ``joint_limit_overrides``
+    ``warm_start`` (the trajectory it started from, or None), ``stop`` (how the solve could end: :data:`lietraj.nlp.STOP_RULES`), ``joint_limit_overrides``
     (the keys of the task file's ``[joint_limits]``, joint names or patterns, in its order), ``refinement``
     (the grid's levels, or None), ``phase_durations`` (s), ``environment`` (this machine's CPU, BLAS and versions:
     :func:`lietraj.environment.environment`), and the representation's chart diagnostics: at the solution
@@ -125,6 +126,7 @@ def summary(result: Result) -> dict[str, Any]:
         out[key] = result.options.get(key, default)
     out["force_rate"], out["torque_rate"] = result.options.get("force_rate"), result.options.get("torque_rate")  # None: unbounded
     out["warm_start"] = result.options.get("warm_start")
+    out["stop"] = result.options.get("stop", "converged")  # (a run from before the rule existed waited for Ipopt)
     out["joint_limit_overrides"] = list(result.joint_limits)
     out["refinement"] = result.options.get("refinement")
     out["phase_durations"] = result.phase_durations

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from .formulation import CONTACT_ROW_FORMS, TAKE_OFF_FORMS, TOUCH_DOWN_FORMS, WARM_START_CONTACTS, WARM_START_FLIGHTS
+from .nlp import STOP_RULES
 from .problem import DYNAMICS_FORMS, FORCE_BOUND_FORMS, INTEGRATION_FORMS
 from .representations import REPRESENTATIONS
 from .verdicts import EXIT_CODES, SOLVE_EXITS, exit_codes_help, format_summary, has_flight, verdict_line
@@ -36,6 +37,9 @@ def add_solve_parser(commands: argparse._SubParsersAction) -> None:
     solve.add_argument("--no-viz", action="store_true", help="skip motion.html and plots.png")
     solve.add_argument("--fast", action="store_true", help="Ipopt's fast profile (lietraj.nlp.FAST_OPTIONS) instead of lietraj's default (DEFAULT_OPTIONS)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration lines")
+    solve.add_argument("--stop", default="verified", choices=list(STOP_RULES),
+                       help="end at the first iterate that is feasible, does the task and passes the verifier (verified, the "
+                            "default), or only at Ipopt's optimum (converged, the study's)")
     # the formulation's forms, each replacing the task file's (lietraj.formulation.FORMS)
     for flag, choices, text in (
         ("--force-bound", FORCE_BOUND_FORMS,
@@ -125,7 +129,7 @@ def run_solve(args: argparse.Namespace) -> int:
               f"inf_du {it['inf_du']:.2e}  {it['elapsed_s']:7.1f} s", flush=True)
 
     result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
-                      warm_start=warm_start, h=args.h, refine=args.refine, **formulation, **options)
+                      warm_start=warm_start, h=args.h, refine=args.refine, stop=args.stop, **formulation, **options)
     save_result(result, out / "result.npz")
     record = summary(result)
     report = None

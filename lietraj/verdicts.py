@@ -9,7 +9,7 @@ EXIT_CODES = {0: "done", 1: "not converged", 2: "bad input", 3: "task not done",
               130: "interrupted"}
 
 #: The exit codes of ``lietraj solve`` explained, for its --help (the outputs are written in every case but 2).
-SOLVE_EXITS = {0: "converged, task done and verified", 1: "the solve did not converge", 2: "nothing solved, nothing written",
+SOLVE_EXITS = {0: "converged (or stopped at the first verified iterate: --stop), task done and verified", 1: "the solve did not converge", 2: "nothing solved, nothing written",
                3: "converged, but the motion does not do the task", 4: "converged and task done, but the verifier failed it",
                5: "converged, task done and verified, but not executed in MuJoCo (--simulate)",
                130: "stopped by Ctrl-C; the last iterate is written"}

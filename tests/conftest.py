@@ -106,10 +106,11 @@ def go2_hop_problem(representation: str = "se3"):
 
 @pytest.fixture(scope="session")
 def go2_hop() -> Result:
-    """That hop solved with se3 (about a second; the solve judges and verifies it, as run_task does)."""
+    """That hop solved with se3 to Ipopt's optimum (about a second; the solve judges and verifies it, as run_task
+    does): its rows hold to 1e-8, where the first verified iterate holds them only to Ipopt's 1e-4."""
     import lietraj
 
     problem = go2_hop_problem()
-    result = lietraj.solve(problem)
+    result = lietraj.solve(problem, stop="converged")
     assert result.converged, result.message
     return result

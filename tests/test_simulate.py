@@ -217,10 +217,12 @@ def test_a_ball_rests_on_the_height_map_at_the_plans_height():
 @functools.cache
 def unequal_hop() -> lietraj.Result:
     """The Go2 hop of tests/conftest.py with coarse stances (0.04 s steps) and a fine flight (0.01 s): the mean
-    step, 0.0215 s, puts node 9 (in flight) where the take-off's node 5 is."""
+    step, 0.0215 s, puts node 9 (in flight) where the take-off's node 5 is. Solved to Ipopt's optimum, as the
+    go2_hop fixture: the reference's bounds below take the integration rows as held (1e-8), not to 1e-4."""
     feet = tuple(robot("go2").contact_groups)
     phases = [Phase(feet, 0.2, h=0.04), Phase((), 0.16, h=0.01), Phase(feet, 0.2, h=0.04)]
-    result = lietraj.solve(build_problem(robot("go2"), "se3", phases, h=0.02, target=Target((0.1, 0.0, 0.0)), name="hop-unequal"))
+    result = lietraj.solve(build_problem(robot("go2"), "se3", phases, h=0.02, target=Target((0.1, 0.0, 0.0)), name="hop-unequal"),
+                           stop="converged")
     assert result.converged and result.verify["passed"], result.message
     assert set(np.round(np.diff(result.times), 9)) == {0.01, 0.04}
     return result
@@ -326,9 +328,10 @@ def test_unplanned_touches_allow_the_timing_tolerance():
 
 @functools.cache
 def standing_plan() -> lietraj.Result:
-    """Go2 stands still for 0.5 s: a zero-displacement problem, so the torques are the plan's gravity compensation."""
+    """Go2 stands still for 0.5 s: a zero-displacement problem, so the torques are the plan's gravity compensation
+    (Ipopt's optimum, 5 iterations: its first verified iterate, at 2, leans the front calves' LQR stiffness to -0.5)."""
     feet = tuple(robot("go2").contact_groups)
-    result = lietraj.solve(build_problem(robot("go2"), "se3", [Phase(feet, 0.5)], h=0.05, name="stand"))
+    result = lietraj.solve(build_problem(robot("go2"), "se3", [Phase(feet, 0.5)], h=0.05, name="stand"), stop="converged")
     assert result.converged, result.message
     return result
 

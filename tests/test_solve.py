@@ -68,6 +68,32 @@ def test_ipopt_failure_is_a_result_not_an_exception():
     assert result.verify == {} and result.task_done is False  # verify=False: judged, not verified
 
 
+def test_the_verified_stop_ends_at_the_first_iterate_that_passes(monkeypatch):
+    """stop = "verified" asks about every iterate and ends at the first that is feasible, does the task and passes
+    the verifier, before Ipopt's optimum here; stop = "converged" waits for Ipopt's own test."""
+    from lietraj import nlp
+
+    asked = []
+
+    def recording(transcription, solver, z, options, feasible_within):
+        asked.append((solver.iterations, z.copy(), verified_iterate(transcription, solver, z, options, feasible_within)))
+        return asked[-1][2]
+
+    verified_iterate = nlp.verified_iterate
+    monkeypatch.setattr(nlp, "verified_iterate", recording)
+    optimum = lietraj.solve(hop("se3"), stop="converged")
+    assert not asked and optimum.status == 0 and optimum.options["stop"] == "converged"
+    early = lietraj.solve(hop("se3"))
+    assert [passed for _, _, passed in asked] == [False] * (len(asked) - 1) + [True]
+    assert [iteration for iteration, _, _ in asked] == list(range(1, len(asked) + 1))
+    assert early.iterations == len(asked) < optimum.iterations
+    assert np.array_equal(early.decision, asked[-1][1]) and early.converged and "first verified iterate" in early.message
+    assert early.verify["passed"] and early.task_done and early.constraint_violation <= 1e-4
+    assert early.options["stop"] == "verified"
+    with pytest.raises(ValueError, match="stop must be one of converged, verified, got 'optimal'"):
+        lietraj.solve(hop("se3"), stop="optimal")
+
+
 def test_bad_input_is_named():
     robot = go2()
     feet = tuple(robot.contact_groups)

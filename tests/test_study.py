@@ -353,7 +353,8 @@ def test_reverify_replaces_each_kept_runs_report(tmp_path, go2_hop):
 
 
 def test_the_study_solves_with_the_papers_settings(monkeypatch):
-    """The study keeps STUDY_OPTIONS although lietraj's default (DEFAULT_OPTIONS) differs from them."""
+    """The study keeps STUDY_OPTIONS and waits for Ipopt's optimum, although lietraj's defaults (DEFAULT_OPTIONS,
+    the verified stop) differ from them."""
     import lietraj.run
     from lietraj.nlp import DEFAULT_OPTIONS, STUDY_OPTIONS
     from lietraj.study.sweep import solve_summary
@@ -367,5 +368,5 @@ def test_the_study_solves_with_the_papers_settings(monkeypatch):
     monkeypatch.setattr(lietraj.run, "run_task", fake_run_task)
     with pytest.raises(KeyboardInterrupt):
         solve_summary("sideflip", "se3", 0.0, 0, {"max_iter": 3, "dynamics": "node"})
-    assert seen == {"defaults": STUDY_OPTIONS, "max_iter": 3, "dynamics": "node"}
+    assert seen == {"defaults": STUDY_OPTIONS, "stop": "converged", "max_iter": 3, "dynamics": "node"}
     assert DEFAULT_OPTIONS != STUDY_OPTIONS and DEFAULT_OPTIONS.items() >= STUDY_OPTIONS.items()

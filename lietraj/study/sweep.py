@@ -73,7 +73,7 @@ def solve_summary(task: str, representation: str, sigma: float, seed: int, optio
 
     options = dict(options)
     simulate = options.pop("simulate", False)
-    result = run_task(task, representation, sigma=sigma, seed=seed, defaults=STUDY_OPTIONS, **options)  # the paper's settings
+    result = run_task(task, representation, sigma=sigma, seed=seed, defaults=STUDY_OPTIONS, stop="converged", **options)  # the paper's settings
     if keep is not None:
         path = result_file(keep, task, representation, sigma, seed, options)
         path.parent.mkdir(parents=True, exist_ok=True)
