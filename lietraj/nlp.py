@@ -166,7 +166,8 @@ def solve(
     ``stop`` (:data:`STOP_RULES`): ``verified`` (the default) ends the solve at the first iterate feasible within
     Ipopt's ``constr_viol_tol`` (1e-4 unless set) that does the task and that the verifier passes, whether or not
     Ipopt has reached its optimum; ``converged`` (the study's) waits for Ipopt's own test. ``result.options["stop"]``
-    records it, ``result.converged`` is true at either end, and ``result.message`` says which.
+    records it and ``result.options["stopped_verified"]`` whether the solve ended there, ``result.converged`` is true
+    at either end, and ``result.message`` says which.
 
     Ipopt options default to ``defaults``, :data:`DEFAULT_OPTIONS` if None (the study passes
     :data:`STUDY_OPTIONS`), with the problem's own ``max_iter`` (a task file's) over them; keyword arguments
@@ -236,7 +237,7 @@ def solve(
             "every check of the verifier passed, before Ipopt's own optimality test")}
     result = make_result(transcription, nlp, z, info, wall, options)
     result.converged |= nlp.accepted is not None
-    result.options.update(warm_start_flight=flight, stop=stop)
+    result.options.update(warm_start_flight=flight, stop=stop, stopped_verified=nlp.accepted is not None)
     return judge(result, problem, verify=verify)
 
 

@@ -128,15 +128,26 @@ def run_solve(args: argparse.Namespace) -> int:
         print(f"iter {it['iteration']:4d}  objective {it['objective']: .6e}  inf_pr {it['inf_pr']:.2e}  "
               f"inf_du {it['inf_du']:.2e}  {it['elapsed_s']:7.1f} s", flush=True)
 
-    result = run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
-                      warm_start=warm_start, h=args.h, refine=args.refine, stop=args.stop, **formulation, **options)
-    save_result(result, out / "result.npz")
-    record = summary(result)
-    report = None
+    def solve(stop: str):
+        return run_task(args.task, args.repr, sigma=args.sigma, seed=args.seed, on_iteration=None if args.quiet else progress,
+                        warm_start=warm_start, h=args.h, refine=args.refine, stop=stop, **formulation, **options)
+
+    result = solve(args.stop)
+    record, report = summary(result), None
     if args.simulate and not result.interrupted:
         from .sim import simulation_summary
 
         report, record["simulation"] = simulation_summary(result)
+        if not record["simulation"]["executed"] and result.options.get("stopped_verified"):
+            print(f"the first verified iterate ({result.iterations} iterations) does not execute in MuJoCo: solving again, "
+                  "to Ipopt's optimum (--stop converged), whose lower cost is a smoother plan", flush=True)
+            first = {"iterations": result.iterations, "wall_time_s": result.wall_time_s, "simulation": record["simulation"]}
+            result = solve("converged")
+            record, report = summary(result), None
+            record["first_verified"] = first
+            if not result.interrupted:
+                report, record["simulation"] = simulation_summary(result)
+    save_result(result, out / "result.npz")
     with atomic_write(out / "summary.json", "w") as file:
         file.write(json.dumps(record, indent=2) + "\n")
     if not args.no_viz:

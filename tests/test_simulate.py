@@ -532,6 +532,30 @@ def test_solve_simulate_not_executed_exits_5_after_the_verifier(go2_hop, tmp_pat
         assert "in MuJoCo: " in captured.err and "final_position_m" in captured.err
 
 
+def test_solve_simulate_goes_on_to_the_optimum_when_the_first_verified_plan_does_not_execute(go2_hop, tmp_path, monkeypatch,
+                                                                                             capsys):
+    """The verified stop's plan falls in MuJoCo: lietraj solve --simulate solves again to Ipopt's optimum and runs
+    that; summary.json keeps the first plan's figures under first_verified, and the optimum's is the one written."""
+    import lietraj.run
+
+    early = _farther(go2_hop)
+    early.options = {**go2_hop.options, "stopped_verified": True}
+    stops = []
+
+    def run_task(*args, stop, **kwargs):
+        stops.append(stop)
+        return early if stop == "verified" else go2_hop
+
+    monkeypatch.setattr(lietraj.run, "run_task", run_task)
+    out = tmp_path / "out"
+    assert main(["solve", str(solo_task(tmp_path)), "--simulate", "--out", str(out), "--quiet", "--no-viz"]) == 0
+    assert stops == ["verified", "converged"] and "solving again, to Ipopt's optimum" in capsys.readouterr().out
+    record = json.loads((out / "summary.json").read_text())
+    assert record["simulation"]["executed"] and record["iterations"] == go2_hop.iterations
+    assert not record["first_verified"]["simulation"]["executed"] and record["first_verified"]["iterations"] == early.iterations
+    assert np.array_equal(lietraj.load_result(out / "result.npz").q, go2_hop.q)
+
+
 def test_a_simulation_that_stops_is_not_executed(go2_hop):
     from lietraj.solve_cli import solve_exit
 
